@@ -1,0 +1,56 @@
+//! Point-cloud and mesh files: PCD (ascii, binary) and PLY (ascii, binary either endian).
+//!
+//! Parsers work on bytes so that fuzzers and tests need no file; `read_*` wrap them and name
+//! the file in every error. Every error says where in the file it is (line or byte offset).
+
+mod bytes;
+pub mod pcd;
+pub mod ply;
+
+use std::path::{Path, PathBuf};
+
+pub use pcd::{parse_pcd, read_pcd, write_pcd, PcdData, PcdEncoding};
+pub use ply::{parse_ply, read_ply, write_ply, PlyData, PlyEncoding};
+
+/// What is wrong inside a file's bytes; `at` says where (a line or a byte offset).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{at}: {what}")]
+pub struct ParseError {
+    pub at: String,
+    pub what: String,
+}
+
+impl ParseError {
+    pub fn line(line: usize, what: impl Into<String>) -> Self {
+        Self { at: format!("line {line}"), what: what.into() }
+    }
+    pub fn byte(offset: usize, what: impl Into<String>) -> Self {
+        Self { at: format!("byte {offset}"), what: what.into() }
+    }
+}
+
+/// A file that could not be read, parsed or written.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {source}", path.display())]
+    Parse { path: PathBuf, source: ParseError },
+}
+
+impl FileError {
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Self::Io { path: path.to_path_buf(), source }
+    }
+    pub fn parse(path: &Path, source: ParseError) -> Self {
+        Self::Parse { path: path.to_path_buf(), source }
+    }
+}
+
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
+    std::fs::read(path).map_err(|e| FileError::io(path, e))
+}
+
+pub(crate) fn write_bytes(path: &Path, data: &[u8]) -> Result<(), FileError> {
+    std::fs::write(path, data).map_err(|e| FileError::io(path, e))
+}

@@ -1,0 +1,17 @@
+//! Point-cloud kernel: points, KD-tree, voxel grid, normals, table-frame poses and PCD/PLY I/O.
+//!
+//! Everything here is pure computation over plain data; the only I/O is the file readers and
+//! writers in [`io`], which take a path and report errors that name it.
+
+pub mod io;
+pub mod kdtree;
+pub mod normals;
+pub mod point;
+pub mod pose;
+pub mod voxel;
+
+pub use kdtree::KdTree;
+pub use normals::estimate_normals;
+pub use point::{bounds, centroid, Point};
+pub use pose::Pose2;
+pub use voxel::{voxel_downsample, VoxelMode};

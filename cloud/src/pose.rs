@@ -1,0 +1,120 @@
+//! Table-frame poses: (x, y, yaw) on the table top, since every object rests upright on it.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::f32::consts::PI;
+
+use crate::Point;
+
+/// A planar pose: translation (x, y) in metres and rotation `yaw` in radians about +z.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose2 {
+    pub x: f32,
+    pub y: f32,
+    pub yaw: f32,
+}
+
+/// Wraps an angle into (−π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    let mut w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w += 2.0 * PI;
+    }
+    w
+}
+
+impl Pose2 {
+    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, yaw: 0.0 };
+
+    pub const fn new(x: f32, y: f32, yaw: f32) -> Self {
+        Self { x, y, yaw }
+    }
+
+    /// `self ∘ other`: first apply `other`, then `self` (as with transform matrices).
+    pub fn compose(&self, other: &Pose2) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        Pose2 {
+            x: self.x + c * other.x - s * other.y,
+            y: self.y + s * other.x + c * other.y,
+            yaw: wrap_angle(self.yaw + other.yaw),
+        }
+    }
+
+    pub fn inverse(&self) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        Pose2 {
+            x: -(c * self.x + s * self.y),
+            y: s * self.x - c * self.y,
+            yaw: wrap_angle(-self.yaw),
+        }
+    }
+
+    /// Rotates the point about +z by `yaw`, then translates it by (x, y); z is unchanged.
+    pub fn transform_point(&self, p: &Point) -> Point {
+        let (s, c) = self.yaw.sin_cos();
+        Point::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y, p.z)
+    }
+
+    pub fn transform_points(&self, points: &[Point]) -> Vec<Point> {
+        points.iter().map(|p| self.transform_point(p)).collect()
+    }
+
+    /// Rotates a direction (no translation).
+    pub fn rotate_vector(&self, v: &Vector3<f32>) -> Vector3<f32> {
+        let (s, c) = self.yaw.sin_cos();
+        Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+    }
+
+    /// The 3-D rigid transform of this pose lifted by `z` (e.g. the table height).
+    pub fn to_isometry(&self, z: f32) -> Isometry3<f32> {
+        Isometry3::from_parts(
+            Translation3::new(self.x, self.y, z),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw),
+        )
+    }
+
+    /// Distance in the plane and absolute yaw difference (wrapped), for comparing poses.
+    pub fn error_to(&self, other: &Pose2) -> (f32, f32) {
+        let d = ((self.x - other.x).powi(2) + (self.y - other.y).powi(2)).sqrt();
+        (d, wrap_angle(self.yaw - other.yaw).abs())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: &Pose2, b: &Pose2) -> bool {
+        let (d, dy) = a.error_to(b);
+        d < 1e-5 && dy < 1e-5
+    }
+
+    #[test]
+    fn compose_with_inverse_is_identity() {
+        let p = Pose2::new(0.3, -0.2, 2.5);
+        assert!(close(&p.compose(&p.inverse()), &Pose2::IDENTITY));
+        assert!(close(&p.inverse().compose(&p), &Pose2::IDENTITY));
+    }
+
+    #[test]
+    fn compose_matches_point_transforms() {
+        let a = Pose2::new(0.3, -0.2, 2.5);
+        let b = Pose2::new(-1.0, 0.5, -0.7);
+        let q = Point::new(0.1, 0.2, 0.3);
+        let via_compose = a.compose(&b).transform_point(&q);
+        let step_by_step = a.transform_point(&b.transform_point(&q));
+        assert!(via_compose.distance(&step_by_step) < 1e-6);
+        let iso = a.to_isometry(0.0) * q.to_point3();
+        assert!(Point::from(iso).distance(&a.transform_point(&q)) < 1e-6);
+    }
+
+    #[test]
+    fn wrap_angle_range() {
+        for a in [-10.0f32, -PI, 0.0, PI, 7.0, 3.0 * PI] {
+            let w = wrap_angle(a);
+            assert!(w > -PI - 1e-6 && w <= PI + 1e-6, "{a} -> {w}");
+            assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-4 || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-4);
+        }
+    }
+}
