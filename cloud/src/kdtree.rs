@@ -22,7 +22,10 @@ impl KdTree {
         } else {
             ImmutableKdTree::new_from_slice(&coords).ok()
         };
-        Self { tree, len: points.len() }
+        Self {
+            tree,
+            len: points.len(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -36,7 +39,10 @@ impl KdTree {
     /// Index of and distance to the nearest point.
     pub fn nearest(&self, q: &Point) -> Option<(usize, f32)> {
         let tree = self.tree.as_ref()?;
-        let r = tree.query(&q.to_array()).nearest_one::<SquaredEuclidean<f32>>().execute();
+        let r = tree
+            .query(&q.to_array())
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute();
         Some((r.item as usize, r.distance.sqrt()))
     }
 
@@ -98,8 +104,9 @@ mod tests {
 
         let mut within = tree.within(&q, 0.15);
         within.sort();
-        let mut expect: Vec<usize> =
-            (0..pts.len()).filter(|&k| pts[k].distance(&q) <= 0.15).collect();
+        let mut expect: Vec<usize> = (0..pts.len())
+            .filter(|&k| pts[k].distance(&q) <= 0.15)
+            .collect();
         expect.sort();
         assert_eq!(within, expect);
 

@@ -88,7 +88,11 @@ mod tests {
             for j in 1..40 {
                 let th = i as f32 / 40.0 * std::f32::consts::TAU;
                 let ph = j as f32 / 40.0 * std::f32::consts::PI;
-                pts.push(Point::new(0.1 * ph.sin() * th.cos(), 0.1 * ph.sin() * th.sin(), 0.1 * ph.cos()));
+                pts.push(Point::new(
+                    0.1 * ph.sin() * th.cos(),
+                    0.1 * ph.sin() * th.sin(),
+                    0.1 * ph.cos(),
+                ));
             }
         }
         let tree = KdTree::new(&pts);

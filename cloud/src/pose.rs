@@ -25,7 +25,11 @@ pub fn wrap_angle(a: f32) -> f32 {
 }
 
 impl Pose2 {
-    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, yaw: 0.0 };
+    pub const IDENTITY: Pose2 = Pose2 {
+        x: 0.0,
+        y: 0.0,
+        yaw: 0.0,
+    };
 
     pub const fn new(x: f32, y: f32, yaw: f32) -> Self {
         Self { x, y, yaw }
@@ -114,7 +118,10 @@ mod tests {
         for a in [-10.0f32, -PI, 0.0, PI, 7.0, 3.0 * PI] {
             let w = wrap_angle(a);
             assert!(w > -PI - 1e-6 && w <= PI + 1e-6, "{a} -> {w}");
-            assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-4 || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-4);
+            assert!(
+                ((a - w) / (2.0 * PI)).fract().abs() < 1e-4
+                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-4
+            );
         }
     }
 }

@@ -19,7 +19,10 @@ pub enum VoxelMode {
 /// deterministic. Also returns, per output point, the index of an input point in its voxel
 /// (the chosen point for `NearestToCentroid`, the first one for `Centroid`).
 pub fn voxel_downsample(points: &[Point], leaf: f32, mode: VoxelMode) -> (Vec<Point>, Vec<usize>) {
-    assert!(leaf > 0.0 && leaf.is_finite(), "voxel leaf must be positive, got {leaf}");
+    assert!(
+        leaf > 0.0 && leaf.is_finite(),
+        "voxel leaf must be positive, got {leaf}"
+    );
     let inv = 1.0 / leaf;
     let mut slot_of: HashMap<(i32, i32, i32), usize> = HashMap::new();
     // Per voxel: sum in f64, count, member indices.
@@ -63,7 +66,9 @@ pub fn voxel_downsample(points: &[Point], leaf: f32, mode: VoxelMode) -> (Vec<Po
                 let best = *m
                     .iter()
                     .min_by(|&&a, &&b| {
-                        points[a].distance_squared(&c).total_cmp(&points[b].distance_squared(&c))
+                        points[a]
+                            .distance_squared(&c)
+                            .total_cmp(&points[b].distance_squared(&c))
                     })
                     .expect("a voxel has at least one member");
                 out.push(points[best]);

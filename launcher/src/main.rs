@@ -1,1 +1,216 @@
-fn main() {}
+//! `vantage`: the one command of the project — scenes and scans today; the process graph,
+//! recording, replay, benchmarks, evaluation and reports as their issues land.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use cloud::io::{write_pcd, PcdEncoding};
+use world::random_scene::{random_scene, RandomSceneParams};
+use world::truth::target_coverage;
+use world::{Database, Pr2Params, RobotPose, Scene, SimWorld};
+
+#[derive(Parser)]
+#[command(
+    name = "vantage",
+    version,
+    about = "Where to look next before grasping an occluded object"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the main job: today the simulated PR2's first scan of the scene (the stages that
+    /// consume it land with issues #3–#7).
+    Run(RunArgs),
+    /// Scenes: make random ones, or show what the robot sees of one.
+    #[command(subcommand)]
+    Scene(SceneCommand),
+    /// Simulate one depth scan and write it as PCD or PLY.
+    Scan(ScanArgs),
+}
+
+#[derive(Args)]
+struct WorldArgs {
+    /// Built-in scene name (scene1 … scene4) or a scene TOML file.
+    #[arg(long, default_value = "scene1")]
+    scene: String,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where to write the scan.
+    #[arg(long, default_value = "vantage-scan.pcd")]
+    out: PathBuf,
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Write a seeded random scene: a target partly hidden by 1–4 obstacles or objects.
+    Random {
+        #[arg(long)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "builtin")]
+        db: String,
+    },
+    /// Print the scene's bodies and how much of each the robot sees from its start pose.
+    Show {
+        #[command(flatten)]
+        world: WorldArgs,
+        /// Robot pose to look from instead of the scene's start (θ in rad, torso in m).
+        #[arg(long, allow_negative_numbers = true)]
+        theta: Option<f32>,
+        #[arg(long)]
+        torso: Option<f32>,
+    },
+}
+
+#[derive(Args)]
+struct ScanArgs {
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, allow_negative_numbers = true)]
+    theta: Option<f32>,
+    #[arg(long)]
+    torso: Option<f32>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output file; .pcd (binary) or .ply by extension.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn load_world(args: &WorldArgs) -> Result<(Database, Scene, SimWorld)> {
+    let db =
+        Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
+    let scene = Scene::resolve(&args.scene, &db)?;
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default())?;
+    Ok((db, scene, sim))
+}
+
+fn robot_pose(scene: &Scene, theta: Option<f32>, torso: Option<f32>) -> Result<RobotPose> {
+    let pose = RobotPose {
+        theta: theta.unwrap_or(scene.robot.theta),
+        torso: torso.unwrap_or(scene.robot.torso),
+    };
+    if !(0.0..=world::scene::TORSO_MAX).contains(&pose.torso) {
+        bail!(
+            "--torso must be within 0 … {} m, got {}",
+            world::scene::TORSO_MAX,
+            pose.torso
+        );
+    }
+    Ok(pose)
+}
+
+fn write_scan(path: &PathBuf, points: &[cloud::Point]) -> Result<()> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("ply") => cloud::io::write_ply(
+            path,
+            &cloud::io::PlyData {
+                vertices: points.to_vec(),
+                faces: vec![],
+            },
+            cloud::io::PlyEncoding::BinaryLittleEndian,
+        )?,
+        Some("pcd") => write_pcd(path, points, PcdEncoding::Binary)?,
+        _ => bail!("{}: the output must end in .pcd or .ply", path.display()),
+    }
+    Ok(())
+}
+
+fn show(scene: &Scene, db: &Database, sim: &SimWorld, robot: RobotPose) {
+    let scan = sim.scan(robot, 0);
+    println!(
+        "scene {} from θ = {:.3} rad, torso = {:.3} m: {} points",
+        scene.name,
+        robot.theta,
+        robot.torso,
+        scan.points.len()
+    );
+    for id in 0..=sim.body_count() as u16 {
+        let n = scan.truth.iter().filter(|&&t| t == id).count();
+        let marker = if id == sim.target_id() {
+            "  (target)"
+        } else {
+            ""
+        };
+        println!(
+            "  {:>3} {:<16} {:>7} points{marker}",
+            id,
+            sim.name_of(id),
+            n
+        );
+    }
+    let c = target_coverage(&scan, sim, scene, db, 0.006);
+    println!(
+        "target {}: {:.0} % of its surface seen, {:.0} % of its asymmetric part",
+        scene.target().name,
+        100.0 * c.seen,
+        100.0 * c.seen_asymmetric
+    );
+}
+
+fn main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Run(args) => {
+            let (db, scene, sim) = load_world(&args.world)?;
+            let robot = robot_pose(&scene, None, None)?;
+            show(&scene, &db, &sim, robot);
+            let scan = sim.scan(robot, args.seed);
+            write_scan(&args.out, &scan.points)?;
+            println!("wrote the scan to {}", args.out.display());
+            println!("the segmenter, registrar, belief and planner stages are not built yet (issues #3–#7)");
+        }
+        Command::Scene(SceneCommand::Random { seed, out, db }) => {
+            let db = Database::load(&db)?;
+            let scene = random_scene(&db, seed, &RandomSceneParams::default())?;
+            std::fs::write(&out, scene.to_toml())
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!(
+                "wrote {} ({} objects, {} obstacles)",
+                out.display(),
+                scene.objects.len(),
+                scene.obstacles.len()
+            );
+        }
+        Command::Scene(SceneCommand::Show {
+            world,
+            theta,
+            torso,
+        }) => {
+            let (db, scene, sim) = load_world(&world)?;
+            let robot = robot_pose(&scene, theta, torso)?;
+            show(&scene, &db, &sim, robot);
+        }
+        Command::Scan(args) => {
+            let (_, scene, sim) = load_world(&args.world)?;
+            let robot = robot_pose(&scene, args.theta, args.torso)?;
+            let scan = sim.scan(robot, args.seed);
+            write_scan(&args.out, &scan.points)?;
+            println!(
+                "wrote {} points to {}",
+                scan.points.len(),
+                args.out.display()
+            );
+        }
+    }
+    Ok(())
+}

@@ -70,7 +70,11 @@ pub struct Reader<'a> {
 
 impl<'a> Reader<'a> {
     pub fn new(data: &'a [u8]) -> Self {
-        Self { data, pos: 0, line: 1 }
+        Self {
+            data,
+            pos: 0,
+            line: 1,
+        }
     }
 
     pub fn remaining(&self) -> &'a [u8] {
@@ -107,7 +111,12 @@ impl<'a> Reader<'a> {
         Ok(s)
     }
 
-    pub fn scalar(&mut self, s: Scalar, little_endian: bool, what: &str) -> Result<f64, ParseError> {
+    pub fn scalar(
+        &mut self,
+        s: Scalar,
+        little_endian: bool,
+        what: &str,
+    ) -> Result<f64, ParseError> {
         let b = self.take(s.size(), what)?;
         Ok(s.decode(b, little_endian))
     }

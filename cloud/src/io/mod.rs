@@ -22,10 +22,16 @@ pub struct ParseError {
 
 impl ParseError {
     pub fn line(line: usize, what: impl Into<String>) -> Self {
-        Self { at: format!("line {line}"), what: what.into() }
+        Self {
+            at: format!("line {line}"),
+            what: what.into(),
+        }
     }
     pub fn byte(offset: usize, what: impl Into<String>) -> Self {
-        Self { at: format!("byte {offset}"), what: what.into() }
+        Self {
+            at: format!("byte {offset}"),
+            what: what.into(),
+        }
     }
 }
 
@@ -33,17 +39,26 @@ impl ParseError {
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{}: {source}", path.display())]
     Parse { path: PathBuf, source: ParseError },
 }
 
 impl FileError {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        Self::Io { path: path.to_path_buf(), source }
+        Self::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
     pub fn parse(path: &Path, source: ParseError) -> Self {
-        Self::Parse { path: path.to_path_buf(), source }
+        Self::Parse {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 }
 

@@ -35,9 +35,12 @@ pub fn read_pcd(path: &Path) -> Result<PcdData, FileError> {
 }
 
 fn parse_count(value: &str, line: usize, key: &str) -> Result<usize, ParseError> {
-    value
-        .parse::<usize>()
-        .map_err(|_| ParseError::line(line, format!("{key} must be a non-negative integer, got {value:?}")))
+    value.parse::<usize>().map_err(|_| {
+        ParseError::line(
+            line,
+            format!("{key} must be a non-negative integer, got {value:?}"),
+        )
+    })
 }
 
 /// Parses a whole PCD file held in memory.
@@ -66,7 +69,12 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             "VERSION" | "VIEWPOINT" => {}
             "FIELDS" => names = Some(values.iter().map(|s| s.to_string()).collect()),
             "SIZE" => {
-                sizes = Some(values.iter().map(|v| parse_count(v, line_no, "SIZE")).collect::<Result<_, _>>()?)
+                sizes = Some(
+                    values
+                        .iter()
+                        .map(|v| parse_count(v, line_no, "SIZE"))
+                        .collect::<Result<_, _>>()?,
+                )
             }
             "TYPE" => {
                 let mut t = Vec::new();
@@ -74,36 +82,69 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
                     match *v {
                         "F" | "I" | "U" => t.push(v.chars().next().unwrap_or('F')),
                         other => {
-                            return Err(ParseError::line(line_no, format!("TYPE must be F, I or U, got {other:?}")))
+                            return Err(ParseError::line(
+                                line_no,
+                                format!("TYPE must be F, I or U, got {other:?}"),
+                            ))
                         }
                     }
                 }
                 types = Some(t);
             }
             "COUNT" => {
-                counts = Some(values.iter().map(|v| parse_count(v, line_no, "COUNT")).collect::<Result<_, _>>()?)
+                counts = Some(
+                    values
+                        .iter()
+                        .map(|v| parse_count(v, line_no, "COUNT"))
+                        .collect::<Result<_, _>>()?,
+                )
             }
-            "WIDTH" => width = Some(parse_count(values.first().unwrap_or(&""), line_no, "WIDTH")?),
-            "HEIGHT" => height = Some(parse_count(values.first().unwrap_or(&""), line_no, "HEIGHT")?),
-            "POINTS" => points_declared = Some(parse_count(values.first().unwrap_or(&""), line_no, "POINTS")?),
+            "WIDTH" => {
+                width = Some(parse_count(
+                    values.first().unwrap_or(&""),
+                    line_no,
+                    "WIDTH",
+                )?)
+            }
+            "HEIGHT" => {
+                height = Some(parse_count(
+                    values.first().unwrap_or(&""),
+                    line_no,
+                    "HEIGHT",
+                )?)
+            }
+            "POINTS" => {
+                points_declared = Some(parse_count(
+                    values.first().unwrap_or(&""),
+                    line_no,
+                    "POINTS",
+                )?)
+            }
             "DATA" => {
-                encoding = match values.first().copied() {
-                    Some("ascii") => PcdEncoding::Ascii,
-                    Some("binary") => PcdEncoding::Binary,
-                    Some("binary_compressed") => {
-                        return Err(ParseError::line(
+                encoding =
+                    match values.first().copied() {
+                        Some("ascii") => PcdEncoding::Ascii,
+                        Some("binary") => PcdEncoding::Binary,
+                        Some("binary_compressed") => return Err(ParseError::line(
                             line_no,
                             "DATA binary_compressed is not supported; re-save as ascii or binary",
-                        ))
-                    }
-                    other => {
-                        return Err(ParseError::line(line_no, format!("unknown DATA encoding {other:?}")))
-                    }
-                };
+                        )),
+                        other => {
+                            return Err(ParseError::line(
+                                line_no,
+                                format!("unknown DATA encoding {other:?}"),
+                            ))
+                        }
+                    };
                 data_line = line_no;
                 break;
             }
-            other => return Err(ParseError::line(line_no, format!("unknown header keyword {other:?}"))),
+            other => {
+                return Err(ParseError::line(
+                    line_no,
+                    format!("unknown header keyword {other:?}"),
+                ))
+            }
         }
     }
     let names = names.ok_or_else(|| ParseError::line(data_line, "header has no FIELDS line"))?;
@@ -136,13 +177,23 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             ('U', 4) => Scalar::U32,
             ('U', 8) => Scalar::U64,
             (t, s) => {
-                return Err(ParseError::line(data_line, format!("field {name:?}: TYPE {t} with SIZE {s} is not valid")))
+                return Err(ParseError::line(
+                    data_line,
+                    format!("field {name:?}: TYPE {t} with SIZE {s} is not valid"),
+                ))
             }
         };
         if counts[i] == 0 {
-            return Err(ParseError::line(data_line, format!("field {name:?} has COUNT 0")));
+            return Err(ParseError::line(
+                data_line,
+                format!("field {name:?} has COUNT 0"),
+            ));
         }
-        fields.push(Field { name: name.clone(), scalar, count: counts[i] });
+        fields.push(Field {
+            name: name.clone(),
+            scalar,
+            count: counts[i],
+        });
     }
     // Offset (in values) of x, y and z within a record.
     let mut xyz = [usize::MAX; 3];
@@ -155,7 +206,10 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
     }
     let values_per_point = offset;
     if xyz.contains(&usize::MAX) {
-        return Err(ParseError::line(data_line, "FIELDS must include x, y and z"));
+        return Err(ParseError::line(
+            data_line,
+            "FIELDS must include x, y and z",
+        ));
     }
     let width = width.ok_or_else(|| ParseError::line(data_line, "header has no WIDTH line"))?;
     let height = height.unwrap_or(1);
@@ -164,7 +218,10 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
         .ok_or_else(|| ParseError::line(data_line, "WIDTH × HEIGHT overflows"))?;
     if let Some(p) = points_declared {
         if p != n {
-            return Err(ParseError::line(data_line, format!("POINTS {p} differs from WIDTH × HEIGHT = {n}")));
+            return Err(ParseError::line(
+                data_line,
+                format!("POINTS {p} differs from WIDTH × HEIGHT = {n}"),
+            ));
         }
     }
     let mut values = vec![0.0f64; values_per_point];
@@ -173,25 +230,38 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
         PcdEncoding::Ascii => {
             for i in 0..n {
                 let line_no = r.line;
-                let line = r
-                    .next_line()?
-                    .ok_or_else(|| ParseError::line(line_no, format!("file ends after {i} of {n} points")))?;
+                let line = r.next_line()?.ok_or_else(|| {
+                    ParseError::line(line_no, format!("file ends after {i} of {n} points"))
+                })?;
                 let mut tokens = line.split_whitespace();
                 for (k, v) in values.iter_mut().enumerate() {
                     let t = tokens.next().ok_or_else(|| {
-                        ParseError::line(line_no, format!("point {i} has {k} values, needs {values_per_point}"))
+                        ParseError::line(
+                            line_no,
+                            format!("point {i} has {k} values, needs {values_per_point}"),
+                        )
                     })?;
-                    *v = parse_ascii_value(t)
-                        .ok_or_else(|| ParseError::line(line_no, format!("point {i}: {t:?} is not a number")))?;
+                    *v = parse_ascii_value(t).ok_or_else(|| {
+                        ParseError::line(line_no, format!("point {i}: {t:?} is not a number"))
+                    })?;
                 }
-                points.push(Point::new(values[xyz[0]] as f32, values[xyz[1]] as f32, values[xyz[2]] as f32));
+                points.push(Point::new(
+                    values[xyz[0]] as f32,
+                    values[xyz[1]] as f32,
+                    values[xyz[2]] as f32,
+                ));
             }
         }
         PcdEncoding::Binary => {
             let record: usize = fields.iter().map(|f| f.scalar.size() * f.count).sum();
-            let needed = record.checked_mul(n).ok_or_else(|| ParseError::line(data_line, "data size overflows"))?;
+            let needed = record
+                .checked_mul(n)
+                .ok_or_else(|| ParseError::line(data_line, "data size overflows"))?;
             let start = r.pos;
-            let body = r.take(needed, &format!("binary data of {n} points × {record} bytes"))?;
+            let body = r.take(
+                needed,
+                &format!("binary data of {n} points × {record} bytes"),
+            )?;
             for i in 0..n {
                 let mut at = i * record;
                 let mut k = 0;
@@ -202,12 +272,20 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
                         k += 1;
                     }
                 }
-                points.push(Point::new(values[xyz[0]] as f32, values[xyz[1]] as f32, values[xyz[2]] as f32));
+                points.push(Point::new(
+                    values[xyz[0]] as f32,
+                    values[xyz[1]] as f32,
+                    values[xyz[2]] as f32,
+                ));
             }
             debug_assert_eq!(r.pos, start + needed);
         }
     }
-    Ok(PcdData { points, width, height })
+    Ok(PcdData {
+        points,
+        width,
+        height,
+    })
 }
 
 fn parse_ascii_value(t: &str) -> Option<f64> {
@@ -309,14 +387,20 @@ mod tests {
         assert!(e.at.starts_with("byte "), "{e}");
         assert!(e.what.contains("ends inside"), "{e}");
 
-        let e = parse_pcd(b"FIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n").unwrap_err();
+        let e =
+            parse_pcd(b"FIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n").unwrap_err();
         assert!(e.what.contains("x, y and z"), "{e}");
 
-        let e = parse_pcd(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nDATA ascii\n1 2 3\n1 2 oops\n").unwrap_err();
+        let e = parse_pcd(
+            b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nDATA ascii\n1 2 3\n1 2 oops\n",
+        )
+        .unwrap_err();
         assert_eq!(e.at, "line 7");
         assert!(e.what.contains("oops"));
 
-        let e = parse_pcd(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n").unwrap_err();
+        let e =
+            parse_pcd(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n")
+                .unwrap_err();
         assert!(e.what.contains("binary_compressed"));
 
         let dir = tempfile::tempdir().unwrap();

@@ -22,8 +22,15 @@ pub struct PlyData {
 }
 
 enum Property {
-    Scalar { name: String, ty: Scalar },
-    List { name: String, count: Scalar, item: Scalar },
+    Scalar {
+        name: String,
+        ty: Scalar,
+    },
+    List {
+        name: String,
+        count: Scalar,
+        item: Scalar,
+    },
 }
 
 struct Element {
@@ -55,7 +62,10 @@ pub fn read_ply(path: &Path) -> Result<PlyData, FileError> {
 pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
     let mut r = Reader::new(data);
     if r.next_line()?.map(str::trim) != Some("ply") {
-        return Err(ParseError::line(1, "not a PLY file: the first line must be \"ply\""));
+        return Err(ParseError::line(
+            1,
+            "not a PLY file: the first line must be \"ply\"",
+        ));
     }
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
@@ -73,40 +83,69 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
                     "ascii" => PlyEncoding::Ascii,
                     "binary_little_endian" => PlyEncoding::BinaryLittleEndian,
                     "binary_big_endian" => PlyEncoding::BinaryBigEndian,
-                    other => return Err(ParseError::line(line_no, format!("unknown format {other:?}"))),
+                    other => {
+                        return Err(ParseError::line(
+                            line_no,
+                            format!("unknown format {other:?}"),
+                        ))
+                    }
                 })
             }
             ["element", name, count] => {
-                let count = count
-                    .parse::<usize>()
-                    .map_err(|_| ParseError::line(line_no, format!("element {name}: bad count {count:?}")))?;
-                elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
+                let count = count.parse::<usize>().map_err(|_| {
+                    ParseError::line(line_no, format!("element {name}: bad count {count:?}"))
+                })?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    properties: Vec::new(),
+                });
             }
             ["property", "list", count, item, name] => {
                 let el = elements
                     .last_mut()
                     .ok_or_else(|| ParseError::line(line_no, "property before any element"))?;
                 let (Some(count), Some(item)) = (scalar_type(count), scalar_type(item)) else {
-                    return Err(ParseError::line(line_no, format!("list property {name}: unknown type")));
+                    return Err(ParseError::line(
+                        line_no,
+                        format!("list property {name}: unknown type"),
+                    ));
                 };
                 if matches!(count, Scalar::F32 | Scalar::F64) {
-                    return Err(ParseError::line(line_no, format!("list property {name}: count type must be an integer")));
+                    return Err(ParseError::line(
+                        line_no,
+                        format!("list property {name}: count type must be an integer"),
+                    ));
                 }
-                el.properties.push(Property::List { name: name.to_string(), count, item });
+                el.properties.push(Property::List {
+                    name: name.to_string(),
+                    count,
+                    item,
+                });
             }
             ["property", ty, name] => {
                 let el = elements
                     .last_mut()
                     .ok_or_else(|| ParseError::line(line_no, "property before any element"))?;
-                let ty = scalar_type(ty)
-                    .ok_or_else(|| ParseError::line(line_no, format!("property {name}: unknown type {ty:?}")))?;
-                el.properties.push(Property::Scalar { name: name.to_string(), ty });
+                let ty = scalar_type(ty).ok_or_else(|| {
+                    ParseError::line(line_no, format!("property {name}: unknown type {ty:?}"))
+                })?;
+                el.properties.push(Property::Scalar {
+                    name: name.to_string(),
+                    ty,
+                });
             }
             ["end_header"] => break,
-            _ => return Err(ParseError::line(line_no, format!("unrecognised header line {line:?}"))),
+            _ => {
+                return Err(ParseError::line(
+                    line_no,
+                    format!("unrecognised header line {line:?}"),
+                ))
+            }
         }
     }
-    let encoding = encoding.ok_or_else(|| ParseError::line(r.line - 1, "header has no format line"))?;
+    let encoding =
+        encoding.ok_or_else(|| ParseError::line(r.line - 1, "header has no format line"))?;
     let mut out = PlyData::default();
     let mut ascii_tokens: Vec<String> = Vec::new();
     for el in &elements {
@@ -119,7 +158,9 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
                     .properties
                     .iter()
                     .position(|p| matches!(p, Property::Scalar { name, .. } if name == axis))
-                    .ok_or_else(|| ParseError::line(1, format!("element vertex has no scalar property {axis}")))?;
+                    .ok_or_else(|| {
+                        ParseError::line(1, format!("element vertex has no scalar property {axis}"))
+                    })?;
             }
             out.vertices.reserve(el.count.min(data.len() / 3));
         }
@@ -131,7 +172,10 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
             // Ascii records are one line each; binary ones are read property by property.
             let mut tokens = if encoding == PlyEncoding::Ascii {
                 let line = r.next_line()?.ok_or_else(|| {
-                    ParseError::line(start_line, format!("file ends after {i} of {} {} records", el.count, el.name))
+                    ParseError::line(
+                        start_line,
+                        format!("file ends after {i} of {} {} records", el.count, el.name),
+                    )
                 })?;
                 ascii_tokens.clear();
                 ascii_tokens.extend(line.split_whitespace().map(str::to_string));
@@ -145,10 +189,14 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
                 match tokens.as_mut() {
                     Some(t) => {
                         let tok = t.next().ok_or_else(|| {
-                            ParseError::line(start_line, format!("{what}: too few values on the line"))
+                            ParseError::line(
+                                start_line,
+                                format!("{what}: too few values on the line"),
+                            )
                         })?;
-                        tok.parse::<f64>()
-                            .map_err(|_| ParseError::line(start_line, format!("{what}: {tok:?} is not a number")))
+                        tok.parse::<f64>().map_err(|_| {
+                            ParseError::line(start_line, format!("{what}: {tok:?} is not a number"))
+                        })
                     }
                     None => r.scalar(ty, little, &what),
                 }
@@ -159,21 +207,29 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
                     Property::List { name, count, item } => {
                         let raw = value(*count, &mut r)?;
                         let n = Scalar::as_index(raw).ok_or_else(|| {
-                            ParseError::byte(start, format!("{} {i}: list {name} has a bad length {raw}", el.name))
+                            ParseError::byte(
+                                start,
+                                format!("{} {i}: list {name} has a bad length {raw}", el.name),
+                            )
                         })?;
                         list.clear();
                         for _ in 0..n {
                             list.push(value(*item, &mut r)?);
                         }
                         if is_face && (name == "vertex_indices" || name == "vertex_index") {
-                            push_fan(&list, out.vertices.len(), &mut out.faces)
-                                .map_err(|what| at(encoding, start, start_line, format!("face {i}: {what}")))?;
+                            push_fan(&list, out.vertices.len(), &mut out.faces).map_err(
+                                |what| at(encoding, start, start_line, format!("face {i}: {what}")),
+                            )?;
                         }
                     }
                 }
             }
             if is_vertex {
-                out.vertices.push(Point::new(scalars[xyz[0]] as f32, scalars[xyz[1]] as f32, scalars[xyz[2]] as f32));
+                out.vertices.push(Point::new(
+                    scalars[xyz[0]] as f32,
+                    scalars[xyz[1]] as f32,
+                    scalars[xyz[2]] as f32,
+                ));
             }
         }
     }
@@ -190,13 +246,20 @@ fn at(encoding: PlyEncoding, byte: usize, line: usize, what: String) -> ParseErr
 /// Fans a polygon (v0, v1, …, vk) into triangles (v0, vi, vi+1).
 fn push_fan(indices: &[f64], vertex_count: usize, faces: &mut Vec<[u32; 3]>) -> Result<(), String> {
     if indices.len() < 3 {
-        return Err(format!("a face needs at least 3 vertices, has {}", indices.len()));
+        return Err(format!(
+            "a face needs at least 3 vertices, has {}",
+            indices.len()
+        ));
     }
     let mut idx = Vec::with_capacity(indices.len());
     for &v in indices {
         match Scalar::as_index(v) {
             Some(i) if i < vertex_count => idx.push(i as u32),
-            _ => return Err(format!("vertex index {v} is not one of the {vertex_count} vertices")),
+            _ => {
+                return Err(format!(
+                    "vertex index {v} is not one of the {vertex_count} vertices"
+                ))
+            }
         }
     }
     for k in 1..idx.len() - 1 {
@@ -222,7 +285,11 @@ pub fn encode_ply(data: &PlyData, encoding: PlyEncoding) -> Vec<u8> {
         data.vertices.len()
     );
     if !data.faces.is_empty() {
-        let _ = write!(header, "element face {}\nproperty list uchar int vertex_indices\n", data.faces.len());
+        let _ = write!(
+            header,
+            "element face {}\nproperty list uchar int vertex_indices\n",
+            data.faces.len()
+        );
     }
     header.push_str("end_header\n");
     let mut out = header.into_bytes();
@@ -276,13 +343,23 @@ mod tests {
     #[test]
     fn round_trip_every_encoding() {
         let dir = tempfile::tempdir().unwrap();
-        for enc in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+        for enc in [
+            PlyEncoding::Ascii,
+            PlyEncoding::BinaryLittleEndian,
+            PlyEncoding::BinaryBigEndian,
+        ] {
             let path = dir.path().join(format!("{enc:?}.ply"));
             write_ply(&path, &tetra(), enc).unwrap();
             assert_eq!(read_ply(&path).unwrap(), tetra(), "{enc:?}");
         }
-        let cloud_only = PlyData { vertices: tetra().vertices, faces: vec![] };
-        assert_eq!(parse_ply(&encode_ply(&cloud_only, PlyEncoding::Ascii)).unwrap(), cloud_only);
+        let cloud_only = PlyData {
+            vertices: tetra().vertices,
+            faces: vec![],
+        };
+        assert_eq!(
+            parse_ply(&encode_ply(&cloud_only, PlyEncoding::Ascii)).unwrap(),
+            cloud_only
+        );
     }
 
     #[test]
@@ -296,13 +373,19 @@ mod tests {
     fn bad_files_say_where() {
         let bin = encode_ply(&tetra(), PlyEncoding::BinaryLittleEndian);
         let e = parse_ply(&bin[..bin.len() - 5]).unwrap_err();
-        assert!(e.at.starts_with("byte ") && e.what.contains("face 3"), "{e}");
+        assert!(
+            e.at.starts_with("byte ") && e.what.contains("face 3"),
+            "{e}"
+        );
         let e = parse_ply(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n3 0 1 5\n").unwrap_err();
         assert!(e.what.contains("vertex index 1"), "{e}");
         assert_eq!(e.at, "line 11");
         let e = parse_ply(b"solid x\n").unwrap_err();
         assert!(e.what.contains("not a PLY"));
-        let e = parse_ply(b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n").unwrap_err();
+        let e = parse_ply(
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n",
+        )
+        .unwrap_err();
         assert!(e.what.contains("property y"), "{e}");
     }
 }

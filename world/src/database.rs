@@ -1,0 +1,310 @@
+//! The object database: built-in kitchen objects, or users' meshes listed in a TOML manifest.
+
+use std::f32::consts::FRAC_PI_2;
+use std::path::{Path, PathBuf};
+
+use cloud::Point;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::builtin::{builtin_mesh, BUILTIN_NAMES};
+use crate::error::WorldError;
+use crate::grasp::{generate_grasps, Grasp, GraspKind};
+use crate::mesh::Mesh;
+use crate::mesh_io::read_mesh;
+use crate::sampling::sample_surface;
+use crate::symmetry::{find_revolve_axis, revolve_labels, SymmetryParams, ASYMMETRIC, REVOLVE};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DatabaseParams {
+    /// Mean spacing of the model's surface points (m): 5 mm, finer than any feature the
+    /// registrar or the belief resolve, coarse enough for a few thousand points per object.
+    pub sample_spacing: f32,
+    pub symmetry: SymmetryParams,
+}
+
+impl Default for DatabaseParams {
+    fn default() -> Self {
+        Self {
+            sample_spacing: 0.005,
+            symmetry: SymmetryParams::default(),
+        }
+    }
+}
+
+/// One object class: its mesh in the object frame (resting on z = 0), its surface points with
+/// a symmetry label each, and its grasps.
+#[derive(Debug)]
+pub struct ObjectModel {
+    pub name: String,
+    pub mesh: Mesh,
+    pub points: Vec<Point>,
+    /// Per point: [`ASYMMETRIC`] or [`REVOLVE`].
+    pub labels: Vec<u8>,
+    /// Position (x, y) of the vertical revolve-symmetry axis, if the object has one.
+    pub axis: Option<[f32; 2]>,
+    pub grasps: Vec<Grasp>,
+}
+
+impl ObjectModel {
+    /// Builds the model from a mesh already in the object frame.
+    /// `axis`: `Some(Some(xy))` uses that axis, `Some(None)` declares no symmetry, `None` finds
+    /// the axis from the mesh.
+    pub fn from_mesh(
+        name: &str,
+        mesh: Mesh,
+        axis: Option<Option<[f32; 2]>>,
+        grasps: Vec<Grasp>,
+        params: &DatabaseParams,
+    ) -> Result<Self, WorldError> {
+        let shape = mesh
+            .to_trimesh()
+            .ok_or_else(|| WorldError::invalid(name, "the mesh is not a valid triangle mesh"))?;
+        // The seed is fixed so that the same mesh always gives the same model.
+        let points = sample_surface(&mesh, params.sample_spacing, 0x5eed);
+        if points.is_empty() {
+            return Err(WorldError::invalid(name, "the mesh has no surface area"));
+        }
+        let axis = match axis {
+            Some(given) => given,
+            None => find_revolve_axis(&shape, &points, &params.symmetry).map(|(a, _)| a),
+        };
+        let labels = match axis {
+            Some(a) => revolve_labels(&shape, &points, a, &params.symmetry),
+            None => vec![ASYMMETRIC; points.len()],
+        };
+        let grasps = if grasps.is_empty() {
+            generate_grasps(&points, &labels, axis)
+        } else {
+            grasps
+        };
+        Ok(Self {
+            name: name.to_string(),
+            mesh,
+            points,
+            labels,
+            axis,
+            grasps,
+        })
+    }
+
+    /// Every surface point is symmetric: all rotations about the axis are the same state.
+    pub fn symmetric_whole(&self) -> bool {
+        self.labels.iter().all(|&l| l == REVOLVE)
+    }
+
+    /// Radius of the footprint about the origin of the object frame.
+    pub fn footprint_radius(&self) -> f32 {
+        self.mesh
+            .vertices
+            .iter()
+            .map(|v| v.x.hypot(v.y))
+            .fold(0.0, f32::max)
+    }
+
+    pub fn height(&self) -> f32 {
+        self.mesh.vertices.iter().map(|v| v.z).fold(0.0, f32::max)
+    }
+}
+
+#[derive(Debug)]
+pub struct Database {
+    pub objects: Vec<ObjectModel>,
+    /// Where it came from: "builtin" or the manifest's path.
+    pub origin: String,
+}
+
+impl Database {
+    /// The six built-in kitchen objects. Their axis is the z axis by construction.
+    pub fn builtin() -> Self {
+        let params = DatabaseParams::default();
+        let objects = BUILTIN_NAMES
+            .iter()
+            .map(|name| {
+                let mesh = builtin_mesh(name).expect("every built-in name has a mesh");
+                ObjectModel::from_mesh(name, mesh, Some(Some([0.0, 0.0])), Vec::new(), &params)
+                    .expect("built-in meshes are valid")
+            })
+            .collect();
+        Self {
+            objects,
+            origin: "builtin".into(),
+        }
+    }
+
+    /// `builtin`, or the path of a manifest.
+    pub fn load(spec: &str) -> Result<Self, WorldError> {
+        if spec == "builtin" {
+            Ok(Self::builtin())
+        } else {
+            Self::from_manifest(Path::new(spec), &DatabaseParams::default())
+        }
+    }
+
+    pub fn from_manifest(path: &Path, params: &DatabaseParams) -> Result<Self, WorldError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| cloud::io::FileError::io(path, e))?;
+        let manifest: Manifest =
+            toml::from_str(&text).map_err(|e| WorldError::invalid(&origin, e.to_string()))?;
+        if manifest.object.is_empty() {
+            return Err(WorldError::invalid(
+                &origin,
+                "the manifest lists no [[object]]",
+            ));
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut objects: Vec<ObjectModel> = Vec::new();
+        for (i, entry) in manifest.object.iter().enumerate() {
+            let at = |what: String| {
+                WorldError::invalid(
+                    &origin,
+                    format!("object {} ({:?}): {what}", i + 1, entry.name),
+                )
+            };
+            if objects.iter().any(|o| o.name == entry.name) {
+                return Err(at("the name is used twice".into()));
+            }
+            if !(entry.scale.is_finite() && entry.scale > 0.0) {
+                return Err(at(format!("scale must be positive, got {}", entry.scale)));
+            }
+            let raw = read_mesh(&dir.join(&entry.mesh))?;
+            let mesh = to_object_frame(&raw, entry.up, entry.scale);
+            let axis = match &entry.symmetry_axis {
+                SymmetryAxis::Find(true) => None,
+                SymmetryAxis::Find(false) => Some(None),
+                // The given position is in the mesh frame: carry it through `up` and `scale`.
+                SymmetryAxis::At(xy) => {
+                    let p = up_rotation(entry.up) * Vector3::new(xy[0], xy[1], 0.0) * entry.scale;
+                    Some(Some([p.x, p.y]))
+                }
+            };
+            let grasps = entry
+                .grasp
+                .iter()
+                .map(|g| Grasp {
+                    pose: Isometry3::from_parts(
+                        Translation3::new(g.position[0], g.position[1], g.position[2]),
+                        UnitQuaternion::from_euler_angles(g.rpy[0], g.rpy[1], g.rpy[2]),
+                    ),
+                    kind: GraspKind::Manifest,
+                })
+                .collect();
+            objects.push(
+                ObjectModel::from_mesh(&entry.name, mesh, axis, grasps, params)
+                    .map_err(|e| at(e.to_string()))?,
+            );
+        }
+        Ok(Self { objects, origin })
+    }
+
+    pub fn get(&self, name: &str) -> Option<&ObjectModel> {
+        self.objects.iter().find(|o| o.name == name)
+    }
+
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.objects.iter().position(|o| o.name == name)
+    }
+
+    pub fn names(&self) -> Vec<&str> {
+        self.objects.iter().map(|o| o.name.as_str()).collect()
+    }
+}
+
+/// The mesh axis that points up when the object rests on the table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum UpAxis {
+    #[serde(rename = "x")]
+    X,
+    #[serde(rename = "y")]
+    Y,
+    #[default]
+    #[serde(rename = "z")]
+    Z,
+    #[serde(rename = "-x")]
+    NegX,
+    #[serde(rename = "-y")]
+    NegY,
+    #[serde(rename = "-z")]
+    NegZ,
+}
+
+/// The rotation that turns the mesh's `up` axis into +z.
+pub fn up_rotation(up: UpAxis) -> UnitQuaternion<f32> {
+    match up {
+        UpAxis::Z => UnitQuaternion::identity(),
+        UpAxis::NegZ => UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI),
+        UpAxis::Y => UnitQuaternion::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2),
+        UpAxis::NegY => UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -FRAC_PI_2),
+        UpAxis::X => UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -FRAC_PI_2),
+        UpAxis::NegX => UnitQuaternion::from_axis_angle(&Vector3::y_axis(), FRAC_PI_2),
+    }
+}
+
+/// The object frame of DESIGN §4: the mesh frame after `up` and `scale`, moved only along z so
+/// that the object rests on z = 0. Nothing re-centres the mesh.
+pub fn to_object_frame(mesh: &Mesh, up: UpAxis, scale: f32) -> Mesh {
+    let rot = up_rotation(up);
+    let mut out = Mesh {
+        vertices: mesh.vertices.iter().map(|v| rot * (v * scale)).collect(),
+        triangles: mesh.triangles.clone(),
+    };
+    let min_z = out
+        .vertices
+        .iter()
+        .map(|v| v.z)
+        .fold(f32::INFINITY, f32::min);
+    for v in &mut out.vertices {
+        v.z -= min_z;
+    }
+    out
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    #[serde(default)]
+    object: Vec<ManifestObject>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ManifestObject {
+    name: String,
+    mesh: PathBuf,
+    #[serde(default = "one")]
+    scale: f32,
+    #[serde(default)]
+    up: UpAxis,
+    #[serde(default)]
+    symmetry_axis: SymmetryAxis,
+    #[serde(default)]
+    grasp: Vec<ManifestGrasp>,
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+/// `true` (the default): find the axis from the mesh; `false`: no symmetry; `[x, y]`: the axis's
+/// position in the mesh frame.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum SymmetryAxis {
+    Find(bool),
+    At([f32; 2]),
+}
+
+impl Default for SymmetryAxis {
+    fn default() -> Self {
+        SymmetryAxis::Find(true)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ManifestGrasp {
+    position: [f32; 3],
+    #[serde(default)]
+    rpy: [f32; 3],
+}

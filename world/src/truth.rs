@@ -1,0 +1,63 @@
+//! Ground truth the simulator knows and tests use: which part of the target a scan shows.
+
+use cloud::{KdTree, Point};
+
+use crate::database::Database;
+use crate::scene::Scene;
+use crate::sim::{Scan, SimWorld};
+use crate::symmetry::ASYMMETRIC;
+
+/// How much of the target a scan shows, measured on the model's own surface points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetCoverage {
+    /// Target points in the scan.
+    pub scan_points: usize,
+    /// Share of the model's surface points with a scan point of the target within `radius`.
+    pub seen: f32,
+    /// The same share over the model's asymmetric points only (0 for a wholly symmetric object).
+    pub seen_asymmetric: f32,
+}
+
+/// Coverage of the target by `scan`: model points (placed at the true pose) within `radius`
+/// of a target return.
+pub fn target_coverage(
+    scan: &Scan,
+    sim: &SimWorld,
+    scene: &Scene,
+    db: &Database,
+    radius: f32,
+) -> TargetCoverage {
+    let target = scene.target();
+    let model = db.get(&target.name).expect("validated scene");
+    let id = sim.target_id();
+    let hits: Vec<Point> = scan
+        .points
+        .iter()
+        .zip(&scan.truth)
+        .filter(|(_, &t)| t == id)
+        .map(|(p, _)| *p)
+        .collect();
+    let tree = KdTree::new(&hits);
+    let pose = target.pose();
+    let h = scene.table.height;
+    let (mut seen, mut seen_asym, mut asym) = (0usize, 0usize, 0usize);
+    for (p, &l) in model.points.iter().zip(&model.labels) {
+        let mut w = pose.transform_point(p);
+        w.z += h;
+        let near = tree.nearest(&w).is_some_and(|(_, d)| d <= radius);
+        seen += near as usize;
+        if l == ASYMMETRIC {
+            asym += 1;
+            seen_asym += near as usize;
+        }
+    }
+    TargetCoverage {
+        scan_points: hits.len(),
+        seen: seen as f32 / model.points.len().max(1) as f32,
+        seen_asymmetric: if asym == 0 {
+            0.0
+        } else {
+            seen_asym as f32 / asym as f32
+        },
+    }
+}

@@ -1,0 +1,137 @@
+//! The object database: symmetry labels against geometric truth, loading users' meshes.
+
+use cloud::Point;
+use world::symmetry::{ASYMMETRIC, REVOLVE};
+use world::{Database, DatabaseParams};
+
+/// Share of the points selected by `select` that carry `label`.
+fn share(points: &[Point], labels: &[u8], select: impl Fn(&Point) -> bool, label: u8) -> f32 {
+    let chosen: Vec<u8> = points
+        .iter()
+        .zip(labels)
+        .filter(|(p, _)| select(p))
+        .map(|(_, l)| *l)
+        .collect();
+    assert!(!chosen.is_empty(), "the selection is empty");
+    chosen.iter().filter(|&&l| l == label).count() as f32 / chosen.len() as f32
+}
+
+#[test]
+fn builtin_pan_handle_is_asymmetric_and_body_symmetric() {
+    let db = Database::builtin();
+    let pan = db.get("frying_pan").unwrap();
+    let r = |p: &Point| p.x.hypot(p.y);
+    // Geometric truth: the body ends at r = 13 cm, the handle runs along +x beyond it.
+    let handle = share(&pan.points, &pan.labels, |p| r(p) > 0.14, ASYMMETRIC);
+    let body = share(
+        &pan.points,
+        &pan.labels,
+        |p| r(p) < 0.125 && !(p.x > 0.0 && p.y.abs() < 0.02),
+        REVOLVE,
+    );
+    assert!(handle > 0.99, "handle asymmetric share {handle}");
+    assert!(body > 0.99, "body symmetric share {body}");
+    assert!(!pan.symmetric_whole());
+    for name in ["bowl", "drinking_glass", "plate"] {
+        assert!(
+            db.get(name).unwrap().symmetric_whole(),
+            "{name} is symmetric as a whole"
+        );
+    }
+    for name in ["frying_pan", "saucepan", "mug"] {
+        let o = db.get(name).unwrap();
+        assert!(!o.symmetric_whole(), "{name} has a handle");
+        assert_eq!(o.grasps.len(), 1, "{name} gets one handle grasp");
+    }
+    assert_eq!(
+        db.get("bowl").unwrap().grasps.len(),
+        8,
+        "rim grasps around a bowl"
+    );
+}
+
+/// The built-in mug written as an OBJ in centimetres with +y up, its axis off the origin:
+/// loading it through a manifest must find the axis and label the handle.
+#[test]
+fn loaded_mesh_finds_its_axis_and_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let mug = world::builtin::builtin_mesh("mug").unwrap();
+    let (ox, oz) = (3.0f32, -2.0f32); // axis at x = 3 cm, z = −2 cm in the mesh frame
+    let mut obj = String::from("# mug, cm, y up\n");
+    for v in &mug.vertices {
+        // object frame (x, y, z) → mesh frame with y up: (x, z, −y), scaled to cm and shifted.
+        obj.push_str(&format!(
+            "v {} {} {}\n",
+            v.x * 100.0 + ox,
+            v.z * 100.0 + 5.0,
+            -v.y * 100.0 + oz
+        ));
+    }
+    for t in &mug.triangles {
+        obj.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+    }
+    std::fs::write(dir.path().join("mug.obj"), obj).unwrap();
+    std::fs::write(
+        dir.path().join("db.toml"),
+        "[[object]]\nname = \"my_mug\"\nmesh = \"mug.obj\"\nscale = 0.01\nup = \"y\"\n",
+    )
+    .unwrap();
+    let db =
+        Database::from_manifest(&dir.path().join("db.toml"), &DatabaseParams::default()).unwrap();
+    let m = db.get("my_mug").unwrap();
+    let axis = m.axis.expect("an axis is found");
+    // up = y maps mesh (x, y, z) to (x, −z, y): the axis lands at (0.03, 0.02).
+    assert!(
+        (axis[0] - 0.03).abs() < 0.002 && (axis[1] - 0.02).abs() < 0.002,
+        "axis {axis:?}"
+    );
+    let lowest = m
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v.z)
+        .fold(f32::INFINITY, f32::min);
+    assert!(lowest.abs() < 1e-6, "rests on z = 0");
+    let r = |p: &Point| (p.x - 0.03).hypot(p.y - 0.02);
+    let handle = share(&m.points, &m.labels, |p| r(p) > 0.05, ASYMMETRIC);
+    let body = share(
+        &m.points,
+        &m.labels,
+        |p| r(p) < 0.038 && p.z > 0.01,
+        REVOLVE,
+    );
+    assert!(handle > 0.99, "handle {handle}");
+    assert!(body > 0.97, "body {body}");
+}
+
+#[test]
+fn manifest_errors_name_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("db.toml");
+    std::fs::write(&p, "[[object]]\nname = \"x\"\nmesh = \"missing.stl\"\n").unwrap();
+    let msg = Database::from_manifest(&p, &DatabaseParams::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("missing.stl"), "{msg}");
+
+    std::fs::write(
+        &p,
+        "[[object]]\nname = \"x\"\nmesh = \"a.stl\"\nup = \"w\"\n",
+    )
+    .unwrap();
+    let msg = Database::from_manifest(&p, &DatabaseParams::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("db.toml") && msg.contains("up"), "{msg}");
+
+    std::fs::write(
+        &p,
+        "[[object]]\nname = \"x\"\nmesh = \"a.stl\"\nscale = -1\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("a.stl"), "solid a\nendsolid a\n").unwrap();
+    let msg = Database::from_manifest(&p, &DatabaseParams::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("scale must be positive"), "{msg}");
+}
