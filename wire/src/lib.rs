@@ -1,1 +1,11 @@
-//! wire
+//! Every message that crosses a process boundary, and the iceoryx2 services that carry them.
+//!
+//! Messages are `#[repr(C)]` + `ZeroCopySend`: a user header of fixed size and a slice payload,
+//! written once into shared memory by the publisher and read in place by every subscriber.
+//! Stage libraries never see this crate; the thin binaries convert at the edge.
+
+pub mod messages;
+pub mod services;
+
+pub use messages::*;
+pub use services::{ServiceSpec, Services};

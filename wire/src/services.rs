@@ -1,0 +1,189 @@
+//! Service names and sizes: every service is opened through here so that the memory each
+//! publisher preallocates stays bounded and known.
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::fmt::Debug;
+
+/// Error opening a service or port, with the service named.
+#[derive(Debug, thiserror::Error)]
+#[error("iceoryx2 service {service}: {what}")]
+pub struct ServiceError {
+    pub service: String,
+    pub what: String,
+}
+
+/// The sizing of one publish-subscribe service.
+#[derive(Clone, Debug)]
+pub struct ServiceSpec {
+    /// Name below the prefix, e.g. "scan".
+    pub name: &'static str,
+    /// Payload elements the publisher's first segment holds; it grows by powers of two.
+    pub initial_slice_len: usize,
+    /// The stages that read it, plus the recorder and a spare for a tool.
+    pub max_subscribers: usize,
+    /// Samples a subscriber may hold unread; the pipeline runs in lockstep, so two suffice.
+    pub buffer: usize,
+}
+
+/// One scan of the 640 × 480 camera at most.
+pub const SCAN_POINTS: usize = 640 * 480;
+
+pub const SCAN: ServiceSpec = ServiceSpec {
+    name: "scan",
+    initial_slice_len: SCAN_POINTS,
+    max_subscribers: 4,
+    buffer: 2,
+};
+pub const SEGMENTS: ServiceSpec = ServiceSpec {
+    name: "segments",
+    initial_slice_len: SCAN_POINTS,
+    max_subscribers: 4,
+    buffer: 2,
+};
+pub const REGISTRATIONS: ServiceSpec = ServiceSpec {
+    name: "registrations",
+    initial_slice_len: 64,
+    max_subscribers: 4,
+    buffer: 2,
+};
+pub const BELIEF: ServiceSpec = ServiceSpec {
+    name: "belief",
+    initial_slice_len: 256,
+    max_subscribers: 4,
+    buffer: 2,
+};
+pub const COMMAND: ServiceSpec = ServiceSpec {
+    name: "command",
+    initial_slice_len: 256,
+    max_subscribers: 4,
+    buffer: 2,
+};
+
+/// The services of one graph, under a prefix ("vantage" by default; tests use their own so
+/// that they never meet another run's).
+pub struct Services {
+    pub prefix: String,
+    pub node: Node<ipc::Service>,
+}
+
+pub type Pub<T, H> = Publisher<ipc::Service, [T], H>;
+pub type Sub<T, H> = Subscriber<ipc::Service, [T], H>;
+
+impl Services {
+    pub fn new(prefix: &str) -> Result<Self, ServiceError> {
+        // iceoryx2 warns on every start that it found no config file; the defaults are meant.
+        set_log_level_from_env_or(LogLevel::Error);
+        let node = NodeBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| ServiceError {
+                service: prefix.into(),
+                what: format!("cannot create a node: {e:?}"),
+            })?;
+        Ok(Self {
+            prefix: prefix.to_string(),
+            node,
+        })
+    }
+
+    pub fn full_name(&self, spec: &ServiceSpec) -> String {
+        format!("{}/{}", self.prefix, spec.name)
+    }
+
+    fn open<T, H>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<PortFactory<ipc::Service, [T], H>, ServiceError>
+    where
+        T: Debug + ZeroCopySend + 'static,
+        H: Debug + ZeroCopySend + 'static,
+    {
+        let full = self.full_name(spec);
+        let err = |what: String| ServiceError {
+            service: full.clone(),
+            what,
+        };
+        let name: ServiceName = full
+            .as_str()
+            .try_into()
+            .map_err(|e| err(format!("bad name: {e:?}")))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<[T]>()
+            .user_header::<H>()
+            .max_publishers(1)
+            .max_subscribers(spec.max_subscribers)
+            .subscriber_max_buffer_size(spec.buffer)
+            .subscriber_max_borrowed_samples(spec.buffer)
+            .history_size(0)
+            .open_or_create()
+            .map_err(|e| err(format!("cannot open or create: {e:?}")))
+    }
+
+    pub fn publisher<T, H>(&self, spec: &ServiceSpec) -> Result<Pub<T, H>, ServiceError>
+    where
+        T: Debug + ZeroCopySend + 'static,
+        H: Debug + ZeroCopySend + Default + 'static,
+    {
+        self.open::<T, H>(spec)?
+            .publisher_builder()
+            .initial_max_slice_len(spec.initial_slice_len)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| ServiceError {
+                service: self.full_name(spec),
+                what: format!("cannot create a publisher: {e:?}"),
+            })
+    }
+
+    pub fn subscriber<T, H>(&self, spec: &ServiceSpec) -> Result<Sub<T, H>, ServiceError>
+    where
+        T: Debug + ZeroCopySend + 'static,
+        H: Debug + ZeroCopySend + Default + 'static,
+    {
+        self.open::<T, H>(spec)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| ServiceError {
+                service: self.full_name(spec),
+                what: format!("cannot create a subscriber: {e:?}"),
+            })
+    }
+
+    /// An event service beside a data service, to wake a waiting process without polling.
+    pub fn event(
+        &self,
+        name: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, ServiceError>
+    {
+        let full = format!("{}/{}", self.prefix, name);
+        let err = |what: String| ServiceError {
+            service: full.clone(),
+            what,
+        };
+        let sname: ServiceName = full
+            .as_str()
+            .try_into()
+            .map_err(|e| err(format!("bad name: {e:?}")))?;
+        self.node
+            .service_builder(&sname)
+            .event()
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))
+    }
+}
+
+/// Monotonic clock in ns (CLOCK_MONOTONIC, shared by every process on the machine), for
+/// `publish_ns` and hand-off latency.
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec through the pointer it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
