@@ -115,7 +115,7 @@ fn robot_pose(scene: &Scene, theta: Option<f32>, torso: Option<f32>) -> Result<R
     Ok(pose)
 }
 
-fn write_scan(path: &PathBuf, points: &[cloud::Point]) -> Result<()> {
+fn write_scan(path: &std::path::Path, points: &[cloud::Point]) -> Result<()> {
     match path
         .extension()
         .and_then(|e| e.to_str())

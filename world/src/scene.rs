@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use std::f32::consts::FRAC_PI_2;
+
 use cloud::Pose2;
 use serde::{Deserialize, Serialize};
 
@@ -334,7 +336,7 @@ pub fn builtin_scene(name: &str) -> Option<Scene> {
         // pose, beside a bowl: pan and bowl both fit the first view.
         "scene1" => {
             s.objects = vec![
-                object("frying_pan", 0.0, 0.0, 1.5708, true),
+                object("frying_pan", 0.0, 0.0, FRAC_PI_2, true),
                 object("bowl", -0.05, -0.27, 0.0, false),
             ];
             s.obstacles = vec![boxed([0.08, 0.22, 0.30], 0.14, 0.24, 0.0)];
@@ -342,7 +344,7 @@ pub fn builtin_scene(name: &str) -> Option<Scene> {
         // A mug whose handle hides behind a can, beside a drinking glass.
         "scene2" => {
             s.objects = vec![
-                object("mug", 0.0, 0.0, 1.5708, true),
+                object("mug", 0.0, 0.0, FRAC_PI_2, true),
                 object("drinking_glass", 0.05, -0.16, 0.0, false),
             ];
             s.obstacles = vec![can(0.035, 0.16, 0.07, 0.075)];
@@ -352,7 +354,7 @@ pub fn builtin_scene(name: &str) -> Option<Scene> {
         "scene3" => {
             s.robot.torso = 0.0;
             s.objects = vec![
-                object("saucepan", -0.15, -0.05, 1.5708, true),
+                object("saucepan", -0.15, -0.05, FRAC_PI_2, true),
                 object("plate", -0.25, 0.25, 0.0, false),
             ];
             s.obstacles = vec![boxed([0.08, 0.40, 0.15], 0.05, 0.0, 0.0)];
@@ -362,7 +364,7 @@ pub fn builtin_scene(name: &str) -> Option<Scene> {
         "scene4" => {
             s.robot.torso = 0.0;
             s.objects = vec![
-                object("mug", -0.2, 0.0, 1.5708, true),
+                object("mug", -0.2, 0.0, FRAC_PI_2, true),
                 object("bowl", -0.1, -0.25, 0.0, false),
             ];
             s.obstacles = vec![boxed([0.06, 0.25, 0.12], -0.05, 0.03, 0.0)];

@@ -71,7 +71,7 @@ pub fn revolve_labels(
 }
 
 fn share(shape: &TriMesh, probe: &[Point], axis: [f32; 2], params: &SymmetryParams) -> f32 {
-    let rotations = params.rotations.min(6).max(3);
+    let rotations = params.rotations.clamp(3, 6);
     let n = probe
         .iter()
         .filter(|p| rotated_on_surface(shape, p, axis, rotations, params.tolerance))
