@@ -168,8 +168,19 @@ fn show(scene: &Scene, db: &Database, sim: &SimWorld, robot: RobotPose) {
     );
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+fn main() -> std::process::ExitCode {
+    // Errors are for the user: the chain of causes, without a backtrace.
+    match execute(Cli::parse().command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn execute(command: Command) -> Result<()> {
+    match command {
         Command::Run(args) => {
             let (db, scene, sim) = load_world(&args.world)?;
             let robot = robot_pose(&scene, None, None)?;
