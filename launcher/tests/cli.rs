@@ -10,7 +10,11 @@ fn vantage() -> Command {
 fn random_scene_round_trips_through_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r.toml");
-    let st = vantage().args(["scene", "random", "--seed", "5", "--out"]).arg(&out).status().unwrap();
+    let st = vantage()
+        .args(["scene", "random", "--seed", "5", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
     assert!(st.success());
     let db = world::Database::builtin();
     let scene = world::Scene::load(&out, &db).unwrap();
@@ -18,7 +22,11 @@ fn random_scene_round_trips_through_the_cli() {
     assert_eq!(scene.objects, again.objects);
     assert_eq!(scene.obstacles, again.obstacles);
     // The file it wrote is a scene the rest of the CLI accepts.
-    let o = vantage().args(["scene", "show", "--scene"]).arg(&out).output().unwrap();
+    let o = vantage()
+        .args(["scene", "show", "--scene"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("(target)"));
 }
@@ -38,18 +46,34 @@ fn run_writes_a_readable_scan_of_scene1() {
 fn bad_input_gives_a_clear_error_and_nonzero_exit() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, "[[object]]\nname = \"teapot\"\nx = 0.0\ny = 0.0\ntarget = true\n").unwrap();
-    let o = vantage().args(["scene", "show", "--scene"]).arg(&bad).output().unwrap();
+    std::fs::write(
+        &bad,
+        "[[object]]\nname = \"teapot\"\nx = 0.0\ny = 0.0\ntarget = true\n",
+    )
+    .unwrap();
+    let o = vantage()
+        .args(["scene", "show", "--scene"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("bad.toml") && err.contains("teapot"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 
     std::fs::write(&bad, "[table]\nsize = [1.2]\n").unwrap();
-    let o = vantage().args(["scene", "show", "--scene"]).arg(&bad).output().unwrap();
+    let o = vantage()
+        .args(["scene", "show", "--scene"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("size"), "{err}");
 
-    let o = vantage().args(["scan", "--torso", "0.5", "--out"]).arg(dir.path().join("x.pcd")).output().unwrap();
+    let o = vantage()
+        .args(["scan", "--torso", "0.5", "--out"])
+        .arg(dir.path().join("x.pcd"))
+        .output()
+        .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--torso"));
 }

@@ -7,7 +7,13 @@ use world::scene::{RobotStart, Scene, SceneObject, Table};
 use world::{Database, Pr2Params, RobotPose, SimWorld};
 
 fn six_objects() -> Scene {
-    let o = |name: &str, x: f32, y: f32, yaw: f32, target: bool| SceneObject { name: name.into(), x, y, yaw, target };
+    let o = |name: &str, x: f32, y: f32, yaw: f32, target: bool| SceneObject {
+        name: name.into(),
+        x,
+        y,
+        yaw,
+        target,
+    };
     Scene {
         name: "six".into(),
         table: Table::default(),
@@ -29,10 +35,19 @@ fn bench(c: &mut Criterion) {
     let scene = six_objects();
     scene.validate(&db).expect("the bench scene is valid");
     let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
-    let robot = RobotPose { theta: 0.0, torso: 0.1 };
+    let robot = RobotPose {
+        theta: 0.0,
+        torso: 0.1,
+    };
     let n = sim.scan(robot, 0).points.len();
-    println!("scan of {} bodies: {n} points, {} threads", sim.body_count(), rayon::current_num_threads());
-    c.bench_function("scan_640x480_six_objects", |b| b.iter(|| sim.scan(robot, 1)));
+    println!(
+        "scan of {} bodies: {n} points, {} threads",
+        sim.body_count(),
+        rayon::current_num_threads()
+    );
+    c.bench_function("scan_640x480_six_objects", |b| {
+        b.iter(|| sim.scan(robot, 1))
+    });
 }
 
 criterion_group!(benches, bench);
