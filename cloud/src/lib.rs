@@ -1,4 +1,5 @@
-//! Point-cloud kernel: points, KD-tree, voxel grid, normals, table-frame poses and PCD/PLY I/O.
+//! Point-cloud kernel: points, KD-tree, voxel grid, normals, table-frame poses, planar
+//! footprints, obstacle primitives with exact ray intersection, and PCD/PLY I/O.
 //!
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
 //! writers in [`io`], which take a path and report errors that name it.
@@ -6,12 +7,15 @@
 pub mod io;
 pub mod kdtree;
 pub mod normals;
+pub mod planar;
 pub mod point;
 pub mod pose;
+pub mod primitives;
 pub mod voxel;
 
 pub use kdtree::KdTree;
 pub use normals::estimate_normals;
 pub use point::{bounds, centroid, Point};
 pub use pose::Pose2;
+pub use primitives::Primitive;
 pub use voxel::{voxel_downsample, VoxelMode};

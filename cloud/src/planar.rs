@@ -1,0 +1,141 @@
+//! Planar geometry on the table top: convex hulls of footprints, point-in-polygon, and the
+//! minimum-area enclosing rectangle.
+
+/// Convex hull (Andrew's monotone chain), counter-clockwise, without collinear points.
+/// Fewer than three distinct points give what there is.
+pub fn convex_hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    let mut p: Vec<[f32; 2]> = points.iter().copied().filter(|q| q[0].is_finite() && q[1].is_finite()).collect();
+    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let mut hull: Vec<[f32; 2]> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &[f32; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        for &q in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop(); // the last point of each chain starts the other
+    }
+    hull
+}
+
+/// Whether `q` lies inside the counter-clockwise convex polygon, or within `margin` outside
+/// any of its edges' lines.
+pub fn inside_convex(poly: &[[f32; 2]], q: [f32; 2], margin: f32) -> bool {
+    if poly.len() < 3 {
+        return false;
+    }
+    (0..poly.len()).all(|i| {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+        let len = (ex * ex + ey * ey).sqrt();
+        // Signed distance to the left of the edge (inside for a CCW polygon).
+        let d = (ex * (q[1] - a[1]) - ey * (q[0] - a[0])) / len.max(1e-12);
+        d >= -margin
+    })
+}
+
+/// Area of a simple polygon (positive when counter-clockwise).
+pub fn polygon_area(poly: &[[f32; 2]]) -> f32 {
+    let n = poly.len();
+    (0..n).map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]).sum::<f32>() / 2.0
+}
+
+/// A rectangle on the table: centre, half extents along its own axes, and the yaw of its first
+/// axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    pub center: [f32; 2],
+    pub half_extents: [f32; 2],
+    pub yaw: f32,
+}
+
+impl Rect {
+    pub fn contains(&self, q: [f32; 2]) -> bool {
+        let (s, c) = self.yaw.sin_cos();
+        let (dx, dy) = (q[0] - self.center[0], q[1] - self.center[1]);
+        (c * dx + s * dy).abs() <= self.half_extents[0] && (-s * dx + c * dy).abs() <= self.half_extents[1]
+    }
+}
+
+/// The enclosing rectangle of least area (rotating calipers: one side lies on a hull edge).
+pub fn min_area_rect(points: &[[f32; 2]]) -> Option<Rect> {
+    let hull = convex_hull(points);
+    if hull.is_empty() {
+        return None;
+    }
+    if hull.len() < 3 {
+        let (a, b) = (hull[0], *hull.last().unwrap_or(&hull[0]));
+        let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let half = ((b[0] - a[0]).hypot(b[1] - a[1])) / 2.0;
+        return Some(Rect { center: [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], half_extents: [half, 0.0], yaw });
+    }
+    let mut best: Option<(f32, Rect)> = None;
+    for i in 0..hull.len() {
+        let a = hull[i];
+        let b = hull[(i + 1) % hull.len()];
+        let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
+        let (s, c) = yaw.sin_cos();
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for q in &hull {
+            let u = [c * q[0] + s * q[1], -s * q[0] + c * q[1]];
+            for k in 0..2 {
+                lo[k] = lo[k].min(u[k]);
+                hi[k] = hi[k].max(u[k]);
+            }
+        }
+        let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+        if best.as_ref().is_none_or(|(a, _)| area < *a) {
+            let (mu, mv) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
+            let center = [c * mu - s * mv, s * mu + c * mv];
+            best = Some((area, Rect { center, half_extents: [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0], yaw }));
+        }
+    }
+    best.map(|(_, r)| r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_of_a_square_with_inner_points() {
+        let mut pts = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [0.2, 0.7], [0.5, 0.0]];
+        pts.reverse();
+        let h = convex_hull(&pts);
+        assert_eq!(h.len(), 4);
+        assert!((polygon_area(&h) - 1.0).abs() < 1e-6, "counter-clockwise, area 1");
+        assert!(inside_convex(&h, [0.5, 0.5], 0.0));
+        assert!(!inside_convex(&h, [1.1, 0.5], 0.05));
+        assert!(inside_convex(&h, [1.04, 0.5], 0.05));
+    }
+
+    #[test]
+    fn min_area_rect_recovers_a_rotated_box() {
+        let (yaw, hx, hy, cx, cy) = (0.6f32, 0.1f32, 0.04f32, 0.3f32, -0.2f32);
+        let (s, c) = yaw.sin_cos();
+        let mut pts = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=20 {
+                let (u, v) = (-hx + 2.0 * hx * i as f32 / 20.0, -hy + 2.0 * hy * j as f32 / 20.0);
+                pts.push([cx + c * u - s * v, cy + s * u + c * v]);
+            }
+        }
+        let r = min_area_rect(&pts).unwrap();
+        assert!((r.center[0] - cx).abs() < 1e-4 && (r.center[1] - cy).abs() < 1e-4, "{r:?}");
+        let mut he = r.half_extents;
+        if he[0] < he[1] {
+            he.swap(0, 1);
+        }
+        assert!((he[0] - hx).abs() < 1e-4 && (he[1] - hy).abs() < 1e-4, "{r:?}");
+        assert!(r.contains([cx, cy]) && !r.contains([cx + 0.2, cy]));
+    }
+}

@@ -1,0 +1,214 @@
+//! Obstacle primitives — sphere, vertical cylinder, box — each bounded by a horizontal slab,
+//! with exact ray intersection (parry's GJK cylinder cast gives false hits: DESIGN §6).
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::Point;
+
+/// A shape that stands on the table. Sphere and cylinder occupy their solid intersected with
+/// the slab `z_min ≤ z ≤ z_max` (the table and the highest point seen); a box is its own slab.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Primitive {
+    Sphere { center: [f32; 3], radius: f32, z_min: f32, z_max: f32 },
+    /// Vertical axis through (center_x, center_y).
+    Cylinder { center: [f32; 2], radius: f32, z_min: f32, z_max: f32 },
+    /// Centre of the footprint at (x, y), `half_extents` along its own axes after `yaw`,
+    /// from `z_min` to `z_max`.
+    Box { center: [f32; 2], half_extents: [f32; 2], yaw: f32, z_min: f32, z_max: f32 },
+}
+
+/// The part of a ray `origin + t·dir` inside an interval of t, intersected with another.
+fn intersect(a: (f32, f32), b: (f32, f32)) -> Option<(f32, f32)> {
+    let lo = a.0.max(b.0);
+    let hi = a.1.min(b.1);
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// t-interval in which the ray's z lies within [z_min, z_max].
+fn slab_interval(o: f32, d: f32, min: f32, max: f32) -> Option<(f32, f32)> {
+    if d.abs() < 1e-12 {
+        return (o >= min && o <= max).then_some((f32::NEG_INFINITY, f32::INFINITY));
+    }
+    let (t0, t1) = ((min - o) / d, (max - o) / d);
+    Some((t0.min(t1), t0.max(t1)))
+}
+
+/// Roots of a·t² + b·t + c = 0 as an interval, for a > 0; `None` when the ray misses.
+fn quadratic_interval(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
+    if a <= 1e-20 {
+        // Ray parallel to the axis (cylinder) or zero direction: inside for all t or never.
+        return (c <= 0.0).then_some((f32::NEG_INFINITY, f32::INFINITY));
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    // Numerically stable form: avoid cancelling b against s.
+    let q = -0.5 * (b + b.signum() * s);
+    let (r0, r1) = if q == 0.0 { (0.0, 0.0) } else { (q / a, c / q) };
+    Some((r0.min(r1), r0.max(r1)))
+}
+
+impl Primitive {
+    /// The interval of t for which `origin + t·dir` lies inside the primitive (closed set).
+    pub fn ray_interval(&self, origin: &Point3<f32>, dir: &Vector3<f32>) -> Option<(f32, f32)> {
+        match *self {
+            Primitive::Sphere { center, radius, z_min, z_max } => {
+                let oc = origin - Point3::from(center);
+                let ball = quadratic_interval(dir.dot(dir), 2.0 * oc.dot(dir), oc.dot(&oc) - radius * radius)?;
+                intersect(ball, slab_interval(origin.z, dir.z, z_min, z_max)?)
+            }
+            Primitive::Cylinder { center, radius, z_min, z_max } => {
+                let (ox, oy) = (origin.x - center[0], origin.y - center[1]);
+                let a = dir.x * dir.x + dir.y * dir.y;
+                let b = 2.0 * (ox * dir.x + oy * dir.y);
+                let c = ox * ox + oy * oy - radius * radius;
+                let tube = quadratic_interval(a, b, c)?;
+                intersect(tube, slab_interval(origin.z, dir.z, z_min, z_max)?)
+            }
+            Primitive::Box { center, half_extents, yaw, z_min, z_max } => {
+                // Into the box frame: rotate by −yaw about the footprint centre.
+                let (s, c) = yaw.sin_cos();
+                let (px, py) = (origin.x - center[0], origin.y - center[1]);
+                let local_o = [c * px + s * py, -s * px + c * py];
+                let local_d = [c * dir.x + s * dir.y, -s * dir.x + c * dir.y];
+                let mut iv = slab_interval(origin.z, dir.z, z_min, z_max)?;
+                for k in 0..2 {
+                    iv = intersect(iv, slab_interval(local_o[k], local_d[k], -half_extents[k], half_extents[k])?)?;
+                }
+                Some(iv)
+            }
+        }
+    }
+
+    /// First t ≥ 0 at which the ray enters (0 when it starts inside), if within `t_max`.
+    pub fn ray_hit(&self, origin: &Point3<f32>, dir: &Vector3<f32>, t_max: f32) -> Option<f32> {
+        let (t0, t1) = self.ray_interval(origin, dir)?;
+        if t1 < 0.0 {
+            return None;
+        }
+        let t = t0.max(0.0);
+        (t <= t_max).then_some(t)
+    }
+
+    /// Whether the primitive blocks the straight line from `point` to `sensor`. The few
+    /// millimetres at the point's end are not tested, so that a surface point lying on a
+    /// primitive's boundary does not occlude itself.
+    pub fn occludes(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {
+        let from = point.to_point3();
+        let d = sensor.to_point3() - from;
+        let len = d.norm();
+        if len <= end_margin {
+            return false;
+        }
+        let dir = d / len;
+        let start = from + dir * end_margin;
+        self.ray_hit(&start, &dir, len - end_margin).is_some()
+    }
+
+    /// Whether the point lies inside (boundary included).
+    pub fn contains(&self, p: &Point) -> bool {
+        match *self {
+            Primitive::Sphere { center, radius, z_min, z_max } => {
+                p.z >= z_min && p.z <= z_max && p.distance_squared(&Point::from(center)) <= radius * radius
+            }
+            Primitive::Cylinder { center, radius, z_min, z_max } => {
+                p.z >= z_min && p.z <= z_max && (p.x - center[0]).powi(2) + (p.y - center[1]).powi(2) <= radius * radius
+            }
+            Primitive::Box { center, half_extents, yaw, z_min, z_max } => {
+                let (s, c) = yaw.sin_cos();
+                let (px, py) = (p.x - center[0], p.y - center[1]);
+                let (lx, ly) = (c * px + s * py, -s * px + c * py);
+                p.z >= z_min && p.z <= z_max && lx.abs() <= half_extents[0] && ly.abs() <= half_extents[1]
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn shapes() -> Vec<Primitive> {
+        vec![
+            Primitive::Sphere { center: [0.1, -0.05, 0.85], radius: 0.07, z_min: 0.75, z_max: 0.9 },
+            Primitive::Cylinder { center: [0.0, 0.1], radius: 0.03, z_min: 0.75, z_max: 0.91 },
+            Primitive::Box { center: [-0.1, 0.0], half_extents: [0.05, 0.12], yaw: 0.5, z_min: 0.75, z_max: 1.0 },
+        ]
+    }
+
+    fn shape_center(p: &Primitive) -> Point3<f32> {
+        match *p {
+            Primitive::Sphere { center, .. } => Point3::from(center),
+            Primitive::Cylinder { center, z_min, z_max, .. } | Primitive::Box { center, z_min, z_max, .. } => {
+                Point3::new(center[0], center[1], (z_min + z_max) / 2.0)
+            }
+        }
+    }
+
+    /// Brute force: march along the ray in 0.2 mm steps and report the first inside sample.
+    fn march(p: &Primitive, o: &Point3<f32>, d: &Vector3<f32>, t_max: f32) -> Option<f32> {
+        let step = 0.0002 / d.norm();
+        let mut t = 0.0;
+        while t <= t_max {
+            if p.contains(&Point::from(o + d * t)) {
+                return Some(t);
+            }
+            t += step;
+        }
+        None
+    }
+
+    #[test]
+    fn ray_hits_agree_with_brute_force() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for shape in shapes() {
+            let (mut hits, mut n) = (0, 0);
+            while n < 400 {
+                // Rays from a sensor-like position toward random points near the shape.
+                let o = Point3::new(rng.random_range(0.6..1.0), rng.random_range(-0.5..0.5), rng.random_range(0.8..1.5));
+                let c = shape_center(&shape);
+                let target = Point3::new(
+                    c.x + rng.random_range(-0.1..0.1),
+                    c.y + rng.random_range(-0.1..0.1),
+                    c.z + rng.random_range(-0.1..0.1),
+                );
+                let d = (target - o).normalize();
+                let exact = shape.ray_hit(&o, &d, 2.0);
+                let brute = march(&shape, &o, &d, 2.0);
+                match (exact, brute) {
+                    (Some(a), Some(b)) => {
+                        assert!((a - b).abs() < 0.0005, "{shape:?}: exact {a}, brute {b}");
+                        hits += 1;
+                    }
+                    (None, None) => {}
+                    // A grazing ray may touch within one march step only.
+                    (a, b) => {
+                        let t = a.or(b).unwrap();
+                        let p = Point::from(o + d * t);
+                        let near_edge = [0.0002f32, -0.0002].iter().any(|&e| {
+                            shape.contains(&Point::from(o + d * (t + e))) != shape.contains(&p)
+                        });
+                        assert!(near_edge, "{shape:?}: exact {a:?}, brute {b:?}");
+                    }
+                }
+                n += 1;
+            }
+            assert!(hits > 80, "{shape:?}: only {hits} of the rays hit");
+        }
+    }
+
+    #[test]
+    fn occlusion_ignores_the_point_itself() {
+        let c = Primitive::Cylinder { center: [0.0, 0.0], radius: 0.05, z_min: 0.0, z_max: 0.2 };
+        let sensor = Point::new(1.0, 0.0, 0.5);
+        assert!(!c.occludes(&Point::new(0.05, 0.0, 0.1), &sensor, 0.003), "front surface point");
+        assert!(c.occludes(&Point::new(-0.05, 0.0, 0.1), &sensor, 0.003), "back surface point");
+        assert!(c.occludes(&Point::new(-0.3, 0.0, 0.05), &sensor, 0.003), "behind");
+        assert!(!c.occludes(&Point::new(-0.3, 0.0, 0.05), &Point::new(-1.0, 0.0, 0.5), 0.003));
+    }
+}
