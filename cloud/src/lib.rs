@@ -18,4 +18,4 @@ pub use normals::estimate_normals;
 pub use point::{bounds, centroid, Point};
 pub use pose::Pose2;
 pub use primitives::Primitive;
-pub use voxel::{voxel_downsample, VoxelMode};
+pub use voxel::{voxel_downsample, VoxelGrid, VoxelMode};

@@ -1,1 +1,279 @@
-//! Step 1 of DESIGN §1 (table, target and obstacles, obstacle primitives): built by issue #3.
+//! Step 1 of DESIGN §1: from a scan, the table (plane and a downsampled set of its points), the
+//! target segment (the cluster at the hint) and the obstacles with their primitives.
+//!
+//! The pipeline: [`table`] finds the plane, the points above it are clustered ([`cluster`]),
+//! points in the table band that lie within an object's footprint and a little above the plane
+//! join that object (they are its lowest part, such as a pan's bottom), and every obstacle gets
+//! a primitive ([`fit`]).
+
+pub mod cluster;
+pub mod fit;
+pub mod params;
+pub mod table;
+
+use cloud::planar::{convex_hull, inside_convex};
+use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
+use rayon::prelude::*;
+
+pub use params::{PrimitiveParams, SegmenterParams};
+pub use table::TablePlane;
+
+/// What the segmenter needs of a scan.
+pub struct SegmenterInput<'a> {
+    /// World-frame points; NaN and infinite ones are skipped and counted.
+    pub points: &'a [Point],
+    /// Sensor position (world frame), toward which normals are oriented.
+    pub sensor: Point,
+    /// A point on or near the target: the user's pointer, later the previous estimate.
+    pub hint: Point,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Indices into the input points.
+    pub indices: Vec<usize>,
+    pub primitive: Primitive,
+    /// Share of inliers of the kept sphere or cylinder; 1 for a box.
+    pub fit_share: f32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segments {
+    pub table: TablePlane,
+    /// Indices into the input points of the target segment.
+    pub target: Vec<usize>,
+    pub obstacles: Vec<Obstacle>,
+    /// Table points, one per `table_cell` cell (cell centroids).
+    pub table_points: Vec<Point>,
+    /// Input points that were NaN or infinite.
+    pub non_finite: usize,
+}
+
+/// Why no segments could be made; each is a state the stages downstream report as "target not
+/// visible" rather than a crash.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SegmentError {
+    #[error("the scan is empty")]
+    EmptyScan,
+    #[error("none of the scan's {0} points is finite")]
+    NoFinitePoints(usize),
+    #[error("the target hint is not a finite point")]
+    BadHint,
+    #[error("no table plane below the hint: best had {inliers} of {samples} sampled points")]
+    NoTable { inliers: usize, samples: usize },
+    #[error("nothing stands on the table")]
+    NothingOnTable,
+    #[error("no cluster within {max} m of the hint (nearest at {nearest} m)")]
+    TargetNotFound { nearest: f32, max: f32 },
+}
+
+/// Least share of the sampled points the table must hold.
+const MIN_TABLE_SHARE: f32 = 0.05;
+
+pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segments, SegmentError> {
+    let pts = input.points;
+    if pts.is_empty() {
+        return Err(SegmentError::EmptyScan);
+    }
+    if !input.hint.is_finite() {
+        return Err(SegmentError::BadHint);
+    }
+    let finite: Vec<usize> = (0..pts.len()).filter(|&i| pts[i].is_finite()).collect();
+    if finite.is_empty() {
+        return Err(SegmentError::NoFinitePoints(pts.len()));
+    }
+    let non_finite = pts.len() - finite.len();
+
+    // The table, from points drawn evenly through the scan.
+    let stride = (finite.len() / params.plane_samples.max(1)).max(1);
+    let samples: Vec<Point> = finite.iter().step_by(stride).map(|&i| pts[i]).collect();
+    let (plane, inliers) = table::find_table(&samples, &input.hint, params)
+        .ok_or(SegmentError::NoTable { inliers: 0, samples: samples.len() })?;
+    if (inliers as f32) < MIN_TABLE_SHARE * samples.len() as f32 || inliers < 3 {
+        return Err(SegmentError::NoTable { inliers, samples: samples.len() });
+    }
+    let table_hull = convex_hull(
+        &samples.iter().filter(|p| plane.height_of(p).abs() <= params.plane_threshold).map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+    );
+
+    // Points above the table and within its extent; points in the table band.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Class {
+        Above,
+        Band,
+        Other,
+    }
+    let class: Vec<Class> = finite
+        .par_iter()
+        .map(|&i| {
+            let h = plane.height_of(&pts[i]);
+            if h.abs() <= params.plane_threshold {
+                Class::Band
+            } else if h > 0.0 && h <= params.max_object_height && inside_convex(&table_hull, [pts[i].x, pts[i].y], params.table_margin) {
+                Class::Above
+            } else {
+                Class::Other
+            }
+        })
+        .collect();
+    let above: Vec<usize> = finite.iter().zip(&class).filter(|(_, c)| **c == Class::Above).map(|(&i, _)| i).collect();
+    let band: Vec<usize> = finite.iter().zip(&class).filter(|(_, c)| **c == Class::Band).map(|(&i, _)| i).collect();
+    let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
+    let grid = VoxelGrid::new(&above_pts, params.voxel);
+    let clusters = cluster::euclidean_clusters(&grid.centroids, params.cluster_tolerance, params.min_cluster_voxels);
+    if clusters.is_empty() {
+        return Err(SegmentError::NothingOnTable);
+    }
+    let mut cluster_of_voxel = vec![u32::MAX; grid.len()];
+    for (k, c) in clusters.iter().enumerate() {
+        for &v in c {
+            cluster_of_voxel[v as usize] = k as u32;
+        }
+    }
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); clusters.len()];
+    for (j, &i) in above.iter().enumerate() {
+        let k = cluster_of_voxel[grid.voxel_of[j] as usize];
+        if k != u32::MAX {
+            members[k as usize].push(i);
+        }
+    }
+
+    // Band points within an object's footprint and a little above the plane belong to the
+    // object; the rest is table.
+    let footprints: Vec<(Vec<[f32; 2]>, [f32; 4])> = clusters
+        .iter()
+        .map(|c| {
+            let xy: Vec<[f32; 2]> = c.iter().map(|&v| [grid.centroids[v as usize].x, grid.centroids[v as usize].y]).collect();
+            let hull = convex_hull(&xy);
+            let bb = hull.iter().fold([f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY], |b, q| {
+                [b[0].min(q[0]), b[1].min(q[1]), b[2].max(q[0]), b[3].max(q[1])]
+            });
+            (hull, bb)
+        })
+        .collect();
+    let owner: Vec<Option<usize>> = band
+        .par_iter()
+        .map(|&i| {
+            if plane.height_of(&pts[i]) <= params.footprint_min_height {
+                return None;
+            }
+            let q = [pts[i].x, pts[i].y];
+            footprints.iter().position(|(hull, bb)| {
+                q[0] >= bb[0] && q[0] <= bb[2] && q[1] >= bb[1] && q[1] <= bb[3] && inside_convex(hull, q, 0.001)
+            })
+        })
+        .collect();
+    let mut table_points_idx = Vec::new();
+    for (&i, o) in band.iter().zip(&owner) {
+        match o {
+            Some(k) => members[*k].push(i),
+            None => table_points_idx.push(i),
+        }
+    }
+    for m in &mut members {
+        m.sort_unstable();
+    }
+    let table_points = cell_centroids(pts, &table_points_idx, params.table_cell);
+
+    // The target: the cluster whose footprint holds the hint (below its top), else the one
+    // with the point nearest the hint.
+    let distance_to_hint = |k: usize| -> f32 {
+        let top = members[k].iter().map(|&i| pts[i].z).fold(f32::NEG_INFINITY, f32::max);
+        let (hull, _) = &footprints[k];
+        if inside_convex(hull, [input.hint.x, input.hint.y], 0.0) && input.hint.z <= top + params.max_hint_distance {
+            return 0.0;
+        }
+        members[k].iter().map(|&i| pts[i].distance(&input.hint)).fold(f32::INFINITY, f32::min)
+    };
+    let (target_k, nearest) = (0..clusters.len())
+        .map(|k| (k, distance_to_hint(k)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("clusters is not empty");
+    if nearest > params.max_hint_distance {
+        return Err(SegmentError::TargetNotFound { nearest, max: params.max_hint_distance });
+    }
+
+    // Obstacles: a primitive each, fitted on the cluster's voxel centroids.
+    let cluster_points = |k: usize| -> Vec<Point> { clusters[k].iter().map(|&v| grid.centroids[v as usize]).collect() };
+    let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
+        .filter(|&k| k != target_k)
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|&k| {
+            let cpts = cluster_points(k);
+            let tree = KdTree::new(&cpts);
+            let normals = estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor);
+            let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+            let (primitive, fit_share) = fit::fit_primitive(&cpts, &normals, &plane, &params.primitives, seed);
+            (k, primitive, fit_share)
+        })
+        .collect();
+
+    // Pieces of the target that an occluder cut off join it.
+    let target_pts = cluster_points(target_k);
+    let target_tree = KdTree::new(&target_pts);
+    let mut target = std::mem::take(&mut members[target_k]);
+    let mut obstacles = Vec::new();
+    for (k, primitive, fit_share) in &fitted {
+        let occluders: Vec<&Primitive> = fitted.iter().filter(|(j, _, _)| j != k).map(|(_, p, _)| p).collect();
+        if split_by_occlusion(&target_tree, &target_pts, &cluster_points(*k), &occluders, &input.sensor, params) {
+            target.extend_from_slice(&members[*k]);
+        } else {
+            obstacles.push(Obstacle { indices: std::mem::take(&mut members[*k]), primitive: *primitive, fit_share: *fit_share });
+        }
+    }
+    target.sort_unstable();
+    Ok(Segments { table: plane, target, obstacles, table_points, non_finite })
+}
+
+/// Whether `piece` is part of the target seen around an occluder: the straight gap between
+/// their nearest points is at most `max_occluded_gap` long and, away from both ends, every
+/// point of it is hidden from the sensor by one of the `occluders`.
+fn split_by_occlusion(
+    target_tree: &KdTree,
+    target: &[Point],
+    piece: &[Point],
+    occluders: &[&Primitive],
+    sensor: &Point,
+    params: &SegmenterParams,
+) -> bool {
+    let Some((b, (a_idx, gap))) = piece
+        .iter()
+        .filter_map(|p| target_tree.nearest(p).map(|n| (*p, n)))
+        .min_by(|x, y| x.1 .1.total_cmp(&y.1 .1))
+    else {
+        return false;
+    };
+    if gap > params.max_occluded_gap || occluders.is_empty() {
+        return false;
+    }
+    let a = target[a_idx];
+    let steps = (gap / params.voxel).ceil() as usize;
+    let hidden = |s: &Point| occluders.iter().any(|o| o.occludes(s, sensor, 0.0));
+    let interior: Vec<Point> = (0..=steps)
+        .map(|i| {
+            let t = i as f32 / steps.max(1) as f32;
+            Point::from(a.to_vector() * (1.0 - t) + b.to_vector() * t)
+        })
+        .filter(|s| s.distance(&a) > params.cluster_tolerance && s.distance(&b) > params.cluster_tolerance)
+        .collect();
+    // A gap with nothing between the ends is two objects side by side, not one cut in two.
+    !interior.is_empty() && interior.iter().all(hidden)
+}
+
+/// One point per occupied square cell of the plane: the centroid of its points.
+fn cell_centroids(pts: &[Point], idx: &[usize], cell: f32) -> Vec<Point> {
+    let flat: Vec<Point> = idx.iter().map(|&i| Point::new(pts[i].x, pts[i].y, 0.0)).collect();
+    let grid = VoxelGrid::new(&flat, cell);
+    // Heights are averaged separately: the cells are columns, not cubes.
+    let mut z = vec![0.0f64; grid.len()];
+    for (j, &i) in idx.iter().enumerate() {
+        z[grid.voxel_of[j] as usize] += pts[i].z as f64;
+    }
+    grid.centroids
+        .iter()
+        .zip(&grid.counts)
+        .zip(&z)
+        .map(|((c, &n), &zs)| Point::new(c.x, c.y, (zs / n as f64) as f32))
+        .collect()
+}

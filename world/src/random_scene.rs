@@ -20,7 +20,8 @@ pub struct RandomSceneParams {
     pub hidden_share: [f32; 2],
     /// Gap kept between the table edge and every object (m).
     pub edge_margin: f32,
-    /// Least gap between any two bodies' convex hulls (m): objects set down by hand do not touch.
+    /// Least gap between any two bodies' convex hulls (m): objects set down by hand do not
+    /// touch, and the segmenter's 2 cm clustering tells them apart.
     pub min_gap: f32,
     /// Probability that an occluder is a plain shape rather than a database object.
     pub shape_probability: f32,
@@ -35,7 +36,7 @@ impl Default for RandomSceneParams {
         Self {
             hidden_share: [0.2, 0.8],
             edge_margin: 0.02,
-            min_gap: 0.005,
+            min_gap: 0.03,
             shape_probability: 0.6,
             max_attempts: 500,
             check_downscale: 4,

@@ -1,0 +1,183 @@
+//! Obstacle primitives by RANSAC: sphere, else vertical cylinder (with normals), else the
+//! minimum-area oriented box of the footprint. Sphere and cylinder are bounded by the table and
+//! the highest point seen.
+
+use cloud::planar::min_area_rect;
+use cloud::{Point, Primitive};
+use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector4};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::params::PrimitiveParams;
+use crate::table::TablePlane;
+
+/// The primitive for an obstacle's points (with their normals), and the share of inliers of the
+/// shape that was kept (1 for a box, which encloses every point).
+pub fn fit_primitive(
+    points: &[Point],
+    normals: &[Vector3<f32>],
+    table: &TablePlane,
+    params: &PrimitiveParams,
+    seed: u64,
+) -> (Primitive, f32) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let top = points.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max);
+    if let Some((center, radius, share)) = fit_sphere(points, params, &mut rng) {
+        if share >= params.min_inlier_share {
+            let z_min = table.z_at(center.x, center.y);
+            return (Primitive::Sphere { center: center.into(), radius, z_min, z_max: top }, share);
+        }
+    }
+    if let Some((center, radius, share)) = fit_cylinder(points, normals, params, &mut rng) {
+        if share >= params.min_inlier_share {
+            let z_min = table.z_at(center[0], center[1]);
+            return (Primitive::Cylinder { center, radius, z_min, z_max: top }, share);
+        }
+    }
+    let footprint: Vec<[f32; 2]> = points.iter().map(|p| [p.x, p.y]).collect();
+    let rect = min_area_rect(&footprint).unwrap_or(cloud::planar::Rect {
+        center: [0.0, 0.0],
+        half_extents: [0.0, 0.0],
+        yaw: 0.0,
+    });
+    let z_min = table.z_at(rect.center[0], rect.center[1]);
+    (Primitive::Box { center: rect.center, half_extents: rect.half_extents, yaw: rect.yaw, z_min, z_max: top }, 1.0)
+}
+
+fn sphere_through(p: [&Point; 4]) -> Option<(Vector3<f32>, f32)> {
+    let v: Vec<Vector3<f64>> = p.iter().map(|q| Vector3::new(q.x as f64, q.y as f64, q.z as f64)).collect();
+    let a = Matrix3::from_rows(&[
+        (2.0 * (v[1] - v[0])).transpose(),
+        (2.0 * (v[2] - v[0])).transpose(),
+        (2.0 * (v[3] - v[0])).transpose(),
+    ]);
+    let b = Vector3::new(
+        v[1].norm_squared() - v[0].norm_squared(),
+        v[2].norm_squared() - v[0].norm_squared(),
+        v[3].norm_squared() - v[0].norm_squared(),
+    );
+    let c = a.lu().solve(&b)?;
+    let r = (v[0] - c).norm();
+    Some((Vector3::new(c.x as f32, c.y as f32, c.z as f32), r as f32))
+}
+
+/// Algebraic least-squares sphere: |p|² = 2c·p + k, with r² = k + |c|².
+fn refine_sphere(points: &[Point], inliers: &[usize]) -> Option<(Vector3<f32>, f32)> {
+    let mut ata = Matrix4::<f64>::zeros();
+    let mut atb = Vector4::<f64>::zeros();
+    for &i in inliers {
+        let p = points[i];
+        let row = Vector4::new(2.0 * p.x as f64, 2.0 * p.y as f64, 2.0 * p.z as f64, 1.0);
+        ata += row * row.transpose();
+        atb += row * (p.to_vector().cast::<f64>().norm_squared());
+    }
+    let x = ata.lu().solve(&atb)?;
+    let c = Vector3::new(x[0], x[1], x[2]);
+    let r2 = x[3] + c.norm_squared();
+    (r2 > 0.0).then(|| (c.cast::<f32>(), r2.sqrt() as f32))
+}
+
+fn fit_sphere(points: &[Point], params: &PrimitiveParams, rng: &mut ChaCha8Rng) -> Option<(Vector3<f32>, f32, f32)> {
+    if points.len() < 8 {
+        return None;
+    }
+    let plausible = |r: f32| r >= params.min_radius && r <= params.max_radius;
+    let inliers_of = |c: &Vector3<f32>, r: f32| -> Vec<usize> {
+        (0..points.len()).filter(|&i| ((points[i].to_vector() - c).norm() - r).abs() <= params.inlier_distance).collect()
+    };
+    let mut best: Option<(Vector3<f32>, f32, usize)> = None;
+    for _ in 0..params.iterations {
+        let mut pick = || &points[rng.random_range(0..points.len())];
+        let Some((c, r)) = sphere_through([pick(), pick(), pick(), pick()]) else { continue };
+        if !plausible(r) {
+            continue;
+        }
+        let n = inliers_of(&c, r).len();
+        if best.is_none_or(|b| n > b.2) {
+            best = Some((c, r, n));
+        }
+    }
+    let (c, r, _) = best?;
+    let (c, r) = refine_sphere(points, &inliers_of(&c, r)).filter(|(_, r)| plausible(*r)).unwrap_or((c, r));
+    let share = inliers_of(&c, r).len() as f32 / points.len() as f32;
+    Some((c, r, share))
+}
+
+/// Kåsa circle fit in the plane: x² + y² = 2a·x + 2b·y + k.
+fn refine_circle(points: &[Point], inliers: &[usize]) -> Option<([f32; 2], f32)> {
+    let mut ata = Matrix3::<f64>::zeros();
+    let mut atb = Vector3::<f64>::zeros();
+    for &i in inliers {
+        let (x, y) = (points[i].x as f64, points[i].y as f64);
+        let row = Vector3::new(2.0 * x, 2.0 * y, 1.0);
+        ata += row * row.transpose();
+        atb += row * (x * x + y * y);
+    }
+    let s = ata.lu().solve(&atb)?;
+    let r2 = s[2] + s[0] * s[0] + s[1] * s[1];
+    (r2 > 0.0).then(|| ([s[0] as f32, s[1] as f32], r2.sqrt() as f32))
+}
+
+/// Normals steeper than this (|n_z| above) belong to a cap or a top face, not a side.
+const SIDE_MAX_NZ: f32 = 0.7;
+
+fn fit_cylinder(
+    points: &[Point],
+    normals: &[Vector3<f32>],
+    params: &PrimitiveParams,
+    rng: &mut ChaCha8Rng,
+) -> Option<([f32; 2], f32, f32)> {
+    let side: Vec<usize> = (0..points.len()).filter(|&i| normals[i].z.abs() < SIDE_MAX_NZ).collect();
+    if side.len() < 10 {
+        return None;
+    }
+    let min_axis_z = params.cylinder_max_tilt_deg.to_radians().cos();
+    let min_normal_cos = params.normal_tolerance_deg.to_radians().cos();
+    let plausible = |r: f32| r >= params.min_radius && r <= params.max_radius;
+    let inliers_of = |c: [f32; 2], r: f32| -> Vec<usize> {
+        side.iter()
+            .copied()
+            .filter(|&i| {
+                let p = points[i];
+                let radial = Vector2::new(p.x - c[0], p.y - c[1]);
+                let d = radial.norm();
+                let n = Vector2::new(normals[i].x, normals[i].y);
+                let aligned = n.norm() > 1e-6 && d > 1e-6 && (n.dot(&radial) / (n.norm() * d)).abs() >= min_normal_cos;
+                (d - r).abs() <= params.inlier_distance && aligned
+            })
+            .collect()
+    };
+    let mut best: Option<([f32; 2], f32, usize)> = None;
+    for _ in 0..params.iterations {
+        let i = side[rng.random_range(0..side.len())];
+        let j = side[rng.random_range(0..side.len())];
+        let axis = normals[i].cross(&normals[j]);
+        if i == j || axis.norm() < 0.2 || (axis.z / axis.norm()).abs() < min_axis_z {
+            continue;
+        }
+        // The axis meets both normal lines: intersect them in the horizontal plane.
+        let (p, q) = (points[i], points[j]);
+        let (n1, n2) = (Vector2::new(normals[i].x, normals[i].y), Vector2::new(normals[j].x, normals[j].y));
+        let m = nalgebra::Matrix2::from_columns(&[n1, -n2]);
+        let Some(st) = m.lu().solve(&Vector2::new(q.x - p.x, q.y - p.y)) else { continue };
+        let c = [p.x + st[0] * n1.x, p.y + st[0] * n1.y];
+        let r = ((p.x - c[0]).hypot(p.y - c[1]) + (q.x - c[0]).hypot(q.y - c[1])) / 2.0;
+        if !plausible(r) {
+            continue;
+        }
+        let n = inliers_of(c, r).len();
+        if best.is_none_or(|b| n > b.2) {
+            best = Some((c, r, n));
+        }
+    }
+    let (c, r, _) = best?;
+    let (c, r) = refine_circle(points, &inliers_of(c, r)).filter(|(_, r)| plausible(*r)).unwrap_or((c, r));
+    // Points of a cap must lie within the circle, or this is not a cylinder.
+    let caps: Vec<&Point> = (0..points.len()).filter(|&i| normals[i].z.abs() >= SIDE_MAX_NZ).map(|i| &points[i]).collect();
+    let outside = caps.iter().filter(|p| (p.x - c[0]).hypot(p.y - c[1]) > r + params.inlier_distance).count();
+    if outside as f32 > 0.1 * caps.len() as f32 {
+        return Some((c, r, 0.0));
+    }
+    let share = inliers_of(c, r).len() as f32 / side.len() as f32;
+    Some((c, r, share))
+}

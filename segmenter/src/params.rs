@@ -1,0 +1,104 @@
+//! Every threshold, iteration count and share of the segmenter, with its default and why.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmenterParams {
+    /// Points drawn (evenly through the scan) for the table RANSAC: plenty for a plane that
+    /// covers a large part of the image, and cheap.
+    pub plane_samples: usize,
+    /// RANSAC iterations for the table: with ≥ 30 % inliers, 200 draws of 3 miss the table
+    /// with probability (1 − 0.3³)²⁰⁰ ≈ 4·10⁻³; in practice the table holds most points.
+    pub plane_iterations: usize,
+    /// Inlier band of the table plane (m). Depth noise at 1 m is σ ≈ 2 mm along the ray,
+    /// about 1 mm vertically when looking down at 30°; 6 mm is about 5σ.
+    pub plane_threshold: f32,
+    /// Most tilt of the table's normal from vertical (degrees).
+    pub plane_max_tilt_deg: f32,
+    /// Inside an object's footprint, band points higher than this (m) are the object's lowest
+    /// part (a frying pan's inner bottom is 4 mm up); lower ones are table seen under an
+    /// overhang. 2 mm is about 2σ of the vertical noise at 1 m on either side.
+    pub footprint_min_height: f32,
+    /// Tallest object considered (m above the table); also how far below the hint the table
+    /// may lie.
+    pub max_object_height: f32,
+    /// Points up to this far outside the table's hull still count as on it (m).
+    pub table_margin: f32,
+    /// Voxel edge for clustering and fitting (m): about twice the pixel footprint at 1 m.
+    pub voxel: f32,
+    /// Euclidean clustering distance (m), PCL's usual 2 cm. A handle seen past its own body is
+    /// often more than 1 cm from the body's visible points (the junction is hidden behind the
+    /// body), so less splits objects; objects standing closer than this merge into one cluster.
+    pub cluster_tolerance: f32,
+    /// Smallest cluster kept, in voxels: smaller ones are noise or slivers.
+    pub min_cluster_voxels: usize,
+    /// Clusters split by an occluder are joined to the target when the gap between them, up to
+    /// this long (m), is hidden from the sensor by other obstacles' primitives all along.
+    pub max_occluded_gap: f32,
+    /// The target is the cluster nearest the hint, if within this distance (m).
+    pub max_hint_distance: f32,
+    /// Cell edge of the downsampled table points kept for the belief (m).
+    pub table_cell: f32,
+    /// Radius of the normal estimation for the cylinder fit (m).
+    pub normal_radius: f32,
+    pub primitives: PrimitiveParams,
+    /// Seed of the RANSAC draws: the same scan and seed give the same segments.
+    pub seed: u64,
+}
+
+impl Default for SegmenterParams {
+    fn default() -> Self {
+        Self {
+            plane_samples: 4000,
+            plane_iterations: 200,
+            plane_threshold: 0.006,
+            plane_max_tilt_deg: 10.0,
+            footprint_min_height: 0.002,
+            max_object_height: 0.6,
+            table_margin: 0.01,
+            voxel: 0.004,
+            cluster_tolerance: 0.02,
+            min_cluster_voxels: 20,
+            max_occluded_gap: 0.15,
+            max_hint_distance: 0.1,
+            table_cell: 0.01,
+            normal_radius: 0.012,
+            primitives: PrimitiveParams::default(),
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PrimitiveParams {
+    /// RANSAC draws per shape.
+    pub iterations: usize,
+    /// A point is an inlier within this distance of the surface (m): about 2σ of the noise.
+    pub inlier_distance: f32,
+    /// A sphere or cylinder is accepted when this share of its points are inliers; otherwise
+    /// the obstacle becomes a box, the most conservative shape.
+    pub min_inlier_share: f32,
+    /// Most tilt of a cylinder's axis from vertical (degrees); the primitive itself is vertical.
+    pub cylinder_max_tilt_deg: f32,
+    /// A cylinder inlier's normal must be within this angle of the radial direction (degrees).
+    pub normal_tolerance_deg: f32,
+    /// Radii outside this range (m) are not plausible obstacles of these kinds.
+    pub min_radius: f32,
+    pub max_radius: f32,
+}
+
+impl Default for PrimitiveParams {
+    fn default() -> Self {
+        Self {
+            iterations: 300,
+            inlier_distance: 0.004,
+            min_inlier_share: 0.8,
+            cylinder_max_tilt_deg: 10.0,
+            normal_tolerance_deg: 25.0,
+            min_radius: 0.01,
+            max_radius: 0.3,
+        }
+    }
+}
