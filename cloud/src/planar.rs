@@ -4,19 +4,31 @@
 /// Convex hull (Andrew's monotone chain), counter-clockwise, without collinear points.
 /// Fewer than three distinct points give what there is.
 pub fn convex_hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
-    let mut p: Vec<[f32; 2]> = points.iter().copied().filter(|q| q[0].is_finite() && q[1].is_finite()).collect();
+    let mut p: Vec<[f32; 2]> = points
+        .iter()
+        .copied()
+        .filter(|q| q[0].is_finite() && q[1].is_finite())
+        .collect();
     p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     p.dedup();
     if p.len() < 3 {
         return p;
     }
-    let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
     let mut hull: Vec<[f32; 2]> = Vec::with_capacity(2 * p.len());
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &[f32; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &[f32; 2]>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
         for &q in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
                 hull.pop();
             }
             hull.push(q);
@@ -46,7 +58,10 @@ pub fn inside_convex(poly: &[[f32; 2]], q: [f32; 2], margin: f32) -> bool {
 /// Area of a simple polygon (positive when counter-clockwise).
 pub fn polygon_area(poly: &[[f32; 2]]) -> f32 {
     let n = poly.len();
-    (0..n).map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]).sum::<f32>() / 2.0
+    (0..n)
+        .map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1])
+        .sum::<f32>()
+        / 2.0
 }
 
 /// A rectangle on the table: centre, half extents along its own axes, and the yaw of its first
@@ -62,7 +77,8 @@ impl Rect {
     pub fn contains(&self, q: [f32; 2]) -> bool {
         let (s, c) = self.yaw.sin_cos();
         let (dx, dy) = (q[0] - self.center[0], q[1] - self.center[1]);
-        (c * dx + s * dy).abs() <= self.half_extents[0] && (-s * dx + c * dy).abs() <= self.half_extents[1]
+        (c * dx + s * dy).abs() <= self.half_extents[0]
+            && (-s * dx + c * dy).abs() <= self.half_extents[1]
     }
 }
 
@@ -76,7 +92,11 @@ pub fn min_area_rect(points: &[[f32; 2]]) -> Option<Rect> {
         let (a, b) = (hull[0], *hull.last().unwrap_or(&hull[0]));
         let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
         let half = ((b[0] - a[0]).hypot(b[1] - a[1])) / 2.0;
-        return Some(Rect { center: [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0], half_extents: [half, 0.0], yaw });
+        return Some(Rect {
+            center: [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0],
+            half_extents: [half, 0.0],
+            yaw,
+        });
     }
     let mut best: Option<(f32, Rect)> = None;
     for i in 0..hull.len() {
@@ -96,7 +116,14 @@ pub fn min_area_rect(points: &[[f32; 2]]) -> Option<Rect> {
         if best.as_ref().is_none_or(|(a, _)| area < *a) {
             let (mu, mv) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
             let center = [c * mu - s * mv, s * mu + c * mv];
-            best = Some((area, Rect { center, half_extents: [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0], yaw }));
+            best = Some((
+                area,
+                Rect {
+                    center,
+                    half_extents: [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0],
+                    yaw,
+                },
+            ));
         }
     }
     best.map(|(_, r)| r)
@@ -108,11 +135,22 @@ mod tests {
 
     #[test]
     fn hull_of_a_square_with_inner_points() {
-        let mut pts = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5], [0.2, 0.7], [0.5, 0.0]];
+        let mut pts = vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [0.5, 0.5],
+            [0.2, 0.7],
+            [0.5, 0.0],
+        ];
         pts.reverse();
         let h = convex_hull(&pts);
         assert_eq!(h.len(), 4);
-        assert!((polygon_area(&h) - 1.0).abs() < 1e-6, "counter-clockwise, area 1");
+        assert!(
+            (polygon_area(&h) - 1.0).abs() < 1e-6,
+            "counter-clockwise, area 1"
+        );
         assert!(inside_convex(&h, [0.5, 0.5], 0.0));
         assert!(!inside_convex(&h, [1.1, 0.5], 0.05));
         assert!(inside_convex(&h, [1.04, 0.5], 0.05));
@@ -125,17 +163,26 @@ mod tests {
         let mut pts = Vec::new();
         for i in 0..=20 {
             for j in 0..=20 {
-                let (u, v) = (-hx + 2.0 * hx * i as f32 / 20.0, -hy + 2.0 * hy * j as f32 / 20.0);
+                let (u, v) = (
+                    -hx + 2.0 * hx * i as f32 / 20.0,
+                    -hy + 2.0 * hy * j as f32 / 20.0,
+                );
                 pts.push([cx + c * u - s * v, cy + s * u + c * v]);
             }
         }
         let r = min_area_rect(&pts).unwrap();
-        assert!((r.center[0] - cx).abs() < 1e-4 && (r.center[1] - cy).abs() < 1e-4, "{r:?}");
+        assert!(
+            (r.center[0] - cx).abs() < 1e-4 && (r.center[1] - cy).abs() < 1e-4,
+            "{r:?}"
+        );
         let mut he = r.half_extents;
         if he[0] < he[1] {
             he.swap(0, 1);
         }
-        assert!((he[0] - hx).abs() < 1e-4 && (he[1] - hy).abs() < 1e-4, "{r:?}");
+        assert!(
+            (he[0] - hx).abs() < 1e-4 && (he[1] - hy).abs() < 1e-4,
+            "{r:?}"
+        );
         assert!(r.contains([cx, cy]) && !r.contains([cx + 0.2, cy]));
     }
 }

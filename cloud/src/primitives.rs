@@ -10,12 +10,28 @@ use crate::Point;
 /// the slab `z_min ≤ z ≤ z_max` (the table and the highest point seen); a box is its own slab.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Primitive {
-    Sphere { center: [f32; 3], radius: f32, z_min: f32, z_max: f32 },
+    Sphere {
+        center: [f32; 3],
+        radius: f32,
+        z_min: f32,
+        z_max: f32,
+    },
     /// Vertical axis through (center_x, center_y).
-    Cylinder { center: [f32; 2], radius: f32, z_min: f32, z_max: f32 },
+    Cylinder {
+        center: [f32; 2],
+        radius: f32,
+        z_min: f32,
+        z_max: f32,
+    },
     /// Centre of the footprint at (x, y), `half_extents` along its own axes after `yaw`,
     /// from `z_min` to `z_max`.
-    Box { center: [f32; 2], half_extents: [f32; 2], yaw: f32, z_min: f32, z_max: f32 },
+    Box {
+        center: [f32; 2],
+        half_extents: [f32; 2],
+        yaw: f32,
+        z_min: f32,
+        z_max: f32,
+    },
 }
 
 /// The part of a ray `origin + t·dir` inside an interval of t, intersected with another.
@@ -55,12 +71,26 @@ impl Primitive {
     /// The interval of t for which `origin + t·dir` lies inside the primitive (closed set).
     pub fn ray_interval(&self, origin: &Point3<f32>, dir: &Vector3<f32>) -> Option<(f32, f32)> {
         match *self {
-            Primitive::Sphere { center, radius, z_min, z_max } => {
+            Primitive::Sphere {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
                 let oc = origin - Point3::from(center);
-                let ball = quadratic_interval(dir.dot(dir), 2.0 * oc.dot(dir), oc.dot(&oc) - radius * radius)?;
+                let ball = quadratic_interval(
+                    dir.dot(dir),
+                    2.0 * oc.dot(dir),
+                    oc.dot(&oc) - radius * radius,
+                )?;
                 intersect(ball, slab_interval(origin.z, dir.z, z_min, z_max)?)
             }
-            Primitive::Cylinder { center, radius, z_min, z_max } => {
+            Primitive::Cylinder {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
                 let (ox, oy) = (origin.x - center[0], origin.y - center[1]);
                 let a = dir.x * dir.x + dir.y * dir.y;
                 let b = 2.0 * (ox * dir.x + oy * dir.y);
@@ -68,7 +98,13 @@ impl Primitive {
                 let tube = quadratic_interval(a, b, c)?;
                 intersect(tube, slab_interval(origin.z, dir.z, z_min, z_max)?)
             }
-            Primitive::Box { center, half_extents, yaw, z_min, z_max } => {
+            Primitive::Box {
+                center,
+                half_extents,
+                yaw,
+                z_min,
+                z_max,
+            } => {
                 // Into the box frame: rotate by −yaw about the footprint centre.
                 let (s, c) = yaw.sin_cos();
                 let (px, py) = (origin.x - center[0], origin.y - center[1]);
@@ -76,7 +112,10 @@ impl Primitive {
                 let local_d = [c * dir.x + s * dir.y, -s * dir.x + c * dir.y];
                 let mut iv = slab_interval(origin.z, dir.z, z_min, z_max)?;
                 for k in 0..2 {
-                    iv = intersect(iv, slab_interval(local_o[k], local_d[k], -half_extents[k], half_extents[k])?)?;
+                    iv = intersect(
+                        iv,
+                        slab_interval(local_o[k], local_d[k], -half_extents[k], half_extents[k])?,
+                    )?;
                 }
                 Some(iv)
             }
@@ -111,17 +150,40 @@ impl Primitive {
     /// Whether the point lies inside (boundary included).
     pub fn contains(&self, p: &Point) -> bool {
         match *self {
-            Primitive::Sphere { center, radius, z_min, z_max } => {
-                p.z >= z_min && p.z <= z_max && p.distance_squared(&Point::from(center)) <= radius * radius
+            Primitive::Sphere {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
+                p.z >= z_min
+                    && p.z <= z_max
+                    && p.distance_squared(&Point::from(center)) <= radius * radius
             }
-            Primitive::Cylinder { center, radius, z_min, z_max } => {
-                p.z >= z_min && p.z <= z_max && (p.x - center[0]).powi(2) + (p.y - center[1]).powi(2) <= radius * radius
+            Primitive::Cylinder {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
+                p.z >= z_min
+                    && p.z <= z_max
+                    && (p.x - center[0]).powi(2) + (p.y - center[1]).powi(2) <= radius * radius
             }
-            Primitive::Box { center, half_extents, yaw, z_min, z_max } => {
+            Primitive::Box {
+                center,
+                half_extents,
+                yaw,
+                z_min,
+                z_max,
+            } => {
                 let (s, c) = yaw.sin_cos();
                 let (px, py) = (p.x - center[0], p.y - center[1]);
                 let (lx, ly) = (c * px + s * py, -s * px + c * py);
-                p.z >= z_min && p.z <= z_max && lx.abs() <= half_extents[0] && ly.abs() <= half_extents[1]
+                p.z >= z_min
+                    && p.z <= z_max
+                    && lx.abs() <= half_extents[0]
+                    && ly.abs() <= half_extents[1]
             }
         }
     }
@@ -135,18 +197,43 @@ mod tests {
 
     fn shapes() -> Vec<Primitive> {
         vec![
-            Primitive::Sphere { center: [0.1, -0.05, 0.85], radius: 0.07, z_min: 0.75, z_max: 0.9 },
-            Primitive::Cylinder { center: [0.0, 0.1], radius: 0.03, z_min: 0.75, z_max: 0.91 },
-            Primitive::Box { center: [-0.1, 0.0], half_extents: [0.05, 0.12], yaw: 0.5, z_min: 0.75, z_max: 1.0 },
+            Primitive::Sphere {
+                center: [0.1, -0.05, 0.85],
+                radius: 0.07,
+                z_min: 0.75,
+                z_max: 0.9,
+            },
+            Primitive::Cylinder {
+                center: [0.0, 0.1],
+                radius: 0.03,
+                z_min: 0.75,
+                z_max: 0.91,
+            },
+            Primitive::Box {
+                center: [-0.1, 0.0],
+                half_extents: [0.05, 0.12],
+                yaw: 0.5,
+                z_min: 0.75,
+                z_max: 1.0,
+            },
         ]
     }
 
     fn shape_center(p: &Primitive) -> Point3<f32> {
         match *p {
             Primitive::Sphere { center, .. } => Point3::from(center),
-            Primitive::Cylinder { center, z_min, z_max, .. } | Primitive::Box { center, z_min, z_max, .. } => {
-                Point3::new(center[0], center[1], (z_min + z_max) / 2.0)
+            Primitive::Cylinder {
+                center,
+                z_min,
+                z_max,
+                ..
             }
+            | Primitive::Box {
+                center,
+                z_min,
+                z_max,
+                ..
+            } => Point3::new(center[0], center[1], (z_min + z_max) / 2.0),
         }
     }
 
@@ -170,7 +257,11 @@ mod tests {
             let (mut hits, mut n) = (0, 0);
             while n < 400 {
                 // Rays from a sensor-like position toward random points near the shape.
-                let o = Point3::new(rng.random_range(0.6..1.0), rng.random_range(-0.5..0.5), rng.random_range(0.8..1.5));
+                let o = Point3::new(
+                    rng.random_range(0.6..1.0),
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(0.8..1.5),
+                );
                 let c = shape_center(&shape);
                 let target = Point3::new(
                     c.x + rng.random_range(-0.1..0.1),
@@ -204,11 +295,29 @@ mod tests {
 
     #[test]
     fn occlusion_ignores_the_point_itself() {
-        let c = Primitive::Cylinder { center: [0.0, 0.0], radius: 0.05, z_min: 0.0, z_max: 0.2 };
+        let c = Primitive::Cylinder {
+            center: [0.0, 0.0],
+            radius: 0.05,
+            z_min: 0.0,
+            z_max: 0.2,
+        };
         let sensor = Point::new(1.0, 0.0, 0.5);
-        assert!(!c.occludes(&Point::new(0.05, 0.0, 0.1), &sensor, 0.003), "front surface point");
-        assert!(c.occludes(&Point::new(-0.05, 0.0, 0.1), &sensor, 0.003), "back surface point");
-        assert!(c.occludes(&Point::new(-0.3, 0.0, 0.05), &sensor, 0.003), "behind");
-        assert!(!c.occludes(&Point::new(-0.3, 0.0, 0.05), &Point::new(-1.0, 0.0, 0.5), 0.003));
+        assert!(
+            !c.occludes(&Point::new(0.05, 0.0, 0.1), &sensor, 0.003),
+            "front surface point"
+        );
+        assert!(
+            c.occludes(&Point::new(-0.05, 0.0, 0.1), &sensor, 0.003),
+            "back surface point"
+        );
+        assert!(
+            c.occludes(&Point::new(-0.3, 0.0, 0.05), &sensor, 0.003),
+            "behind"
+        );
+        assert!(!c.occludes(
+            &Point::new(-0.3, 0.0, 0.05),
+            &Point::new(-1.0, 0.0, 0.5),
+            0.003
+        ));
     }
 }

@@ -29,7 +29,10 @@ pub struct VoxelGrid {
 
 impl VoxelGrid {
     pub fn new(points: &[Point], leaf: f32) -> Self {
-        assert!(leaf > 0.0 && leaf.is_finite(), "voxel leaf must be positive, got {leaf}");
+        assert!(
+            leaf > 0.0 && leaf.is_finite(),
+            "voxel leaf must be positive, got {leaf}"
+        );
         let inv = 1.0 / leaf;
         let mut slot_of: HashMap<(i32, i32, i32), u32> = HashMap::with_capacity(points.len() / 4);
         let mut sums: Vec<[f64; 3]> = Vec::new();
@@ -40,7 +43,11 @@ impl VoxelGrid {
                 voxel_of.push(NO_VOXEL);
                 continue;
             }
-            let key = ((p.x * inv).floor() as i32, (p.y * inv).floor() as i32, (p.z * inv).floor() as i32);
+            let key = (
+                (p.x * inv).floor() as i32,
+                (p.y * inv).floor() as i32,
+                (p.z * inv).floor() as i32,
+            );
             let slot = *slot_of.entry(key).or_insert_with(|| {
                 sums.push([0.0; 3]);
                 counts.push(0);
@@ -61,7 +68,11 @@ impl VoxelGrid {
                 Point::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
             })
             .collect();
-        Self { centroids, counts, voxel_of }
+        Self {
+            centroids,
+            counts,
+            voxel_of,
+        }
     }
 
     pub fn len(&self) -> usize {

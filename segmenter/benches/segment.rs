@@ -11,7 +11,13 @@ fn bench(c: &mut Criterion) {
     let db = Database::builtin();
     let scene = builtin_scene("scene1").unwrap();
     let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
-    let scan = sim.scan(RobotPose { theta: 0.0, torso: 0.1 }, 0);
+    let scan = sim.scan(
+        RobotPose {
+            theta: 0.0,
+            torso: 0.1,
+        },
+        0,
+    );
     let input = SegmenterInput {
         points: &scan.points,
         sensor: Point::from(scan.sensor_pose.translation.vector),
@@ -26,7 +32,9 @@ fn bench(c: &mut Criterion) {
         seg.obstacles.len(),
         seg.table_points.len()
     );
-    c.bench_function("segment_640x480_scene1", |b| b.iter(|| segment(&input, &params).unwrap()));
+    c.bench_function("segment_640x480_scene1", |b| {
+        b.iter(|| segment(&input, &params).unwrap())
+    });
 }
 
 criterion_group!(benches, bench);

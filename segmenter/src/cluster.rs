@@ -8,7 +8,10 @@ use rayon::prelude::*;
 /// Components are ordered by their smallest member, so the result does not depend on threads.
 pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> Vec<Vec<u32>> {
     let tree = KdTree::new(points);
-    let neighbours: Vec<Vec<usize>> = points.par_iter().map(|p| tree.within(p, tolerance)).collect();
+    let neighbours: Vec<Vec<usize>> = points
+        .par_iter()
+        .map(|p| tree.within(p, tolerance))
+        .collect();
     let mut parent: Vec<u32> = (0..points.len() as u32).collect();
     fn root(parent: &mut [u32], mut i: u32) -> u32 {
         while parent[i as usize] != i {
@@ -32,7 +35,10 @@ pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> 
         let r = root(&mut parent, i);
         members[r as usize].push(i);
     }
-    members.into_iter().filter(|m| m.len() >= min_size.max(1)).collect()
+    members
+        .into_iter()
+        .filter(|m| m.len() >= min_size.max(1))
+        .collect()
 }
 
 #[cfg(test)]

@@ -25,13 +25,29 @@ pub fn fit_primitive(
     if let Some((center, radius, share)) = fit_sphere(points, params, &mut rng) {
         if share >= params.min_inlier_share {
             let z_min = table.z_at(center.x, center.y);
-            return (Primitive::Sphere { center: center.into(), radius, z_min, z_max: top }, share);
+            return (
+                Primitive::Sphere {
+                    center: center.into(),
+                    radius,
+                    z_min,
+                    z_max: top,
+                },
+                share,
+            );
         }
     }
     if let Some((center, radius, share)) = fit_cylinder(points, normals, params, &mut rng) {
         if share >= params.min_inlier_share {
             let z_min = table.z_at(center[0], center[1]);
-            return (Primitive::Cylinder { center, radius, z_min, z_max: top }, share);
+            return (
+                Primitive::Cylinder {
+                    center,
+                    radius,
+                    z_min,
+                    z_max: top,
+                },
+                share,
+            );
         }
     }
     let footprint: Vec<[f32; 2]> = points.iter().map(|p| [p.x, p.y]).collect();
@@ -41,11 +57,23 @@ pub fn fit_primitive(
         yaw: 0.0,
     });
     let z_min = table.z_at(rect.center[0], rect.center[1]);
-    (Primitive::Box { center: rect.center, half_extents: rect.half_extents, yaw: rect.yaw, z_min, z_max: top }, 1.0)
+    (
+        Primitive::Box {
+            center: rect.center,
+            half_extents: rect.half_extents,
+            yaw: rect.yaw,
+            z_min,
+            z_max: top,
+        },
+        1.0,
+    )
 }
 
 fn sphere_through(p: [&Point; 4]) -> Option<(Vector3<f32>, f32)> {
-    let v: Vec<Vector3<f64>> = p.iter().map(|q| Vector3::new(q.x as f64, q.y as f64, q.z as f64)).collect();
+    let v: Vec<Vector3<f64>> = p
+        .iter()
+        .map(|q| Vector3::new(q.x as f64, q.y as f64, q.z as f64))
+        .collect();
     let a = Matrix3::from_rows(&[
         (2.0 * (v[1] - v[0])).transpose(),
         (2.0 * (v[2] - v[0])).transpose(),
@@ -77,18 +105,26 @@ fn refine_sphere(points: &[Point], inliers: &[usize]) -> Option<(Vector3<f32>, f
     (r2 > 0.0).then(|| (c.cast::<f32>(), r2.sqrt() as f32))
 }
 
-fn fit_sphere(points: &[Point], params: &PrimitiveParams, rng: &mut ChaCha8Rng) -> Option<(Vector3<f32>, f32, f32)> {
+fn fit_sphere(
+    points: &[Point],
+    params: &PrimitiveParams,
+    rng: &mut ChaCha8Rng,
+) -> Option<(Vector3<f32>, f32, f32)> {
     if points.len() < 8 {
         return None;
     }
     let plausible = |r: f32| r >= params.min_radius && r <= params.max_radius;
     let inliers_of = |c: &Vector3<f32>, r: f32| -> Vec<usize> {
-        (0..points.len()).filter(|&i| ((points[i].to_vector() - c).norm() - r).abs() <= params.inlier_distance).collect()
+        (0..points.len())
+            .filter(|&i| ((points[i].to_vector() - c).norm() - r).abs() <= params.inlier_distance)
+            .collect()
     };
     let mut best: Option<(Vector3<f32>, f32, usize)> = None;
     for _ in 0..params.iterations {
         let mut pick = || &points[rng.random_range(0..points.len())];
-        let Some((c, r)) = sphere_through([pick(), pick(), pick(), pick()]) else { continue };
+        let Some((c, r)) = sphere_through([pick(), pick(), pick(), pick()]) else {
+            continue;
+        };
         if !plausible(r) {
             continue;
         }
@@ -98,7 +134,9 @@ fn fit_sphere(points: &[Point], params: &PrimitiveParams, rng: &mut ChaCha8Rng) 
         }
     }
     let (c, r, _) = best?;
-    let (c, r) = refine_sphere(points, &inliers_of(&c, r)).filter(|(_, r)| plausible(*r)).unwrap_or((c, r));
+    let (c, r) = refine_sphere(points, &inliers_of(&c, r))
+        .filter(|(_, r)| plausible(*r))
+        .unwrap_or((c, r));
     let share = inliers_of(&c, r).len() as f32 / points.len() as f32;
     Some((c, r, share))
 }
@@ -127,7 +165,9 @@ fn fit_cylinder(
     params: &PrimitiveParams,
     rng: &mut ChaCha8Rng,
 ) -> Option<([f32; 2], f32, f32)> {
-    let side: Vec<usize> = (0..points.len()).filter(|&i| normals[i].z.abs() < SIDE_MAX_NZ).collect();
+    let side: Vec<usize> = (0..points.len())
+        .filter(|&i| normals[i].z.abs() < SIDE_MAX_NZ)
+        .collect();
     if side.len() < 10 {
         return None;
     }
@@ -142,7 +182,9 @@ fn fit_cylinder(
                 let radial = Vector2::new(p.x - c[0], p.y - c[1]);
                 let d = radial.norm();
                 let n = Vector2::new(normals[i].x, normals[i].y);
-                let aligned = n.norm() > 1e-6 && d > 1e-6 && (n.dot(&radial) / (n.norm() * d)).abs() >= min_normal_cos;
+                let aligned = n.norm() > 1e-6
+                    && d > 1e-6
+                    && (n.dot(&radial) / (n.norm() * d)).abs() >= min_normal_cos;
                 (d - r).abs() <= params.inlier_distance && aligned
             })
             .collect()
@@ -157,9 +199,14 @@ fn fit_cylinder(
         }
         // The axis meets both normal lines: intersect them in the horizontal plane.
         let (p, q) = (points[i], points[j]);
-        let (n1, n2) = (Vector2::new(normals[i].x, normals[i].y), Vector2::new(normals[j].x, normals[j].y));
+        let (n1, n2) = (
+            Vector2::new(normals[i].x, normals[i].y),
+            Vector2::new(normals[j].x, normals[j].y),
+        );
         let m = nalgebra::Matrix2::from_columns(&[n1, -n2]);
-        let Some(st) = m.lu().solve(&Vector2::new(q.x - p.x, q.y - p.y)) else { continue };
+        let Some(st) = m.lu().solve(&Vector2::new(q.x - p.x, q.y - p.y)) else {
+            continue;
+        };
         let c = [p.x + st[0] * n1.x, p.y + st[0] * n1.y];
         let r = ((p.x - c[0]).hypot(p.y - c[1]) + (q.x - c[0]).hypot(q.y - c[1])) / 2.0;
         if !plausible(r) {
@@ -171,10 +218,18 @@ fn fit_cylinder(
         }
     }
     let (c, r, _) = best?;
-    let (c, r) = refine_circle(points, &inliers_of(c, r)).filter(|(_, r)| plausible(*r)).unwrap_or((c, r));
+    let (c, r) = refine_circle(points, &inliers_of(c, r))
+        .filter(|(_, r)| plausible(*r))
+        .unwrap_or((c, r));
     // Points of a cap must lie within the circle, or this is not a cylinder.
-    let caps: Vec<&Point> = (0..points.len()).filter(|&i| normals[i].z.abs() >= SIDE_MAX_NZ).map(|i| &points[i]).collect();
-    let outside = caps.iter().filter(|p| (p.x - c[0]).hypot(p.y - c[1]) > r + params.inlier_distance).count();
+    let caps: Vec<&Point> = (0..points.len())
+        .filter(|&i| normals[i].z.abs() >= SIDE_MAX_NZ)
+        .map(|i| &points[i])
+        .collect();
+    let outside = caps
+        .iter()
+        .filter(|p| (p.x - c[0]).hypot(p.y - c[1]) > r + params.inlier_distance)
+        .count();
     if outside as f32 > 0.1 * caps.len() as f32 {
         return Some((c, r, 0.0));
     }

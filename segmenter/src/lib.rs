@@ -87,13 +87,23 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     // The table, from points drawn evenly through the scan.
     let stride = (finite.len() / params.plane_samples.max(1)).max(1);
     let samples: Vec<Point> = finite.iter().step_by(stride).map(|&i| pts[i]).collect();
-    let (plane, inliers) = table::find_table(&samples, &input.hint, params)
-        .ok_or(SegmentError::NoTable { inliers: 0, samples: samples.len() })?;
+    let (plane, inliers) =
+        table::find_table(&samples, &input.hint, params).ok_or(SegmentError::NoTable {
+            inliers: 0,
+            samples: samples.len(),
+        })?;
     if (inliers as f32) < MIN_TABLE_SHARE * samples.len() as f32 || inliers < 3 {
-        return Err(SegmentError::NoTable { inliers, samples: samples.len() });
+        return Err(SegmentError::NoTable {
+            inliers,
+            samples: samples.len(),
+        });
     }
     let table_hull = convex_hull(
-        &samples.iter().filter(|p| plane.height_of(p).abs() <= params.plane_threshold).map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+        &samples
+            .iter()
+            .filter(|p| plane.height_of(p).abs() <= params.plane_threshold)
+            .map(|p| [p.x, p.y])
+            .collect::<Vec<_>>(),
     );
 
     // Points above the table and within its extent; points in the table band.
@@ -109,18 +119,35 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             let h = plane.height_of(&pts[i]);
             if h.abs() <= params.plane_threshold {
                 Class::Band
-            } else if h > 0.0 && h <= params.max_object_height && inside_convex(&table_hull, [pts[i].x, pts[i].y], params.table_margin) {
+            } else if h > 0.0
+                && h <= params.max_object_height
+                && inside_convex(&table_hull, [pts[i].x, pts[i].y], params.table_margin)
+            {
                 Class::Above
             } else {
                 Class::Other
             }
         })
         .collect();
-    let above: Vec<usize> = finite.iter().zip(&class).filter(|(_, c)| **c == Class::Above).map(|(&i, _)| i).collect();
-    let band: Vec<usize> = finite.iter().zip(&class).filter(|(_, c)| **c == Class::Band).map(|(&i, _)| i).collect();
+    let above: Vec<usize> = finite
+        .iter()
+        .zip(&class)
+        .filter(|(_, c)| **c == Class::Above)
+        .map(|(&i, _)| i)
+        .collect();
+    let band: Vec<usize> = finite
+        .iter()
+        .zip(&class)
+        .filter(|(_, c)| **c == Class::Band)
+        .map(|(&i, _)| i)
+        .collect();
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
-    let clusters = cluster::euclidean_clusters(&grid.centroids, params.cluster_tolerance, params.min_cluster_voxels);
+    let clusters = cluster::euclidean_clusters(
+        &grid.centroids,
+        params.cluster_tolerance,
+        params.min_cluster_voxels,
+    );
     if clusters.is_empty() {
         return Err(SegmentError::NothingOnTable);
     }
@@ -143,11 +170,27 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let footprints: Vec<(Vec<[f32; 2]>, [f32; 4])> = clusters
         .iter()
         .map(|c| {
-            let xy: Vec<[f32; 2]> = c.iter().map(|&v| [grid.centroids[v as usize].x, grid.centroids[v as usize].y]).collect();
+            let xy: Vec<[f32; 2]> = c
+                .iter()
+                .map(|&v| [grid.centroids[v as usize].x, grid.centroids[v as usize].y])
+                .collect();
             let hull = convex_hull(&xy);
-            let bb = hull.iter().fold([f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY], |b, q| {
-                [b[0].min(q[0]), b[1].min(q[1]), b[2].max(q[0]), b[3].max(q[1])]
-            });
+            let bb = hull.iter().fold(
+                [
+                    f32::INFINITY,
+                    f32::INFINITY,
+                    f32::NEG_INFINITY,
+                    f32::NEG_INFINITY,
+                ],
+                |b, q| {
+                    [
+                        b[0].min(q[0]),
+                        b[1].min(q[1]),
+                        b[2].max(q[0]),
+                        b[3].max(q[1]),
+                    ]
+                },
+            );
             (hull, bb)
         })
         .collect();
@@ -159,7 +202,11 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             }
             let q = [pts[i].x, pts[i].y];
             footprints.iter().position(|(hull, bb)| {
-                q[0] >= bb[0] && q[0] <= bb[2] && q[1] >= bb[1] && q[1] <= bb[3] && inside_convex(hull, q, 0.001)
+                q[0] >= bb[0]
+                    && q[0] <= bb[2]
+                    && q[1] >= bb[1]
+                    && q[1] <= bb[3]
+                    && inside_convex(hull, q, 0.001)
             })
         })
         .collect();
@@ -173,38 +220,62 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     for m in &mut members {
         m.sort_unstable();
     }
-    let table_points = cell_centroids(pts, &table_points_idx, params.table_cell);
+    let table_points = cell_centroids(pts, &table_points_idx, params.table_cell, &table_hull);
 
     // The target: the cluster whose footprint holds the hint (below its top), else the one
     // with the point nearest the hint.
     let distance_to_hint = |k: usize| -> f32 {
-        let top = members[k].iter().map(|&i| pts[i].z).fold(f32::NEG_INFINITY, f32::max);
+        let top = members[k]
+            .iter()
+            .map(|&i| pts[i].z)
+            .fold(f32::NEG_INFINITY, f32::max);
         let (hull, _) = &footprints[k];
-        if inside_convex(hull, [input.hint.x, input.hint.y], 0.0) && input.hint.z <= top + params.max_hint_distance {
+        if inside_convex(hull, [input.hint.x, input.hint.y], 0.0)
+            && input.hint.z <= top + params.max_hint_distance
+        {
             return 0.0;
         }
-        members[k].iter().map(|&i| pts[i].distance(&input.hint)).fold(f32::INFINITY, f32::min)
+        members[k]
+            .iter()
+            .map(|&i| pts[i].distance(&input.hint))
+            .fold(f32::INFINITY, f32::min)
     };
     let (target_k, nearest) = (0..clusters.len())
         .map(|k| (k, distance_to_hint(k)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .expect("clusters is not empty");
     if nearest > params.max_hint_distance {
-        return Err(SegmentError::TargetNotFound { nearest, max: params.max_hint_distance });
+        return Err(SegmentError::TargetNotFound {
+            nearest,
+            max: params.max_hint_distance,
+        });
     }
 
     // Obstacles: a primitive each, fitted on the cluster's voxel centroids.
-    let cluster_points = |k: usize| -> Vec<Point> { clusters[k].iter().map(|&v| grid.centroids[v as usize]).collect() };
+    let cluster_points = |k: usize| -> Vec<Point> {
+        clusters[k]
+            .iter()
+            .map(|&v| grid.centroids[v as usize])
+            .collect()
+    };
+    let fit_points = |k: usize| -> Vec<Point> {
+        let m = &members[k];
+        m.iter()
+            .step_by((m.len() / params.fit_points.max(1)).max(1))
+            .map(|&i| pts[i])
+            .collect()
+    };
     let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
         .filter(|&k| k != target_k)
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&k| {
-            let cpts = cluster_points(k);
+            let cpts = fit_points(k);
             let tree = KdTree::new(&cpts);
             let normals = estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor);
             let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-            let (primitive, fit_share) = fit::fit_primitive(&cpts, &normals, &plane, &params.primitives, seed);
+            let (primitive, fit_share) =
+                fit::fit_primitive(&cpts, &normals, &plane, &params.primitives, seed);
             (k, primitive, fit_share)
         })
         .collect();
@@ -215,15 +286,36 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let mut target = std::mem::take(&mut members[target_k]);
     let mut obstacles = Vec::new();
     for (k, primitive, fit_share) in &fitted {
-        let occluders: Vec<&Primitive> = fitted.iter().filter(|(j, _, _)| j != k).map(|(_, p, _)| p).collect();
-        if split_by_occlusion(&target_tree, &target_pts, &cluster_points(*k), &occluders, &input.sensor, params) {
+        let occluders: Vec<&Primitive> = fitted
+            .iter()
+            .filter(|(j, _, _)| j != k)
+            .map(|(_, p, _)| p)
+            .collect();
+        if split_by_occlusion(
+            &target_tree,
+            &target_pts,
+            &cluster_points(*k),
+            &occluders,
+            &input.sensor,
+            params,
+        ) {
             target.extend_from_slice(&members[*k]);
         } else {
-            obstacles.push(Obstacle { indices: std::mem::take(&mut members[*k]), primitive: *primitive, fit_share: *fit_share });
+            obstacles.push(Obstacle {
+                indices: std::mem::take(&mut members[*k]),
+                primitive: *primitive,
+                fit_share: *fit_share,
+            });
         }
     }
     target.sort_unstable();
-    Ok(Segments { table: plane, target, obstacles, table_points, non_finite })
+    Ok(Segments {
+        table: plane,
+        target,
+        obstacles,
+        table_points,
+        non_finite,
+    })
 }
 
 /// Whether `piece` is part of the target seen around an occluder: the straight gap between
@@ -255,25 +347,48 @@ fn split_by_occlusion(
             let t = i as f32 / steps.max(1) as f32;
             Point::from(a.to_vector() * (1.0 - t) + b.to_vector() * t)
         })
-        .filter(|s| s.distance(&a) > params.cluster_tolerance && s.distance(&b) > params.cluster_tolerance)
+        .filter(|s| {
+            s.distance(&a) > params.cluster_tolerance && s.distance(&b) > params.cluster_tolerance
+        })
         .collect();
     // A gap with nothing between the ends is two objects side by side, not one cut in two.
     !interior.is_empty() && interior.iter().all(hidden)
 }
 
-/// One point per occupied square cell of the plane: the centroid of its points.
-fn cell_centroids(pts: &[Point], idx: &[usize], cell: f32) -> Vec<Point> {
-    let flat: Vec<Point> = idx.iter().map(|&i| Point::new(pts[i].x, pts[i].y, 0.0)).collect();
-    let grid = VoxelGrid::new(&flat, cell);
-    // Heights are averaged separately: the cells are columns, not cubes.
-    let mut z = vec![0.0f64; grid.len()];
-    for (j, &i) in idx.iter().enumerate() {
-        z[grid.voxel_of[j] as usize] += pts[i].z as f64;
-    }
-    grid.centroids
+/// One point per occupied square cell of the plane: the centroid of its points. The cells
+/// tile the bounding box of the table's hull, held in a dense array (a hash map of 100k points
+/// would cost more than the whole segmentation should).
+fn cell_centroids(pts: &[Point], idx: &[usize], cell: f32, hull: &[[f32; 2]]) -> Vec<Point> {
+    let Some((x0, y0, x1, y1)) = hull
         .iter()
-        .zip(&grid.counts)
-        .zip(&z)
-        .map(|((c, &n), &zs)| Point::new(c.x, c.y, (zs / n as f64) as f32))
+        .fold(None, |b: Option<(f32, f32, f32, f32)>, q| {
+            Some(b.map_or((q[0], q[1], q[0], q[1]), |b| {
+                (b.0.min(q[0]), b.1.min(q[1]), b.2.max(q[0]), b.3.max(q[1]))
+            }))
+        })
+    else {
+        return Vec::new();
+    };
+    let nx = ((x1 - x0) / cell).ceil() as usize + 1;
+    let ny = ((y1 - y0) / cell).ceil() as usize + 1;
+    let mut sums = vec![([0.0f64; 3], 0u32); nx * ny];
+    for &i in idx {
+        let p = pts[i];
+        let (cx, cy) = (((p.x - x0) / cell).floor(), ((p.y - y0) / cell).floor());
+        if cx < 0.0 || cy < 0.0 || cx as usize >= nx || cy as usize >= ny {
+            continue;
+        }
+        let slot = &mut sums[cy as usize * nx + cx as usize];
+        slot.0[0] += p.x as f64;
+        slot.0[1] += p.y as f64;
+        slot.0[2] += p.z as f64;
+        slot.1 += 1;
+    }
+    sums.iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(s, n)| {
+            let n = *n as f64;
+            Point::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+        })
         .collect()
 }

@@ -25,13 +25,17 @@ pub struct SegmenterParams {
     pub max_object_height: f32,
     /// Points up to this far outside the table's hull still count as on it (m).
     pub table_margin: f32,
-    /// Voxel edge for clustering and fitting (m): about twice the pixel footprint at 1 m.
+    /// Voxel edge for clustering (m): the clusters link voxel centroids, so a coarse grid keeps
+    /// the neighbour lists short; 1 cm still resolves a mug's handle.
     pub voxel: f32,
+    /// Points of an obstacle used to fit its primitive, drawn evenly from its segment: RANSAC
+    /// needs hundreds, not the tens of thousands a near box returns.
+    pub fit_points: usize,
     /// Euclidean clustering distance (m), PCL's usual 2 cm. A handle seen past its own body is
     /// often more than 1 cm from the body's visible points (the junction is hidden behind the
     /// body), so less splits objects; objects standing closer than this merge into one cluster.
     pub cluster_tolerance: f32,
-    /// Smallest cluster kept, in voxels: smaller ones are noise or slivers.
+    /// Smallest cluster kept, in (1 cm) voxels: smaller ones are noise or slivers.
     pub min_cluster_voxels: usize,
     /// Clusters split by an occluder are joined to the target when the gap between them, up to
     /// this long (m), is hidden from the sensor by other obstacles' primitives all along.
@@ -40,7 +44,7 @@ pub struct SegmenterParams {
     pub max_hint_distance: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
     pub table_cell: f32,
-    /// Radius of the normal estimation for the cylinder fit (m).
+    /// Radius of the normal estimation for the cylinder fit (m), over the `fit_points`.
     pub normal_radius: f32,
     pub primitives: PrimitiveParams,
     /// Seed of the RANSAC draws: the same scan and seed give the same segments.
@@ -57,13 +61,14 @@ impl Default for SegmenterParams {
             footprint_min_height: 0.002,
             max_object_height: 0.6,
             table_margin: 0.01,
-            voxel: 0.004,
+            voxel: 0.01,
+            fit_points: 800,
             cluster_tolerance: 0.02,
-            min_cluster_voxels: 20,
+            min_cluster_voxels: 5,
             max_occluded_gap: 0.15,
             max_hint_distance: 0.1,
             table_cell: 0.01,
-            normal_radius: 0.012,
+            normal_radius: 0.015,
             primitives: PrimitiveParams::default(),
             seed: 0,
         }

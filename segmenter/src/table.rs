@@ -30,14 +30,21 @@ impl TablePlane {
         let n = (b.to_vector() - a.to_vector()).cross(&(c.to_vector() - a.to_vector()));
         let n = n.try_normalize(1e-12)?;
         let n = if n.z < 0.0 { -n } else { n };
-        Some(Self { normal: n, d: -n.dot(&a.to_vector()) })
+        Some(Self {
+            normal: n,
+            d: -n.dot(&a.to_vector()),
+        })
     }
 }
 
 /// Finds the table among `samples` (finite points): the near-horizontal plane with the most
 /// inliers whose height lies between `hint.z − max_object_height` and the hint. Refined by a
 /// least-squares fit to its inliers. Returns the plane and its inlier count among the samples.
-pub fn find_table(samples: &[Point], hint: &Point, params: &SegmenterParams) -> Option<(TablePlane, usize)> {
+pub fn find_table(
+    samples: &[Point],
+    hint: &Point,
+    params: &SegmenterParams,
+) -> Option<(TablePlane, usize)> {
     if samples.len() < 3 {
         return None;
     }
@@ -47,7 +54,9 @@ pub fn find_table(samples: &[Point], hint: &Point, params: &SegmenterParams) -> 
     for _ in 0..params.plane_iterations {
         let pick = |rng: &mut ChaCha8Rng| samples[rng.random_range(0..samples.len())];
         let (a, b, c) = (pick(&mut rng), pick(&mut rng), pick(&mut rng));
-        let Some(plane) = TablePlane::through(&a, &b, &c) else { continue };
+        let Some(plane) = TablePlane::through(&a, &b, &c) else {
+            continue;
+        };
         if plane.normal.z < min_cos {
             continue;
         }
@@ -55,22 +64,34 @@ pub fn find_table(samples: &[Point], hint: &Point, params: &SegmenterParams) -> 
         if !(0.0..=params.max_object_height).contains(&below_hint) {
             continue;
         }
-        let inliers = samples.iter().filter(|p| plane.height_of(p).abs() <= params.plane_threshold).count();
+        let inliers = samples
+            .iter()
+            .filter(|p| plane.height_of(p).abs() <= params.plane_threshold)
+            .count();
         if best.is_none_or(|(_, n)| inliers > n) {
             best = Some((plane, inliers));
         }
     }
     let (plane, _) = best?;
-    let inlier_idx: Vec<usize> =
-        (0..samples.len()).filter(|&i| plane.height_of(&samples[i]).abs() <= params.plane_threshold).collect();
+    let inlier_idx: Vec<usize> = (0..samples.len())
+        .filter(|&i| plane.height_of(&samples[i]).abs() <= params.plane_threshold)
+        .collect();
     let refined = plane_normal(samples, &inlier_idx)
         .map(|n| {
             let n = if n.z < 0.0 { -n } else { n };
-            let centre = cloud::centroid(&inlier_idx.iter().map(|&i| samples[i]).collect::<Vec<_>>()).unwrap_or_default();
-            TablePlane { normal: n, d: -n.dot(&centre.to_vector()) }
+            let centre =
+                cloud::centroid(&inlier_idx.iter().map(|&i| samples[i]).collect::<Vec<_>>())
+                    .unwrap_or_default();
+            TablePlane {
+                normal: n,
+                d: -n.dot(&centre.to_vector()),
+            }
         })
         .filter(|p| p.normal.z >= min_cos)
         .unwrap_or(plane);
-    let count = samples.iter().filter(|p| refined.height_of(p).abs() <= params.plane_threshold).count();
+    let count = samples
+        .iter()
+        .filter(|p| refined.height_of(p).abs() <= params.plane_threshold)
+        .count();
     Some((refined, count))
 }

@@ -39,13 +39,26 @@ fn cases(db: &Database) -> Vec<Case> {
     let mut add = |name: String, scene: Scene, robot: RobotPose, seed: u64| {
         let sim = SimWorld::new(&scene, db, Pr2Params::default()).unwrap();
         let scan = sim.scan(robot, seed);
-        out.push(Case { name, scene, sim, scan });
+        out.push(Case {
+            name,
+            scene,
+            sim,
+            scan,
+        });
     };
     for s in world::BUILTIN_SCENES {
         for (k, theta) in [0.0f32, 0.6, -0.6].iter().enumerate() {
             let scene = builtin_scene(s).unwrap();
             let torso = scene.robot.torso;
-            add(format!("{s} θ={theta}"), scene, RobotPose { theta: *theta, torso }, k as u64);
+            add(
+                format!("{s} θ={theta}"),
+                scene,
+                RobotPose {
+                    theta: *theta,
+                    torso,
+                },
+                k as u64,
+            );
         }
     }
     // Plain shapes of several sizes, seen from the start and from the side.
@@ -83,11 +96,19 @@ fn cases(db: &Database) -> Vec<Case> {
     )
     .unwrap();
     for theta in [0.0f32, 0.8] {
-        add(format!("shapes θ={theta}"), shapes.clone(), RobotPose { theta, torso: 0.2 }, 1);
+        add(
+            format!("shapes θ={theta}"),
+            shapes.clone(),
+            RobotPose { theta, torso: 0.2 },
+            1,
+        );
     }
     for seed in 0..24u64 {
         let scene = random_scene(db, seed, &RandomSceneParams::default()).unwrap();
-        let robot = RobotPose { theta: scene.robot.theta, torso: scene.robot.torso };
+        let robot = RobotPose {
+            theta: scene.robot.theta,
+            torso: scene.robot.torso,
+        };
         add(format!("random {seed}"), scene, robot, seed);
     }
     out
@@ -99,9 +120,13 @@ fn target_segment_matches_the_truth() {
     let mut checked = 0;
     let mut failures = Vec::new();
     for case in cases(&db) {
-        let (seen, alone) = case.sim.visibility(case.scan.robot, case.sim.target_id(), 2);
+        let (seen, alone) = case
+            .sim
+            .visibility(case.scan.robot, case.sim.target_id(), 2);
         let visible = seen as f32 / alone.max(1) as f32;
-        let truth: HashSet<usize> = (0..case.scan.points.len()).filter(|&i| case.scan.truth[i] == case.sim.target_id()).collect();
+        let truth: HashSet<usize> = (0..case.scan.points.len())
+            .filter(|&i| case.scan.truth[i] == case.sim.target_id())
+            .collect();
         if visible < 0.2 || truth.len() < 200 {
             continue;
         }
@@ -109,18 +134,35 @@ fn target_segment_matches_the_truth() {
         let found: HashSet<usize> = seg.target.iter().copied().collect();
         let score = iou(&found, &truth);
         if score < 0.95 {
-            failures.push(format!("{}: target IoU {score:.3} ({} found, {} true, {visible:.2} visible)", case.name, found.len(), truth.len()));
+            failures.push(format!(
+                "{}: target IoU {score:.3} ({} found, {} true, {visible:.2} visible)",
+                case.name,
+                found.len(),
+                truth.len()
+            ));
         }
         checked += 1;
     }
     println!("{checked} views with the target ≥ 20 % visible");
-    assert!(failures.is_empty(), "{} of {checked} views below IoU 0.95:\n{}", failures.len(), failures.join("\n"));
-    assert!(checked >= 25, "only {checked} views had the target ≥ 20 % visible");
+    assert!(
+        failures.is_empty(),
+        "{} of {checked} views below IoU 0.95:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    assert!(
+        checked >= 25,
+        "only {checked} views had the target ≥ 20 % visible"
+    );
 }
 
 /// Footprint IoU of two boxes, by rasterising at 2 mm.
 fn footprint_iou(a: &cloud::planar::Rect, b: &cloud::planar::Rect) -> f32 {
-    let r = a.half_extents[0].max(a.half_extents[1]).max(b.half_extents[0]).max(b.half_extents[1]) * 1.5;
+    let r = a.half_extents[0]
+        .max(a.half_extents[1])
+        .max(b.half_extents[0])
+        .max(b.half_extents[1])
+        * 1.5;
     let c = a.center;
     let (mut both, mut either) = (0, 0);
     let step = 0.002;
@@ -156,20 +198,47 @@ fn obstacle_primitives_match_the_true_shapes() {
             let truth = &case.scene.obstacles[(id - n_objects - 1) as usize];
             let ctx = format!("{}: obstacle {} ({} points)", case.name, id - n_objects, n);
             match (truth.shape().unwrap(), ob.primitive) {
-                (Shape::Cylinder { radius, .. }, Primitive::Cylinder { radius: r, center, .. }) => {
+                (
+                    Shape::Cylinder { radius, .. },
+                    Primitive::Cylinder {
+                        radius: r, center, ..
+                    },
+                ) => {
                     assert!((r - radius).abs() < 0.005, "{ctx}: radius {r} vs {radius}");
-                    assert!((center[0] - truth.x).hypot(center[1] - truth.y) < 0.01, "{ctx}: axis {center:?}");
+                    assert!(
+                        (center[0] - truth.x).hypot(center[1] - truth.y) < 0.01,
+                        "{ctx}: axis {center:?}"
+                    );
                     *counts.entry("cylinder").or_default() += 1;
                 }
                 (Shape::Sphere { radius }, Primitive::Sphere { radius: r, .. }) => {
                     assert!((r - radius).abs() < 0.01, "{ctx}: radius {r} vs {radius}");
                     *counts.entry("sphere").or_default() += 1;
                 }
-                (Shape::Box { size }, Primitive::Box { center, half_extents, yaw, .. }) => {
-                    let t = cloud::planar::Rect { center: [truth.x, truth.y], half_extents: [size[0] / 2.0, size[1] / 2.0], yaw: truth.yaw };
-                    let f = cloud::planar::Rect { center, half_extents, yaw };
+                (
+                    Shape::Box { size },
+                    Primitive::Box {
+                        center,
+                        half_extents,
+                        yaw,
+                        ..
+                    },
+                ) => {
+                    let t = cloud::planar::Rect {
+                        center: [truth.x, truth.y],
+                        half_extents: [size[0] / 2.0, size[1] / 2.0],
+                        yaw: truth.yaw,
+                    };
+                    let f = cloud::planar::Rect {
+                        center,
+                        half_extents,
+                        yaw,
+                    };
                     let score = footprint_iou(&t, &f);
-                    assert!(score >= 0.8, "{ctx}: footprint IoU {score:.2}, fitted {f:?}, true {t:?}");
+                    assert!(
+                        score >= 0.8,
+                        "{ctx}: footprint IoU {score:.2}, fitted {f:?}, true {t:?}"
+                    );
                     *counts.entry("box").or_default() += 1;
                 }
                 (t, f) => panic!("{ctx}: a {t:?} was fitted as {f:?}"),
@@ -178,7 +247,10 @@ fn obstacle_primitives_match_the_true_shapes() {
     }
     println!("primitives checked: {counts:?}");
     for kind in ["cylinder", "sphere", "box"] {
-        assert!(counts.get(kind).copied().unwrap_or(0) >= 2, "too few {kind}s checked: {counts:?}");
+        assert!(
+            counts.get(kind).copied().unwrap_or(0) >= 2,
+            "too few {kind}s checked: {counts:?}"
+        );
     }
 }
 
@@ -187,22 +259,60 @@ fn degenerate_input_gives_typed_results() {
     let params = SegmenterParams::default();
     let sensor = Point::new(1.0, 0.0, 1.3);
     let hint = Point::new(0.0, 0.0, 0.8);
-    let run = |points: &[Point], hint: Point| segment(&SegmenterInput { points, sensor, hint }, &params);
+    let run = |points: &[Point], hint: Point| {
+        segment(
+            &SegmenterInput {
+                points,
+                sensor,
+                hint,
+            },
+            &params,
+        )
+    };
     assert_eq!(run(&[], hint), Err(SegmentError::EmptyScan));
-    assert_eq!(run(&[Point::new(f32::NAN, 0.0, 0.0); 10], hint), Err(SegmentError::NoFinitePoints(10)));
-    assert_eq!(run(&[Point::new(0.0, 0.0, 0.75)], Point::new(f32::INFINITY, 0.0, 0.0)), Err(SegmentError::BadHint));
+    assert_eq!(
+        run(&[Point::new(f32::NAN, 0.0, 0.0); 10], hint),
+        Err(SegmentError::NoFinitePoints(10))
+    );
+    assert_eq!(
+        run(
+            &[Point::new(0.0, 0.0, 0.75)],
+            Point::new(f32::INFINITY, 0.0, 0.0)
+        ),
+        Err(SegmentError::BadHint)
+    );
     // A plane with nothing on it.
-    let table: Vec<Point> = (0..4000).map(|i| Point::new((i % 80) as f32 * 0.01 - 0.4, (i / 80) as f32 * 0.01 - 0.25, 0.75)).collect();
+    let table: Vec<Point> = (0..4000)
+        .map(|i| {
+            Point::new(
+                (i % 80) as f32 * 0.01 - 0.4,
+                (i / 80) as f32 * 0.01 - 0.25,
+                0.75,
+            )
+        })
+        .collect();
     assert_eq!(run(&table, hint), Err(SegmentError::NothingOnTable));
     // A wall, no horizontal plane.
-    let wall: Vec<Point> = table.iter().map(|p| Point::new(-0.5, p.x, p.y + 1.0)).collect();
-    assert!(matches!(run(&wall, hint), Err(SegmentError::NoTable { .. })));
+    let wall: Vec<Point> = table
+        .iter()
+        .map(|p| Point::new(-0.5, p.x, p.y + 1.0))
+        .collect();
+    assert!(matches!(
+        run(&wall, hint),
+        Err(SegmentError::NoTable { .. })
+    ));
 
     // The real scan with NaNs sprinkled in still segments, and the NaNs are counted.
     let db = Database::builtin();
     let scene = builtin_scene("scene1").unwrap();
     let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
-    let mut scan = sim.scan(RobotPose { theta: 0.0, torso: 0.1 }, 0);
+    let mut scan = sim.scan(
+        RobotPose {
+            theta: 0.0,
+            torso: 0.1,
+        },
+        0,
+    );
     for i in (0..scan.points.len()).step_by(97) {
         scan.points[i] = Point::new(f32::NAN, f32::INFINITY, 0.0);
     }
@@ -211,5 +321,8 @@ fn degenerate_input_gives_typed_results() {
     assert_eq!(seg.non_finite, scan.points.len().div_ceil(97));
     assert!(seg.target.iter().all(|&i| scan.points[i].is_finite()));
     // A hint far from everything.
-    assert!(matches!(run(&scan.points, Point::new(0.5, 0.35, 0.9)), Err(SegmentError::TargetNotFound { .. })));
+    assert!(matches!(
+        run(&scan.points, Point::new(0.5, 0.35, 0.9)),
+        Err(SegmentError::TargetNotFound { .. })
+    ));
 }
