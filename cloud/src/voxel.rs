@@ -1,6 +1,6 @@
 //! Voxel-grid downsampling: one point per occupied cube of a given edge length.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use crate::Point;
 
@@ -34,7 +34,9 @@ impl VoxelGrid {
             "voxel leaf must be positive, got {leaf}"
         );
         let inv = 1.0 / leaf;
-        let mut slot_of: HashMap<(i32, i32, i32), u32> = HashMap::with_capacity(points.len() / 4);
+        // Fx hashing: integer keys, no adversary; SipHash would cost more than the rest.
+        let mut slot_of: FxHashMap<(i32, i32, i32), u32> = FxHashMap::default();
+        slot_of.reserve(points.len() / 4);
         let mut sums: Vec<[f64; 3]> = Vec::new();
         let mut counts: Vec<u32> = Vec::new();
         let mut voxel_of = Vec::with_capacity(points.len());

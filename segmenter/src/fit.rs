@@ -50,12 +50,7 @@ pub fn fit_primitive(
             );
         }
     }
-    let footprint: Vec<[f32; 2]> = points.iter().map(|p| [p.x, p.y]).collect();
-    let rect = min_area_rect(&footprint).unwrap_or(cloud::planar::Rect {
-        center: [0.0, 0.0],
-        half_extents: [0.0, 0.0],
-        yaw: 0.0,
-    });
+    let rect = robust_footprint(points);
     let z_min = table.z_at(rect.center[0], rect.center[1]);
     (
         Primitive::Box {
@@ -67,6 +62,38 @@ pub fn fit_primitive(
         },
         1.0,
     )
+}
+
+/// Share of the points, at each end of each axis, left out of the box's extent: range noise
+/// on the faces seen edge-on would otherwise widen a thin box by millimetres a side.
+const FOOTPRINT_TRIM: f32 = 0.01;
+
+/// The footprint rectangle: the orientation of the minimum-area rectangle, the extent of the
+/// points along its axes between the `FOOTPRINT_TRIM` quantiles.
+fn robust_footprint(points: &[Point]) -> cloud::planar::Rect {
+    let xy: Vec<[f32; 2]> = points.iter().map(|p| [p.x, p.y]).collect();
+    let Some(rect) = min_area_rect(&xy) else {
+        return cloud::planar::Rect {
+            center: [0.0, 0.0],
+            half_extents: [0.0, 0.0],
+            yaw: 0.0,
+        };
+    };
+    let (s, c) = rect.yaw.sin_cos();
+    let mut u: Vec<f32> = xy.iter().map(|q| c * q[0] + s * q[1]).collect();
+    let mut v: Vec<f32> = xy.iter().map(|q| -s * q[0] + c * q[1]).collect();
+    let range = |w: &mut Vec<f32>| {
+        w.sort_by(f32::total_cmp);
+        let k = ((w.len() as f32 * FOOTPRINT_TRIM) as usize).min(w.len() / 2);
+        (w[k], w[w.len() - 1 - k])
+    };
+    let ((u0, u1), (v0, v1)) = (range(&mut u), range(&mut v));
+    let (mu, mv) = ((u0 + u1) / 2.0, (v0 + v1) / 2.0);
+    cloud::planar::Rect {
+        center: [c * mu - s * mv, s * mu + c * mv],
+        half_extents: [(u1 - u0) / 2.0, (v1 - v0) / 2.0],
+        yaw: rect.yaw,
+    }
 }
 
 fn sphere_through(p: [&Point; 4]) -> Option<(Vector3<f32>, f32)> {
@@ -131,6 +158,9 @@ fn fit_sphere(
         let n = inliers_of(&c, r).len();
         if best.is_none_or(|b| n > b.2) {
             best = Some((c, r, n));
+            if n as f32 >= params.good_enough_share * points.len() as f32 {
+                break;
+            }
         }
     }
     let (c, r, _) = best?;
@@ -215,6 +245,9 @@ fn fit_cylinder(
         let n = inliers_of(c, r).len();
         if best.is_none_or(|b| n > b.2) {
             best = Some((c, r, n));
+            if n as f32 >= params.good_enough_share * side.len() as f32 {
+                break;
+            }
         }
     }
     let (c, r, _) = best?;

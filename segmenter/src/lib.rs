@@ -78,15 +78,18 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     if !input.hint.is_finite() {
         return Err(SegmentError::BadHint);
     }
-    let finite: Vec<usize> = (0..pts.len()).filter(|&i| pts[i].is_finite()).collect();
-    if finite.is_empty() {
+    let non_finite = pts.par_iter().filter(|p| !p.is_finite()).count();
+    if non_finite == pts.len() {
         return Err(SegmentError::NoFinitePoints(pts.len()));
     }
-    let non_finite = pts.len() - finite.len();
 
-    // The table, from points drawn evenly through the scan.
-    let stride = (finite.len() / params.plane_samples.max(1)).max(1);
-    let samples: Vec<Point> = finite.iter().step_by(stride).map(|&i| pts[i]).collect();
+    let stride = ((pts.len() - non_finite) / params.plane_samples.max(1)).max(1);
+    let samples: Vec<Point> = pts
+        .iter()
+        .filter(|p| p.is_finite())
+        .step_by(stride)
+        .copied()
+        .collect();
     let (plane, inliers) =
         table::find_table(&samples, &input.hint, params).ok_or(SegmentError::NoTable {
             inliers: 0,
@@ -106,41 +109,36 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .collect::<Vec<_>>(),
     );
 
-    // Points above the table and within its extent; points in the table band.
-    #[derive(Clone, Copy, PartialEq)]
-    enum Class {
-        Above,
-        Band,
-        Other,
-    }
-    let class: Vec<Class> = finite
+    // Each point's class, in one parallel pass: above the table and within its extent; in the
+    // table band, low or high (only high ones can be an object's bottom); or neither.
+    const OTHER: u8 = 0;
+    const ABOVE: u8 = 1;
+    const BAND_LOW: u8 = 2;
+    const BAND_HIGH: u8 = 3;
+    let class: Vec<u8> = pts
         .par_iter()
-        .map(|&i| {
-            let h = plane.height_of(&pts[i]);
-            if h.abs() <= params.plane_threshold {
-                Class::Band
+        .map(|p| {
+            let h = plane.height_of(p);
+            if !p.is_finite() {
+                OTHER
+            } else if h.abs() <= params.plane_threshold {
+                if h > params.footprint_min_height {
+                    BAND_HIGH
+                } else {
+                    BAND_LOW
+                }
             } else if h > 0.0
                 && h <= params.max_object_height
-                && inside_convex(&table_hull, [pts[i].x, pts[i].y], params.table_margin)
+                && inside_convex(&table_hull, [p.x, p.y], params.table_margin)
             {
-                Class::Above
+                ABOVE
             } else {
-                Class::Other
+                OTHER
             }
         })
         .collect();
-    let above: Vec<usize> = finite
-        .iter()
-        .zip(&class)
-        .filter(|(_, c)| **c == Class::Above)
-        .map(|(&i, _)| i)
-        .collect();
-    let band: Vec<usize> = finite
-        .iter()
-        .zip(&class)
-        .filter(|(_, c)| **c == Class::Band)
-        .map(|(&i, _)| i)
-        .collect();
+    let of_class = |c: u8| -> Vec<usize> { (0..pts.len()).filter(|&i| class[i] == c).collect() };
+    let above = of_class(ABOVE);
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
     let clusters = cluster::euclidean_clusters(
@@ -194,12 +192,10 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             (hull, bb)
         })
         .collect();
-    let owner: Vec<Option<usize>> = band
+    let band_high = of_class(BAND_HIGH);
+    let owner: Vec<Option<usize>> = band_high
         .par_iter()
         .map(|&i| {
-            if plane.height_of(&pts[i]) <= params.footprint_min_height {
-                return None;
-            }
             let q = [pts[i].x, pts[i].y];
             footprints.iter().position(|(hull, bb)| {
                 q[0] >= bb[0]
@@ -210,8 +206,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             })
         })
         .collect();
-    let mut table_points_idx = Vec::new();
-    for (&i, o) in band.iter().zip(&owner) {
+    let mut table_points_idx = of_class(BAND_LOW);
+    for (&i, o) in band_high.iter().zip(&owner) {
         match o {
             Some(k) => members[*k].push(i),
             None => table_points_idx.push(i),
@@ -220,7 +216,9 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     for m in &mut members {
         m.sort_unstable();
     }
-    let table_points = cell_centroids(pts, &table_points_idx, params.table_cell, &table_hull);
+    // A quarter of the table's points still puts several in every 1 cm cell at table range.
+    let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
+    let table_points = cell_centroids(pts, &table_sample, params.table_cell, &table_hull);
 
     // The target: the cluster whose footprint holds the hint (below its top), else the one
     // with the point nearest the hint.

@@ -8,8 +8,8 @@ pub struct SegmenterParams {
     /// Points drawn (evenly through the scan) for the table RANSAC: plenty for a plane that
     /// covers a large part of the image, and cheap.
     pub plane_samples: usize,
-    /// RANSAC iterations for the table: with ≥ 30 % inliers, 200 draws of 3 miss the table
-    /// with probability (1 − 0.3³)²⁰⁰ ≈ 4·10⁻³; in practice the table holds most points.
+    /// RANSAC iterations for the table: with ≥ 40 % inliers, 100 draws of 3 all miss the table
+    /// with probability (1 − 0.4³)¹⁰⁰ ≈ 1.3·10⁻³; in the scans here it holds about 75 %.
     pub plane_iterations: usize,
     /// Inlier band of the table plane (m). Depth noise at 1 m is σ ≈ 2 mm along the ray,
     /// about 1 mm vertically when looking down at 30°; 6 mm is about 5σ.
@@ -54,21 +54,21 @@ pub struct SegmenterParams {
 impl Default for SegmenterParams {
     fn default() -> Self {
         Self {
-            plane_samples: 4000,
-            plane_iterations: 200,
+            plane_samples: 2000,
+            plane_iterations: 100,
             plane_threshold: 0.006,
             plane_max_tilt_deg: 10.0,
             footprint_min_height: 0.002,
             max_object_height: 0.6,
             table_margin: 0.01,
             voxel: 0.01,
-            fit_points: 800,
+            fit_points: 1000,
             cluster_tolerance: 0.02,
             min_cluster_voxels: 5,
             max_occluded_gap: 0.15,
             max_hint_distance: 0.1,
             table_cell: 0.01,
-            normal_radius: 0.015,
+            normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
             seed: 0,
         }
@@ -78,8 +78,9 @@ impl Default for SegmenterParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PrimitiveParams {
-    /// RANSAC draws per shape.
+    /// RANSAC draws per shape; the search stops early once `good_enough_share` is reached.
     pub iterations: usize,
+    pub good_enough_share: f32,
     /// A point is an inlier within this distance of the surface (m): about 2σ of the noise.
     pub inlier_distance: f32,
     /// A sphere or cylinder is accepted when this share of its points are inliers; otherwise
@@ -98,6 +99,7 @@ impl Default for PrimitiveParams {
     fn default() -> Self {
         Self {
             iterations: 300,
+            good_enough_share: 0.95,
             inlier_distance: 0.004,
             min_inlier_share: 0.8,
             cylinder_max_tilt_deg: 10.0,
