@@ -5,7 +5,9 @@
 //! Stage libraries never see this crate; the thin binaries convert at the edge.
 
 pub mod messages;
+pub mod port;
 pub mod services;
 
 pub use messages::*;
+pub use port::{Inbox, Outbox, Stamped};
 pub use services::{ServiceSpec, Services};

@@ -140,9 +140,25 @@ pub struct SegmentsHeader {
     /// Table plane a·x + b·y + c·z + d = 0.
     pub table_plane: [f32; 4],
     pub primitive_count: u32,
-    /// Non-zero when the segmenter found no target; the reason as a [`SegmentStatus`] code.
+    /// A [`SegmentStatus`] as u32: non-zero when the segmenter found no target.
     pub status: u32,
     pub primitives: [Primitive; MAX_PRIMITIVES],
+}
+
+/// Why a segments message has no target (`SegmentsHeader::status`).
+#[repr(u32)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub enum SegmentStatus {
+    #[default]
+    Ok = 0,
+    EmptyScan = 1,
+    NoFinitePoints = 2,
+    BadHint = 3,
+    NoTable = 4,
+    NothingOnTable = 5,
+    TargetNotFound = 6,
+    /// The scan's schema version is not this build's.
+    SchemaMismatch = 7,
 }
 
 /// Segment label of a point: target, table, or obstacle k (k from 0).

@@ -92,7 +92,8 @@ impl Services {
         format!("{}/{}", self.prefix, spec.name)
     }
 
-    fn open<T, H>(
+    /// The service itself, opened or created with the sizes of `spec`.
+    pub fn factory<T, H>(
         &self,
         spec: &ServiceSpec,
     ) -> Result<PortFactory<ipc::Service, [T], H>, ServiceError>
@@ -127,7 +128,20 @@ impl Services {
         T: Debug + ZeroCopySend + 'static,
         H: Debug + ZeroCopySend + Default + 'static,
     {
-        self.open::<T, H>(spec)?
+        self.publisher_on(&self.factory::<T, H>(spec)?, spec)
+    }
+
+    /// A publisher on an already opened service, sized by `spec`.
+    pub fn publisher_on<T, H>(
+        &self,
+        factory: &PortFactory<ipc::Service, [T], H>,
+        spec: &ServiceSpec,
+    ) -> Result<Pub<T, H>, ServiceError>
+    where
+        T: Debug + ZeroCopySend + 'static,
+        H: Debug + ZeroCopySend + Default + 'static,
+    {
+        factory
             .publisher_builder()
             .initial_max_slice_len(spec.initial_slice_len)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
@@ -144,7 +158,7 @@ impl Services {
         T: Debug + ZeroCopySend + 'static,
         H: Debug + ZeroCopySend + Default + 'static,
     {
-        self.open::<T, H>(spec)?
+        self.factory::<T, H>(spec)?
             .subscriber_builder()
             .create()
             .map_err(|e| ServiceError {

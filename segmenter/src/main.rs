@@ -1,0 +1,183 @@
+//! The `segmenter` process: `vantage/scan` in, `vantage/segments` out.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use cloud::{Point, Primitive};
+use segmenter::{segment, SegmentError, SegmenterInput, SegmenterParams, Segments};
+use wire::messages::{
+    as_points, LabelledPoint, PrimitiveKind, ScanHeader, SegmentStatus, SegmentsHeader, WirePoint,
+    LABEL_OBSTACLE_BASE, LABEL_TABLE, LABEL_TARGET, MAX_PRIMITIVES, SCHEMA_VERSION,
+};
+use wire::services::{SCAN, SEGMENTS};
+use wire::{Inbox, Outbox, Services};
+
+#[derive(Parser)]
+#[command(about = "Segments each scan into table, target and obstacles")]
+struct Args {
+    /// Prefix of the service names (one graph per prefix).
+    #[arg(long, default_value = "vantage")]
+    prefix: String,
+    /// A TOML file of SegmenterParams; defaults for whatever it leaves out.
+    #[arg(long)]
+    params: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("segmenter: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    let params: SegmenterParams = match &args.params {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            toml::from_str(&text)
+                .with_context(|| format!("{}: not valid segmenter parameters", p.display()))?
+        }
+        None => SegmenterParams::default(),
+    };
+    let services = Services::new(&args.prefix)?;
+    let scans = Inbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
+    let segments = Outbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;
+    // Until SIGINT or SIGTERM: iceoryx2's node reports the termination request.
+    while services.node.wait(Duration::ZERO).is_ok() {
+        let Some(scan) = scans.next(Duration::from_millis(200))? else {
+            continue;
+        };
+        let header = *scan.user_header();
+        let (out_header, labelled) = if header.stamp.schema_version != SCHEMA_VERSION {
+            eprintln!(
+                "segmenter: scan {} has schema version {}, this build speaks {SCHEMA_VERSION}; skipped",
+                header.stamp.seq, header.stamp.schema_version
+            );
+            (
+                status_header(&header, SegmentStatus::SchemaMismatch),
+                Vec::new(),
+            )
+        } else {
+            let points = as_points(scan.payload());
+            let t = header.sensor_pose.translation;
+            let input = SegmenterInput {
+                points,
+                sensor: Point::new(t[0], t[1], t[2]),
+                hint: Point::from(header.target_hint),
+            };
+            match segment(&input, &params) {
+                Ok(seg) => to_message(&header, &seg, points),
+                Err(e) => (status_header(&header, status_of(&e)), Vec::new()),
+            }
+        };
+        drop(scan);
+        segments.send(out_header, labelled.len(), |i| labelled[i])?;
+    }
+    Ok(())
+}
+
+fn status_of(e: &SegmentError) -> SegmentStatus {
+    match e {
+        SegmentError::EmptyScan => SegmentStatus::EmptyScan,
+        SegmentError::NoFinitePoints(_) => SegmentStatus::NoFinitePoints,
+        SegmentError::BadHint => SegmentStatus::BadHint,
+        SegmentError::NoTable { .. } => SegmentStatus::NoTable,
+        SegmentError::NothingOnTable => SegmentStatus::NothingOnTable,
+        SegmentError::TargetNotFound { .. } => SegmentStatus::TargetNotFound,
+    }
+}
+
+fn status_header(scan: &ScanHeader, status: SegmentStatus) -> SegmentsHeader {
+    SegmentsHeader {
+        stamp: wire::messages::Stamp::new(scan.stamp.seq, scan.stamp.stamp_ns),
+        status: status as u32,
+        ..Default::default()
+    }
+}
+
+fn to_wire(p: &Primitive) -> wire::messages::Primitive {
+    let mut w = wire::messages::Primitive::default();
+    match *p {
+        Primitive::Sphere {
+            center,
+            radius,
+            z_min,
+            z_max,
+        } => {
+            w.kind = PrimitiveKind::Sphere as u32;
+            (w.center, w.radius, w.z_min, w.z_max) = (center, radius, z_min, z_max);
+        }
+        Primitive::Cylinder {
+            center,
+            radius,
+            z_min,
+            z_max,
+        } => {
+            w.kind = PrimitiveKind::Cylinder as u32;
+            (w.center, w.radius, w.z_min, w.z_max) = (
+                [center[0], center[1], (z_min + z_max) / 2.0],
+                radius,
+                z_min,
+                z_max,
+            );
+        }
+        Primitive::Box {
+            center,
+            half_extents,
+            yaw,
+            z_min,
+            z_max,
+        } => {
+            w.kind = PrimitiveKind::Box as u32;
+            w.center = [center[0], center[1], (z_min + z_max) / 2.0];
+            w.half_extents = [half_extents[0], half_extents[1], (z_max - z_min) / 2.0];
+            (w.yaw, w.z_min, w.z_max) = (yaw, z_min, z_max);
+        }
+    }
+    w
+}
+
+fn to_message(
+    scan: &ScanHeader,
+    seg: &Segments,
+    points: &[Point],
+) -> (SegmentsHeader, Vec<LabelledPoint>) {
+    let mut header = status_header(scan, SegmentStatus::Ok);
+    let n = seg.table.normal;
+    header.table_plane = [n.x, n.y, n.z, seg.table.d];
+    if seg.obstacles.len() > MAX_PRIMITIVES {
+        eprintln!(
+            "segmenter: {} obstacles, the message carries {MAX_PRIMITIVES} primitives; the rest are labelled without one",
+            seg.obstacles.len()
+        );
+    }
+    for (slot, ob) in header.primitives.iter_mut().zip(&seg.obstacles) {
+        *slot = to_wire(&ob.primitive);
+    }
+    header.primitive_count = seg.obstacles.len().min(MAX_PRIMITIVES) as u32;
+    let label = |p: Point, label: u32| LabelledPoint {
+        point: WirePoint(p),
+        label,
+    };
+    let mut out: Vec<LabelledPoint> = seg
+        .target
+        .iter()
+        .map(|&i| label(points[i], LABEL_TARGET))
+        .collect();
+    for (k, ob) in seg.obstacles.iter().enumerate() {
+        out.extend(
+            ob.indices
+                .iter()
+                .map(|&i| label(points[i], LABEL_OBSTACLE_BASE + k as u32)),
+        );
+    }
+    out.extend(seg.table_points.iter().map(|&p| label(p, LABEL_TABLE)));
+    (header, out)
+}
