@@ -1,1 +1,138 @@
-//! Step 2 of DESIGN §1 (FPFH, 3-DOF SAC-IA and ICP against every class): built by issue #4.
+//! Step 2 of DESIGN §1: every database class registered to the target segment in
+//! (x, y, yaw) — FPFH, SAC-IA and ICP at the first view, ICP from the previous pose after.
+//!
+//! [`template`] describes each class as the sensor samples it, [`fpfh`] the features,
+//! [`align`] the estimate, SAC-IA, ICP and the fitness error e.
+
+pub mod align;
+pub mod fpfh;
+pub mod params;
+pub mod template;
+
+use cloud::{Point, Pose2};
+use rayon::prelude::*;
+use world::Database;
+
+pub use align::Fitness;
+pub use params::RegistrarParams;
+use template::{describe, Template};
+
+/// One class's registration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClassFit {
+    pub class_index: usize,
+    pub pose: Pose2,
+    pub fitness: Fitness,
+}
+
+/// What the registrar needs of a segmentation.
+pub struct Target<'a> {
+    /// The target segment's points, world frame.
+    pub points: &'a [Point],
+    pub sensor: Point,
+    /// Height of the table top under the target (m).
+    pub table_z: f32,
+}
+
+pub struct Registrar {
+    pub params: RegistrarParams,
+    pub templates: Vec<Template>,
+}
+
+impl Registrar {
+    /// Builds every class's template (virtual scans and features), in parallel.
+    pub fn new(db: &Database, params: RegistrarParams) -> Self {
+        let templates = (0..db.objects.len())
+            .into_par_iter()
+            .map(|i| Template::build(db, i, &params))
+            .collect();
+        Self { params, templates }
+    }
+
+    fn seed_of(&self, class: usize) -> u64 {
+        self.params.seed ^ (class as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+    }
+
+    /// First view: SAC-IA then ICP for every class. A class that finds no pose gets an
+    /// infinite error. The same seed gives the same fits on any number of threads.
+    pub fn register(&self, target: &Target) -> Vec<ClassFit> {
+        let described = describe(target.points, &target.sensor, &self.params);
+        self.templates
+            .par_iter()
+            .map(|tmpl| {
+                let start = align::sac_ia(
+                    &described,
+                    target.table_z,
+                    tmpl,
+                    &self.params,
+                    self.seed_of(tmpl.class_index),
+                );
+                self.finish(tmpl, &described.points, target.table_z, start.map(|s| s.0))
+            })
+            .collect()
+    }
+
+    /// Later views: ICP from each class's previous pose (the world frame does not move).
+    pub fn refine(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
+        let (points, _) =
+            cloud::voxel_downsample(target.points, self.params.voxel, cloud::VoxelMode::Centroid);
+        previous
+            .par_iter()
+            .map(|prev| {
+                let tmpl = &self.templates[prev.class_index];
+                let start = prev.fitness.error.is_finite().then_some(prev.pose);
+                self.finish(tmpl, &points, target.table_z, start)
+            })
+            .collect()
+    }
+
+    fn finish(
+        &self,
+        tmpl: &Template,
+        points: &[Point],
+        table_z: f32,
+        start: Option<Pose2>,
+    ) -> ClassFit {
+        let (Some(mut init), false) = (start, points.is_empty()) else {
+            return ClassFit {
+                class_index: tmpl.class_index,
+                pose: Pose2::IDENTITY,
+                fitness: Fitness {
+                    error: f32::INFINITY,
+                    correspondences: 0,
+                    symmetry_labels: 0,
+                },
+            };
+        };
+        if let Some(axis) = tmpl.handle_axis {
+            let step = (points.len() / self.params.score_points.max(1)).max(1);
+            let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
+            let score = |p: &Pose2| align::truncated_score(&probe, table_z, tmpl, p, &self.params);
+            let mut best = (init, score(&init));
+            for k in 1..self.params.axis_rotations {
+                let angle = std::f32::consts::TAU * k as f32 / self.params.axis_rotations as f32;
+                let turned = rotate_about_axis(&init, axis, angle);
+                let s = score(&turned);
+                if s < best.1 {
+                    best = (turned, s);
+                }
+            }
+            init = best.0;
+        }
+        let pose = align::icp(points, table_z, tmpl, init, &self.params);
+        ClassFit {
+            class_index: tmpl.class_index,
+            pose,
+            fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
+        }
+    }
+}
+
+/// The pose of the object turned by `angle` about its own vertical axis at `axis` (object
+/// frame): pose ∘ T(axis) ∘ R(angle) ∘ T(−axis).
+pub fn rotate_about_axis(pose: &Pose2, axis: [f32; 2], angle: f32) -> Pose2 {
+    let to_axis = Pose2::new(axis[0], axis[1], 0.0);
+    pose.compose(&to_axis)
+        .compose(&Pose2::new(0.0, 0.0, angle))
+        .compose(&to_axis.inverse())
+}

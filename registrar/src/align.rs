@@ -1,0 +1,270 @@
+//! Alignment in (x, y, yaw): the closed-form two-point estimate, SAC-IA and ICP, and the
+//! paper's fitness error.
+
+use cloud::{Point, Pose2};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::params::RegistrarParams;
+use crate::template::{Described, Template};
+
+/// The planar rigid transform taking object-frame xy `p` onto world xy `q` in the least-squares
+/// sense (DESIGN §6): θ = atan2(Σ(pₓq_y − p_yqₓ), Σ(pₓqₓ + p_yq_y)) on centred xy,
+/// t = q̄ − R(θ)p̄. `None` for fewer than two pairs.
+pub fn estimate_pose(pairs: &[([f32; 2], [f32; 2])]) -> Option<Pose2> {
+    if pairs.len() < 2 {
+        return None;
+    }
+    let n = pairs.len() as f64;
+    let (mut pm, mut qm) = ([0.0f64; 2], [0.0f64; 2]);
+    for (p, q) in pairs {
+        pm[0] += p[0] as f64 / n;
+        pm[1] += p[1] as f64 / n;
+        qm[0] += q[0] as f64 / n;
+        qm[1] += q[1] as f64 / n;
+    }
+    let (mut sin, mut cos) = (0.0f64, 0.0f64);
+    for (p, q) in pairs {
+        let (px, py) = (p[0] as f64 - pm[0], p[1] as f64 - pm[1]);
+        let (qx, qy) = (q[0] as f64 - qm[0], q[1] as f64 - qm[1]);
+        sin += px * qy - py * qx;
+        cos += px * qx + py * qy;
+    }
+    if sin == 0.0 && cos == 0.0 {
+        return None;
+    }
+    let yaw = sin.atan2(cos);
+    let (s, c) = yaw.sin_cos();
+    let t = [
+        qm[0] - (c * pm[0] - s * pm[1]),
+        qm[1] - (s * pm[0] + c * pm[1]),
+    ];
+    Some(Pose2::new(t[0] as f32, t[1] as f32, yaw as f32))
+}
+
+/// A world point in the object frame of `pose`, its z measured from the table top.
+fn to_object(inverse: &Pose2, q: &Point, table_z: f32) -> Point {
+    let mut p = inverse.transform_point(q);
+    p.z -= table_z;
+    p
+}
+
+/// Nearest model point (index, distance) of each world point, for the object at `pose`.
+fn nearest_model(
+    tmpl: &Template,
+    pose: &Pose2,
+    table_z: f32,
+    points: &[Point],
+) -> Vec<Option<(usize, f32)>> {
+    let inv = pose.inverse();
+    points
+        .iter()
+        .map(|q| tmpl.model_tree.nearest(&to_object(&inv, q, table_z)))
+        .collect()
+}
+
+/// Mean distance of the points to the model at `pose`, each truncated at `truncation`.
+pub fn truncated_score(
+    points: &[Point],
+    table_z: f32,
+    tmpl: &Template,
+    pose: &Pose2,
+    params: &RegistrarParams,
+) -> f32 {
+    let d: f32 = nearest_model(tmpl, pose, table_z, points)
+        .iter()
+        .map(|m| m.map_or(params.truncation, |(_, d)| d.min(params.truncation)))
+        .sum();
+    d / points.len().max(1) as f32
+}
+
+/// SAC-IA restricted to (x, y, yaw): draws two target keypoints with distinct xy, a template
+/// correspondence for each among its nearest in feature space, rejects pairs whose edge lengths
+/// or heights above the table disagree, and keeps the pose with the lowest truncated mean
+/// distance of the score points to the model. Returns that pose and its score.
+pub fn sac_ia(
+    target: &Described,
+    table_z: f32,
+    tmpl: &Template,
+    params: &RegistrarParams,
+    seed: u64,
+) -> Option<(Pose2, f32)> {
+    let n = target.points.len();
+    if n < 2 || tmpl.view_points.is_empty() {
+        return None;
+    }
+    let keypoints: Vec<usize> = (0..n)
+        .step_by((n / params.keypoints.max(1)).max(1))
+        .collect();
+    // Per keypoint, its nearest template features among the view points at the same height
+    // above the table: the height prerejection applied before the draw, not after it.
+    let candidates: Vec<Vec<usize>> = keypoints
+        .iter()
+        .map(|&i| {
+            let h = target.points[i].z - table_z;
+            tmpl.feature_neighbours(&target.features[i], params.feature_pool)
+                .into_iter()
+                .filter(|&j| (tmpl.view_points[j].z - h).abs() <= params.z_tolerance)
+                .take(params.feature_neighbours)
+                .collect()
+        })
+        .collect();
+    let score_set: Vec<Point> = target
+        .points
+        .iter()
+        .step_by((n / params.score_points.max(1)).max(1))
+        .copied()
+        .collect();
+    let score = |pose: &Pose2| truncated_score(&score_set, table_z, tmpl, pose, params);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut best: Option<(Pose2, f32)> = None;
+    let min_d2 = params.min_sample_distance * params.min_sample_distance;
+    for _ in 0..params.sac_iterations {
+        let (ki, kj) = (
+            rng.random_range(0..keypoints.len()),
+            rng.random_range(0..keypoints.len()),
+        );
+        let (qi, qj) = (target.points[keypoints[ki]], target.points[keypoints[kj]]);
+        let dq2 = (qi.x - qj.x).powi(2) + (qi.y - qj.y).powi(2);
+        if ki == kj || dq2 < min_d2 || candidates[ki].is_empty() || candidates[kj].is_empty() {
+            continue;
+        }
+        let a = tmpl.view_points[candidates[ki][rng.random_range(0..candidates[ki].len())]];
+        let b = tmpl.view_points[candidates[kj][rng.random_range(0..candidates[kj].len())]];
+        // Prerejection: heights above the table, then edge lengths, must agree.
+        if ((qi.z - table_z) - a.z).abs() > params.z_tolerance
+            || ((qj.z - table_z) - b.z).abs() > params.z_tolerance
+        {
+            continue;
+        }
+        let (dq, dp) = (dq2.sqrt(), (a.x - b.x).hypot(a.y - b.y));
+        if (dq - dp).abs() > params.edge_tolerance * dq.max(dp) {
+            continue;
+        }
+        let Some(pose) = estimate_pose(&[([a.x, a.y], [qi.x, qi.y]), ([b.x, b.y], [qj.x, qj.y])])
+        else {
+            continue;
+        };
+        let s = score(&pose);
+        if best.is_none_or(|(_, b)| s < b) {
+            best = Some((pose, s));
+            if s <= params.good_score {
+                break;
+            }
+        }
+    }
+    best
+}
+
+/// ICP restricted to (x, y, yaw): pairs each target point with its nearest model point, drops
+/// pairs farther than `max_correspondence_distance`, re-solves in closed form, until the pose
+/// moves less than `icp_epsilon` or `icp_iterations` pass.
+pub fn icp(
+    target: &[Point],
+    table_z: f32,
+    tmpl: &Template,
+    init: Pose2,
+    params: &RegistrarParams,
+) -> Pose2 {
+    let stride = (target.len() / params.icp_points.max(1)).max(1);
+    let target: Vec<Point> = target.iter().step_by(stride).copied().collect();
+    let target = &target[..];
+    let mut pose = init;
+    for _ in 0..params.icp_iterations {
+        let pairs: Vec<([f32; 2], [f32; 2])> = nearest_model(tmpl, &pose, table_z, target)
+            .iter()
+            .zip(target)
+            .filter_map(|(m, q)| match m {
+                Some((i, d)) if *d <= params.max_correspondence_distance => {
+                    let p = tmpl.model_points[*i];
+                    Some(([p.x, p.y], [q.x, q.y]))
+                }
+                _ => None,
+            })
+            .collect();
+        let Some(next) = estimate_pose(&pairs) else {
+            break;
+        };
+        let (dt, dyaw) = next.error_to(&pose);
+        pose = next;
+        if dt < params.icp_epsilon && dyaw < params.icp_epsilon {
+            break;
+        }
+    }
+    pose
+}
+
+/// How well the class at `pose` explains the target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fitness {
+    /// The paper's e: mean Euclidean distance from each target point to its nearest model point.
+    pub error: f32,
+    /// Target points within `max_correspondence_distance` of the model.
+    pub correspondences: usize,
+    /// Bit k set when symmetry label k is matched (see `RegistrarParams::label_min_points`).
+    pub symmetry_labels: u32,
+}
+
+pub fn fitness(
+    target: &[Point],
+    table_z: f32,
+    tmpl: &Template,
+    pose: &Pose2,
+    params: &RegistrarParams,
+) -> Fitness {
+    let (mut sum, mut n, mut correspondences) = (0.0f64, 0usize, 0usize);
+    let mut per_label = [0usize; 32];
+    for m in nearest_model(tmpl, pose, table_z, target)
+        .into_iter()
+        .flatten()
+    {
+        sum += m.1 as f64;
+        n += 1;
+        if m.1 <= params.max_correspondence_distance {
+            correspondences += 1;
+        }
+        if m.1 <= params.label_distance {
+            per_label[(tmpl.model_labels[m.0] as usize).min(31)] += 1;
+        }
+    }
+    let needed = params
+        .label_min_points
+        .max((params.label_min_share * correspondences as f32).ceil() as usize);
+    let labels = (0..32)
+        .filter(|&k| per_label[k] >= needed.max(1))
+        .fold(0u32, |m, k| m | 1 << k);
+    let error = if n == 0 {
+        f32::INFINITY
+    } else {
+        (sum / n as f64) as f32
+    };
+    Fitness {
+        error,
+        correspondences,
+        symmetry_labels: labels,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_point_estimate_is_exact() {
+        let truth = Pose2::new(0.3, -0.1, 2.2);
+        let p = [[0.1f32, 0.0], [-0.05, 0.07], [0.02, -0.03]];
+        let pairs: Vec<_> = p
+            .iter()
+            .map(|a| {
+                let q = truth.transform_point(&Point::new(a[0], a[1], 0.0));
+                (*a, [q.x, q.y])
+            })
+            .collect();
+        for k in [2, 3] {
+            let est = estimate_pose(&pairs[..k]).unwrap();
+            let (d, dy) = est.error_to(&truth);
+            assert!(d < 1e-5 && dy < 1e-5, "{est:?}");
+        }
+        assert!(estimate_pose(&pairs[..1]).is_none());
+    }
+}

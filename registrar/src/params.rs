@@ -1,0 +1,96 @@
+//! Every parameter of the registrar, with its default and why.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RegistrarParams {
+    /// Voxel edge to which the target segment and the template views are reduced (m).
+    pub voxel: f32,
+    /// Radius of the PCA normals (m): about three voxels, enough neighbours for a plane.
+    pub normal_radius: f32,
+    /// Radius of the FPFH neighbourhoods (m): larger than the normal radius (Rusu et al.),
+    /// small enough that a handle's features differ from a body's.
+    pub feature_radius: f32,
+    /// Base angles (evenly spaced) and torso heights of the virtual scans a template is made
+    /// of: a template must be sampled as the sensor samples the object.
+    pub template_azimuths: usize,
+    pub template_torsos: Vec<f32>,
+    /// The merged views keep one described point per voxel of this edge (m). Finer than
+    /// `voxel`: a point seen from several sides keeps several of its view-dependent features.
+    pub template_voxel: f32,
+    /// Target points (evenly drawn) whose feature neighbours are looked up for SAC-IA.
+    pub keypoints: usize,
+    /// Feature-space neighbours among which a correspondence is drawn: the nearest
+    /// `feature_neighbours` of the `feature_pool` nearest that lie at the keypoint's height.
+    pub feature_neighbours: usize,
+    pub feature_pool: usize,
+    /// SAC-IA draws of two correspondences; the search stops early at a score of
+    /// `good_score` (m), about the sensor noise: no later draw can do meaningfully better.
+    pub sac_iterations: usize,
+    pub good_score: f32,
+    /// The two target points of a draw are at least this far apart in xy (m).
+    pub min_sample_distance: f32,
+    /// Prerejection: the two edges' xy lengths differ by at most this share.
+    pub edge_tolerance: f32,
+    /// Prerejection: a correspondence's heights above the table differ by at most this (m).
+    pub z_tolerance: f32,
+    /// SAC-IA scores a pose by the mean distance of these many target points (evenly drawn) to
+    /// the model, each distance truncated at `truncation` (m).
+    pub score_points: usize,
+    pub truncation: f32,
+    /// For a class with a handle (a revolve axis, not symmetric as a whole): this many
+    /// rotations of the SAC-IA pose about the axis are scored and ICP starts from the best.
+    /// The body fits at any rotation; only the handle decides, and SAC-IA may miss it. 72 is
+    /// 5° steps: a 25 cm handle lands within 1 cm of its place at the best one.
+    pub axis_rotations: usize,
+    /// Spacing of the model surface points used for scores and ICP (m).
+    pub model_spacing: f32,
+    /// ICP iterates on at most this many target points (evenly drawn); the fitness uses all.
+    pub icp_points: usize,
+    /// ICP: pairs farther apart than this (m) are not used to move the pose.
+    pub max_correspondence_distance: f32,
+    pub icp_iterations: usize,
+    /// ICP stops when the pose moves less than this (m, and rad).
+    pub icp_epsilon: f32,
+    /// A symmetry label counts as matched when at least this many target points (and this
+    /// share of the correspondences) lie within `label_distance` (m) of model points carrying
+    /// it: a few points at a handle's root do not show the handle.
+    pub label_min_points: usize,
+    pub label_min_share: f32,
+    pub label_distance: f32,
+    pub seed: u64,
+}
+
+impl Default for RegistrarParams {
+    fn default() -> Self {
+        Self {
+            voxel: 0.005,
+            normal_radius: 0.015,
+            feature_radius: 0.03,
+            template_azimuths: 8,
+            template_torsos: vec![0.0, 0.33],
+            template_voxel: 0.005,
+            keypoints: 150,
+            feature_neighbours: 8,
+            feature_pool: 48,
+            sac_iterations: 1500,
+            good_score: 0.003,
+            min_sample_distance: 0.03,
+            edge_tolerance: 0.1,
+            z_tolerance: 0.01,
+            score_points: 150,
+            truncation: 0.02,
+            axis_rotations: 72,
+            model_spacing: 0.002,
+            icp_points: 1000,
+            max_correspondence_distance: 0.015,
+            icp_iterations: 30,
+            icp_epsilon: 1e-4,
+            label_min_points: 20,
+            label_min_share: 0.02,
+            label_distance: 0.005,
+            seed: 0,
+        }
+    }
+}

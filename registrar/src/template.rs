@@ -1,0 +1,138 @@
+//! Templates: each database class as the sensor samples it — virtual scans of the object alone
+//! from around the table, each described by FPFH in its own right (a complete model's features
+//! do not match a partial view's), over the model's uniform surface points for scoring.
+
+use std::num::NonZeroUsize;
+
+use cloud::{estimate_normals, voxel_downsample, KdTree, Point, VoxelMode};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use nalgebra::Vector3;
+use world::scene::{RobotStart, Scene, SceneObject, Table};
+use world::{Database, Pr2Params, RobotPose, SimWorld};
+
+use crate::fpfh::{fpfh, Fpfh, FPFH_LEN};
+use crate::params::RegistrarParams;
+
+/// A cloud reduced to the registrar's voxel, with normals toward `sensor` and FPFH.
+pub struct Described {
+    pub points: Vec<Point>,
+    pub normals: Vec<Vector3<f32>>,
+    pub features: Vec<Fpfh>,
+}
+
+/// The registrar's view of any cloud — a target segment or a template's virtual scan.
+pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> Described {
+    let (points, _) = voxel_downsample(points, params.voxel, VoxelMode::Centroid);
+    let tree = KdTree::new(&points);
+    let normals = estimate_normals(&points, &tree, params.normal_radius, sensor);
+    let features = fpfh(&points, &normals, &tree, params.feature_radius);
+    Described {
+        points,
+        normals,
+        features,
+    }
+}
+
+pub struct Template {
+    pub class_index: usize,
+    /// The views' points in the object frame (z above the table top) and their features.
+    pub view_points: Vec<Point>,
+    pub features: Vec<Fpfh>,
+    feature_tree: Option<ImmutableKdTree<f32, FPFH_LEN>>,
+    /// The model's uniform surface points (object frame) and their symmetry labels.
+    pub model_points: Vec<Point>,
+    pub model_labels: Vec<u8>,
+    pub model_tree: KdTree,
+    /// The class's revolve axis, when it has one but is not symmetric as a whole (a handle):
+    /// its rotation about that axis is then decided by trying several.
+    pub handle_axis: Option<[f32; 2]>,
+}
+
+impl Template {
+    /// Renders the class alone on the default table from `template_azimuths` × torso heights.
+    pub fn build(db: &Database, class_index: usize, params: &RegistrarParams) -> Self {
+        let model = &db.objects[class_index];
+        let table = Table::default();
+        let scene = Scene {
+            name: format!("template {}", model.name),
+            table: table.clone(),
+            robot: RobotStart::default(),
+            objects: vec![SceneObject {
+                name: model.name.clone(),
+                x: 0.0,
+                y: 0.0,
+                yaw: 0.0,
+                target: true,
+            }],
+            obstacles: Vec::new(),
+        };
+        let sim = SimWorld::new(&scene, db, Pr2Params::default())
+            .expect("a one-object scene of a database class");
+        let lift = Vector3::new(0.0, 0.0, table.height);
+        let mut view_points = Vec::new();
+        let mut features = Vec::new();
+        for a in 0..params.template_azimuths {
+            for &torso in &params.template_torsos {
+                let theta = std::f32::consts::TAU * a as f32 / params.template_azimuths as f32;
+                // A fixed seed per view: templates are the same on every run.
+                let scan = sim.scan(
+                    RobotPose { theta, torso },
+                    (a as u64) << 8 | (torso * 100.0) as u64,
+                );
+                let own: Vec<Point> = scan
+                    .points
+                    .iter()
+                    .zip(&scan.truth)
+                    .filter(|(_, &t)| t == sim.target_id())
+                    .map(|(p, _)| Point::from(p.to_vector() - lift))
+                    .collect();
+                let sensor = Point::from(scan.sensor_pose.translation.vector - lift);
+                let d = describe(&own, &sensor, params);
+                view_points.extend(d.points);
+                features.extend(d.features);
+            }
+        }
+        // Views overlap: keep one described point per `template_voxel` of the merged views (the
+        // first view that saw it), so the feature search does not run over every view's copy.
+        let (_, keep) = voxel_downsample(&view_points, params.template_voxel, VoxelMode::Centroid);
+        let view_points: Vec<Point> = keep.iter().map(|&i| view_points[i]).collect();
+        let features: Vec<Fpfh> = keep.iter().map(|&i| features[i]).collect();
+        let feature_tree = if features.is_empty() {
+            None
+        } else {
+            ImmutableKdTree::new_from_slice(&features).ok()
+        };
+        // A denser model than the database's for scores and ICP: with 5 mm between model
+        // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
+        let model_points =
+            world::sampling::sample_surface(&model.mesh, params.model_spacing, 0x5eed);
+        let db_tree = KdTree::new(&model.points);
+        let model_labels = model_points
+            .iter()
+            .map(|p| db_tree.nearest(p).map_or(0, |(i, _)| model.labels[i]))
+            .collect();
+        Self {
+            class_index,
+            view_points,
+            features,
+            feature_tree,
+            model_tree: KdTree::new(&model_points),
+            model_points,
+            model_labels,
+            handle_axis: model.axis.filter(|_| !model.symmetric_whole()),
+        }
+    }
+
+    /// Indices of the `k` view points whose features are nearest `f`.
+    pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
+        let (Some(tree), Some(k)) = (self.feature_tree.as_ref(), NonZeroUsize::new(k)) else {
+            return Vec::new();
+        };
+        tree.query(f)
+            .nearest_n::<SquaredEuclidean<f32>>(k)
+            .execute()
+            .into_iter()
+            .map(|r| r.item as usize)
+            .collect()
+    }
+}
