@@ -46,6 +46,19 @@ impl KdTree {
         Some((r.item as usize, r.distance.sqrt()))
     }
 
+    /// The nearest point if one lies within `radius`. Much cheaper than [`nearest`](Self::nearest)
+    /// for a query far from every point: the search never leaves the radius.
+    pub fn nearest_within(&self, q: &Point, radius: f32) -> Option<(usize, f32)> {
+        let tree = self.tree.as_ref()?;
+        tree.query(&q.to_array())
+            .nearest_n::<SquaredEuclidean<f32>>(NonZeroUsize::MIN)
+            .within(radius * radius)
+            .execute()
+            .into_iter()
+            .next()
+            .map(|r| (r.item as usize, r.distance.sqrt()))
+    }
+
     /// The `k` nearest points, nearest first.
     pub fn nearest_k(&self, q: &Point, k: usize) -> Vec<(usize, f32)> {
         let (Some(tree), Some(k)) = (self.tree.as_ref(), NonZeroUsize::new(k)) else {
@@ -110,6 +123,8 @@ mod tests {
         expect.sort();
         assert_eq!(within, expect);
 
+        assert_eq!(tree.nearest_within(&q, 0.2), Some((i, d)));
+        assert_eq!(tree.nearest_within(&Point::new(5.0, 5.0, 5.0), 0.2), None);
         let k3 = tree.nearest_k(&q, 3);
         assert_eq!(k3.len(), 3);
         assert!(k3[0].1 <= k3[1].1 && k3[1].1 <= k3[2].1);

@@ -1,1 +1,70 @@
-fn main() {}
+//! All built-in classes registered to one target segment (scene 1, first view), and the
+//! ICP-only update. Goals (issue #4): under 100 ms and under 10 ms here.
+//!
+//! `cargo bench -p registrar --bench register`
+
+use cloud::Point;
+use criterion::{criterion_group, criterion_main, Criterion};
+use registrar::{Registrar, RegistrarParams, Target};
+use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
+
+fn bench(c: &mut Criterion) {
+    let db = Database::builtin();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let scan = sim.scan(
+        RobotPose {
+            theta: 0.0,
+            torso: scene.robot.torso,
+        },
+        0,
+    );
+    let points: Vec<Point> = scan
+        .points
+        .iter()
+        .zip(&scan.truth)
+        .filter(|(_, &t)| t == sim.target_id())
+        .map(|(p, _)| *p)
+        .collect();
+    let target = Target {
+        points: &points,
+        sensor: Point::from(scan.sensor_pose.translation.vector),
+        table_z: scene.table.height,
+    };
+    let first = reg.register(&target);
+    println!(
+        "{} target points, {} classes, {} threads",
+        points.len(),
+        first.len(),
+        rayon::current_num_threads()
+    );
+    let next_scan = sim.scan(
+        RobotPose {
+            theta: 0.4,
+            torso: scene.robot.torso,
+        },
+        1,
+    );
+    let next_points: Vec<Point> = next_scan
+        .points
+        .iter()
+        .zip(&next_scan.truth)
+        .filter(|(_, &t)| t == sim.target_id())
+        .map(|(p, _)| *p)
+        .collect();
+    let next = Target {
+        points: &next_points,
+        sensor: Point::from(next_scan.sensor_pose.translation.vector),
+        table_z: scene.table.height,
+    };
+    c.bench_function("register_first_view_6_classes", |b| {
+        b.iter(|| reg.register(&target))
+    });
+    c.bench_function("refine_icp_6_classes", |b| {
+        b.iter(|| reg.refine(&next, &first))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

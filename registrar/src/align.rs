@@ -49,21 +49,27 @@ fn to_object(inverse: &Pose2, q: &Point, table_z: f32) -> Point {
     p
 }
 
-/// Nearest model point (index, distance) of each world point, for the object at `pose`.
+/// Nearest model point (index, distance) of each world point within `radius`, for the object
+/// at `pose`. Bounded: a query far from the model would otherwise search the whole tree.
 fn nearest_model(
     tmpl: &Template,
     pose: &Pose2,
     table_z: f32,
     points: &[Point],
+    radius: f32,
 ) -> Vec<Option<(usize, f32)>> {
     let inv = pose.inverse();
     points
         .iter()
-        .map(|q| tmpl.model_tree.nearest(&to_object(&inv, q, table_z)))
+        .map(|q| {
+            tmpl.model_tree
+                .nearest_within(&to_object(&inv, q, table_z), radius)
+        })
         .collect()
 }
 
-/// Mean distance of the points to the model at `pose`, each truncated at `truncation`.
+/// Mean distance of the points to the coarse model at `pose`, each truncated at `truncation`:
+/// the score of SAC-IA and of the rotation search, computed many times.
 pub fn truncated_score(
     points: &[Point],
     table_z: f32,
@@ -71,9 +77,15 @@ pub fn truncated_score(
     pose: &Pose2,
     params: &RegistrarParams,
 ) -> f32 {
-    let d: f32 = nearest_model(tmpl, pose, table_z, points)
+    let inv = pose.inverse();
+    let d: f32 = points
         .iter()
-        .map(|m| m.map_or(params.truncation, |(_, d)| d.min(params.truncation)))
+        .map(|q| {
+            let nearest = tmpl
+                .coarse_tree
+                .nearest_within(&to_object(&inv, q, table_z), params.truncation);
+            nearest.map_or(params.truncation, |(_, d)| d)
+        })
         .sum();
     d / points.len().max(1) as f32
 }
@@ -158,30 +170,37 @@ pub fn sac_ia(
 
 /// ICP restricted to (x, y, yaw): pairs each target point with its nearest model point, drops
 /// pairs farther than `max_correspondence_distance`, re-solves in closed form, until the pose
-/// moves less than `icp_epsilon` or `icp_iterations` pass.
+/// moves less than `icp_epsilon` or `iterations` pass.
 pub fn icp(
     target: &[Point],
     table_z: f32,
     tmpl: &Template,
     init: Pose2,
+    iterations: usize,
     params: &RegistrarParams,
 ) -> Pose2 {
     let stride = (target.len() / params.icp_points.max(1)).max(1);
     let target: Vec<Point> = target.iter().step_by(stride).copied().collect();
     let target = &target[..];
     let mut pose = init;
-    for _ in 0..params.icp_iterations {
-        let pairs: Vec<([f32; 2], [f32; 2])> = nearest_model(tmpl, &pose, table_z, target)
-            .iter()
-            .zip(target)
-            .filter_map(|(m, q)| match m {
-                Some((i, d)) if *d <= params.max_correspondence_distance => {
-                    let p = tmpl.model_points[*i];
-                    Some(([p.x, p.y], [q.x, q.y]))
-                }
-                _ => None,
-            })
-            .collect();
+    for _ in 0..iterations {
+        let pairs: Vec<([f32; 2], [f32; 2])> = nearest_model(
+            tmpl,
+            &pose,
+            table_z,
+            target,
+            params.max_correspondence_distance,
+        )
+        .iter()
+        .zip(target)
+        .filter_map(|(m, q)| match m {
+            Some((i, _)) => {
+                let p = tmpl.model_points[*i];
+                Some(([p.x, p.y], [q.x, q.y]))
+            }
+            _ => None,
+        })
+        .collect();
         let Some(next) = estimate_pose(&pairs) else {
             break;
         };
@@ -197,7 +216,9 @@ pub fn icp(
 /// How well the class at `pose` explains the target.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Fitness {
-    /// The paper's e: mean Euclidean distance from each target point to its nearest model point.
+    /// The paper's e: mean Euclidean distance from each target point to its nearest model point,
+    /// each distance capped at `fitness_cap` (a point that far is unexplained either way, and
+    /// the cap bounds the search).
     pub error: f32,
     /// Target points within `max_correspondence_distance` of the model.
     pub correspondences: usize,
@@ -212,19 +233,19 @@ pub fn fitness(
     pose: &Pose2,
     params: &RegistrarParams,
 ) -> Fitness {
-    let (mut sum, mut n, mut correspondences) = (0.0f64, 0usize, 0usize);
+    let (mut sum, mut correspondences) = (0.0f64, 0usize);
     let mut per_label = [0usize; 32];
-    for m in nearest_model(tmpl, pose, table_z, target)
-        .into_iter()
-        .flatten()
-    {
-        sum += m.1 as f64;
-        n += 1;
-        if m.1 <= params.max_correspondence_distance {
+    for m in nearest_model(tmpl, pose, table_z, target, params.fitness_cap) {
+        let Some((i, d)) = m else {
+            sum += params.fitness_cap as f64;
+            continue;
+        };
+        sum += d as f64;
+        if d <= params.max_correspondence_distance {
             correspondences += 1;
         }
-        if m.1 <= params.label_distance {
-            per_label[(tmpl.model_labels[m.0] as usize).min(31)] += 1;
+        if d <= params.label_distance {
+            per_label[(tmpl.model_labels[i] as usize).min(31)] += 1;
         }
     }
     let needed = params
@@ -233,10 +254,10 @@ pub fn fitness(
     let labels = (0..32)
         .filter(|&k| per_label[k] >= needed.max(1))
         .fold(0u32, |m, k| m | 1 << k);
-    let error = if n == 0 {
+    let error = if target.is_empty() {
         f32::INFINITY
     } else {
-        (sum / n as f64) as f32
+        (sum / target.len() as f64) as f32
     };
     Fitness {
         error,

@@ -67,12 +67,20 @@ impl Registrar {
                     &self.params,
                     self.seed_of(tmpl.class_index),
                 );
-                self.finish(tmpl, &described.points, target.table_z, start.map(|s| s.0))
+                self.finish(
+                    tmpl,
+                    &described.points,
+                    target.table_z,
+                    start.map(|s| s.0),
+                    true,
+                    self.params.icp_iterations,
+                )
             })
             .collect()
     }
 
-    /// Later views: ICP from each class's previous pose (the world frame does not move).
+    /// Later views: ICP from each class's previous pose (the world frame does not move). No
+    /// rotation search: the belief holds one hypothesis per rotation of an unresolved class.
     pub fn refine(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
         let (points, _) =
             cloud::voxel_downsample(target.points, self.params.voxel, cloud::VoxelMode::Centroid);
@@ -81,17 +89,28 @@ impl Registrar {
             .map(|prev| {
                 let tmpl = &self.templates[prev.class_index];
                 let start = prev.fitness.error.is_finite().then_some(prev.pose);
-                self.finish(tmpl, &points, target.table_z, start)
+                self.finish(
+                    tmpl,
+                    &points,
+                    target.table_z,
+                    start,
+                    false,
+                    self.params.refine_iterations,
+                )
             })
             .collect()
     }
 
+    /// ICP from `start` for up to `iterations`, after a rotation search about the handle axis
+    /// when `search_rotation`.
     fn finish(
         &self,
         tmpl: &Template,
         points: &[Point],
         table_z: f32,
         start: Option<Pose2>,
+        search_rotation: bool,
+        iterations: usize,
     ) -> ClassFit {
         let (Some(mut init), false) = (start, points.is_empty()) else {
             return ClassFit {
@@ -104,7 +123,7 @@ impl Registrar {
                 },
             };
         };
-        if let Some(axis) = tmpl.handle_axis {
+        if let Some(axis) = tmpl.handle_axis.filter(|_| search_rotation) {
             let step = (points.len() / self.params.score_points.max(1)).max(1);
             let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
             let score = |p: &Pose2| align::truncated_score(&probe, table_z, tmpl, p, &self.params);
@@ -119,7 +138,7 @@ impl Registrar {
             }
             init = best.0;
         }
-        let pose = align::icp(points, table_z, tmpl, init, &self.params);
+        let pose = align::icp(points, table_z, tmpl, init, iterations, &self.params);
         ClassFit {
             class_index: tmpl.class_index,
             pose,

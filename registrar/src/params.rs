@@ -51,7 +51,12 @@ pub struct RegistrarParams {
     /// ICP: pairs farther apart than this (m) are not used to move the pose.
     pub max_correspondence_distance: f32,
     pub icp_iterations: usize,
-    /// ICP stops when the pose moves less than this (m, and rad).
+    /// ICP iterations of a later view, which starts from the previous pose: close already.
+    pub refine_iterations: usize,
+    /// Distances in the fitness error are capped here (m); see `Fitness::error`.
+    pub fitness_cap: f32,
+    /// ICP stops when the pose moves less than this (m, and rad). Many iterations may be needed:
+    /// a body symmetric about its axis leaves yaw to a sliver of handle, which pulls weakly.
     pub icp_epsilon: f32,
     /// A symmetry label counts as matched when at least this many target points (and this
     /// share of the correspondences) lie within `label_distance` (m) of model points carrying
@@ -65,27 +70,29 @@ pub struct RegistrarParams {
 impl Default for RegistrarParams {
     fn default() -> Self {
         Self {
-            voxel: 0.005,
-            normal_radius: 0.015,
+            voxel: 0.007,
+            normal_radius: 0.02,
             feature_radius: 0.03,
             template_azimuths: 8,
             template_torsos: vec![0.0, 0.33],
-            template_voxel: 0.005,
-            keypoints: 150,
+            template_voxel: 0.007,
+            keypoints: 100,
             feature_neighbours: 8,
-            feature_pool: 48,
-            sac_iterations: 1500,
+            feature_pool: 24,
+            sac_iterations: 1000,
             good_score: 0.003,
             min_sample_distance: 0.03,
             edge_tolerance: 0.1,
             z_tolerance: 0.01,
-            score_points: 150,
+            score_points: 100,
             truncation: 0.02,
             axis_rotations: 72,
             model_spacing: 0.002,
-            icp_points: 1000,
+            icp_points: 400,
             max_correspondence_distance: 0.015,
-            icp_iterations: 30,
+            icp_iterations: 60,
+            refine_iterations: 10,
+            fitness_cap: 0.05,
             icp_epsilon: 1e-4,
             label_min_points: 20,
             label_min_share: 0.02,

@@ -39,10 +39,13 @@ pub struct Template {
     pub view_points: Vec<Point>,
     pub features: Vec<Fpfh>,
     feature_tree: Option<ImmutableKdTree<f32, FPFH_LEN>>,
-    /// The model's uniform surface points (object frame) and their symmetry labels.
+    /// The model's dense surface points (object frame) and their symmetry labels, for ICP and
+    /// the fitness error.
     pub model_points: Vec<Point>,
     pub model_labels: Vec<u8>,
     pub model_tree: KdTree,
+    /// The database's sparser surface points, for the many scores of SAC-IA.
+    pub coarse_tree: KdTree,
     /// The class's revolve axis, when it has one but is not symmetric as a whole (a handle):
     /// its rotation about that axis is then decided by trying several.
     pub handle_axis: Option<[f32; 2]>,
@@ -106,10 +109,10 @@ impl Template {
         // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
         let model_points =
             world::sampling::sample_surface(&model.mesh, params.model_spacing, 0x5eed);
-        let db_tree = KdTree::new(&model.points);
+        let coarse_tree = KdTree::new(&model.points);
         let model_labels = model_points
             .iter()
-            .map(|p| db_tree.nearest(p).map_or(0, |(i, _)| model.labels[i]))
+            .map(|p| coarse_tree.nearest(p).map_or(0, |(i, _)| model.labels[i]))
             .collect();
         Self {
             class_index,
@@ -117,6 +120,7 @@ impl Template {
             features,
             feature_tree,
             model_tree: KdTree::new(&model_points),
+            coarse_tree,
             model_points,
             model_labels,
             handle_axis: model.axis.filter(|_| !model.symmetric_whole()),
