@@ -97,6 +97,7 @@ fn status_of(e: &SegmentError) -> SegmentStatus {
 fn status_header(scan: &ScanHeader, status: SegmentStatus) -> SegmentsHeader {
     SegmentsHeader {
         stamp: wire::messages::Stamp::new(scan.stamp.seq, scan.stamp.stamp_ns),
+        sensor_pose: scan.sensor_pose,
         status: status as u32,
         ..Default::default()
     }

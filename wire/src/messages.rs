@@ -137,6 +137,8 @@ pub struct Primitive {
 #[type_name("vantage::SegmentsHeader")]
 pub struct SegmentsHeader {
     pub stamp: Stamp,
+    /// The scan's sensor pose, carried through for the stages that orient normals.
+    pub sensor_pose: Transform,
     /// Table plane a·x + b·y + c·z + d = 0.
     pub table_plane: [f32; 4],
     pub primitive_count: u32,
