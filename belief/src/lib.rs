@@ -1,1 +1,139 @@
-//! Steps 3–5 of DESIGN §1 (hypotheses, weights, priors, the unnormalised update): built by issue #5.
+//! Steps 3–5 of DESIGN §1 (paper eq. 12–18, §V-B–C, Algorithm 1 lines 9–26): hypotheses from
+//! the registrations, the unnormalised belief update with the priors, and the stop decision.
+//!
+//! [`model`] holds what each class is, [`observation`] what was seen, [`weight`] the weight
+//! and the priors as pure functions (the planner reuses them), [`decision`] the grasp.
+
+pub mod decision;
+pub mod model;
+pub mod observation;
+pub mod params;
+pub mod weight;
+
+use cloud::{KdTree, Pose2};
+use rayon::prelude::*;
+use world::symmetry::REVOLVE;
+
+pub use decision::{decide, Decision};
+pub use model::{class_models, ClassModel};
+pub use observation::{Camera, Observation};
+pub use params::BeliefParams;
+pub use weight::{weigh, Weighing};
+
+/// A class's registration, as the belief takes it (the registrar's output, plain data).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub class_index: usize,
+    pub pose: Pose2,
+    /// The registrar's fitness error e (m).
+    pub error: f32,
+    /// Bit k set when symmetry label k was matched.
+    pub symmetry_labels: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hypothesis {
+    pub class_index: usize,
+    pub pose: Pose2,
+    /// Unnormalised probability p(φ).
+    pub p: f64,
+    pub last_weight: f32,
+    pub last_error: f32,
+    pub prior_flags: u32,
+}
+
+/// The hypotheses and their unnormalised probabilities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Belief {
+    pub hypotheses: Vec<Hypothesis>,
+    /// Hypotheses at the first view: N of the paper.
+    pub initial_count: usize,
+    pub steps: usize,
+}
+
+impl Belief {
+    /// The first view's hypotheses (Algorithm 1 lines 9–14): every class with e < e_T; a class
+    /// whose matched points all carry the revolve label gets one hypothesis per rotation about
+    /// its axis, unless it is symmetric as a whole (its rotations are all the same state);
+    /// p = 1/N. Empty when no class is under e_T.
+    pub fn spawn(candidates: &[Candidate], models: &[ClassModel], params: &BeliefParams) -> Self {
+        let mut poses: Vec<(usize, Pose2)> = Vec::new();
+        for c in candidates.iter().filter(|c| c.error < params.e_t) {
+            let model = &models[c.class_index];
+            let only_symmetric = c.symmetry_labels == 1 << REVOLVE;
+            match model.axis {
+                Some(axis) if only_symmetric && !model.symmetric_whole => {
+                    for k in 0..params.rotations.max(1) {
+                        let angle =
+                            std::f32::consts::TAU * k as f32 / params.rotations.max(1) as f32;
+                        poses.push((c.class_index, c.pose.rotated_about(axis, angle)));
+                    }
+                }
+                _ => poses.push((c.class_index, c.pose)),
+            }
+        }
+        let p = 1.0 / poses.len().max(1) as f64;
+        let hypotheses = poses
+            .into_iter()
+            .map(|(class_index, pose)| Hypothesis {
+                class_index,
+                pose,
+                p,
+                last_weight: 1.0,
+                last_error: 0.0,
+                prior_flags: 0,
+            })
+            .collect::<Vec<_>>();
+        Self {
+            initial_count: hypotheses.len(),
+            hypotheses,
+            steps: 0,
+        }
+    }
+
+    /// Eq. 15: p(φ) ← w·p(φ) for every hypothesis, never renormalised.
+    pub fn update(&mut self, obs: &Observation, models: &[ClassModel], params: &BeliefParams) {
+        let tree = KdTree::new(obs.target);
+        let weighings: Vec<Weighing> = self
+            .hypotheses
+            .par_iter()
+            .map(|h| weigh(obs, &tree, &models[h.class_index], &h.pose, params))
+            .collect();
+        for (h, w) in self.hypotheses.iter_mut().zip(weighings) {
+            h.p *= w.weight as f64;
+            h.last_weight = w.weight;
+            h.last_error = w.error;
+            h.prior_flags = w.prior_flags;
+        }
+        self.steps += 1;
+    }
+
+    /// Eq. 16: M = Σ p.
+    pub fn mass(&self) -> f64 {
+        self.hypotheses.iter().map(|h| h.p).sum()
+    }
+
+    /// Eq. 18: f = 1 − M.
+    pub fn utility(&self) -> f64 {
+        1.0 - self.mass()
+    }
+
+    /// f ≥ Q·(1 − 1/N) (see `BeliefParams::q`); never with no hypothesis left.
+    pub fn should_stop(&self, params: &BeliefParams) -> bool {
+        if self.hypotheses.is_empty() || self.mass() <= 0.0 {
+            return false;
+        }
+        let n = self.initial_count.max(1) as f64;
+        self.utility() >= params.q as f64 * (1.0 - 1.0 / n)
+    }
+
+    /// The most probable hypothesis and its normalised probability.
+    pub fn best(&self) -> Option<(&Hypothesis, f64)> {
+        let m = self.mass();
+        self.hypotheses
+            .iter()
+            .max_by(|a, b| a.p.total_cmp(&b.p))
+            .filter(|_| m > 0.0)
+            .map(|h| (h, h.p / m))
+    }
+}

@@ -78,6 +78,15 @@ impl Pose2 {
         )
     }
 
+    /// This pose with the object turned by `angle` about its own vertical axis through `axis`
+    /// (a point of the object frame): self ∘ T(axis) ∘ R(angle) ∘ T(−axis).
+    pub fn rotated_about(&self, axis: [f32; 2], angle: f32) -> Pose2 {
+        let to_axis = Pose2::new(axis[0], axis[1], 0.0);
+        self.compose(&to_axis)
+            .compose(&Pose2::new(0.0, 0.0, angle))
+            .compose(&to_axis.inverse())
+    }
+
     /// Distance in the plane and absolute yaw difference (wrapped), for comparing poses.
     pub fn error_to(&self, other: &Pose2) -> (f32, f32) {
         let d = ((self.x - other.x).powi(2) + (self.y - other.y).powi(2)).sqrt();
@@ -111,6 +120,16 @@ mod tests {
         assert!(via_compose.distance(&step_by_step) < 1e-6);
         let iso = a.to_isometry(0.0) * q.to_point3();
         assert!(Point::from(iso).distance(&a.transform_point(&q)) < 1e-6);
+    }
+
+    #[test]
+    fn rotation_about_an_axis_keeps_the_axis_in_place() {
+        let p = Pose2::new(0.2, -0.1, 0.7);
+        let axis = [0.03, -0.02];
+        let turned = p.rotated_about(axis, 1.1);
+        let a = Point::new(axis[0], axis[1], 0.0);
+        assert!(p.transform_point(&a).distance(&turned.transform_point(&a)) < 1e-6);
+        assert!((wrap_angle(turned.yaw - p.yaw) - 1.1).abs() < 1e-6);
     }
 
     #[test]

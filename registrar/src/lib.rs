@@ -130,7 +130,7 @@ impl Registrar {
             let mut best = (init, score(&init));
             for k in 1..self.params.axis_rotations {
                 let angle = std::f32::consts::TAU * k as f32 / self.params.axis_rotations as f32;
-                let turned = rotate_about_axis(&init, axis, angle);
+                let turned = init.rotated_about(axis, angle);
                 let s = score(&turned);
                 if s < best.1 {
                     best = (turned, s);
@@ -145,13 +145,4 @@ impl Registrar {
             fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
         }
     }
-}
-
-/// The pose of the object turned by `angle` about its own vertical axis at `axis` (object
-/// frame): pose ∘ T(axis) ∘ R(angle) ∘ T(−axis).
-pub fn rotate_about_axis(pose: &Pose2, axis: [f32; 2], angle: f32) -> Pose2 {
-    let to_axis = Pose2::new(axis[0], axis[1], 0.0);
-    pose.compose(&to_axis)
-        .compose(&Pose2::new(0.0, 0.0, angle))
-        .compose(&to_axis.inverse())
 }

@@ -1,0 +1,78 @@
+//! The decision when the belief stops: the most probable hypothesis's best feasible grasp in
+//! the world frame, or "unknown" when nothing is left to believe.
+
+use cloud::{Point, Primitive};
+use nalgebra::{Isometry3, Vector3};
+
+use crate::model::ClassModel;
+use crate::params::BeliefParams;
+use crate::Belief;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Decision {
+    Grasp {
+        class_index: usize,
+        pose: cloud::Pose2,
+        /// Gripper pose in the world frame (x: approach, y: closing).
+        grasp: Isometry3<f32>,
+        confidence: f64,
+    },
+    /// No class fits (none under e_T, or every hypothesis weighed to zero), or the best one has
+    /// no feasible grasp.
+    Unknown { why: String },
+}
+
+/// Length of the approach line that must be free of obstacles (m).
+const APPROACH_CLEARANCE: f32 = 0.1;
+
+/// Whether the gripper can come in along its approach axis without meeting a primitive, and
+/// the grasp point is within reach of the base.
+pub fn feasible(
+    grasp: &Isometry3<f32>,
+    primitives: &[Primitive],
+    base: &Point,
+    reach: f32,
+) -> bool {
+    let at = Point::from(grasp.translation.vector);
+    let approach: Vector3<f32> = grasp.rotation * Vector3::x();
+    let back = Point::from(at.to_vector() - approach * APPROACH_CLEARANCE);
+    let reachable = (at.x - base.x).hypot(at.y - base.y) <= reach;
+    reachable && !primitives.iter().any(|p| p.occludes(&at, &back, 0.005))
+}
+
+pub fn decide(
+    belief: &Belief,
+    models: &[ClassModel],
+    table_z: f32,
+    primitives: &[Primitive],
+    base: &Point,
+    params: &BeliefParams,
+) -> Decision {
+    let Some((best, confidence)) = belief.best() else {
+        return Decision::Unknown {
+            why: "no class fits the target".into(),
+        };
+    };
+    let model = &models[best.class_index];
+    let world_of_object = best.pose.to_isometry(table_z);
+    let mut options: Vec<Isometry3<f32>> = model
+        .grasps
+        .iter()
+        .map(|g| world_of_object * g.pose)
+        .filter(|g| feasible(g, primitives, base, params.reach))
+        .collect();
+    // The feasible grasp nearest the robot.
+    let dist = |g: &Isometry3<f32>| (g.translation.x - base.x).hypot(g.translation.y - base.y);
+    options.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
+    match options.first() {
+        Some(g) => Decision::Grasp {
+            class_index: best.class_index,
+            pose: best.pose,
+            grasp: *g,
+            confidence,
+        },
+        None => Decision::Unknown {
+            why: format!("{}: no feasible grasp", model.name),
+        },
+    }
+}

@@ -1,0 +1,113 @@
+//! Every parameter of the belief, with its default and why.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeliefParams {
+    /// e_T (m): classes whose fitness error is below it are candidates, and it scales the
+    /// weight w = 1 − min(e/e_T, 1). The true class fits within 1.5–3 mm (noise and model
+    /// sampling); a bowl fits a frying pan's visible body within about 1.8 cm, and the first
+    /// view must keep such a look-alike (that is the ambiguity to resolve), while a plate
+    /// against a mug (> 3 cm) or a mug against a pan (> 5 cm) fall out. 2.5 cm sits between.
+    pub e_t: f32,
+    /// ε_p: the factor a violated prior puts on a weight. Small enough that one violation
+    /// outweighs any difference in fit (w ranges over 0.9 … 1 for good fits), large enough
+    /// that one mistaken prior does not erase a hypothesis forever.
+    pub epsilon_p: f32,
+    /// Q: stop when f = 1 − M reaches Q·(1 − 1/N), N the hypotheses at the first view. The
+    /// true hypothesis keeps about 1/N·Π w of the mass, so f can never exceed 1 − 1/N·Π w:
+    /// an absolute Q near 1 would never be reached with few hypotheses. Scaled this way, 0.9
+    /// means "nine tenths of the removable mass is gone".
+    pub q: f32,
+    /// Rotations spawned about the axis of a class whose matched points are all symmetric.
+    pub rotations: usize,
+    /// Distances in the fitness error are capped here (m).
+    pub fitness_cap: f32,
+    pub collision: CollisionParams,
+    pub visibility: VisibilityParams,
+    pub table: TableParams,
+    /// Arm reach from the robot's base (m): a grasp farther away is not feasible.
+    pub reach: f32,
+}
+
+impl Default for BeliefParams {
+    fn default() -> Self {
+        Self {
+            e_t: 0.025,
+            epsilon_p: 0.01,
+            q: 0.9,
+            rotations: 8,
+            fitness_cap: 0.05,
+            collision: CollisionParams::default(),
+            visibility: VisibilityParams::default(),
+            table: TableParams::default(),
+            reach: 1.3,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CollisionParams {
+    /// An obstacle point collides when it lies this deep (m) inside the hypothesis's volume
+    /// (its convex hull): noise puts surface points a few mm inside a touching neighbour.
+    pub depth: f32,
+    /// Points needed for a violation.
+    pub min_points: usize,
+}
+
+impl Default for CollisionParams {
+    fn default() -> Self {
+        Self {
+            depth: 0.01,
+            min_points: 10,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VisibilityParams {
+    /// Model points tested (evenly drawn).
+    pub samples: usize,
+    /// A model point counts as seen with an observed target point this close (m).
+    pub seen_radius: f32,
+    /// Violation when more than this share of the points that should be visible were not seen.
+    pub max_unseen_share: f32,
+    /// ... and at least this many.
+    pub min_points: usize,
+    /// The first this-many metres of a point's line of sight are not tested for occlusion, so
+    /// that a surface point does not hide itself.
+    pub self_margin: f32,
+}
+
+impl Default for VisibilityParams {
+    fn default() -> Self {
+        Self {
+            samples: 300,
+            seen_radius: 0.01,
+            max_unseen_share: 0.3,
+            min_points: 15,
+            self_margin: 0.004,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TableParams {
+    /// Observed table points deeper than this (m) inside the hypothesis's footprint contradict
+    /// it: the table there would be hidden.
+    pub depth: f32,
+    pub min_points: usize,
+}
+
+impl Default for TableParams {
+    fn default() -> Self {
+        Self {
+            depth: 0.01,
+            min_points: 5,
+        }
+    }
+}

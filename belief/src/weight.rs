@@ -1,0 +1,202 @@
+//! The weight of an observation (eq. 13) and the priors (eq. 14), as pure functions: the
+//! planner calls them on predicted observations.
+
+use cloud::{KdTree, Point, Pose2};
+use nalgebra::Point3;
+use parry3d::query::{PointQuery, Ray, RayCast};
+
+use crate::model::ClassModel;
+use crate::observation::Observation;
+use crate::params::BeliefParams;
+
+/// Bits of `prior_flags`.
+pub const PRIOR_COLLISION: u32 = 1;
+pub const PRIOR_VISIBILITY: u32 = 2;
+pub const PRIOR_TABLE: u32 = 4;
+
+fn to_object(pose_inv: &Pose2, p: &Point, table_z: f32) -> Point {
+    let mut q = pose_inv.transform_point(p);
+    q.z -= table_z;
+    q
+}
+
+fn to_world(pose: &Pose2, p: &Point, table_z: f32) -> Point {
+    let mut q = pose.transform_point(p);
+    q.z += table_z;
+    q
+}
+
+/// e(o, o_φ): mean distance from each observed target point to the hypothesis's surface, each
+/// capped at `cap`. Infinite for an empty observation.
+pub fn fitness_error(
+    observed: &[Point],
+    model: &ClassModel,
+    pose: &Pose2,
+    table_z: f32,
+    cap: f32,
+) -> f32 {
+    if observed.is_empty() {
+        return f32::INFINITY;
+    }
+    let inv = pose.inverse();
+    let sum: f64 = observed
+        .iter()
+        .map(|p| {
+            model
+                .tree
+                .nearest_within(&to_object(&inv, p, table_z), cap)
+                .map_or(cap, |(_, d)| d) as f64
+        })
+        .sum();
+    (sum / observed.len() as f64) as f32
+}
+
+/// w = 1 − min(e/e_T, 1).
+pub fn weight_of_error(e: f32, e_t: f32) -> f32 {
+    1.0 - (e / e_t).min(1.0)
+}
+
+/// Collision prior: observed obstacle points deep inside the hypothesis's volume (its convex
+/// hull: conservative, as the paper asks, and cheap).
+pub fn collides(
+    obs: &Observation,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+) -> bool {
+    let Some(hull) = &model.hull else {
+        return false;
+    };
+    let inv = pose.inverse();
+    let deep = obs
+        .obstacle_points
+        .iter()
+        .filter(|p| {
+            let q = to_object(&inv, p, obs.table_z).to_point3();
+            hull.contains_local_point(&q)
+                && hull.distance_to_local_point(&q, false) >= params.collision.depth
+        })
+        .count();
+    deep >= params.collision.min_points
+}
+
+/// The hypothesis's model points (world frame) that the camera should see: in view, not hidden
+/// by the object itself, not behind an obstacle primitive; about `samples` of them.
+pub fn expected_visible(
+    obs: &Observation,
+    model: &ClassModel,
+    pose: &Pose2,
+    samples: usize,
+    margin: f32,
+) -> Vec<Point> {
+    let sensor = obs.camera.position();
+    let sensor_obj = to_object(&pose.inverse(), &sensor, obs.table_z);
+    let stride = (model.points.len() / samples.max(1)).max(1);
+    model
+        .points
+        .iter()
+        .step_by(stride)
+        .filter_map(|m| {
+            let w = to_world(pose, m, obs.table_z);
+            if !obs.camera.in_view(&w) {
+                return None;
+            }
+            // Self-occlusion: a ray from just off the point toward the sensor, object frame.
+            if let Some(mesh) = &model.mesh {
+                let d = sensor_obj.to_vector() - m.to_vector();
+                let len = d.norm();
+                let dir = d / len.max(1e-9);
+                let start = Point3::from(m.to_vector() + dir * margin);
+                if mesh
+                    .cast_local_ray(&Ray::new(start, dir), len - margin, true)
+                    .is_some()
+                {
+                    return None;
+                }
+            }
+            if obs
+                .primitives
+                .iter()
+                .any(|pr| pr.occludes(&w, &sensor, margin))
+            {
+                return None;
+            }
+            Some(w)
+        })
+        .collect()
+}
+
+/// Visibility prior: too many of the points that should be visible were not seen.
+pub fn unseen_violation(
+    obs: &Observation,
+    observed_tree: &KdTree,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+) -> bool {
+    let v = &params.visibility;
+    let expected = expected_visible(obs, model, pose, v.samples, v.self_margin);
+    let unseen = expected
+        .iter()
+        .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
+        .count();
+    unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected.len() as f32
+}
+
+/// Table-occlusion prior: observed table points deep inside the hypothesis's footprint.
+pub fn hides_seen_table(
+    obs: &Observation,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+) -> bool {
+    let inv = pose.inverse();
+    let n = obs
+        .table_points
+        .iter()
+        .filter(|p| {
+            let q = inv.transform_point(p);
+            // A negative margin shrinks the footprint by `depth`.
+            cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth)
+        })
+        .count();
+    n >= params.table.min_points
+}
+
+/// The outcome of weighing one hypothesis against one observation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Weighing {
+    pub error: f32,
+    /// w after the prior penalties.
+    pub weight: f32,
+    pub prior_flags: u32,
+}
+
+/// Eq. 13 and 14: the weight of `obs` for the hypothesis (model at pose), with every prior.
+/// `observed_tree` is a KD-tree over `obs.target`.
+pub fn weigh(
+    obs: &Observation,
+    observed_tree: &KdTree,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+) -> Weighing {
+    let error = fitness_error(obs.target, model, pose, obs.table_z, params.fitness_cap);
+    let mut flags = 0;
+    if collides(obs, model, pose, params) {
+        flags |= PRIOR_COLLISION;
+    }
+    if unseen_violation(obs, observed_tree, model, pose, params) {
+        flags |= PRIOR_VISIBILITY;
+    }
+    if hides_seen_table(obs, model, pose, params) {
+        flags |= PRIOR_TABLE;
+    }
+    let weight =
+        weight_of_error(error, params.e_t) * params.epsilon_p.powi(flags.count_ones() as i32);
+    Weighing {
+        error,
+        weight,
+        prior_flags: flags,
+    }
+}
