@@ -91,15 +91,29 @@ impl Belief {
         }
     }
 
-    /// Eq. 15: p(φ) ← w·p(φ) for every hypothesis, never renormalised.
+    /// Eq. 15: p(φ) ← w·p(φ) for every hypothesis, never renormalised. A rotation hypothesis
+    /// is first re-aligned within its sector (see `BeliefParams::sector_step`).
     pub fn update(&mut self, obs: &Observation, models: &[ClassModel], params: &BeliefParams) {
         let tree = KdTree::new(obs.target);
-        let weighings: Vec<Weighing> = self
+        let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
+        let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
+        let weighings: Vec<(Pose2, Weighing)> = self
             .hypotheses
             .par_iter()
-            .map(|h| weigh(obs, &tree, &models[h.class_index], &h.pose, params))
+            .map(|h| {
+                let model = &models[h.class_index];
+                let pose = match model
+                    .axis
+                    .filter(|_| !model.symmetric_whole && params.rotations > 1)
+                {
+                    Some(axis) => best_in_sector(&probe, model, &h.pose, axis, obs.table_z, params),
+                    None => h.pose,
+                };
+                (pose, weigh(obs, &tree, model, &pose, params))
+            })
             .collect();
-        for (h, w) in self.hypotheses.iter_mut().zip(weighings) {
+        for (h, (pose, w)) in self.hypotheses.iter_mut().zip(weighings) {
+            h.pose = pose;
             h.p *= w.weight as f64;
             h.last_weight = w.weight;
             h.last_error = w.error;
@@ -136,4 +150,27 @@ impl Belief {
             .filter(|_| m > 0.0)
             .map(|h| (h, h.p / m))
     }
+}
+
+/// The rotation of `pose` about `axis` within ±π/rotations that fits the probe points best.
+fn best_in_sector(
+    probe: &[cloud::Point],
+    model: &ClassModel,
+    pose: &Pose2,
+    axis: [f32; 2],
+    table_z: f32,
+    params: &BeliefParams,
+) -> Pose2 {
+    let half = std::f32::consts::PI / params.rotations as f32;
+    let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
+    let score = |p: &Pose2| weight::fitness_error(probe, model, p, table_z, params.fitness_cap);
+    let mut best = (*pose, score(pose));
+    for k in (-steps..=steps).filter(|&k| k != 0) {
+        let turned = pose.rotated_about(axis, k as f32 * params.sector_step);
+        let s = score(&turned);
+        if s < best.1 {
+            best = (turned, s);
+        }
+    }
+    best.0
 }

@@ -22,6 +22,14 @@ pub struct BeliefParams {
     pub q: f32,
     /// Rotations spawned about the axis of a class whose matched points are all symmetric.
     pub rotations: usize,
+    /// Each such hypothesis stands for its sector of ±π/rotations: at every update it is
+    /// re-aligned to the best-fitting rotation within the sector, searched in steps of this
+    /// (rad), before it is weighed. Without it the rotation nearest the truth can be 22.5° off
+    /// and its handle would be judged where the handle is not (the paper re-aligns hypotheses
+    /// to each new measurement too, Discussion 2).
+    pub sector_step: f32,
+    /// Target points (evenly drawn) used for that search.
+    pub sector_probe: usize,
     /// Distances in the fitness error are capped here (m).
     pub fitness_cap: f32,
     pub collision: CollisionParams,
@@ -38,6 +46,8 @@ impl Default for BeliefParams {
             epsilon_p: 0.01,
             q: 0.9,
             rotations: 8,
+            sector_step: 0.035,
+            sector_probe: 200,
             fitness_cap: 0.05,
             collision: CollisionParams::default(),
             visibility: VisibilityParams::default(),

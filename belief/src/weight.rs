@@ -56,25 +56,25 @@ pub fn weight_of_error(e: f32, e_t: f32) -> f32 {
     1.0 - (e / e_t).min(1.0)
 }
 
-/// Collision prior: observed obstacle points deep inside the hypothesis's volume (its convex
-/// hull: conservative, as the paper asks, and cheap).
+/// Collision prior: observed obstacle points deep inside the hypothesis's volume (the convex
+/// hulls of its parts; the observed points, not the primitives, as the paper asks).
 pub fn collides(
     obs: &Observation,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
-    let Some(hull) = &model.hull else {
-        return false;
-    };
     let inv = pose.inverse();
     let deep = obs
         .obstacle_points
         .iter()
         .filter(|p| {
             let q = to_object(&inv, p, obs.table_z).to_point3();
-            hull.contains_local_point(&q)
-                && hull.distance_to_local_point(&q, false) >= params.collision.depth
+            // parry signs an inside point's distance negative: its depth is the magnitude.
+            model.hulls.iter().any(|hull| {
+                hull.contains_local_point(&q)
+                    && hull.distance_to_local_point(&q, false).abs() >= params.collision.depth
+            })
         })
         .count();
     deep >= params.collision.min_points
@@ -143,7 +143,10 @@ pub fn unseen_violation(
     unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected.len() as f32
 }
 
-/// Table-occlusion prior: observed table points deep inside the hypothesis's footprint.
+/// Table-occlusion prior: observed table points that the hypothesis would hide — inside its
+/// footprint (shrunk by `depth`, so that edge noise does not count), at least `depth` from its
+/// surface, and with the lines of sight from them and from around them passing through it. (A flared bowl does not hide the table under its
+/// rim from a camera that looks in under it.)
 pub fn hides_seen_table(
     obs: &Observation,
     model: &ClassModel,
@@ -151,13 +154,37 @@ pub fn hides_seen_table(
     params: &BeliefParams,
 ) -> bool {
     let inv = pose.inverse();
+    let sensor = to_object(&inv, &obs.camera.position(), obs.table_z);
+    let d_surface = params.table.depth;
     let n = obs
         .table_points
         .iter()
         .filter(|p| {
-            let q = inv.transform_point(p);
-            // A negative margin shrinks the footprint by `depth`.
-            cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth)
+            let q = to_object(&inv, p, obs.table_z);
+            if !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth) {
+                return false;
+            }
+            // A "table" point on the object's own surface (a pan's 4 mm bottom, read as table
+            // through the noise) or just under it (a plate's rim) says nothing.
+            if model.tree.nearest_within(&q, d_surface).is_some() {
+                return false;
+            }
+            let Some(mesh) = &model.mesh else { return true };
+            // Hidden with a margin: the rays from points `depth` around it must all hit too,
+            // so that a table cell at the edge of the object's shadow does not count.
+            let d = params.table.depth;
+            [[0.0, 0.0], [d, 0.0], [-d, 0.0], [0.0, d], [0.0, -d]]
+                .iter()
+                .all(|o| {
+                    let from = Point::new(q.x + o[0], q.y + o[1], q.z);
+                    let dv = sensor.to_vector() - from.to_vector();
+                    let len = dv.norm();
+                    let dir = dv / len.max(1e-9);
+                    let start =
+                        Point3::from(from.to_vector() + dir * params.visibility.self_margin);
+                    mesh.cast_local_ray(&Ray::new(start, dir), len, true)
+                        .is_some()
+                })
         })
         .count();
     n >= params.table.min_points

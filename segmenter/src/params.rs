@@ -38,7 +38,8 @@ pub struct SegmenterParams {
     /// Smallest cluster kept, in (1 cm) voxels: smaller ones are noise or slivers.
     pub min_cluster_voxels: usize,
     /// Clusters split by an occluder are joined to the target when the gap between them, up to
-    /// this long (m), is hidden from the sensor by other obstacles' primitives all along.
+    /// this long (m), is hidden from the sensor by other obstacles' primitives all along. 25 cm:
+    /// a frying pan's handle tip can show 20 cm from its visible rim.
     pub max_occluded_gap: f32,
     /// The target is the cluster nearest the hint, if within this distance (m).
     pub max_hint_distance: f32,
@@ -65,7 +66,7 @@ impl Default for SegmenterParams {
             fit_points: 1000,
             cluster_tolerance: 0.02,
             min_cluster_voxels: 5,
-            max_occluded_gap: 0.15,
+            max_occluded_gap: 0.25,
             max_hint_distance: 0.1,
             table_cell: 0.01,
             normal_radius: 0.02,

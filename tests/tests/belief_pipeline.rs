@@ -1,0 +1,297 @@
+//! The belief on real segments and registrations of simulated views, checked against the
+//! simulator's truth.
+
+mod common;
+
+use belief::weight::weigh;
+use belief::{class_models, Belief, BeliefParams, Candidate};
+use cloud::{KdTree, Point};
+use registrar::{Registrar, RegistrarParams, Target};
+use world::random_scene::{random_scene, RandomSceneParams};
+use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
+
+fn candidates(reg: &Registrar, v: &common::View) -> Vec<Candidate> {
+    let sensor = Point::from(v.scan.sensor_pose.translation.vector);
+    reg.register(&Target {
+        points: &v.target,
+        sensor,
+        table_z: v.table_z,
+    })
+    .iter()
+    .map(|f| Candidate {
+        class_index: f.class_index,
+        pose: f.pose,
+        error: f.fitness.error,
+        symmetry_labels: f.fitness.symmetry_labels,
+    })
+    .collect()
+}
+
+#[test]
+fn scene1_pan_and_bowl_then_the_handle_decides() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let pan = db.index_of("frying_pan").unwrap();
+    let bowl = db.index_of("bowl").unwrap();
+
+    let first = common::view(
+        &sim,
+        &scene,
+        &db,
+        RobotPose {
+            theta: 0.0,
+            torso: scene.robot.torso,
+        },
+        0,
+    )
+    .unwrap();
+    let mut belief = Belief::spawn(&candidates(&reg, &first), &models, &params);
+    let count = |b: &Belief, c: usize| b.hypotheses.iter().filter(|h| h.class_index == c).count();
+    println!(
+        "first view: {:?}",
+        belief
+            .hypotheses
+            .iter()
+            .map(|h| (models[h.class_index].name.as_str(), h.pose.yaw))
+            .collect::<Vec<_>>()
+    );
+    assert!(
+        count(&belief, pan) >= 4,
+        "pan hypotheses at several rotations"
+    );
+    assert!(
+        count(&belief, bowl) == 1,
+        "one bowl hypothesis: its rotations are all one state"
+    );
+    belief.update(&first.observation(), &models, &params);
+    let table = |b: &Belief| {
+        b.hypotheses
+            .iter()
+            .map(|h| {
+                format!(
+                    "  {:<12} yaw {:+.2} p {:.2e} w {:.3} e {:.4} priors {:03b}",
+                    models[h.class_index].name,
+                    h.pose.yaw,
+                    h.p,
+                    h.last_weight,
+                    h.last_error,
+                    h.prior_flags
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    println!("after the first view:\n{}", table(&belief));
+    let truth = scene.target().pose();
+
+    // From θ = 1.2 the handle is in view (from 0.8 the segmenter cuts its tip off: issue #3).
+    let second = common::view(
+        &sim,
+        &scene,
+        &db,
+        RobotPose {
+            theta: 1.2,
+            torso: scene.robot.torso,
+        },
+        1,
+    )
+    .unwrap();
+    belief.update(&second.observation(), &models, &params);
+    println!("after the second view:\n{}", table(&belief));
+    let (best, confidence) = belief.best().unwrap();
+    let (dxy, dyaw) = best.pose.error_to(&truth);
+    println!("after the handle view: best {} at {dxy:.3} m, {:.1}°, confidence {confidence:.2}, f = {:.3}", models[best.class_index].name, dyaw.to_degrees(), belief.utility());
+    assert_eq!(best.class_index, pan);
+    assert!(
+        dxy < 0.02 && dyaw < 25f32.to_radians(),
+        "the right rotation wins"
+    );
+    // The hypotheses near the truth (two sectors may converge on it) hold most of the mass;
+    // the bowl is gone. A rotation whose handle this view cannot see (it hides behind the
+    // bowl) may keep a little: nothing contradicts it yet.
+    let m = belief.mass();
+    let near: f64 = belief
+        .hypotheses
+        .iter()
+        .filter(|h| h.class_index == pan && h.pose.error_to(&truth).1 < 25f32.to_radians())
+        .map(|h| h.p)
+        .sum();
+    assert!(
+        near / m >= 0.8,
+        "hypotheses near the truth hold {:.2} of the mass",
+        near / m
+    );
+    for h in belief.hypotheses.iter().filter(|h| h.class_index != pan) {
+        assert!(
+            h.p / m < 0.01,
+            "{} keeps {:.3} of the mass",
+            models[h.class_index].name,
+            h.p / m
+        );
+    }
+}
+
+#[test]
+fn the_true_hypothesis_takes_no_prior_penalty_in_50_random_scenes() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let mut checked = 0;
+    let mut poor = Vec::new();
+    for seed in 0..60u64 {
+        let scene = random_scene(&db, 500 + seed, &RandomSceneParams::default()).unwrap();
+        let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+        let Some(v) = common::view(
+            &sim,
+            &scene,
+            &db,
+            RobotPose {
+                theta: scene.robot.theta,
+                torso: scene.robot.torso,
+            },
+            seed,
+        ) else {
+            continue;
+        };
+        let obs = v.observation();
+        let tree = KdTree::new(obs.target);
+        let t = scene.target();
+        let class = db.index_of(&t.name).unwrap();
+        let w = weigh(&obs, &tree, &models[class], &t.pose(), &params);
+        assert_eq!(
+            w.prior_flags, 0,
+            "seed {seed}: the truth ({}) violates priors {:b} (e {:.4})",
+            t.name, w.prior_flags, w.error
+        );
+        if w.weight < 0.5 {
+            // A poor fit of the truth is a segmentation miss (issue #3), not a prior.
+            poor.push(format!("seed {seed}: {} e {:.4}", t.name, w.error));
+        }
+        checked += 1;
+    }
+    println!(
+        "{checked} scenes; the truth fits poorly (w < 0.5) in {}:\n{}",
+        poor.len(),
+        poor.join("\n")
+    );
+    assert!(checked >= 50, "only {checked} scenes segmented");
+}
+
+#[test]
+fn each_prior_fires_on_a_violating_hypothesis_and_not_on_the_truth() {
+    use belief::weight::{collides, hides_seen_table, unseen_violation};
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let v = common::view(
+        &sim,
+        &scene,
+        &db,
+        RobotPose {
+            theta: 0.0,
+            torso: scene.robot.torso,
+        },
+        0,
+    )
+    .unwrap();
+    let obs = v.observation();
+    let tree = KdTree::new(obs.target);
+    let pan = &models[db.index_of("frying_pan").unwrap()];
+    let truth = scene.target().pose();
+    assert!(!collides(&obs, pan, &truth, &params));
+    assert!(!unseen_violation(&obs, &tree, pan, &truth, &params));
+    assert!(!hides_seen_table(&obs, pan, &truth, &params));
+    // Standing where the box is: it collides with the box's points.
+    let box_pose = scene.obstacles[0].pose();
+    assert!(collides(
+        &obs,
+        pan,
+        &cloud::Pose2::new(box_pose.x, box_pose.y, 0.0),
+        &params
+    ));
+    // Moved onto open table toward the robot: it would be in plain view, yet nothing was seen
+    // there, and it would hide table that was seen.
+    let moved = cloud::Pose2::new(0.35, -0.12, truth.yaw);
+    assert!(unseen_violation(&obs, &tree, pan, &moved, &params));
+    assert!(hides_seen_table(&obs, pan, &moved, &params));
+}
+
+#[test]
+fn stop_and_grasp_or_unknown() {
+    use belief::{decide, Decision};
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let mut belief = None::<Belief>;
+    let robot = RobotPose {
+        theta: 1.2,
+        torso: scene.robot.torso,
+    };
+    for (k, theta) in [0.0f32, 1.2].iter().enumerate() {
+        let v = common::view(
+            &sim,
+            &scene,
+            &db,
+            RobotPose {
+                theta: *theta,
+                torso: robot.torso,
+            },
+            k as u64,
+        )
+        .unwrap();
+        let b =
+            belief.get_or_insert_with(|| Belief::spawn(&candidates(&reg, &v), &models, &params));
+        b.update(&v.observation(), &models, &params);
+    }
+    let belief = belief.unwrap();
+    assert!(
+        belief.should_stop(&params),
+        "f = {:.3} after the handle view",
+        belief.utility()
+    );
+    let v = common::view(&sim, &scene, &db, robot, 1).unwrap();
+    let base = Point::new(robot.theta.cos(), robot.theta.sin(), 0.0);
+    match decide(&belief, &models, v.table_z, &v.primitives, &base, &params) {
+        Decision::Grasp {
+            class_index,
+            grasp,
+            confidence,
+            ..
+        } => {
+            assert_eq!(models[class_index].name, "frying_pan");
+            // The handle grasp of the true pan, within 2 cm.
+            let t = scene.target();
+            let truth_grasp =
+                t.pose().to_isometry(scene.table.height) * db.get(&t.name).unwrap().grasps[0].pose;
+            let off = (grasp.translation.vector - truth_grasp.translation.vector).norm();
+            assert!(off < 0.02, "grasp {off} m from the true handle grasp");
+            assert!(confidence > 0.3);
+        }
+        d => panic!("expected a grasp, got {d:?}"),
+    }
+    // Nothing under e_T: no hypothesis, and the outcome is unknown.
+    let none = Belief::spawn(
+        &[Candidate {
+            class_index: 0,
+            pose: cloud::Pose2::IDENTITY,
+            error: 0.05,
+            symmetry_labels: 2,
+        }],
+        &models,
+        &params,
+    );
+    assert!(none.hypotheses.is_empty() && !none.should_stop(&params));
+    assert!(matches!(
+        decide(&none, &models, 0.75, &[], &Point::default(), &params),
+        Decision::Unknown { .. }
+    ));
+}

@@ -1,0 +1,80 @@
+//! Shared by the pipeline tests: one simulated view through the segmenter, as the belief sees it.
+
+#![allow(dead_code)]
+
+use belief::{Camera, Observation};
+use cloud::{Point, Primitive};
+use segmenter::{segment, SegmenterInput, SegmenterParams, Segments};
+use world::{Database, Pr2Params, RobotPose, Scan, Scene, SimWorld};
+
+/// A view's segments, owned, so that an `Observation` can borrow them.
+pub struct View {
+    pub scan: Scan,
+    pub segments: Segments,
+    pub target: Vec<Point>,
+    pub obstacle_points: Vec<Point>,
+    pub primitives: Vec<Primitive>,
+    pub table_z: f32,
+}
+
+impl View {
+    pub fn observation(&self) -> Observation<'_> {
+        let cam = Pr2Params::default().camera;
+        Observation {
+            target: &self.target,
+            obstacle_points: &self.obstacle_points,
+            primitives: &self.primitives,
+            table_points: &self.segments.table_points,
+            table_z: self.table_z,
+            camera: Camera {
+                pose: self.scan.sensor_pose,
+                hfov: cam.hfov_deg.to_radians(),
+                vfov: cam.vfov_deg.to_radians(),
+                max_range: cam.max_range,
+            },
+        }
+    }
+}
+
+/// The hint a user would give: the target's true centre.
+pub fn hint(scene: &Scene, db: &Database) -> Point {
+    let t = scene.target();
+    Point::new(
+        t.x,
+        t.y,
+        scene.table.height + db.get(&t.name).unwrap().height() / 2.0,
+    )
+}
+
+pub fn view(
+    sim: &SimWorld,
+    scene: &Scene,
+    db: &Database,
+    robot: RobotPose,
+    seed: u64,
+) -> Option<View> {
+    let scan = sim.scan(robot, seed);
+    let input = SegmenterInput {
+        points: &scan.points,
+        sensor: Point::from(scan.sensor_pose.translation.vector),
+        hint: hint(scene, db),
+    };
+    let segments = segment(&input, &SegmenterParams::default()).ok()?;
+    let target = segments.target.iter().map(|&i| scan.points[i]).collect();
+    let obstacle_points = segments
+        .obstacles
+        .iter()
+        .flat_map(|o| o.indices.iter().map(|&i| scan.points[i]))
+        .collect();
+    let primitives = segments.obstacles.iter().map(|o| o.primitive).collect();
+    let c = hint(scene, db);
+    let table_z = segments.table.z_at(c.x, c.y);
+    Some(View {
+        scan,
+        segments,
+        target,
+        obstacle_points,
+        primitives,
+        table_z,
+    })
+}
