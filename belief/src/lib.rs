@@ -35,6 +35,9 @@ pub struct Candidate {
 pub struct Hypothesis {
     pub class_index: usize,
     pub pose: Pose2,
+    /// The pose it was spawned at: the centre of its sector of rotations, which stays fixed so
+    /// that the sectors keep tiling the turn however the poses are re-aligned.
+    pub anchor: Pose2,
     /// Unnormalised probability p(φ).
     pub p: f64,
     pub last_weight: f32,
@@ -78,6 +81,7 @@ impl Belief {
             .map(|(class_index, pose)| Hypothesis {
                 class_index,
                 pose,
+                anchor: pose,
                 p,
                 last_weight: 1.0,
                 last_error: 0.0,
@@ -94,6 +98,20 @@ impl Belief {
     /// Eq. 15: p(φ) ← w·p(φ) for every hypothesis, never renormalised. A rotation hypothesis
     /// is first re-aligned within its sector (see `BeliefParams::sector_step`).
     pub fn update(&mut self, obs: &Observation, models: &[ClassModel], params: &BeliefParams) {
+        // The fit is judged on the target reduced to `fit_voxel`: a near view returns tens of
+        // thousands of points, and e barely changes.
+        let (reduced, _) =
+            cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid);
+        let (obstacles, _) = cloud::voxel_downsample(
+            obs.obstacle_points,
+            params.obstacle_voxel,
+            cloud::VoxelMode::Centroid,
+        );
+        let obs = &Observation {
+            target: &reduced,
+            obstacle_points: &obstacles,
+            ..*obs
+        };
         let tree = KdTree::new(obs.target);
         let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
         let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
@@ -106,7 +124,9 @@ impl Belief {
                     .axis
                     .filter(|_| !model.symmetric_whole && params.rotations > 1)
                 {
-                    Some(axis) => best_in_sector(&probe, model, &h.pose, axis, obs.table_z, params),
+                    Some(axis) => {
+                        best_in_sector(&probe, model, &h.anchor, axis, obs.table_z, params)
+                    }
                     None => h.pose,
                 };
                 (pose, weigh(obs, &tree, model, &pose, params))
@@ -152,7 +172,7 @@ impl Belief {
     }
 }
 
-/// The rotation of `pose` about `axis` within ±π/rotations that fits the probe points best.
+/// The rotation of `anchor` about `axis` within ±π/rotations that fits the probe points best.
 fn best_in_sector(
     probe: &[cloud::Point],
     model: &ClassModel,

@@ -3,7 +3,7 @@
 
 use cloud::planar::convex_hull;
 use cloud::{KdTree, Point};
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use parry3d::shape::{ConvexPolyhedron, TriMesh};
 use world::grasp::Grasp;
 use world::symmetry::{ASYMMETRIC, REVOLVE};
@@ -17,8 +17,11 @@ pub struct ClassModel {
     /// The volume for the collision prior: the convex hull of the symmetric part and that of
     /// the rest (a pan's body and its handle), so that the space between a handle and its body
     /// does not count as the object's.
-    pub hulls: Vec<ConvexPolyhedron>,
+    pub hulls: Vec<HalfSpaces>,
     pub mesh: Option<TriMesh>,
+    /// Bounding cylinder about the object frame's z axis: radius and height (m).
+    pub radius: f32,
+    pub height: f32,
     /// Footprint (object frame), counter-clockwise.
     pub footprint: Vec<[f32; 2]>,
     /// Revolve axis, if any, and whether every surface point is symmetric about it.
@@ -36,6 +39,8 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             points: o.points.clone(),
             hulls: part_hulls(&o.points, &o.labels),
             mesh: o.mesh.to_trimesh(),
+            radius: o.footprint_radius(),
+            height: o.height(),
             footprint: convex_hull(
                 &o.mesh
                     .vertices
@@ -50,8 +55,37 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
         .collect()
 }
 
+/// A convex volume as the intersection of half-spaces n·q ≤ d: the depth of an inside point
+/// is then min(d − n·q), exact and cheap (no GJK per point).
+pub struct HalfSpaces {
+    pub planes: Vec<(Vector3<f32>, f32)>,
+}
+
+impl HalfSpaces {
+    fn of(hull: &ConvexPolyhedron) -> Self {
+        let planes = hull
+            .faces()
+            .iter()
+            .map(|f| {
+                let v = hull.points()
+                    [hull.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+                (f.normal.into_inner(), f.normal.dot(&v.coords))
+            })
+            .collect();
+        Self { planes }
+    }
+
+    /// Distance inside the volume (negative outside).
+    pub fn depth(&self, q: &Point3<f32>) -> f32 {
+        self.planes
+            .iter()
+            .map(|(n, d)| d - n.dot(&q.coords))
+            .fold(f32::INFINITY, f32::min)
+    }
+}
+
 /// One convex hull per symmetry label present (see `ClassModel::hulls`).
-fn part_hulls(points: &[Point], labels: &[u8]) -> Vec<ConvexPolyhedron> {
+fn part_hulls(points: &[Point], labels: &[u8]) -> Vec<HalfSpaces> {
     [REVOLVE, ASYMMETRIC]
         .iter()
         .filter_map(|&l| {
@@ -64,7 +98,7 @@ fn part_hulls(points: &[Point], labels: &[u8]) -> Vec<ConvexPolyhedron> {
             if part.len() < 4 {
                 None
             } else {
-                ConvexPolyhedron::from_convex_hull(&part)
+                ConvexPolyhedron::from_convex_hull(&part).map(|h| HalfSpaces::of(&h))
             }
         })
         .collect()

@@ -28,6 +28,7 @@ impl Camera {
     }
 }
 
+#[derive(Clone, Copy)]
 pub struct Observation<'a> {
     /// The target segment (world frame).
     pub target: &'a [Point],

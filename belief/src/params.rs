@@ -30,6 +30,11 @@ pub struct BeliefParams {
     pub sector_step: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,
+    /// The observed target is reduced to one point per voxel of this edge (m) before weighing.
+    pub fit_voxel: f32,
+    /// Obstacle points are reduced to one per voxel of this edge (m) for the collision prior,
+    /// whose `min_points` counts these voxels.
+    pub obstacle_voxel: f32,
     /// Distances in the fitness error are capped here (m).
     pub fitness_cap: f32,
     pub collision: CollisionParams,
@@ -48,6 +53,8 @@ impl Default for BeliefParams {
             rotations: 8,
             sector_step: 0.035,
             sector_probe: 200,
+            fit_voxel: 0.005,
+            obstacle_voxel: 0.01,
             fitness_cap: 0.05,
             collision: CollisionParams::default(),
             visibility: VisibilityParams::default(),

@@ -3,7 +3,7 @@
 
 use cloud::{KdTree, Point, Pose2};
 use nalgebra::Point3;
-use parry3d::query::{PointQuery, Ray, RayCast};
+use parry3d::query::{Ray, RayCast};
 
 use crate::model::ClassModel;
 use crate::observation::Observation;
@@ -69,12 +69,16 @@ pub fn collides(
         .obstacle_points
         .iter()
         .filter(|p| {
+            // Outside the bounding cylinder nothing can collide: skip the hull tests.
+            let r2 = (p.x - pose.x).powi(2) + (p.y - pose.y).powi(2);
+            if r2 > model.radius * model.radius || p.z > obs.table_z + model.height {
+                return false;
+            }
             let q = to_object(&inv, p, obs.table_z).to_point3();
-            // parry signs an inside point's distance negative: its depth is the magnitude.
-            model.hulls.iter().any(|hull| {
-                hull.contains_local_point(&q)
-                    && hull.distance_to_local_point(&q, false).abs() >= params.collision.depth
-            })
+            model
+                .hulls
+                .iter()
+                .any(|hull| hull.depth(&q) >= params.collision.depth)
         })
         .count();
     deep >= params.collision.min_points
