@@ -20,13 +20,7 @@ fn bench(c: &mut Criterion) {
         },
         0,
     );
-    let points: Vec<Point> = scan
-        .points
-        .iter()
-        .zip(&scan.truth)
-        .filter(|(_, &t)| t == sim.target_id())
-        .map(|(p, _)| *p)
-        .collect();
+    let points: Vec<Point> = scan.points_of(sim.target_id());
     let target = Target {
         points: &points,
         sensor: Point::from(scan.sensor_pose.translation.vector),
@@ -46,13 +40,7 @@ fn bench(c: &mut Criterion) {
         },
         1,
     );
-    let next_points: Vec<Point> = next_scan
-        .points
-        .iter()
-        .zip(&next_scan.truth)
-        .filter(|(_, &t)| t == sim.target_id())
-        .map(|(p, _)| *p)
-        .collect();
+    let next_points: Vec<Point> = next_scan.points_of(sim.target_id());
     let next = Target {
         points: &next_points,
         sensor: Point::from(next_scan.sensor_pose.translation.vector),

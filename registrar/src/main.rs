@@ -33,25 +33,11 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("registrar: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    wire::stage::exit_code("registrar", run(Args::parse()))
 }
 
 fn run(args: Args) -> Result<()> {
-    let params: RegistrarParams = match &args.params {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str(&text)
-                .with_context(|| format!("{}: not valid registrar parameters", p.display()))?
-        }
-        None => RegistrarParams::default(),
-    };
+    let params: RegistrarParams = wire::stage::load_params(args.params.as_deref(), "registrar")?;
     let db =
         Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
     let registrar = Registrar::new(&db, params);

@@ -48,13 +48,7 @@ fn registrar_process_matches_the_library() {
         .enumerate()
         .map(|(k, &theta)| {
             let scan = sim.scan(RobotPose { theta, torso: 0.1 }, k as u64);
-            let pts = scan
-                .points
-                .iter()
-                .zip(&scan.truth)
-                .filter(|(_, &t)| t == sim.target_id())
-                .map(|(p, _)| *p)
-                .collect();
+            let pts = scan.points_of(sim.target_id());
             (pts, Point::from(scan.sensor_pose.translation.vector))
         })
         .collect();

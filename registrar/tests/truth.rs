@@ -33,13 +33,7 @@ fn views(db: &Database, reg: &Registrar, n: u64) -> Vec<View> {
             },
             seed,
         );
-        let points: Vec<Point> = scan
-            .points
-            .iter()
-            .zip(&scan.truth)
-            .filter(|(_, &t)| t == sim.target_id())
-            .map(|(p, _)| *p)
-            .collect();
+        let points: Vec<Point> = scan.points_of(sim.target_id());
         if points.len() < 100 {
             continue;
         }
@@ -130,13 +124,7 @@ fn mug_view(db: &Database) -> (Vec<Point>, Point, f32) {
         },
         3,
     );
-    let points = scan
-        .points
-        .iter()
-        .zip(&scan.truth)
-        .filter(|(_, &t)| t == sim.target_id())
-        .map(|(p, _)| *p)
-        .collect();
+    let points = scan.points_of(sim.target_id());
     (
         points,
         Point::from(scan.sensor_pose.translation.vector),

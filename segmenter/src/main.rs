@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use cloud::{Point, Primitive};
 use segmenter::{segment, SegmentError, SegmenterInput, SegmenterParams, Segments};
@@ -27,25 +27,11 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("segmenter: error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    wire::stage::exit_code("segmenter", run(Args::parse()))
 }
 
 fn run(args: Args) -> Result<()> {
-    let params: SegmenterParams = match &args.params {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str(&text)
-                .with_context(|| format!("{}: not valid segmenter parameters", p.display()))?
-        }
-        None => SegmenterParams::default(),
-    };
+    let params: SegmenterParams = wire::stage::load_params(args.params.as_deref(), "segmenter")?;
     let services = Services::new(&args.prefix)?;
     let scans = Inbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
     let segments = Outbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;

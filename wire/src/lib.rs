@@ -7,6 +7,7 @@
 pub mod messages;
 pub mod port;
 pub mod services;
+pub mod stage;
 
 pub use messages::*;
 pub use port::{Inbox, Outbox, Stamped};

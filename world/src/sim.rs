@@ -93,6 +93,18 @@ pub struct Scan {
     pub robot: RobotPose,
 }
 
+impl Scan {
+    /// The points that came from body `id` (ground truth; for tests and tools).
+    pub fn points_of(&self, id: u16) -> Vec<Point> {
+        self.points
+            .iter()
+            .zip(&self.truth)
+            .filter(|(_, &t)| t == id)
+            .map(|(p, _)| *p)
+            .collect()
+    }
+}
+
 struct Body {
     shape: TriMesh,
     aabb: Aabb,

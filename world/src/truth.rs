@@ -1,6 +1,6 @@
 //! Ground truth the simulator knows and tests use: which part of the target a scan shows.
 
-use cloud::{KdTree, Point};
+use cloud::KdTree;
 
 use crate::database::Database;
 use crate::scene::Scene;
@@ -30,13 +30,7 @@ pub fn target_coverage(
     let target = scene.target();
     let model = db.get(&target.name).expect("validated scene");
     let id = sim.target_id();
-    let hits: Vec<Point> = scan
-        .points
-        .iter()
-        .zip(&scan.truth)
-        .filter(|(_, &t)| t == id)
-        .map(|(p, _)| *p)
-        .collect();
+    let hits = scan.points_of(id);
     let tree = KdTree::new(&hits);
     let pose = target.pose();
     let h = scene.table.height;

@@ -1,0 +1,27 @@
+//! What every stage process does the same way: read its parameters, report a fatal error.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use serde::de::DeserializeOwned;
+
+/// Parameters from an optional TOML file, the defaults for whatever it leaves out.
+pub fn load_params<T: DeserializeOwned + Default>(path: Option<&Path>, stage: &str) -> Result<T> {
+    let Some(p) = path else {
+        return Ok(T::default());
+    };
+    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    toml::from_str(&text).with_context(|| format!("{}: not valid {stage} parameters", p.display()))
+}
+
+/// The exit of a stage's `main`: 0, or 1 with the chain of causes on stderr.
+pub fn exit_code(stage: &str, result: Result<()>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{stage}: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
