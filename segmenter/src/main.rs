@@ -6,10 +6,10 @@ use std::time::Duration;
 
 use anyhow::Result;
 use clap::Parser;
-use cloud::{Point, Primitive};
+use cloud::Point;
 use segmenter::{segment, SegmentError, SegmenterInput, SegmenterParams, Segments};
 use wire::messages::{
-    as_points, LabelledPoint, PrimitiveKind, ScanHeader, SegmentStatus, SegmentsHeader, WirePoint,
+    as_points, LabelledPoint, ScanHeader, SegmentStatus, SegmentsHeader, WirePoint,
     LABEL_OBSTACLE_BASE, LABEL_TABLE, LABEL_TARGET, MAX_PRIMITIVES, SCHEMA_VERSION,
 };
 use wire::services::{SCAN, SEGMENTS};
@@ -89,48 +89,6 @@ fn status_header(scan: &ScanHeader, status: SegmentStatus) -> SegmentsHeader {
     }
 }
 
-fn to_wire(p: &Primitive) -> wire::messages::Primitive {
-    let mut w = wire::messages::Primitive::default();
-    match *p {
-        Primitive::Sphere {
-            center,
-            radius,
-            z_min,
-            z_max,
-        } => {
-            w.kind = PrimitiveKind::Sphere as u32;
-            (w.center, w.radius, w.z_min, w.z_max) = (center, radius, z_min, z_max);
-        }
-        Primitive::Cylinder {
-            center,
-            radius,
-            z_min,
-            z_max,
-        } => {
-            w.kind = PrimitiveKind::Cylinder as u32;
-            (w.center, w.radius, w.z_min, w.z_max) = (
-                [center[0], center[1], (z_min + z_max) / 2.0],
-                radius,
-                z_min,
-                z_max,
-            );
-        }
-        Primitive::Box {
-            center,
-            half_extents,
-            yaw,
-            z_min,
-            z_max,
-        } => {
-            w.kind = PrimitiveKind::Box as u32;
-            w.center = [center[0], center[1], (z_min + z_max) / 2.0];
-            w.half_extents = [half_extents[0], half_extents[1], (z_max - z_min) / 2.0];
-            (w.yaw, w.z_min, w.z_max) = (yaw, z_min, z_max);
-        }
-    }
-    w
-}
-
 fn to_message(
     scan: &ScanHeader,
     seg: &Segments,
@@ -146,7 +104,7 @@ fn to_message(
         );
     }
     for (slot, ob) in header.primitives.iter_mut().zip(&seg.obstacles) {
-        *slot = to_wire(&ob.primitive);
+        *slot = ob.primitive.into();
     }
     header.primitive_count = seg.obstacles.len().min(MAX_PRIMITIVES) as u32;
     let label = |p: Point, label: u32| LabelledPoint {
