@@ -135,17 +135,33 @@ impl From<cloud::Primitive> for Primitive {
     fn from(p: cloud::Primitive) -> Self {
         let mut w = Primitive::default();
         match p {
-            cloud::Primitive::Sphere { center, radius, z_min, z_max } => {
+            cloud::Primitive::Sphere {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
                 w.kind = PrimitiveKind::Sphere as u32;
                 (w.center, w.radius) = (center, radius);
                 (w.z_min, w.z_max) = (z_min, z_max);
             }
-            cloud::Primitive::Cylinder { center, radius, z_min, z_max } => {
+            cloud::Primitive::Cylinder {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
                 w.kind = PrimitiveKind::Cylinder as u32;
                 (w.center, w.radius) = ([center[0], center[1], (z_min + z_max) / 2.0], radius);
                 (w.z_min, w.z_max) = (z_min, z_max);
             }
-            cloud::Primitive::Box { center, half_extents, yaw, z_min, z_max } => {
+            cloud::Primitive::Box {
+                center,
+                half_extents,
+                yaw,
+                z_min,
+                z_max,
+            } => {
                 w.kind = PrimitiveKind::Box as u32;
                 w.center = [center[0], center[1], (z_min + z_max) / 2.0];
                 w.half_extents = [half_extents[0], half_extents[1], (z_max - z_min) / 2.0];
@@ -162,10 +178,18 @@ impl Primitive {
     pub fn to_cloud(&self) -> Option<cloud::Primitive> {
         let (center, radius, z_min, z_max) = (self.center, self.radius, self.z_min, self.z_max);
         Some(match self.kind {
-            k if k == PrimitiveKind::Sphere as u32 => cloud::Primitive::Sphere { center, radius, z_min, z_max },
-            k if k == PrimitiveKind::Cylinder as u32 => {
-                cloud::Primitive::Cylinder { center: [center[0], center[1]], radius, z_min, z_max }
-            }
+            k if k == PrimitiveKind::Sphere as u32 => cloud::Primitive::Sphere {
+                center,
+                radius,
+                z_min,
+                z_max,
+            },
+            k if k == PrimitiveKind::Cylinder as u32 => cloud::Primitive::Cylinder {
+                center: [center[0], center[1]],
+                radius,
+                z_min,
+                z_max,
+            },
             k if k == PrimitiveKind::Box as u32 => cloud::Primitive::Box {
                 center: [center[0], center[1]],
                 half_extents: [self.half_extents[0], self.half_extents[1]],
@@ -306,9 +330,25 @@ mod tests {
     #[test]
     fn primitives_round_trip() {
         for p in [
-            cloud::Primitive::Sphere { center: [0.1, 0.2, 0.8], radius: 0.05, z_min: 0.75, z_max: 0.85 },
-            cloud::Primitive::Cylinder { center: [0.1, 0.2], radius: 0.03, z_min: 0.75, z_max: 0.9 },
-            cloud::Primitive::Box { center: [0.1, 0.2], half_extents: [0.05, 0.02], yaw: 0.3, z_min: 0.75, z_max: 1.0 },
+            cloud::Primitive::Sphere {
+                center: [0.1, 0.2, 0.8],
+                radius: 0.05,
+                z_min: 0.75,
+                z_max: 0.85,
+            },
+            cloud::Primitive::Cylinder {
+                center: [0.1, 0.2],
+                radius: 0.03,
+                z_min: 0.75,
+                z_max: 0.9,
+            },
+            cloud::Primitive::Box {
+                center: [0.1, 0.2],
+                half_extents: [0.05, 0.02],
+                yaw: 0.3,
+                z_min: 0.75,
+                z_max: 1.0,
+            },
         ] {
             assert_eq!(Primitive::from(p).to_cloud(), Some(p));
         }

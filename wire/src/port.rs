@@ -71,7 +71,7 @@ where
         })
     }
 
-    /// The next sample, waiting up to `timeout` for one to be announced.
+    /// The next sample, waiting up to `timeout` for one to be announced (not at all for zero).
     pub fn next(&self, timeout: Duration) -> Result<Option<Received<T, H>>, ServiceError> {
         let err = |what: String| ServiceError {
             service: "inbox".into(),
@@ -83,6 +83,10 @@ where
             .map_err(|e| err(format!("receive: {e:?}")))?
         {
             return Ok(Some(s));
+        }
+        if timeout.is_zero() {
+            // A zero timeout would block for good in the socket underneath: do not wait at all.
+            return Ok(None);
         }
         match self.listener.timed_wait(|_| {}, timeout) {
             Ok(_) => {}

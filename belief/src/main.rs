@@ -1,0 +1,179 @@
+//! The `belief` process: `vantage/registrations` and `vantage/segments` in, `vantage/belief` out.
+//!
+//! Registrations of seq n are paired with the segments of seq n. The first pair of a run
+//! spawns the hypotheses; each later one (seq = previous + 1) updates them. A failed
+//! segmentation (no registrations) leaves the belief as it is and says so again.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use belief::{class_models, Belief, BeliefParams, Camera, Candidate, Observation};
+use clap::Parser;
+use cloud::{Point, Primitive};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use wire::messages::{
+    BeliefHeader, HypothesisRecord, LabelledPoint, Registration, RegistrationsHeader,
+    SegmentsHeader, Stamp, WirePose2, LABEL_OBSTACLE_BASE, LABEL_TABLE, LABEL_TARGET,
+};
+use wire::services::{BELIEF, REGISTRATIONS, SEGMENTS};
+use wire::{Inbox, Outbox, Services};
+use world::{Database, Pr2Params};
+
+#[derive(Parser)]
+#[command(about = "Keeps the hypotheses about the target and their probabilities")]
+struct Args {
+    #[arg(long, default_value = "vantage")]
+    prefix: String,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+    /// A TOML file of BeliefParams; defaults for whatever it leaves out.
+    #[arg(long)]
+    params: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    wire::stage::exit_code("belief", run(Args::parse()))
+}
+
+/// One segments message, owned, as the belief needs it.
+struct Segments {
+    target: Vec<Point>,
+    obstacles: Vec<Point>,
+    table: Vec<Point>,
+    primitives: Vec<Primitive>,
+    table_z: f32,
+    camera: Camera,
+}
+
+fn owned(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Segments {
+    let pick = |f: &dyn Fn(u32) -> bool| {
+        payload
+            .iter()
+            .filter(|l| f(l.label))
+            .map(|l| l.point.0)
+            .collect::<Vec<_>>()
+    };
+    let target = pick(&|l| l == LABEL_TARGET);
+    let plane = h.table_plane;
+    let c = cloud::centroid(&target).unwrap_or_default();
+    let table_z = if plane[2].abs() > 1e-6 {
+        -(plane[0] * c.x + plane[1] * c.y + plane[3]) / plane[2]
+    } else {
+        c.z
+    };
+    let t = h.sensor_pose.translation;
+    let q = h.sensor_pose.rotation_xyzw;
+    let pose = Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])),
+    );
+    let cam = Pr2Params::default().camera;
+    Segments {
+        obstacles: pick(&|l| l >= LABEL_OBSTACLE_BASE),
+        table: pick(&|l| l == LABEL_TABLE),
+        primitives: h.primitives[..(h.primitive_count as usize).min(h.primitives.len())]
+            .iter()
+            .filter_map(|p| p.to_cloud())
+            .collect(),
+        target,
+        table_z,
+        camera: Camera {
+            pose,
+            hfov: cam.hfov_deg.to_radians(),
+            vfov: cam.vfov_deg.to_radians(),
+            max_range: cam.max_range,
+        },
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    let params: BeliefParams = wire::stage::load_params(args.params.as_deref(), "belief")?;
+    let db =
+        Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
+    let models = class_models(&db);
+    let services = Services::new(&args.prefix)?;
+    let registrations =
+        Inbox::<Registration, RegistrationsHeader>::open(&services, &REGISTRATIONS)?;
+    let segments = Inbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;
+    let out = Outbox::<HypothesisRecord, BeliefHeader>::open(&services, &BELIEF)?;
+    let mut held: BTreeMap<u64, Segments> = BTreeMap::new();
+    let mut state: Option<(u64, Belief)> = None;
+    while services.node.wait(Duration::ZERO).is_ok() {
+        while let Some(s) = segments.next(Duration::ZERO)? {
+            held.insert(
+                s.user_header().stamp.seq,
+                owned(s.user_header(), s.payload()),
+            );
+        }
+        let Some(r) = registrations.next(Duration::from_millis(200))? else {
+            continue;
+        };
+        let header = *r.user_header();
+        let seq = header.stamp.seq;
+        let candidates: Vec<Candidate> = r
+            .payload()
+            .iter()
+            .filter(|x| (x.class_index as usize) < models.len())
+            .map(|x| Candidate {
+                class_index: x.class_index as usize,
+                pose: x.pose.into(),
+                error: x.fitness,
+                symmetry_labels: x.symmetry_labels,
+            })
+            .collect();
+        drop(r);
+        // The segments of this seq were published before its registrations; wait a little if
+        // they have not been read yet.
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while !held.contains_key(&seq) && Instant::now() < deadline {
+            if let Some(s) = segments.next(Duration::from_millis(50))? {
+                held.insert(
+                    s.user_header().stamp.seq,
+                    owned(s.user_header(), s.payload()),
+                );
+            }
+        }
+        let Some(seg) = held.remove(&seq) else {
+            eprintln!("belief: no segments for seq {seq}; skipped");
+            continue;
+        };
+        held.retain(|&k, _| k > seq);
+        let belief = match state.take() {
+            Some((last, b)) if seq == last + 1 => b,
+            _ => Belief::spawn(&candidates, &models, &params),
+        };
+        let mut belief = belief;
+        if !candidates.is_empty() && !seg.target.is_empty() {
+            let obs = Observation {
+                target: &seg.target,
+                obstacle_points: &seg.obstacles,
+                primitives: &seg.primitives,
+                table_points: &seg.table,
+                table_z: seg.table_z,
+                camera: seg.camera,
+            };
+            belief.update(&obs, &models, &params);
+        }
+        let h = BeliefHeader {
+            stamp: Stamp::new(seq, header.stamp.stamp_ns),
+            mass: belief.mass() as f32,
+            utility: belief.utility() as f32,
+            step: belief.steps as u32,
+            _pad: 0,
+        };
+        let hyps = &belief.hypotheses;
+        out.send(h, hyps.len(), |i| HypothesisRecord {
+            class_index: hyps[i].class_index as u32,
+            pose: WirePose2::from(hyps[i].pose),
+            probability: hyps[i].p as f32,
+            last_weight: hyps[i].last_weight,
+            prior_flags: hyps[i].prior_flags,
+        })?;
+        state = Some((seq, belief));
+    }
+    Ok(())
+}
