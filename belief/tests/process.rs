@@ -29,15 +29,7 @@ fn belief_process_matches_the_library() {
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    // Killed when the test ends, passed or not: no orphan holds the test's pipes.
-    struct Reap(std::process::Child);
-    impl Drop for Reap {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-    let mut child = Reap(child);
+    let mut child = wire::stage::ChildGuard(child);
     let start = Instant::now();
     while registrations.subscribers() == 0 || segments.subscribers() == 0 {
         assert!(
@@ -176,7 +168,5 @@ fn belief_process_matches_the_library() {
             assert_eq!(r.prior_flags, x.prior_flags);
         }
     }
-    // SAFETY: kill(2) with the child's pid.
-    unsafe { libc::kill(child.0.id() as i32, libc::SIGTERM) };
-    assert!(child.0.wait().unwrap().success());
+    assert!(child.terminate().unwrap().success());
 }

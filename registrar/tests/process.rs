@@ -34,11 +34,13 @@ fn registrar_process_matches_the_library() {
     let segments = Outbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS).unwrap();
     let registrations =
         Inbox::<Registration, RegistrationsHeader>::open(&services, &REGISTRATIONS).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_registrar"))
-        .args(["--prefix", &prefix])
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = wire::stage::ChildGuard(
+        Command::new(env!("CARGO_BIN_EXE_registrar"))
+            .args(["--prefix", &prefix])
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
 
     let db = Database::builtin();
     let scene = builtin_scene("scene1").unwrap();
@@ -113,7 +115,5 @@ fn registrar_process_matches_the_library() {
     let (h, regs) = await_message(&registrations);
     assert_eq!((h.stamp.seq, regs.len()), (3, 0));
 
-    // SAFETY: kill(2) with the child's pid.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    assert!(child.wait().unwrap().success());
+    assert!(child.terminate().unwrap().success());
 }

@@ -33,11 +33,13 @@ fn segmenter_process_labels_a_scan() {
     let services = Services::new(&prefix).unwrap();
     let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN).unwrap();
     let segments = Inbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_segmenter"))
-        .args(["--prefix", &prefix])
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = wire::stage::ChildGuard(
+        Command::new(env!("CARGO_BIN_EXE_segmenter"))
+            .args(["--prefix", &prefix])
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let start = Instant::now();
     while scans.subscribers() == 0 {
         assert!(
@@ -127,8 +129,6 @@ fn segmenter_process_labels_a_scan() {
     );
 
     // SIGTERM: the node sees the termination request and the process exits 0.
-    // SAFETY: kill(2) with the child's pid, a plain syscall.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    let status = child.wait().unwrap();
+    let status = child.terminate().unwrap();
     assert!(status.success(), "segmenter exited with {status}");
 }

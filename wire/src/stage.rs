@@ -25,3 +25,23 @@ pub fn exit_code(stage: &str, result: Result<()>) -> ExitCode {
         }
     }
 }
+
+/// A child process that is killed and reaped when this is dropped, however the owner ends (a
+/// failed test included): no orphan keeps running, or holds its parent's pipes open.
+pub struct ChildGuard(pub std::process::Child);
+
+impl ChildGuard {
+    /// Asks the child to stop (SIGTERM) and waits for its exit status.
+    pub fn terminate(&mut self) -> std::io::Result<std::process::ExitStatus> {
+        // SAFETY: kill(2) with the pid of a child this guard owns and has not reaped.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        self.0.wait()
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
