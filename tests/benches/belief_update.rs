@@ -7,10 +7,9 @@
 #[path = "../tests/common.rs"]
 mod common;
 
-use belief::{class_models, Belief, BeliefParams, Candidate};
-use cloud::Point;
+use belief::{class_models, Belief, BeliefParams};
 use criterion::{criterion_group, criterion_main, Criterion};
-use registrar::{Registrar, RegistrarParams, Target};
+use registrar::{Registrar, RegistrarParams};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
 
 fn bench(c: &mut Criterion) {
@@ -31,21 +30,7 @@ fn bench(c: &mut Criterion) {
         0,
     )
     .unwrap();
-    let sensor = Point::from(v.scan.sensor_pose.translation.vector);
-    let candidates: Vec<Candidate> = reg
-        .register(&Target {
-            points: &v.target,
-            sensor,
-            table_z: v.table_z,
-        })
-        .iter()
-        .map(|f| Candidate {
-            class_index: f.class_index,
-            pose: f.pose,
-            error: f.fitness.error,
-            symmetry_labels: f.fitness.symmetry_labels,
-        })
-        .collect();
+    let candidates = common::candidates(&reg, &v);
     let belief = Belief::spawn(&candidates, &models, &params);
     let obs = v.observation();
     println!(

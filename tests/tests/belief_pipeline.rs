@@ -6,26 +6,9 @@ mod common;
 use belief::weight::weigh;
 use belief::{class_models, Belief, BeliefParams, Candidate};
 use cloud::{KdTree, Point};
-use registrar::{Registrar, RegistrarParams, Target};
+use registrar::{Registrar, RegistrarParams};
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
-
-fn candidates(reg: &Registrar, v: &common::View) -> Vec<Candidate> {
-    let sensor = Point::from(v.scan.sensor_pose.translation.vector);
-    reg.register(&Target {
-        points: &v.target,
-        sensor,
-        table_z: v.table_z,
-    })
-    .iter()
-    .map(|f| Candidate {
-        class_index: f.class_index,
-        pose: f.pose,
-        error: f.fitness.error,
-        symmetry_labels: f.fitness.symmetry_labels,
-    })
-    .collect()
-}
 
 #[test]
 fn scene1_pan_and_bowl_then_the_handle_decides() {
@@ -49,7 +32,7 @@ fn scene1_pan_and_bowl_then_the_handle_decides() {
         0,
     )
     .unwrap();
-    let mut belief = Belief::spawn(&candidates(&reg, &first), &models, &params);
+    let mut belief = Belief::spawn(&common::candidates(&reg, &first), &models, &params);
     let count = |b: &Belief, c: usize| b.hypotheses.iter().filter(|h| h.class_index == c).count();
     println!(
         "first view: {:?}",
@@ -248,8 +231,8 @@ fn stop_and_grasp_or_unknown() {
             k as u64,
         )
         .unwrap();
-        let b =
-            belief.get_or_insert_with(|| Belief::spawn(&candidates(&reg, &v), &models, &params));
+        let b = belief
+            .get_or_insert_with(|| Belief::spawn(&common::candidates(&reg, &v), &models, &params));
         b.update(&v.observation(), &models, &params);
     }
     let belief = belief.unwrap();

@@ -2,8 +2,9 @@
 
 #![allow(dead_code)]
 
-use belief::{Camera, Observation};
+use belief::{Camera, Candidate, Observation};
 use cloud::{Point, Primitive};
+use registrar::{Registrar, Target};
 use segmenter::{segment, SegmenterInput, SegmenterParams, Segments};
 use world::{Database, Pr2Params, RobotPose, Scan, Scene, SimWorld};
 
@@ -77,4 +78,22 @@ pub fn view(
         primitives,
         table_z,
     })
+}
+
+/// The registrar's fits of a view's target, as the belief takes them.
+pub fn candidates(reg: &Registrar, v: &View) -> Vec<Candidate> {
+    let sensor = Point::from(v.scan.sensor_pose.translation.vector);
+    reg.register(&Target {
+        points: &v.target,
+        sensor,
+        table_z: v.table_z,
+    })
+    .iter()
+    .map(|f| Candidate {
+        class_index: f.class_index,
+        pose: f.pose,
+        error: f.fitness.error,
+        symmetry_labels: f.fitness.symmetry_labels,
+    })
+    .collect()
 }
