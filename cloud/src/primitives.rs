@@ -34,6 +34,13 @@ pub enum Primitive {
     },
 }
 
+/// An xy offset from a box's footprint centre (or a direction) in the box's own axes: rotated
+/// by −yaw.
+fn to_box_frame(yaw: f32, v: [f32; 2]) -> [f32; 2] {
+    let (s, c) = yaw.sin_cos();
+    [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
+}
+
 /// The part of a ray `origin + t·dir` inside an interval of t, intersected with another.
 fn intersect(a: (f32, f32), b: (f32, f32)) -> Option<(f32, f32)> {
     let lo = a.0.max(b.0);
@@ -106,10 +113,8 @@ impl Primitive {
                 z_max,
             } => {
                 // Into the box frame: rotate by −yaw about the footprint centre.
-                let (s, c) = yaw.sin_cos();
-                let (px, py) = (origin.x - center[0], origin.y - center[1]);
-                let local_o = [c * px + s * py, -s * px + c * py];
-                let local_d = [c * dir.x + s * dir.y, -s * dir.x + c * dir.y];
+                let local_o = to_box_frame(yaw, [origin.x - center[0], origin.y - center[1]]);
+                let local_d = to_box_frame(yaw, [dir.x, dir.y]);
                 let mut iv = slab_interval(origin.z, dir.z, z_min, z_max)?;
                 for k in 0..2 {
                     iv = intersect(
@@ -177,9 +182,7 @@ impl Primitive {
                 z_min,
                 z_max,
             } => {
-                let (s, c) = yaw.sin_cos();
-                let (px, py) = (p.x - center[0], p.y - center[1]);
-                let (lx, ly) = (c * px + s * py, -s * px + c * py);
+                let [lx, ly] = to_box_frame(yaw, [p.x - center[0], p.y - center[1]]);
                 p.z >= z_min
                     && p.z <= z_max
                     && lx.abs() <= half_extents[0]

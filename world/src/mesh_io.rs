@@ -64,6 +64,23 @@ pub fn check_mesh(mesh: &Mesh) -> Result<(), ParseError> {
     Ok(())
 }
 
+/// The three coordinates of a text vertex record (OBJ `v`, STL `vertex`).
+fn vertex_coordinates<'a>(
+    words: &mut impl Iterator<Item = &'a str>,
+    line_no: usize,
+) -> Result<[f32; 3], ParseError> {
+    let mut c = [0.0f32; 3];
+    for (k, slot) in c.iter_mut().enumerate() {
+        let w = words.next().ok_or_else(|| {
+            ParseError::line(line_no, format!("vertex has {k} coordinates, needs 3"))
+        })?;
+        *slot = w.parse().map_err(|_| {
+            ParseError::line(line_no, format!("vertex coordinate {w:?} is not a number"))
+        })?;
+    }
+    Ok(c)
+}
+
 /// Wavefront OBJ: `v` and `f` records (v, v/vt, v//vn, v/vt/vn; negative indices count back);
 /// polygons are fanned into triangles; everything else is ignored.
 pub fn parse_obj(data: &[u8]) -> Result<Mesh, ParseError> {
@@ -75,18 +92,7 @@ pub fn parse_obj(data: &[u8]) -> Result<Mesh, ParseError> {
         let mut words = line.split_whitespace();
         match words.next() {
             Some("v") => {
-                let mut c = [0.0f32; 3];
-                for (k, slot) in c.iter_mut().enumerate() {
-                    let w = words.next().ok_or_else(|| {
-                        ParseError::line(line_no, format!("vertex has {k} coordinates, needs 3"))
-                    })?;
-                    *slot = w.parse().map_err(|_| {
-                        ParseError::line(
-                            line_no,
-                            format!("vertex coordinate {w:?} is not a number"),
-                        )
-                    })?;
-                }
+                let c = vertex_coordinates(&mut words, line_no)?;
                 mesh.vertices.push(Point3::new(c[0], c[1], c[2]));
             }
             Some("f") => {
@@ -186,18 +192,7 @@ fn parse_ascii_stl(data: &[u8]) -> Result<Mesh, ParseError> {
         let mut words = line.split_whitespace();
         match words.next() {
             Some("vertex") => {
-                let mut c = [0.0f32; 3];
-                for (k, slot) in c.iter_mut().enumerate() {
-                    let w = words.next().ok_or_else(|| {
-                        ParseError::line(line_no, format!("vertex has {k} coordinates, needs 3"))
-                    })?;
-                    *slot = w.parse().map_err(|_| {
-                        ParseError::line(
-                            line_no,
-                            format!("vertex coordinate {w:?} is not a number"),
-                        )
-                    })?;
-                }
+                let c = vertex_coordinates(&mut words, line_no)?;
                 pending.push(mesh.vertices.len() as u32);
                 mesh.vertices.push(Point3::new(c[0], c[1], c[2]));
             }
