@@ -48,7 +48,7 @@ pub fn decide(
     base: &Point,
     params: &BeliefParams,
 ) -> Decision {
-    let Some((best, confidence)) = belief.best() else {
+    let Some((best, confidence)) = belief.best(models, params) else {
         return Decision::Unknown {
             why: "no class fits the target".into(),
         };

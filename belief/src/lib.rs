@@ -152,23 +152,54 @@ impl Belief {
         1.0 - self.mass()
     }
 
-    /// f ≥ Q·(1 − 1/N) (see `BeliefParams::q`); never with no hypothesis left.
-    pub fn should_stop(&self, params: &BeliefParams) -> bool {
+    /// f ≥ Q·(1 − 1/N) (see `BeliefParams::q`) and the most probable state holds
+    /// `min_confidence` of the mass; never with no hypothesis left.
+    pub fn should_stop(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
         if self.hypotheses.is_empty() || self.mass() <= 0.0 {
             return false;
         }
         let n = self.initial_count.max(1) as f64;
         self.utility() >= params.q as f64 * (1.0 - 1.0 / n)
+            && self
+                .best(models, params)
+                .is_some_and(|(_, c)| c >= params.min_confidence)
     }
 
-    /// The most probable hypothesis and its normalised probability.
-    pub fn best(&self) -> Option<(&Hypothesis, f64)> {
+    /// The most probable state — the hypothesis whose own and same-state companions' mass
+    /// (see `BeliefParams::same_state`) is largest, the most probable of them — and that
+    /// mass's normalised share, the confidence.
+    pub fn best(&self, models: &[ClassModel], params: &BeliefParams) -> Option<(&Hypothesis, f64)> {
         let m = self.mass();
-        self.hypotheses
-            .iter()
-            .max_by(|a, b| a.p.total_cmp(&b.p))
-            .filter(|_| m > 0.0)
-            .map(|h| (h, h.p / m))
+        if m <= 0.0 {
+            return None;
+        }
+        let [distance, yaw_deg] = params.same_state;
+        let same = |a: &Hypothesis, b: &Hypothesis| {
+            let model = &models[a.class_index];
+            let axis = model.axis.filter(|_| model.symmetric_whole);
+            let (d, yaw) = a.pose.error_modulo(&b.pose, axis);
+            a.class_index == b.class_index && d <= distance && yaw <= yaw_deg.to_radians()
+        };
+        let state_mass = |a: &Hypothesis| {
+            self.hypotheses
+                .iter()
+                .filter(|b| same(a, b))
+                .map(|b| b.p)
+                .sum::<f64>()
+        };
+        // The first of equals wins: the same choice on every run.
+        let mut best: Option<(&Hypothesis, f64)> = None;
+        for h in &self.hypotheses {
+            let s = state_mass(h);
+            let better = match best {
+                None => true,
+                Some((b, bs)) => s > bs || (s == bs && h.p > b.p),
+            };
+            if better {
+                best = Some((h, s));
+            }
+        }
+        best.map(|(h, s)| (h, s / m))
     }
 }
 

@@ -81,12 +81,7 @@ fn owned(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Segments {
             .collect(),
         target,
         table_z,
-        camera: Camera {
-            pose,
-            hfov: cam.hfov_deg.to_radians(),
-            vfov: cam.vfov_deg.to_radians(),
-            max_range: cam.max_range,
-        },
+        camera: Camera::new(pose, &cam),
     }
 }
 

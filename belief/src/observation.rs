@@ -14,6 +14,16 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// A camera of the simulated PR2's kind at `pose`.
+    pub fn new(pose: Isometry3<f32>, params: &world::sim::CameraParams) -> Self {
+        Self {
+            pose,
+            hfov: params.hfov_deg.to_radians(),
+            vfov: params.vfov_deg.to_radians(),
+            max_range: params.max_range,
+        }
+    }
+
     pub fn position(&self) -> Point {
         Point::from(self.pose.translation.vector)
     }

@@ -20,6 +20,16 @@ pub struct BeliefParams {
     /// an absolute Q near 1 would never be reached with few hypotheses. Scaled this way, 0.9
     /// means "nine tenths of the removable mass is gone".
     pub q: f32,
+    /// ... and the most probable state must hold at least this share of the mass (its
+    /// normalised probability, the confidence of the grasp). The mass condition alone is met
+    /// by two or three equal survivors once every view has shaved the truth's weight too (its
+    /// fit is never perfect: w ≈ 0.9 per view), and a grasp chosen among them is a coin toss;
+    /// a wrong grasp costs more than another look.
+    pub min_confidence: f64,
+    /// Hypotheses of one class whose poses are this close (m, deg; modulo the symmetry of a
+    /// wholly symmetric class) are one state: two rotation sectors can converge on the same
+    /// pose from either side of their boundary.
+    pub same_state: [f32; 2],
     /// Rotations spawned about the axis of a class whose matched points are all symmetric.
     pub rotations: usize,
     /// Each such hypothesis stands for its sector of ±π/rotations: at every update it is
@@ -50,6 +60,8 @@ impl Default for BeliefParams {
             e_t: 0.025,
             epsilon_p: 0.01,
             q: 0.9,
+            min_confidence: 0.8,
+            same_state: [0.01, 10.0],
             rotations: 8,
             sector_step: 0.035,
             sector_probe: 200,

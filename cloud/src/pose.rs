@@ -92,6 +92,20 @@ impl Pose2 {
         let d = ((self.x - other.x).powi(2) + (self.y - other.y).powi(2)).sqrt();
         (d, wrap_angle(self.yaw - other.yaw).abs())
     }
+
+    /// [`error_to`](Self::error_to) for an object whose every rotation about the vertical
+    /// axis through `axis` (object frame) is the same state: the distance between the two
+    /// placements of that axis, and no yaw difference. Without an axis, `error_to`.
+    pub fn error_modulo(&self, other: &Pose2, axis: Option<[f32; 2]>) -> (f32, f32) {
+        match axis {
+            Some([ax, ay]) => {
+                let at = Point::new(ax, ay, 0.0);
+                let (a, b) = (self.transform_point(&at), other.transform_point(&at));
+                ((a.x - b.x).hypot(a.y - b.y), 0.0)
+            }
+            None => self.error_to(other),
+        }
+    }
 }
 
 #[cfg(test)]

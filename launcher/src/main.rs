@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use cloud::io::{write_pcd, PcdEncoding};
+use launcher::episode::{StageParams, Stages};
+use planner::Policy;
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::truth::target_coverage;
 use world::{Database, Pr2Params, RobotPose, Scene, SimWorld};
@@ -31,6 +33,30 @@ enum Command {
     Scene(SceneCommand),
     /// Simulate one depth scan and write it as PCD or PLY.
     Scan(ScanArgs),
+    /// Run scenes in closed loop in this process (no IPC), the policies side by side.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// `paper` (the built-in scenes), `random:N`, or a folder of scene TOML files.
+    #[arg(long, default_value = "paper")]
+    scenes: String,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+    /// Comma-separated: greedy, bfs, random.
+    #[arg(long, default_value = "greedy,bfs")]
+    policy: String,
+    /// Seeds the random scenes (scene i: seed + i) and the scan noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Stage parameters (TOML with [segmenter], [registrar], [belief], [planner], … tables).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Write every episode's summary here (a JSON array).
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -90,6 +116,45 @@ struct ScanArgs {
     /// Output file; .pcd (binary) or .ply by extension.
     #[arg(long)]
     out: PathBuf,
+}
+
+fn eval(args: EvalArgs) -> Result<()> {
+    let policies: Vec<Policy> = args
+        .policy
+        .split(',')
+        .map(|p| p.trim().parse::<Policy>())
+        .collect::<Result<_, _>>()
+        .map_err(anyhow::Error::msg)
+        .context("--policy")?;
+    let params: StageParams = match &args.params {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => StageParams::default(),
+    };
+    let db =
+        Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
+    let scenes = launcher::eval::load_scenes(&args.scenes, &db, args.seed)
+        .with_context(|| format!("--scenes {}", args.scenes))?;
+    eprintln!(
+        "{} scenes × {} policies; building the registration templates …",
+        scenes.len(),
+        policies.len()
+    );
+    let stages = Stages::new(&db, params);
+    let summaries = launcher::eval::evaluate(&stages, &scenes, &policies, args.seed, true)?;
+    print!(
+        "{}",
+        launcher::eval::table(&launcher::eval::stats(&summaries, &policies))
+    );
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&summaries)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {} summaries to {}", summaries.len(), path.display());
+    }
+    Ok(())
 }
 
 fn load_world(args: &WorldArgs) -> Result<(Database, Scene, SimWorld)> {
@@ -211,6 +276,7 @@ fn execute(command: Command) -> Result<()> {
             let robot = robot_pose(&scene, theta, torso)?;
             show(&scene, &db, &sim, robot);
         }
+        Command::Eval(args) => eval(args)?,
         Command::Scan(args) => {
             let (_, scene, sim) = load_world(&args.world)?;
             let robot = robot_pose(&scene, args.theta, args.torso)?;

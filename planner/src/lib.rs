@@ -1,1 +1,231 @@
-//! Step 6 of DESIGN §1 (expected marginal utility per cost, baselines): built by issue #6.
+//! Step 6 of DESIGN §1 (paper eq. 10, 19–23, Algorithm 1 lines 24–36): when the belief has not
+//! stopped, where the robot should look next — greedy by expected marginal utility per cost,
+//! or one of the baselines (breadth-first, random).
+//!
+//! [`actions`] is the action grid and eq. 10, [`visibility`] the virtual observation,
+//! [`gain`] Δ(a); this file strings them into the next command.
+
+pub mod actions;
+pub mod gain;
+pub mod params;
+pub mod visibility;
+
+use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision};
+use cloud::{Pose2, Primitive};
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use world::sim::CameraParams;
+use world::{Rig, RobotPose};
+
+pub use actions::{action_grid, bfs_order, cost, same_pose, Action};
+pub use params::{ActionParams, CostParams, PlannerParams, Policy};
+use visibility::{ClassView, Placed};
+
+/// What the robot should do next.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Move {
+        to: RobotPose,
+        /// Δ(a): the mass the view is expected to remove.
+        expected_gain: f64,
+        /// c(a), eq. 10.
+        cost: f32,
+    },
+    Grasp {
+        class_index: usize,
+        pose: Pose2,
+        /// Gripper pose in the world frame.
+        grasp: Isometry3<f32>,
+        /// The hypothesis's normalised probability.
+        confidence: f64,
+    },
+    GiveUp {
+        why: String,
+    },
+}
+
+/// The world as the planner sees it at one step.
+pub struct Situation<'a> {
+    pub belief: &'a Belief,
+    pub primitives: &'a [Primitive],
+    /// Table top under the target (m).
+    pub table_z: f32,
+    /// Every pose observed from, in order; the last is where the robot is.
+    pub history: &'a [RobotPose],
+    /// Where the robot can stand around this table.
+    pub rig: &'a Rig,
+}
+
+pub struct Planner<'m> {
+    pub models: &'m [ClassModel],
+    classes: Vec<ClassView>,
+    pub params: PlannerParams,
+    pub belief_params: BeliefParams,
+    pub camera: CameraParams,
+}
+
+impl<'m> Planner<'m> {
+    /// Builds each class's sampling (its self-occlusion table fills as views are predicted,
+    /// and is kept for every later step and scene).
+    pub fn new(
+        models: &'m [ClassModel],
+        camera: CameraParams,
+        params: PlannerParams,
+        belief_params: BeliefParams,
+    ) -> Self {
+        let classes = models
+            .iter()
+            .map(|m| ClassView::new(m, params.samples, params.direction_bin_deg))
+            .collect();
+        Self {
+            models,
+            classes,
+            params,
+            belief_params,
+            camera,
+        }
+    }
+
+    pub fn camera_at(&self, rig: &Rig, robot: RobotPose) -> Camera {
+        Camera::new(rig.sensor_pose(robot), &self.camera)
+    }
+
+    /// The action grid about the first pose of `history`.
+    pub fn actions(&self, history: &[RobotPose]) -> Vec<Action> {
+        match history.first() {
+            Some(&start) => action_grid(start, &self.params.actions),
+            None => Vec::new(),
+        }
+    }
+
+    /// Δ(a) for moving to each of `to` (eq. 21–23).
+    pub fn expected_gains(&self, s: &Situation, to: &[RobotPose]) -> Vec<f64> {
+        let mass = s.belief.mass();
+        let taking_part: Vec<_> = s
+            .belief
+            .hypotheses
+            .iter()
+            .filter(|h| mass > 0.0 && h.p / mass >= self.params.min_share)
+            .collect();
+        let past: Vec<Camera> = s
+            .history
+            .iter()
+            .map(|&r| self.camera_at(s.rig, r))
+            .collect();
+        let prediction = gain::Prediction {
+            placed: taking_part
+                .iter()
+                .map(|h| Placed {
+                    model: &self.models[h.class_index],
+                    view: &self.classes[h.class_index],
+                    pose: h.pose,
+                    table_z: s.table_z,
+                })
+                .collect(),
+            p: taking_part.iter().map(|h| h.p).collect(),
+            primitives: s.primitives,
+            past: &past,
+        };
+        let cameras: Vec<Camera> = to.iter().map(|&r| self.camera_at(s.rig, r)).collect();
+        gain::expected_gains(&prediction, &cameras, &self.belief_params)
+    }
+
+    /// The next command: grasp when the belief stops (Algorithm 1 lines 24–26), else the next
+    /// view by the policy, or give up.
+    pub fn next(&self, s: &Situation) -> Command {
+        let Some(&here) = s.history.last() else {
+            return Command::GiveUp {
+                why: "no observation yet".into(),
+            };
+        };
+        if s.belief.hypotheses.is_empty() || s.belief.mass() <= 0.0 {
+            return Command::GiveUp {
+                why: "no class fits the target".into(),
+            };
+        }
+        if s.belief.should_stop(self.models, &self.belief_params) {
+            let base = s.rig.base(here);
+            return match decide(
+                s.belief,
+                self.models,
+                s.table_z,
+                s.primitives,
+                &base,
+                &self.belief_params,
+            ) {
+                Decision::Grasp {
+                    class_index,
+                    pose,
+                    grasp,
+                    confidence,
+                } => Command::Grasp {
+                    class_index,
+                    pose,
+                    grasp,
+                    confidence,
+                },
+                Decision::Unknown { why } => Command::GiveUp { why },
+            };
+        }
+        if s.history.len() >= self.params.max_observations {
+            return Command::GiveUp {
+                why: format!(
+                    "the belief has not settled after {} observations (f = {:.3})",
+                    s.history.len(),
+                    s.belief.utility()
+                ),
+            };
+        }
+        let grid = self.actions(s.history);
+        let unvisited = |a: &Action| !s.history.iter().any(|&h| same_pose(h, a.robot));
+        let chosen = match self.params.policy {
+            Policy::Greedy => self.greedy(s, &grid, here),
+            Policy::Bfs => bfs_order(&grid, s.history[0])
+                .into_iter()
+                .map(|k| grid[k])
+                .find(unvisited)
+                .map(|a| (a.robot, self.expected_gains(s, &[a.robot])[0])),
+            Policy::Random => {
+                let open: Vec<Action> = grid.iter().copied().filter(unvisited).collect();
+                let mut rng =
+                    ChaCha8Rng::seed_from_u64(self.params.seed ^ ((s.history.len() as u64) << 32));
+                (!open.is_empty())
+                    .then(|| open[rng.random_range(0..open.len())])
+                    .map(|a| (a.robot, self.expected_gains(s, &[a.robot])[0]))
+            }
+        };
+        match chosen {
+            Some((to, expected_gain)) => Command::Move {
+                to,
+                expected_gain,
+                cost: cost(here, to, &self.params.cost),
+            },
+            None => Command::GiveUp {
+                why: match self.params.policy {
+                    Policy::Greedy => "no view is expected to tell the hypotheses apart".into(),
+                    _ => "every pose has been visited".into(),
+                },
+            },
+        }
+    }
+
+    /// argmax Δ(a)/c(a) over the grid (Algorithm 1 line 35); the first of equals wins, so the
+    /// choice does not depend on the thread count.
+    fn greedy(&self, s: &Situation, grid: &[Action], here: RobotPose) -> Option<(RobotPose, f64)> {
+        let to: Vec<RobotPose> = grid.iter().map(|a| a.robot).collect();
+        let gains = self.expected_gains(s, &to);
+        let floor = self.params.min_gain * s.belief.mass();
+        let mut best: Option<(RobotPose, f64, f64)> = None;
+        for (&robot, &g) in to.iter().zip(&gains) {
+            if g <= floor {
+                continue;
+            }
+            let ratio = g / cost(here, robot, &self.params.cost) as f64;
+            if best.is_none_or(|b| ratio > b.2) {
+                best = Some((robot, g, ratio));
+            }
+        }
+        best.map(|(r, g, _)| (r, g))
+    }
+}

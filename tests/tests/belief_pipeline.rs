@@ -85,7 +85,7 @@ fn scene1_pan_and_bowl_then_the_handle_decides() {
     .unwrap();
     belief.update(&second.observation(), &models, &params);
     println!("after the second view:\n{}", table(&belief));
-    let (best, confidence) = belief.best().unwrap();
+    let (best, confidence) = belief.best(&models, &params).unwrap();
     let (dxy, dyaw) = best.pose.error_to(&truth);
     println!("after the handle view: best {} at {dxy:.3} m, {:.1}°, confidence {confidence:.2}, f = {:.3}", models[best.class_index].name, dyaw.to_degrees(), belief.utility());
     assert_eq!(best.class_index, pan);
@@ -237,7 +237,7 @@ fn stop_and_grasp_or_unknown() {
     }
     let belief = belief.unwrap();
     assert!(
-        belief.should_stop(&params),
+        belief.should_stop(&models, &params),
         "f = {:.3} after the handle view",
         belief.utility()
     );
@@ -272,7 +272,7 @@ fn stop_and_grasp_or_unknown() {
         &models,
         &params,
     );
-    assert!(none.hypotheses.is_empty() && !none.should_stop(&params));
+    assert!(none.hypotheses.is_empty() && !none.should_stop(&models, &params));
     assert!(matches!(
         decide(&none, &models, 0.75, &[], &Point::default(), &params),
         Decision::Unknown { .. }

@@ -27,12 +27,7 @@ impl View {
             primitives: &self.primitives,
             table_points: &self.segments.table_points,
             table_z: self.table_z,
-            camera: Camera {
-                pose: self.scan.sensor_pose,
-                hfov: cam.hfov_deg.to_radians(),
-                vfov: cam.vfov_deg.to_radians(),
-                max_range: cam.max_range,
-            },
+            camera: Camera::new(self.scan.sensor_pose, &cam),
         }
     }
 }

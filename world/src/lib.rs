@@ -16,4 +16,4 @@ pub mod truth;
 pub use database::{Database, DatabaseParams, ObjectModel};
 pub use error::WorldError;
 pub use scene::{builtin_scene, Scene, BUILTIN_SCENES};
-pub use sim::{Pr2Params, RobotPose, Scan, SimWorld};
+pub use sim::{Pr2Params, Rig, RobotPose, Scan, SimWorld};

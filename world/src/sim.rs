@@ -82,6 +82,52 @@ pub struct RobotPose {
     pub torso: f32,
 }
 
+/// Where the robot can stand and where its camera then is: a base circle about the table
+/// centre (the world origin), the head camera above the base aimed at the table-top centre.
+/// The simulator and the planner (which predicts views from poses not yet visited) share it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rig {
+    /// Radius of the base circle (m).
+    pub radius: f32,
+    /// Camera height with the torso down (m).
+    pub head_height: f32,
+    /// Height of the table top (m): the camera looks at its centre.
+    pub table_height: f32,
+}
+
+impl Rig {
+    pub fn of(scene: &Scene, params: &Pr2Params) -> Self {
+        Self {
+            radius: scene.robot.radius,
+            head_height: params.head_height,
+            table_height: scene.table.height,
+        }
+    }
+
+    /// Camera to world, optical frame.
+    pub fn sensor_pose(&self, robot: RobotPose) -> Isometry3<f32> {
+        look_at(self.eye(robot), Point3::new(0.0, 0.0, self.table_height))
+    }
+
+    fn eye(&self, robot: RobotPose) -> Point3<f32> {
+        Point3::new(
+            self.radius * robot.theta.cos(),
+            self.radius * robot.theta.sin(),
+            self.head_height + robot.torso,
+        )
+    }
+
+    /// The base's centre on the floor.
+    pub fn base(&self, robot: RobotPose) -> Point {
+        Point::new(
+            self.radius * robot.theta.cos(),
+            self.radius * robot.theta.sin(),
+            0.0,
+        )
+    }
+}
+
 /// One depth scan in the world frame (origin on the floor under the table centre, z up).
 #[derive(Clone, Debug)]
 pub struct Scan {
@@ -113,7 +159,7 @@ struct Body {
 /// A scene made ready for ray casting: every object and obstacle as a world-frame TriMesh.
 pub struct SimWorld {
     table: Table,
-    robot_radius: f32,
+    rig: Rig,
     bodies: Vec<Body>,
     names: Vec<String>,
     target_id: u16,
@@ -165,7 +211,7 @@ impl SimWorld {
             .ok_or_else(|| WorldError::invalid(&scene.name, "the scene has no target"))?;
         Ok(Self {
             table: scene.table.clone(),
-            robot_radius: scene.robot.radius,
+            rig: Rig::of(scene, &params),
             bodies,
             names,
             target_id: 1 + target as u16,
@@ -191,12 +237,11 @@ impl SimWorld {
 
     /// Camera pose for a robot pose: the head above the base, looking at the table-top centre.
     pub fn sensor_pose(&self, robot: RobotPose) -> Isometry3<f32> {
-        let eye = Point3::new(
-            self.robot_radius * robot.theta.cos(),
-            self.robot_radius * robot.theta.sin(),
-            self.params.head_height + robot.torso,
-        );
-        look_at(eye, Point3::new(0.0, 0.0, self.table.height))
+        self.rig.sensor_pose(robot)
+    }
+
+    pub fn rig(&self) -> &Rig {
+        &self.rig
     }
 
     /// A full scan with noise seeded by `seed`: the same seed and pose give the same points,

@@ -1,8 +1,8 @@
 //! Ground truth the simulator knows and tests use: which part of the target a scan shows.
 
-use cloud::KdTree;
+use cloud::{KdTree, Pose2};
 
-use crate::database::Database;
+use crate::database::{Database, ObjectModel};
 use crate::scene::Scene;
 use crate::sim::{Scan, SimWorld};
 use crate::symmetry::ASYMMETRIC;
@@ -54,4 +54,11 @@ pub fn target_coverage(
             seen_asym as f32 / asym as f32
         },
     }
+}
+
+/// A decided pose's error against the true one (distance m, yaw rad), modulo the object's
+/// symmetry: for an object symmetric as a whole every rotation about its axis is the same
+/// state (see `Pose2::error_modulo`).
+pub fn pose_error(model: &ObjectModel, decided: &Pose2, truth: &Pose2) -> (f32, f32) {
+    decided.error_modulo(truth, model.axis.filter(|_| model.symmetric_whole()))
 }

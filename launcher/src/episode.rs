@@ -1,0 +1,319 @@
+//! The closed loop in one process (`vantage eval`): the simulated PR2 scans, the stage
+//! libraries segment, register, update the belief and plan, the robot moves, until the
+//! planner grasps or gives up. No IPC; the same calls the stage binaries make.
+
+use std::time::Instant;
+
+use belief::{class_models, Belief, BeliefParams, Candidate, ClassModel, Observation};
+use cloud::{Point, Primitive};
+use planner::{Command, Planner, PlannerParams, Policy, Situation};
+use registrar::{ClassFit, Registrar, RegistrarParams, Target};
+use segmenter::{segment, SegmenterInput, SegmenterParams};
+use serde::{Deserialize, Serialize};
+use world::truth::pose_error;
+use world::{Database, Pr2Params, Rig, RobotPose, Scene, SimWorld};
+
+use crate::summary::{
+    ActionRecord, DecisionRecord, HypothesisRecord, Latency, ObjectPose, Outcome, RobotRecord,
+    StepRecord, Summary,
+};
+
+/// Every stage's parameters: what a graph file or `--params` sets.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StageParams {
+    pub pr2: Pr2Params,
+    pub segmenter: SegmenterParams,
+    pub registrar: RegistrarParams,
+    pub belief: BeliefParams,
+    pub planner: PlannerParams,
+    /// A decision is right when its pose is this close to the truth (m, deg), modulo symmetry.
+    pub tolerance: Tolerance,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerance {
+    pub distance: f32,
+    pub yaw_deg: f32,
+}
+
+impl Default for Tolerance {
+    fn default() -> Self {
+        Self {
+            distance: 0.02,
+            yaw_deg: 10.0,
+        }
+    }
+}
+
+/// The stages, built once and shared by every episode (templates and self-occlusion tables
+/// are the costly parts).
+pub struct Stages<'d> {
+    pub db: &'d Database,
+    pub params: StageParams,
+    pub registrar: Registrar,
+    pub models: Vec<ClassModel>,
+}
+
+impl<'d> Stages<'d> {
+    pub fn new(db: &'d Database, params: StageParams) -> Self {
+        Self {
+            registrar: Registrar::new(db, params.registrar.clone()),
+            models: class_models(db),
+            db,
+            params,
+        }
+    }
+
+    pub fn planner(&self, policy: Policy) -> Planner<'_> {
+        Planner::new(
+            &self.models,
+            self.params.pr2.camera.clone(),
+            PlannerParams {
+                policy,
+                ..self.params.planner.clone()
+            },
+            self.params.belief.clone(),
+        )
+    }
+}
+
+/// The user's pointer at the target: its true centre (the simulator knows it).
+pub fn target_hint(scene: &Scene, db: &Database) -> Point {
+    let t = scene.target();
+    let height = db.get(&t.name).map_or(0.1, |o| o.height());
+    Point::new(t.x, t.y, scene.table.height + height / 2.0)
+}
+
+/// The noise seed of observation `step` of an episode seeded `seed`.
+fn scan_seed(seed: u64, step: usize) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ step as u64
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// One scene in closed loop with one planner, from the scene's start pose.
+pub fn run_episode(
+    stages: &Stages,
+    planner: &Planner,
+    scene: &Scene,
+    seed: u64,
+) -> Result<Summary, world::WorldError> {
+    let db = stages.db;
+    let params = &stages.params;
+    let sim = SimWorld::new(scene, db, params.pr2.clone())?;
+    let rig = Rig::of(scene, &params.pr2);
+    let mut robot = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    let mut hint = target_hint(scene, db);
+    let mut history: Vec<RobotPose> = Vec::new();
+    let mut steps: Vec<StepRecord> = Vec::new();
+    let mut belief: Option<Belief> = None;
+    let mut fits: Vec<ClassFit> = Vec::new();
+    let mut primitives: Vec<Primitive> = Vec::new();
+    let mut table_z = scene.table.height;
+    let mut total_cost = 0.0;
+    let (outcome, why, decision) = loop {
+        let mut latency = Latency::default();
+        let mut note = None;
+        let t = Instant::now();
+        let scan = sim.scan(robot, scan_seed(seed, history.len()));
+        latency.scan_ms = ms(t);
+        history.push(robot);
+        let sensor = Point::from(scan.sensor_pose.translation.vector);
+        let t = Instant::now();
+        let segmented = segment(
+            &SegmenterInput {
+                points: &scan.points,
+                sensor,
+                hint,
+            },
+            &params.segmenter,
+        );
+        latency.segment_ms = ms(t);
+        match segmented {
+            Ok(seg) if !seg.target.is_empty() => {
+                let target: Vec<Point> = seg.target.iter().map(|&i| scan.points[i]).collect();
+                let obstacle_points: Vec<Point> = seg
+                    .obstacles
+                    .iter()
+                    .flat_map(|o| o.indices.iter().map(|&i| scan.points[i]))
+                    .collect();
+                primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
+                table_z = seg.table.z_at(hint.x, hint.y);
+                let t = Instant::now();
+                let reg_target = Target {
+                    points: &target,
+                    sensor,
+                    table_z,
+                };
+                fits = if belief.is_none() {
+                    stages.registrar.register(&reg_target)
+                } else {
+                    stages.registrar.refine(&reg_target, &fits)
+                };
+                latency.register_ms = ms(t);
+                let t = Instant::now();
+                let b = belief.get_or_insert_with(|| {
+                    let candidates: Vec<Candidate> = fits
+                        .iter()
+                        .map(|f| Candidate {
+                            class_index: f.class_index,
+                            pose: f.pose,
+                            error: f.fitness.error,
+                            symmetry_labels: f.fitness.symmetry_labels,
+                        })
+                        .collect();
+                    Belief::spawn(&candidates, &stages.models, &params.belief)
+                });
+                let obs = Observation {
+                    target: &target,
+                    obstacle_points: &obstacle_points,
+                    primitives: &primitives,
+                    table_points: &seg.table_points,
+                    table_z,
+                    camera: planner.camera_at(&rig, robot),
+                };
+                b.update(&obs, &stages.models, &params.belief);
+                latency.belief_ms = ms(t);
+                // The next scan's hint: the centre of the most probable hypothesis (the
+                // segment's own centroid moves with what the view shows of the object).
+                if let Some((h, _)) = b.best(&stages.models, &params.belief) {
+                    let model = &stages.models[h.class_index];
+                    hint = Point::new(h.pose.x, h.pose.y, table_z + model.height / 2.0);
+                }
+            }
+            Ok(_) => note = Some("the target segment is empty".to_string()),
+            Err(e) => note = Some(format!("segmentation: {e}")),
+        }
+        let Some(b) = belief.as_ref() else {
+            break (
+                Outcome::Unknown,
+                Some(format!(
+                    "target not visible at the first view ({})",
+                    note.unwrap_or_default()
+                )),
+                None,
+            );
+        };
+        let t = Instant::now();
+        let command = planner.next(&Situation {
+            belief: b,
+            primitives: &primitives,
+            table_z,
+            history: &history,
+            rig: &rig,
+        });
+        latency.plan_ms = ms(t);
+        let (action, cost) = match &command {
+            Command::Move {
+                to,
+                expected_gain,
+                cost,
+            } => (
+                ActionRecord::Move {
+                    theta: to.theta,
+                    torso: to.torso,
+                    expected_gain: *expected_gain,
+                },
+                *cost,
+            ),
+            Command::Grasp { .. } => (ActionRecord::Grasp, 0.0),
+            Command::GiveUp { why } => (ActionRecord::GiveUp { why: why.clone() }, 0.0),
+        };
+        steps.push(StepRecord {
+            robot: RobotRecord {
+                theta: robot.theta,
+                torso: robot.torso,
+            },
+            action,
+            cost,
+            utility: b.utility(),
+            hypotheses: b
+                .hypotheses
+                .iter()
+                .map(|h| HypothesisRecord {
+                    class: stages.models[h.class_index].name.clone(),
+                    x: h.pose.x,
+                    y: h.pose.y,
+                    yaw: h.pose.yaw,
+                    p: h.p,
+                    last_weight: h.last_weight,
+                    prior_flags: h.prior_flags,
+                })
+                .collect(),
+            latency,
+            note,
+        });
+        match command {
+            Command::Move { to, cost, .. } => {
+                total_cost += cost;
+                robot = to;
+            }
+            Command::Grasp {
+                class_index,
+                pose,
+                grasp,
+                confidence,
+            } => {
+                let m = grasp.to_homogeneous();
+                break (
+                    Outcome::Grasp,
+                    None,
+                    Some((
+                        class_index,
+                        DecisionRecord {
+                            class: stages.models[class_index].name.clone(),
+                            x: pose.x,
+                            y: pose.y,
+                            yaw: pose.yaw,
+                            grasp_pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
+                            confidence,
+                        },
+                        pose,
+                    )),
+                );
+            }
+            Command::GiveUp { why } => {
+                let outcome = if b.hypotheses.iter().all(|h| h.p <= 0.0) {
+                    Outcome::Unknown
+                } else {
+                    Outcome::GaveUp
+                };
+                break (outcome, Some(why), None);
+            }
+        }
+    };
+    let truth = scene.target();
+    let true_pose = truth.pose();
+    let correct = decision.as_ref().map(|(class_index, d, pose)| {
+        let model = &db.objects[*class_index];
+        let (dxy, dyaw) = pose_error(model, pose, &true_pose);
+        d.class == truth.name
+            && dxy <= params.tolerance.distance
+            && dyaw <= params.tolerance.yaw_deg.to_radians()
+    });
+    Ok(Summary {
+        scene: scene.name.clone(),
+        policy: planner.params.policy.name().to_string(),
+        seed,
+        outcome,
+        why,
+        truth: Some(ObjectPose {
+            class: truth.name.clone(),
+            x: truth.x,
+            y: truth.y,
+            yaw: truth.yaw,
+        }),
+        decision: decision.map(|(_, d, _)| d),
+        correct: Some(correct.unwrap_or(false)),
+        observations: history.len(),
+        steps,
+        total_cost,
+    })
+}

@@ -1,0 +1,109 @@
+//! The summary of one run (DESIGN §4): what `vantage run --summary` and `vantage eval --json`
+//! write, and what reports read back.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Grasp,
+    /// No database class fits the target.
+    Unknown,
+    GaveUp,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectPose {
+    pub class: String,
+    pub x: f32,
+    pub y: f32,
+    pub yaw: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DecisionRecord {
+    pub class: String,
+    pub x: f32,
+    pub y: f32,
+    pub yaw: f32,
+    /// Gripper pose in the world frame, row-major 4 × 4.
+    pub grasp_pose: [[f32; 4]; 4],
+    pub confidence: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotRecord {
+    pub theta: f32,
+    pub torso: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HypothesisRecord {
+    pub class: String,
+    pub x: f32,
+    pub y: f32,
+    pub yaw: f32,
+    /// Unnormalised p(φ).
+    pub p: f64,
+    pub last_weight: f32,
+    pub prior_flags: u32,
+}
+
+/// What the planner commanded after an observation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ActionRecord {
+    Move {
+        theta: f32,
+        torso: f32,
+        expected_gain: f64,
+    },
+    Grasp,
+    GiveUp {
+        why: String,
+    },
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Latency {
+    pub scan_ms: f64,
+    pub segment_ms: f64,
+    pub register_ms: f64,
+    pub belief_ms: f64,
+    pub plan_ms: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Where the observation was taken.
+    pub robot: RobotRecord,
+    pub action: ActionRecord,
+    /// c(a) of the move (0 unless the action is a move).
+    pub cost: f32,
+    /// f = 1 − M after this observation.
+    pub utility: f64,
+    pub hypotheses: Vec<HypothesisRecord>,
+    pub latency: Latency,
+    /// Why the observation could not be used, if it could not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub scene: String,
+    pub policy: String,
+    pub seed: u64,
+    pub outcome: Outcome,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
+    /// The target's class and pose (simulation only).
+    pub truth: Option<ObjectPose>,
+    pub decision: Option<DecisionRecord>,
+    /// The decision's class is the truth's and its pose within the tolerance, modulo symmetry
+    /// (simulation only).
+    pub correct: Option<bool>,
+    pub steps: Vec<StepRecord>,
+    pub total_cost: f32,
+    pub observations: usize,
+}

@@ -1,0 +1,186 @@
+//! Δ(a), the expected marginal utility of an action (paper eq. 19–23): for each hypothesis φ
+//! taken as the truth, the observation a would give, the weight of every hypothesis against
+//! it, and the mass those weights would remove, averaged with the normalised belief.
+//!
+//! What counts as the predicted observation departs from the paper in one way: only what the
+//! view would show that no earlier view showed (under φ, with the obstacles known now). The
+//! paper weighs the whole predicted view, so a view the robot has already taken would look as
+//! informative as a new one, and a greedy robot could stand still; here the pose it is at
+//! gains exactly nothing. The parts seen before count as matched — their evidence is already
+//! in the belief — so the weight is that of the paper's full-view fitness error with the old
+//! points contributing zero: e = Σ_new d / |visible|.
+
+use belief::weight::weight_of_error;
+use belief::{BeliefParams, Camera};
+use cloud::Primitive;
+use rayon::prelude::*;
+
+use crate::visibility::Placed;
+
+/// What the prediction needs of the world: where things are and what was looked at already.
+pub struct Prediction<'a> {
+    /// The hypotheses that take part (enough mass), placed in the world.
+    pub placed: Vec<Placed<'a>>,
+    /// Their unnormalised probabilities p(φ).
+    pub p: Vec<f64>,
+    pub primitives: &'a [Primitive],
+    /// Every camera observed from so far.
+    pub past: &'a [Camera],
+}
+
+/// Per sample of hypothesis x: the distance to the surface of hypothesis y (capped), for the
+/// samples that some action could newly show.
+struct Distances {
+    n: usize,
+    /// `[x * n + y]`: one entry per sample of x, `cap` where not needed.
+    table: Vec<Vec<f32>>,
+}
+
+impl Distances {
+    fn get(&self, x: usize, y: usize) -> &[f32] {
+        &self.table[x * self.n + y]
+    }
+}
+
+/// Δ(a) for each camera, eq. 21–23 with P(φ|ψ) the normalised belief.
+///
+/// Algorithm 1 (line 33) weighs every hypothesis's outcome by p̃ = 1/N; eq. 21 says
+/// P(φ|ψ) ∝ p_ψ(φ), the belief as it stands. We follow eq. 21: once a view has all but ruled a
+/// hypothesis out, the outcome "it was the truth" should not steer the robot as much as the
+/// likely ones, or the robot pays to rule out what is already ruled out.
+pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefParams) -> Vec<f64> {
+    let n = pred.placed.len();
+    let mass: f64 = pred.p.iter().sum();
+    if n == 0 || mass <= 0.0 || cameras.is_empty() {
+        return vec![0.0; cameras.len()];
+    }
+    let margin = params.visibility.self_margin;
+    let seen_before: Vec<Vec<bool>> = pred
+        .placed
+        .par_iter()
+        .map(|h| {
+            let mut old = vec![false; h.view.samples.len()];
+            for cam in pred.past {
+                for (o, v) in old.iter_mut().zip(h.visible(cam, pred.primitives, margin)) {
+                    *o |= v;
+                }
+            }
+            old
+        })
+        .collect();
+    // visible[a][h]
+    let visible: Vec<Vec<Vec<bool>>> = cameras
+        .par_iter()
+        .map(|cam| {
+            pred.placed
+                .iter()
+                .map(|h| h.visible(cam, pred.primitives, margin))
+                .collect()
+        })
+        .collect();
+    let needed: Vec<Vec<bool>> = (0..n)
+        .map(|h| {
+            (0..pred.placed[h].view.samples.len())
+                .map(|i| !seen_before[h][i] && visible.iter().any(|v| v[h][i]))
+                .collect()
+        })
+        .collect();
+    let dist = distances(pred, &needed, params.fitness_cap);
+    visible
+        .par_iter()
+        .map(|vis| {
+            let new: Vec<Vec<bool>> = (0..n)
+                .map(|h| {
+                    vis[h]
+                        .iter()
+                        .zip(&seen_before[h])
+                        .map(|(&v, &o)| v && !o)
+                        .collect()
+                })
+                .collect();
+            let mut gain = 0.0;
+            for phi in 0..n {
+                let shown = vis[phi].iter().filter(|&&v| v).count();
+                let mut removed = 0.0;
+                for psi in (0..n).filter(|&psi| psi != phi) {
+                    let w = predicted_weight(phi, psi, shown, &new, &vis[psi], &dist, params);
+                    removed += (1.0 - w as f64) * pred.p[psi];
+                }
+                gain += pred.p[phi] / mass * removed;
+            }
+            gain
+        })
+        .collect()
+}
+
+/// The weight of ψ against the new part of φ's predicted view (eq. 13 and the visibility
+/// prior of eq. 14; collision and table occlusion are judged on observed points, which a
+/// prediction does not add to).
+fn predicted_weight(
+    phi: usize,
+    psi: usize,
+    shown: usize,
+    new: &[Vec<bool>],
+    psi_visible: &[bool],
+    dist: &Distances,
+    params: &BeliefParams,
+) -> f32 {
+    if shown == 0 {
+        return 1.0;
+    }
+    let d_phi = dist.get(phi, psi);
+    let sum: f32 = new[phi]
+        .iter()
+        .zip(d_phi)
+        .filter(|(&n, _)| n)
+        .map(|(_, &d)| d)
+        .sum();
+    let e = sum / shown as f32;
+    // Visibility: ψ's newly visible points where φ has no surface would be seen missing.
+    // (φ's surface there is taken as visible: its own self-occlusion is not re-tested.)
+    let v = &params.visibility;
+    let d_psi = dist.get(psi, phi);
+    let unseen = new[psi]
+        .iter()
+        .zip(d_psi)
+        .filter(|(&n, &d)| n && d >= v.seen_radius)
+        .count();
+    let expected = psi_visible.iter().filter(|&&x| x).count();
+    let violated = unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected as f32;
+    let w = weight_of_error(e, params.e_t);
+    if violated {
+        w * params.epsilon_p
+    } else {
+        w
+    }
+}
+
+fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {
+    let n = pred.placed.len();
+    let table = (0..n * n)
+        .into_par_iter()
+        .map(|k| {
+            let (x, y) = (k / n, k % n);
+            let hx = &pred.placed[x];
+            if x == y {
+                return vec![0.0; hx.view.samples.len()];
+            }
+            let hy = &pred.placed[y];
+            let inv = hy.pose.inverse();
+            (0..hx.view.samples.len())
+                .map(|i| {
+                    if !needed[x][i] {
+                        return cap;
+                    }
+                    let mut q = inv.transform_point(&hx.world(i));
+                    q.z -= hy.table_z;
+                    hy.model
+                        .tree
+                        .nearest_within(&q, cap)
+                        .map_or(cap, |(_, d)| d)
+                })
+                .collect()
+        })
+        .collect();
+    Distances { n, table }
+}

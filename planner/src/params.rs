@@ -1,0 +1,128 @@
+//! Every parameter of the planner, with its default and why.
+
+use serde::{Deserialize, Serialize};
+
+/// How the next view is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Policy {
+    /// argmax Δ(a)/c(a): the paper's adaptive greedy choice.
+    Greedy,
+    /// The paper's baseline: every pose in breadth-first order of the action grid from the
+    /// start, until the belief stops.
+    Bfs,
+    /// A seeded uniform choice among the poses not yet visited.
+    Random,
+}
+
+impl Policy {
+    pub const ALL: [Policy; 3] = [Policy::Greedy, Policy::Bfs, Policy::Random];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Policy::Greedy => "greedy",
+            Policy::Bfs => "bfs",
+            Policy::Random => "random",
+        }
+    }
+}
+
+impl std::str::FromStr for Policy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Policy::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown policy `{s}` (greedy, bfs or random)"))
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerParams {
+    pub policy: Policy,
+    pub actions: ActionParams,
+    pub cost: CostParams,
+    /// Model points drawn (evenly) from each hypothesis for its predicted observations. The
+    /// belief's visibility prior counts the same number (`VisibilityParams::samples`), so that
+    /// its `min_points` means the same here.
+    pub samples: usize,
+    /// Hypotheses holding less than this share of the mass are left out of the prediction:
+    /// they can neither be the truth that matters nor remove mass worth a move.
+    pub min_share: f64,
+    /// Greedy gives up when no action is expected to remove more than this share of the
+    /// mass: no view would tell the hypotheses apart.
+    pub min_gain: f64,
+    /// Observations after which the robot gives up if the belief has not stopped.
+    pub max_observations: usize,
+    /// Seed of the random policy (with the step number).
+    pub seed: u64,
+    /// Self-occlusion is looked up per direction in the object frame, in bins of this (deg).
+    pub direction_bin_deg: f32,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        Self {
+            policy: Policy::Greedy,
+            actions: ActionParams::default(),
+            cost: CostParams::default(),
+            samples: 300,
+            min_share: 1e-4,
+            min_gain: 1e-4,
+            max_observations: 12,
+            seed: 0,
+            direction_bin_deg: 4.0,
+        }
+    }
+}
+
+/// The action set: base angles on a grid about the start angle × torso heights.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActionParams {
+    /// Step of the base angle grid (rad).
+    pub theta_step: f32,
+    /// The reachable arc: angles within this of the start angle (rad), either way. 1.6 rad
+    /// keeps the robot on its own half of the table (beyond it the far side is reached by
+    /// going around, which the cost of eq. 10 does not model).
+    pub arc_half_width: f32,
+    /// Torso heights: this many levels spread evenly over `torso_range`.
+    pub torso_levels: usize,
+    /// Lowest and highest torso height (m), the PR2's 0 … 0.33.
+    pub torso_range: [f32; 2],
+}
+
+impl Default for ActionParams {
+    fn default() -> Self {
+        Self {
+            theta_step: 0.2,
+            arc_half_width: 1.6,
+            torso_levels: 3,
+            torso_range: [0.0, world::scene::TORSO_MAX],
+        }
+    }
+}
+
+/// Eq. 10: c(a) = c_θ|Δθ| + c_h|Δh| + c_0, in seconds of a PR2's time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CostParams {
+    /// Per radian of base rotation about the table (s/rad): 1 m of arc at about 0.3 m/s.
+    pub c_theta: f32,
+    /// Per metre of torso travel (s/m): the PR2's spindle lifts about 2 cm/s.
+    pub c_h: f32,
+    /// Per observation (s): settling, the scan and its processing. The paper notes that this
+    /// term dominates on a real robot (§IV-C).
+    pub c_0: f32,
+}
+
+impl Default for CostParams {
+    fn default() -> Self {
+        Self {
+            c_theta: 3.0,
+            c_h: 50.0,
+            c_0: 2.0,
+        }
+    }
+}
