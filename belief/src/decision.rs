@@ -16,6 +16,8 @@ pub enum Decision {
         /// Gripper pose in the world frame (x: approach, y: closing).
         grasp: Isometry3<f32>,
         confidence: f64,
+        /// Index of the base pose (of those `decide` was given) to grasp from.
+        base: usize,
     },
     /// No class fits (none under e_T, or every hypothesis weighed to zero), or the best one has
     /// no feasible grasp.
@@ -40,12 +42,15 @@ pub fn feasible(
     reachable && !primitives.iter().any(|p| p.occludes(&at, &back, 0.005))
 }
 
+/// The most probable state's best feasible grasp from the first of `bases` (robot base
+/// positions, in order of preference: where the robot stands, then where it could go) from
+/// which any grasp is feasible; among those, the grasp nearest that base.
 pub fn decide(
     belief: &Belief,
     models: &[ClassModel],
     table_z: f32,
     primitives: &[Primitive],
-    base: &Point,
+    bases: &[Point],
     params: &BeliefParams,
 ) -> Decision {
     let Some((best, confidence)) = belief.best(models, params) else {
@@ -53,26 +58,39 @@ pub fn decide(
             why: "no class fits the target".into(),
         };
     };
+    if !belief.viable(models, params) {
+        return Decision::Unknown {
+            why: "no class fits the target: every hypothesis is ruled out".into(),
+        };
+    }
     let model = &models[best.class_index];
     let world_of_object = best.pose.to_isometry(table_z);
-    let mut options: Vec<Isometry3<f32>> = model
+    let grasps: Vec<Isometry3<f32>> = model
         .grasps
         .iter()
         .map(|g| world_of_object * g.pose)
-        .filter(|g| feasible(g, primitives, base, params.reach))
         .collect();
-    // The feasible grasp nearest the robot.
-    let dist = |g: &Isometry3<f32>| (g.translation.x - base.x).hypot(g.translation.y - base.y);
-    options.sort_by(|a, b| dist(a).total_cmp(&dist(b)));
-    match options.first() {
-        Some(g) => Decision::Grasp {
-            class_index: best.class_index,
-            pose: best.pose,
-            grasp: *g,
-            confidence,
-        },
-        None => Decision::Unknown {
-            why: format!("{}: no feasible grasp", model.name),
-        },
+    for (k, base) in bases.iter().enumerate() {
+        let dist = |g: &Isometry3<f32>| (g.translation.x - base.x).hypot(g.translation.y - base.y);
+        let nearest = grasps
+            .iter()
+            .filter(|g| feasible(g, primitives, base, params.reach))
+            .min_by(|a, b| dist(a).total_cmp(&dist(b)));
+        if let Some(g) = nearest {
+            return Decision::Grasp {
+                class_index: best.class_index,
+                pose: best.pose,
+                grasp: *g,
+                confidence,
+                base: k,
+            };
+        }
+    }
+    Decision::Unknown {
+        why: format!(
+            "{}: no feasible grasp from any of {} base poses",
+            model.name,
+            bases.len()
+        ),
     }
 }

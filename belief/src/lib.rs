@@ -45,6 +45,16 @@ pub struct Hypothesis {
     pub prior_flags: u32,
 }
 
+/// Whether an observation was applied to the belief.
+#[derive(Clone, Debug, PartialEq)]
+pub enum UpdateOutcome {
+    Applied,
+    /// Not applied, and why (see [`Belief::update`]).
+    Rejected {
+        why: String,
+    },
+}
+
 /// The hypotheses and their unnormalised probabilities.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Belief {
@@ -52,6 +62,9 @@ pub struct Belief {
     /// Hypotheses at the first view: N of the paper.
     pub initial_count: usize,
     pub steps: usize,
+    /// A few target points of every applied view (world frame, with the table height under
+    /// them): a rotation hypothesis is re-aligned to fit all views at once, not the last one.
+    pub probes: Vec<(Vec<cloud::Point>, f32)>,
 }
 
 impl Belief {
@@ -92,12 +105,24 @@ impl Belief {
             initial_count: hypotheses.len(),
             hypotheses,
             steps: 0,
+            probes: Vec::new(),
         }
     }
 
     /// Eq. 15: p(φ) ← w·p(φ) for every hypothesis, never renormalised. A rotation hypothesis
     /// is first re-aligned within its sector (see `BeliefParams::sector_step`).
-    pub fn update(&mut self, obs: &Observation, models: &[ClassModel], params: &BeliefParams) {
+    ///
+    /// A later observation that contradicts every hypothesis (each fits beyond e_T or violates
+    /// a prior: every weight ≤ ε_p) is not applied: after a first view that some class fitted,
+    /// it is far more likely a bad segment (two objects merged into the target, a handle lost
+    /// behind an occluder) than proof that the target is none of them, and applying it would
+    /// all but end the belief, or crown whichever hypothesis it contradicts least.
+    pub fn update(
+        &mut self,
+        obs: &Observation,
+        models: &[ClassModel],
+        params: &BeliefParams,
+    ) -> UpdateOutcome {
         // The fit is judged on the target reduced to `fit_voxel`: a near view returns tens of
         // thousands of points, and e barely changes.
         let (reduced, _) =
@@ -115,6 +140,8 @@ impl Belief {
         let tree = KdTree::new(obs.target);
         let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
         let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
+        let mut probes = self.probes.clone();
+        probes.push((probe, obs.table_z));
         let weighings: Vec<(Pose2, Weighing)> = self
             .hypotheses
             .par_iter()
@@ -124,14 +151,29 @@ impl Belief {
                     .axis
                     .filter(|_| !model.symmetric_whole && params.rotations > 1)
                 {
-                    Some(axis) => {
-                        best_in_sector(&probe, model, &h.anchor, axis, obs.table_z, params)
-                    }
+                    Some(axis) => best_in_sector(&probes, model, &h.pose, &h.anchor, axis, params),
                     None => h.pose,
                 };
                 (pose, weigh(obs, &tree, model, &pose, params))
             })
             .collect();
+        let best_weight = weighings
+            .iter()
+            .map(|(_, w)| w.weight)
+            .fold(0.0f32, f32::max);
+        // The first view is the one the hypotheses came from: it is always applied.
+        if self.steps > 0 && !weighings.is_empty() && best_weight <= params.epsilon_p {
+            let best_error = weighings
+                .iter()
+                .map(|(_, w)| w.error)
+                .fold(f32::INFINITY, f32::min);
+            return UpdateOutcome::Rejected {
+                why: format!(
+                    "every hypothesis is contradicted (best weight {best_weight:.3}, best e = {:.1} mm)",
+                    best_error * 1e3
+                ),
+            };
+        }
         for (h, (pose, w)) in self.hypotheses.iter_mut().zip(weighings) {
             h.pose = pose;
             h.p *= w.weight as f64;
@@ -140,6 +182,8 @@ impl Belief {
             h.prior_flags = w.prior_flags;
         }
         self.steps += 1;
+        self.probes = probes;
+        UpdateOutcome::Applied
     }
 
     /// Eq. 16: M = Σ p.
@@ -159,10 +203,20 @@ impl Belief {
             return false;
         }
         let n = self.initial_count.max(1) as f64;
-        self.utility() >= params.q as f64 * (1.0 - 1.0 / n)
+        self.viable(models, params)
+            && self.utility() >= params.q as f64 * (1.0 - 1.0 / n)
             && self
                 .best(models, params)
                 .is_some_and(|(_, c)| c >= params.min_confidence)
+    }
+
+    /// Whether some state is not ruled out: its mass is at least `ruled_out` of its start 1/N.
+    /// When none is, no class fits the target, however the mass left is shared out (a single
+    /// candidate that every view contradicts keeps a confidence of 1).
+    pub fn viable(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
+        let n = self.initial_count.max(1) as f64;
+        self.best(models, params)
+            .is_some_and(|(_, share)| share * self.mass() >= params.ruled_out / n)
     }
 
     /// The most probable state — the hypothesis whose own and same-state companions' mass
@@ -203,21 +257,34 @@ impl Belief {
     }
 }
 
-/// The rotation of `anchor` about `axis` within ±π/rotations that fits the probe points best.
+/// The rotation of `anchor` about `axis` within ±π/rotations that fits the probe points of
+/// every view best (mean of the views' fitness errors), if it fits better than the `current`
+/// pose by `sector_min_gain`; else the current pose. Views that do not show the asymmetric
+/// part fit every rotation alike and must not move the hypothesis: noise would walk it about
+/// its sector, away from where the views that did show the handle put it.
 fn best_in_sector(
-    probe: &[cloud::Point],
+    probes: &[(Vec<cloud::Point>, f32)],
     model: &ClassModel,
-    pose: &Pose2,
+    current: &Pose2,
+    anchor: &Pose2,
     axis: [f32; 2],
-    table_z: f32,
     params: &BeliefParams,
 ) -> Pose2 {
     let half = std::f32::consts::PI / params.rotations as f32;
     let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
-    let score = |p: &Pose2| weight::fitness_error(probe, model, p, table_z, params.fitness_cap);
-    let mut best = (*pose, score(pose));
-    for k in (-steps..=steps).filter(|&k| k != 0) {
-        let turned = pose.rotated_about(axis, k as f32 * params.sector_step);
+    let score = |p: &Pose2| {
+        probes
+            .iter()
+            .map(|(points, table_z)| {
+                weight::fitness_error(points, model, p, *table_z, params.fitness_cap)
+            })
+            .filter(|e| e.is_finite())
+            .sum::<f32>()
+            / probes.len().max(1) as f32
+    };
+    let mut best = (*current, score(current) - params.sector_min_gain);
+    for k in -steps..=steps {
+        let turned = anchor.rotated_about(axis, k as f32 * params.sector_step);
         let s = score(&turned);
         if s < best.1 {
             best = (turned, s);

@@ -151,7 +151,9 @@ fn run(args: Args) -> Result<()> {
                 table_z: seg.table_z,
                 camera: seg.camera,
             };
-            belief.update(&obs, &models, &params);
+            if let belief::UpdateOutcome::Rejected { why } = belief.update(&obs, &models, &params) {
+                eprintln!("belief: seq {seq} not applied: {why}");
+            }
         }
         let h = BeliefHeader {
             stamp: Stamp::new(seq, header.stamp.stamp_ns),

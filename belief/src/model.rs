@@ -13,6 +13,8 @@ pub struct ClassModel {
     pub name: String,
     /// Surface points in the object frame (z above the table top).
     pub points: Vec<Point>,
+    /// Each point's symmetry label (`world::symmetry`).
+    pub labels: Vec<u8>,
     pub tree: KdTree,
     /// The volume for the collision prior: the convex hull of the symmetric part and that of
     /// the rest (a pan's body and its handle), so that the space between a handle and its body
@@ -37,6 +39,7 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             name: o.name.clone(),
             tree: KdTree::new(&o.points),
             points: o.points.clone(),
+            labels: o.labels.clone(),
             hulls: part_hulls(&o.points, &o.labels),
             mesh: o.mesh.to_trimesh(),
             radius: o.footprint_radius(),
@@ -53,6 +56,25 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             grasps: o.grasps.clone(),
         })
         .collect()
+}
+
+impl ClassModel {
+    /// The model's parts — the points of each symmetry label present (a pan's body, its
+    /// handle) — each as up to `samples` evenly drawn point indices. A small part gets as many
+    /// samples as a large one: the handle is what tells rotations apart.
+    pub fn part_samples(&self, samples: usize) -> Vec<Vec<usize>> {
+        [REVOLVE, ASYMMETRIC]
+            .iter()
+            .map(|&l| {
+                let part: Vec<usize> = (0..self.points.len())
+                    .filter(|&i| self.labels[i] == l)
+                    .collect();
+                let stride = (part.len() / samples.max(1)).max(1);
+                part.into_iter().step_by(stride).collect::<Vec<_>>()
+            })
+            .filter(|p| !p.is_empty())
+            .collect()
+    }
 }
 
 /// A convex volume as the intersection of half-spaces n·q ≤ d: the depth of an inside point

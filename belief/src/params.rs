@@ -26,6 +26,10 @@ pub struct BeliefParams {
     /// fit is never perfect: w ≈ 0.9 per view), and a grasp chosen among them is a coin toss;
     /// a wrong grasp costs more than another look.
     pub min_confidence: f64,
+    /// A state whose probability has fallen below this share of its start (1/N) is ruled
+    /// out: it is never grasped, and when every state is, the outcome is "unknown". 10⁻³: one
+    /// violated prior (ε_p) and a poor fit, or two priors; the truth loses about 0.9 per view.
+    pub ruled_out: f64,
     /// Hypotheses of one class whose poses are this close (m, deg; modulo the symmetry of a
     /// wholly symmetric class) are one state: two rotation sectors can converge on the same
     /// pose from either side of their boundary.
@@ -38,6 +42,10 @@ pub struct BeliefParams {
     /// and its handle would be judged where the handle is not (the paper re-aligns hypotheses
     /// to each new measurement too, Discussion 2).
     pub sector_step: f32,
+    /// ... moving only when the new rotation's fitness error is this much (m) below the
+    /// current pose's: about a tenth of what a handle seen 15° off adds, ten times the
+    /// difference that noise makes between rotations of a symmetric body.
+    pub sector_min_gain: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,
     /// The observed target is reduced to one point per voxel of this edge (m) before weighing.
@@ -61,9 +69,11 @@ impl Default for BeliefParams {
             epsilon_p: 0.01,
             q: 0.9,
             min_confidence: 0.8,
+            ruled_out: 1e-3,
             same_state: [0.01, 10.0],
             rotations: 8,
             sector_step: 0.035,
+            sector_min_gain: 0.00005,
             sector_probe: 200,
             fit_voxel: 0.005,
             obstacle_voxel: 0.01,
@@ -98,7 +108,7 @@ impl Default for CollisionParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VisibilityParams {
-    /// Model points tested (evenly drawn).
+    /// Model points tested per part (evenly drawn; see `weight::unseen_violation`).
     pub samples: usize,
     /// A model point counts as seen with an observed target point this close (m).
     pub seen_radius: f32,

@@ -7,7 +7,7 @@ use parry3d::query::{Ray, RayCast};
 
 use crate::model::ClassModel;
 use crate::observation::Observation;
-use crate::params::BeliefParams;
+use crate::params::{BeliefParams, VisibilityParams};
 
 /// Bits of `prior_flags`.
 pub const PRIOR_COLLISION: u32 = 1;
@@ -84,23 +84,22 @@ pub fn collides(
     deep >= params.collision.min_points
 }
 
-/// The hypothesis's model points (world frame) that the camera should see: in view, not hidden
-/// by the object itself, not behind an obstacle primitive; about `samples` of them.
+/// The hypothesis's model points (world frame) that the camera should see — in view, not
+/// hidden by the object itself, not behind an obstacle primitive — among the model points
+/// `indices`.
 pub fn expected_visible(
     obs: &Observation,
     model: &ClassModel,
     pose: &Pose2,
-    samples: usize,
+    indices: &[usize],
     margin: f32,
 ) -> Vec<Point> {
     let sensor = obs.camera.position();
     let sensor_obj = to_object(&pose.inverse(), &sensor, obs.table_z);
-    let stride = (model.points.len() / samples.max(1)).max(1);
-    model
-        .points
+    indices
         .iter()
-        .step_by(stride)
-        .filter_map(|m| {
+        .filter_map(|&i| {
+            let m = &model.points[i];
             let w = to_world(pose, m, obs.table_z);
             if !obs.camera.in_view(&w) {
                 return None;
@@ -130,7 +129,16 @@ pub fn expected_visible(
         .collect()
 }
 
-/// Visibility prior: too many of the points that should be visible were not seen.
+/// Whether a part's unseen points violate the visibility prior: at least `min_points` of
+/// them, and more than `max_unseen_share` of the part's points that should be visible.
+pub fn too_many_unseen(unseen: usize, expected: usize, v: &VisibilityParams) -> bool {
+    unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected as f32
+}
+
+/// Visibility prior: in some part of the hypothesis (its symmetric body, its handle), too many
+/// of the points that should be visible were not seen. Judged per part, because a mug's
+/// handle is a twentieth of its surface: a rotation that puts the handle where none was seen
+/// must fail although the body, the same for every rotation, is seen in full.
 pub fn unseen_violation(
     obs: &Observation,
     observed_tree: &KdTree,
@@ -139,12 +147,14 @@ pub fn unseen_violation(
     params: &BeliefParams,
 ) -> bool {
     let v = &params.visibility;
-    let expected = expected_visible(obs, model, pose, v.samples, v.self_margin);
-    let unseen = expected
-        .iter()
-        .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
-        .count();
-    unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected.len() as f32
+    model.part_samples(v.samples).iter().any(|part| {
+        let expected = expected_visible(obs, model, pose, part, v.self_margin);
+        let unseen = expected
+            .iter()
+            .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
+            .count();
+        too_many_unseen(unseen, expected.len(), v)
+    })
 }
 
 /// Table-occlusion prior: observed table points that the hypothesis would hide — inside its

@@ -4,7 +4,9 @@
 
 use std::time::Instant;
 
-use belief::{class_models, Belief, BeliefParams, Candidate, ClassModel, Observation};
+use belief::{
+    class_models, Belief, BeliefParams, Candidate, ClassModel, Observation, UpdateOutcome,
+};
 use cloud::{Point, Primitive};
 use planner::{Command, Planner, PlannerParams, Policy, Situation};
 use registrar::{ClassFit, Registrar, RegistrarParams, Target};
@@ -179,7 +181,11 @@ pub fn run_episode(
                     table_z,
                     camera: planner.camera_at(&rig, robot),
                 };
-                b.update(&obs, &stages.models, &params.belief);
+                if let UpdateOutcome::Rejected { why } =
+                    b.update(&obs, &stages.models, &params.belief)
+                {
+                    note = Some(why);
+                }
                 latency.belief_ms = ms(t);
                 // The next scan's hint: the centre of the most probable hypothesis (the
                 // segment's own centroid moves with what the view shows of the object).
@@ -223,7 +229,13 @@ pub fn run_episode(
                 },
                 *cost,
             ),
-            Command::Grasp { .. } => (ActionRecord::Grasp, 0.0),
+            Command::Grasp { from, cost, .. } => (
+                ActionRecord::Grasp {
+                    theta: from.theta,
+                    torso: from.torso,
+                },
+                *cost,
+            ),
             Command::GiveUp { why } => (ActionRecord::GiveUp { why: why.clone() }, 0.0),
         };
         steps.push(StepRecord {
@@ -260,7 +272,10 @@ pub fn run_episode(
                 pose,
                 grasp,
                 confidence,
+                cost,
+                ..
             } => {
+                total_cost += cost;
                 let m = grasp.to_homogeneous();
                 break (
                     Outcome::Grasp,
@@ -280,7 +295,7 @@ pub fn run_episode(
                 );
             }
             Command::GiveUp { why } => {
-                let outcome = if b.hypotheses.iter().all(|h| h.p <= 0.0) {
+                let outcome = if !b.viable(&stages.models, &params.belief) {
                     Outcome::Unknown
                 } else {
                     Outcome::GaveUp

@@ -58,7 +58,11 @@ pub enum ActionRecord {
         torso: f32,
         expected_gain: f64,
     },
-    Grasp,
+    /// Grasp, standing here.
+    Grasp {
+        theta: f32,
+        torso: f32,
+    },
     GiveUp {
         why: String,
     },
@@ -78,7 +82,7 @@ pub struct StepRecord {
     /// Where the observation was taken.
     pub robot: RobotRecord,
     pub action: ActionRecord,
-    /// c(a) of the move (0 unless the action is a move).
+    /// c(a) of the move; for a grasp, the motion to the pose it is grasped from.
     pub cost: f32,
     /// f = 1 − M after this observation.
     pub utility: f64,

@@ -37,8 +37,12 @@ pub enum Command {
         pose: Pose2,
         /// Gripper pose in the world frame.
         grasp: Isometry3<f32>,
-        /// The hypothesis's normalised probability.
+        /// The state's normalised probability.
         confidence: f64,
+        /// Where the robot stands to grasp (where it is, when it can reach from there).
+        from: RobotPose,
+        /// The motion to get there (eq. 10 without c_0).
+        cost: f32,
     },
     GiveUp {
         why: String,
@@ -139,34 +143,13 @@ impl<'m> Planner<'m> {
                 why: "no observation yet".into(),
             };
         };
-        if s.belief.hypotheses.is_empty() || s.belief.mass() <= 0.0 {
+        if !s.belief.viable(self.models, &self.belief_params) {
             return Command::GiveUp {
                 why: "no class fits the target".into(),
             };
         }
         if s.belief.should_stop(self.models, &self.belief_params) {
-            let base = s.rig.base(here);
-            return match decide(
-                s.belief,
-                self.models,
-                s.table_z,
-                s.primitives,
-                &base,
-                &self.belief_params,
-            ) {
-                Decision::Grasp {
-                    class_index,
-                    pose,
-                    grasp,
-                    confidence,
-                } => Command::Grasp {
-                    class_index,
-                    pose,
-                    grasp,
-                    confidence,
-                },
-                Decision::Unknown { why } => Command::GiveUp { why },
-            };
+            return self.grasp(s, here);
         }
         if s.history.len() >= self.params.max_observations {
             return Command::GiveUp {
@@ -207,6 +190,50 @@ impl<'m> Planner<'m> {
                     _ => "every pose has been visited".into(),
                 },
             },
+        }
+    }
+
+    /// The decision (Algorithm 1 lines 25–26), grasped from where the robot stands if it can
+    /// be, else from the grid pose nearest in motion from which it can.
+    fn grasp(&self, s: &Situation, here: RobotPose) -> Command {
+        let mut stands = vec![here];
+        let mut grid: Vec<RobotPose> = self.actions(s.history).iter().map(|a| a.robot).collect();
+        grid.sort_by(|a, b| {
+            cost(here, *a, &self.params.cost).total_cmp(&cost(here, *b, &self.params.cost))
+        });
+        stands.extend(grid);
+        let bases: Vec<_> = stands.iter().map(|&r| s.rig.base(r)).collect();
+        match decide(
+            s.belief,
+            self.models,
+            s.table_z,
+            s.primitives,
+            &bases,
+            &self.belief_params,
+        ) {
+            Decision::Grasp {
+                class_index,
+                pose,
+                grasp,
+                confidence,
+                base,
+            } => {
+                let from = stands[base];
+                Command::Grasp {
+                    class_index,
+                    pose,
+                    grasp,
+                    confidence,
+                    from,
+                    // The move to the grasping pose, without the observation's c_0.
+                    cost: if base == 0 {
+                        0.0
+                    } else {
+                        cost(here, from, &self.params.cost) - self.params.cost.c_0
+                    },
+                }
+            }
+            Decision::Unknown { why } => Command::GiveUp { why },
         }
     }
 

@@ -263,8 +263,9 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .map(|&i| pts[i])
             .collect()
     };
+    // The target gets one too: it only serves below, as an occluder (a handle whose junction
+    // the body hides from the sensor is a piece cut off by the target itself).
     let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
-        .filter(|&k| k != target_k)
         .collect::<Vec<_>>()
         .par_iter()
         .map(|&k| {
@@ -282,21 +283,25 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let target_pts = cluster_points(target_k);
     let target_tree = KdTree::new(&target_pts);
     let mut target = std::mem::take(&mut members[target_k]);
+    let at_hint = target.len().max(1) as f32;
     let mut obstacles = Vec::new();
-    for (k, primitive, fit_share) in &fitted {
+    for (k, primitive, fit_share) in fitted.iter().filter(|(k, _, _)| *k != target_k) {
         let occluders: Vec<&Primitive> = fitted
             .iter()
             .filter(|(j, _, _)| j != k)
             .map(|(_, p, _)| p)
             .collect();
-        if split_by_occlusion(
-            &target_tree,
-            &target_pts,
-            &cluster_points(*k),
-            &occluders,
-            &input.sensor,
-            params,
-        ) {
+        let small_enough = (members[*k].len() as f32) <= params.max_piece_ratio * at_hint;
+        if small_enough
+            && split_by_occlusion(
+                &target_tree,
+                &target_pts,
+                &cluster_points(*k),
+                &occluders,
+                &input.sensor,
+                params,
+            )
+        {
             target.extend_from_slice(&members[*k]);
         } else {
             obstacles.push(Obstacle {

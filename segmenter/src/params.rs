@@ -41,6 +41,11 @@ pub struct SegmenterParams {
     /// this long (m), is hidden from the sensor by other obstacles' primitives all along. 25 cm:
     /// a frying pan's handle tip can show 20 cm from its visible rim.
     pub max_occluded_gap: f32,
+    /// ... and when the piece has at most this many points per point of the cluster at the
+    /// hint. An occluder cuts pieces off the object the user pointed at (a handle tip, a strip
+    /// of rim); a piece larger than what is at the hint is far more often another object whose
+    /// near edge happens to lie in the same shadow (a plate behind the box that hides a pan).
+    pub max_piece_ratio: f32,
     /// The target is the cluster nearest the hint, if within this distance (m).
     pub max_hint_distance: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
@@ -67,6 +72,7 @@ impl Default for SegmenterParams {
             cluster_tolerance: 0.02,
             min_cluster_voxels: 5,
             max_occluded_gap: 0.25,
+            max_piece_ratio: 1.0,
             max_hint_distance: 0.1,
             table_cell: 0.01,
             normal_radius: 0.02,

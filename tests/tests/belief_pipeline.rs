@@ -243,7 +243,7 @@ fn stop_and_grasp_or_unknown() {
     );
     let v = common::view(&sim, &scene, &db, robot, 1).unwrap();
     let base = Point::new(robot.theta.cos(), robot.theta.sin(), 0.0);
-    match decide(&belief, &models, v.table_z, &v.primitives, &base, &params) {
+    match decide(&belief, &models, v.table_z, &v.primitives, &[base], &params) {
         Decision::Grasp {
             class_index,
             grasp,
@@ -274,7 +274,7 @@ fn stop_and_grasp_or_unknown() {
     );
     assert!(none.hypotheses.is_empty() && !none.should_stop(&models, &params));
     assert!(matches!(
-        decide(&none, &models, 0.75, &[], &Point::default(), &params),
+        decide(&none, &models, 0.75, &[], &[Point::default()], &params),
         Decision::Unknown { .. }
     ));
 }
