@@ -64,7 +64,20 @@ pub fn decide(
         };
     }
     let model = &models[best.class_index];
-    let world_of_object = best.pose.to_isometry(table_z);
+    let pose = belief.settled_pose(best, models, params);
+    // An "obstacle" standing within the decided object's own footprint is a piece of it that
+    // the segmenter cut off (a handle past an occluder): it does not block its grasps.
+    let inverse = pose.inverse();
+    let primitives: Vec<Primitive> = primitives
+        .iter()
+        .filter(|p| {
+            let [x, y] = p.footprint_center();
+            let q = inverse.transform_point(&Point::new(x, y, 0.0));
+            !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], 0.0)
+        })
+        .copied()
+        .collect();
+    let world_of_object = pose.to_isometry(table_z);
     let grasps: Vec<Isometry3<f32>> = model
         .grasps
         .iter()
@@ -74,12 +87,12 @@ pub fn decide(
         let dist = |g: &Isometry3<f32>| (g.translation.x - base.x).hypot(g.translation.y - base.y);
         let nearest = grasps
             .iter()
-            .filter(|g| feasible(g, primitives, base, params.reach))
+            .filter(|g| feasible(g, &primitives, base, params.reach))
             .min_by(|a, b| dist(a).total_cmp(&dist(b)));
         if let Some(g) = nearest {
             return Decision::Grasp {
                 class_index: best.class_index,
-                pose: best.pose,
+                pose,
                 grasp: *g,
                 confidence,
                 base: k,

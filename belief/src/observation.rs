@@ -51,3 +51,61 @@ pub struct Observation<'a> {
     pub table_z: f32,
     pub camera: Camera,
 }
+
+/// What the observed obstacles hide from the camera: a coarse depth image of their points
+/// (each splatted over its cell's neighbours, so that a 1 cm voxel grid leaves no holes).
+/// A point behind it was not visible, whatever the primitives fitted to the obstacles say: a
+/// box seen from the front is fitted as a thin slab, and the handle behind it is hidden.
+pub struct ObservedDepth {
+    camera: Camera,
+    width: usize,
+    height: usize,
+    depth: Vec<f32>,
+}
+
+impl ObservedDepth {
+    /// `cells` across the image's width (the height in proportion).
+    pub fn new(camera: Camera, points: &[Point], cells: usize) -> Self {
+        let width = cells.max(1);
+        let ratio = (camera.vfov / 2.0).tan() / (camera.hfov / 2.0).tan();
+        let height = ((width as f32 * ratio).round() as usize).max(1);
+        let mut out = Self {
+            camera,
+            width,
+            height,
+            depth: vec![f32::INFINITY; width * height],
+        };
+        for p in points {
+            if let Some((col, row, z)) = out.project(p) {
+                for r in row.saturating_sub(1)..(row + 2).min(height) {
+                    for c in col.saturating_sub(1)..(col + 2).min(width) {
+                        let d = &mut out.depth[r * width + c];
+                        *d = d.min(z);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn project(&self, p: &Point) -> Option<(usize, usize, f32)> {
+        let c = self.camera.pose.inverse_transform_point(&p.to_point3());
+        if c.z <= 0.0 {
+            return None;
+        }
+        let u = (c.x / c.z) / (self.camera.hfov / 2.0).tan();
+        let v = (c.y / c.z) / (self.camera.vfov / 2.0).tan();
+        if u.abs() > 1.0 || v.abs() > 1.0 {
+            return None;
+        }
+        let col = (((u + 1.0) / 2.0 * self.width as f32) as usize).min(self.width - 1);
+        let row = (((v + 1.0) / 2.0 * self.height as f32) as usize).min(self.height - 1);
+        Some((col, row, c.z))
+    }
+
+    /// Whether an observed obstacle point lies in front of `p`, by more than `margin` (m).
+    pub fn hides(&self, p: &Point, margin: f32) -> bool {
+        self.project(p)
+            .is_some_and(|(col, row, z)| self.depth[row * self.width + col] < z - margin)
+    }
+}

@@ -58,6 +58,7 @@ pub struct BeliefParams {
     pub collision: CollisionParams,
     pub visibility: VisibilityParams,
     pub table: TableParams,
+    pub unexplained: UnexplainedParams,
     /// Arm reach from the robot's base (m): a grasp farther away is not feasible.
     pub reach: f32,
 }
@@ -81,6 +82,7 @@ impl Default for BeliefParams {
             collision: CollisionParams::default(),
             visibility: VisibilityParams::default(),
             table: TableParams::default(),
+            unexplained: UnexplainedParams::default(),
             reach: 1.3,
         }
     }
@@ -119,6 +121,12 @@ pub struct VisibilityParams {
     /// The first this-many metres of a point's line of sight are not tested for occlusion, so
     /// that a surface point does not hide itself.
     pub self_margin: f32,
+    /// The observed obstacles' depth image used to judge what they hide: cells across.
+    /// 160 (4 pixels of a 640-wide image): about 7 mm at a metre, finer than the 1 cm voxels
+    /// of `obstacle_voxel`, which are splatted over 3 × 3 cells.
+    pub depth_cells: usize,
+    /// A point counts as hidden by observed obstacle points this much (m) in front of it.
+    pub depth_margin: f32,
 }
 
 impl Default for VisibilityParams {
@@ -129,6 +137,8 @@ impl Default for VisibilityParams {
             max_unseen_share: 0.3,
             min_points: 15,
             self_margin: 0.004,
+            depth_cells: 160,
+            depth_margin: 0.01,
         }
     }
 }
@@ -147,6 +157,29 @@ impl Default for TableParams {
         Self {
             depth: 0.01,
             min_points: 5,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UnexplainedParams {
+    /// An observed target point this far (m) from the hypothesis's surface is unexplained by
+    /// it: beyond noise (a few mm) and the table's edge points under the object (≤ 1 cm).
+    pub distance: f32,
+    /// Unexplained points needed for a violation, counted on the target reduced to
+    /// `fit_voxel` (10 voxels of 5 mm: a few cm² of surface, a handle's side).
+    pub min_points: usize,
+    /// ... and more than this share of the observed target.
+    pub max_share: f32,
+}
+
+impl Default for UnexplainedParams {
+    fn default() -> Self {
+        Self {
+            distance: 0.02,
+            min_points: 10,
+            max_share: 0.04,
         }
     }
 }

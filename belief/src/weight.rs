@@ -6,13 +6,14 @@ use nalgebra::Point3;
 use parry3d::query::{Ray, RayCast};
 
 use crate::model::ClassModel;
-use crate::observation::Observation;
-use crate::params::{BeliefParams, VisibilityParams};
+use crate::observation::{Observation, ObservedDepth};
+use crate::params::{BeliefParams, UnexplainedParams, VisibilityParams};
 
 /// Bits of `prior_flags`.
 pub const PRIOR_COLLISION: u32 = 1;
 pub const PRIOR_VISIBILITY: u32 = 2;
 pub const PRIOR_TABLE: u32 = 4;
+pub const PRIOR_UNEXPLAINED: u32 = 8;
 
 fn to_object(pose_inv: &Pose2, p: &Point, table_z: f32) -> Point {
     let mut q = pose_inv.transform_point(p);
@@ -35,20 +36,42 @@ pub fn fitness_error(
     table_z: f32,
     cap: f32,
 ) -> f32 {
+    fit(observed, model, pose, table_z, cap, cap).0
+}
+
+/// The fitness error and how many observed points lie `far` or farther from the surface.
+fn fit(
+    observed: &[Point],
+    model: &ClassModel,
+    pose: &Pose2,
+    table_z: f32,
+    cap: f32,
+    far: f32,
+) -> (f32, usize) {
     if observed.is_empty() {
-        return f32::INFINITY;
+        return (f32::INFINITY, 0);
     }
     let inv = pose.inverse();
-    let sum: f64 = observed
+    let (sum, n_far) = observed
         .iter()
         .map(|p| {
             model
                 .tree
                 .nearest_within(&to_object(&inv, p, table_z), cap)
-                .map_or(cap, |(_, d)| d) as f64
+                .map_or(cap, |(_, d)| d)
         })
-        .sum();
-    (sum / observed.len() as f64) as f32
+        .fold((0.0f64, 0usize), |(s, n), d| {
+            (s + d as f64, n + (d >= far) as usize)
+        });
+    ((sum / observed.len() as f64) as f32, n_far)
+}
+
+/// Unexplained-observation prior, the dual of the visibility prior: enough of the observed
+/// target lies off the hypothesis's surface (a handle seen where a glass has none) — at least
+/// `min_points` and more than `max_share` of the points. The mean error alone barely notices a
+/// handle: it is a tenth of a mug's surface.
+pub fn too_many_unexplained(far: usize, observed: usize, u: &UnexplainedParams) -> bool {
+    far >= u.min_points && far as f32 > u.max_share * observed as f32
 }
 
 /// w = 1 − min(e/e_T, 1).
@@ -136,7 +159,8 @@ pub fn too_many_unseen(unseen: usize, expected: usize, v: &VisibilityParams) -> 
 }
 
 /// Visibility prior: in some part of the hypothesis (its symmetric body, its handle), too many
-/// of the points that should be visible were not seen. Judged per part, because a mug's
+/// of the points that should be visible — in view, not self-occluded, neither behind an
+/// obstacle primitive nor behind observed obstacle points — were not seen. Judged per part, because a mug's
 /// handle is a twentieth of its surface: a rotation that puts the handle where none was seen
 /// must fail although the body, the same for every rotation, is seen in full.
 pub fn unseen_violation(
@@ -147,8 +171,12 @@ pub fn unseen_violation(
     params: &BeliefParams,
 ) -> bool {
     let v = &params.visibility;
+    let observed_depth = ObservedDepth::new(obs.camera, obs.obstacle_points, v.depth_cells);
     model.part_samples(v.samples).iter().any(|part| {
-        let expected = expected_visible(obs, model, pose, part, v.self_margin);
+        let expected: Vec<Point> = expected_visible(obs, model, pose, part, v.self_margin)
+            .into_iter()
+            .filter(|p| !observed_depth.hides(p, v.depth_margin))
+            .collect();
         let unseen = expected
             .iter()
             .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
@@ -222,8 +250,19 @@ pub fn weigh(
     pose: &Pose2,
     params: &BeliefParams,
 ) -> Weighing {
-    let error = fitness_error(obs.target, model, pose, obs.table_z, params.fitness_cap);
+    let u = &params.unexplained;
+    let (error, far) = fit(
+        obs.target,
+        model,
+        pose,
+        obs.table_z,
+        params.fitness_cap,
+        u.distance,
+    );
     let mut flags = 0;
+    if too_many_unexplained(far, obs.target.len(), u) {
+        flags |= PRIOR_UNEXPLAINED;
+    }
     if collides(obs, model, pose, params) {
         flags |= PRIOR_COLLISION;
     }

@@ -34,6 +34,16 @@ pub enum Primitive {
     },
 }
 
+impl Primitive {
+    /// The centre of its footprint on the table.
+    pub fn footprint_center(&self) -> [f32; 2] {
+        match *self {
+            Primitive::Sphere { center, .. } => [center[0], center[1]],
+            Primitive::Cylinder { center, .. } | Primitive::Box { center, .. } => center,
+        }
+    }
+}
+
 /// An xy offset from a box's footprint centre (or a direction) in the box's own axes: rotated
 /// by −yaw.
 fn to_box_frame(yaw: f32, v: [f32; 2]) -> [f32; 2] {

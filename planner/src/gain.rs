@@ -10,7 +10,7 @@
 //! in the belief — so the weight is that of the paper's full-view fitness error with the old
 //! points contributing zero: e = Σ_new d / |visible|.
 
-use belief::weight::weight_of_error;
+use belief::weight::{too_many_unexplained, too_many_unseen, weight_of_error};
 use belief::{BeliefParams, Camera};
 use cloud::Primitive;
 use rayon::prelude::*;
@@ -100,10 +100,9 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
                 .collect();
             let mut gain = 0.0;
             for phi in 0..n {
-                let shown = vis[phi].iter().filter(|&&v| v).count();
                 let mut removed = 0.0;
                 for psi in (0..n).filter(|&psi| psi != phi) {
-                    let w = predicted_weight(phi, psi, shown, &new, &vis[psi], &dist, params);
+                    let w = predicted_weight(pred, phi, psi, vis, &new, &dist, params);
                     removed += (1.0 - w as f64) * pred.p[psi];
                 }
                 gain += pred.p[phi] / mass * removed;
@@ -113,46 +112,59 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
         .collect()
 }
 
-/// The weight of ψ against the new part of φ's predicted view (eq. 13 and the visibility
-/// prior of eq. 14; collision and table occlusion are judged on observed points, which a
-/// prediction does not add to).
+/// The weight of ψ against the new part of φ's predicted view (eq. 13, and of eq. 14 the
+/// visibility prior, per part as the belief judges it, and the unexplained-points prior;
+/// collision and table occlusion are judged on observed points, which a prediction does not
+/// add to).
 fn predicted_weight(
+    pred: &Prediction,
     phi: usize,
     psi: usize,
-    shown: usize,
+    visible: &[Vec<bool>],
     new: &[Vec<bool>],
-    psi_visible: &[bool],
     dist: &Distances,
     params: &BeliefParams,
 ) -> f32 {
-    if shown == 0 {
+    let (view_phi, view_psi) = (pred.placed[phi].view, pred.placed[psi].view);
+    let shown: f32 = (0..visible[phi].len())
+        .filter(|&i| visible[phi][i])
+        .map(|i| view_phi.area[i])
+        .sum();
+    if shown <= 0.0 {
         return 1.0;
     }
     let d_phi = dist.get(phi, psi);
-    let sum: f32 = new[phi]
-        .iter()
-        .zip(d_phi)
-        .filter(|(&n, _)| n)
-        .map(|(_, &d)| d)
+    let sum: f32 = (0..new[phi].len())
+        .filter(|&i| new[phi][i])
+        .map(|i| view_phi.area[i] * d_phi[i])
         .sum();
-    let e = sum / shown as f32;
+    let e = sum / shown;
+    // Unexplained: φ's new points off ψ's surface (counted in model points, which are spaced
+    // as the belief's reduced target is).
+    let u = &params.unexplained;
+    let far: f32 = (0..new[phi].len())
+        .filter(|&i| new[phi][i] && d_phi[i] >= u.distance)
+        .map(|i| view_phi.area[i])
+        .sum();
+    let unexplained = too_many_unexplained(far as usize, shown as usize, u);
     // Visibility: ψ's newly visible points where φ has no surface would be seen missing.
     // (φ's surface there is taken as visible: its own self-occlusion is not re-tested.)
     let v = &params.visibility;
     let d_psi = dist.get(psi, phi);
-    let unseen = new[psi]
-        .iter()
-        .zip(d_psi)
-        .filter(|(&n, &d)| n && d >= v.seen_radius)
-        .count();
-    let expected = psi_visible.iter().filter(|&&x| x).count();
-    let violated = unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected as f32;
-    let w = weight_of_error(e, params.e_t);
-    if violated {
-        w * params.epsilon_p
-    } else {
-        w
-    }
+    let violated = (0..view_psi.parts).any(|k| {
+        let in_part = |j: &usize| view_psi.part[*j] == k;
+        let expected = (0..visible[psi].len())
+            .filter(in_part)
+            .filter(|&j| visible[psi][j])
+            .count();
+        let unseen = (0..new[psi].len())
+            .filter(in_part)
+            .filter(|&j| new[psi][j] && d_psi[j] >= v.seen_radius)
+            .count();
+        too_many_unseen(unseen, expected, v)
+    });
+    let violations = violated as i32 + unexplained as i32;
+    weight_of_error(e, params.e_t) * params.epsilon_p.powi(violations)
 }
 
 fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {

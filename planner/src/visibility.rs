@@ -19,8 +19,15 @@ use parry3d::query::{Ray, RayCast};
 
 /// A class as the planner samples it, with its self-occlusion table.
 pub struct ClassView {
-    /// Model points (object frame), evenly drawn.
+    /// Model points (object frame), drawn evenly from each part as the belief's visibility
+    /// prior draws them (`ClassModel::part_samples`).
     pub samples: Vec<Point>,
+    /// The part (index into the class's parts) of each sample.
+    pub part: Vec<usize>,
+    /// How many model points each sample stands for: a fitness error over the samples
+    /// weighted by it is the mean over the surface, as the belief's over a scan.
+    pub area: Vec<f32>,
+    pub parts: usize,
     az_bins: usize,
     el_bins: usize,
     bin: f32,
@@ -30,16 +37,32 @@ pub struct ClassView {
 
 impl ClassView {
     pub fn new(model: &ClassModel, samples: usize, bin_deg: f32) -> Self {
-        let stride = (model.points.len() / samples.max(1)).max(1);
+        let parts = model.part_samples(samples);
+        let mut sampled = ClassSamples::default();
+        for (k, indices) in parts.iter().enumerate() {
+            let size = model
+                .labels
+                .iter()
+                .filter(|&&l| l == model.labels[indices[0]])
+                .count();
+            for &i in indices {
+                sampled.points.push(model.points[i]);
+                sampled.part.push(k);
+                sampled.area.push(size as f32 / indices.len() as f32);
+            }
+        }
         let bin = bin_deg.clamp(0.5, 45.0).to_radians();
         let az_bins = (2.0 * PI / bin).ceil() as usize;
         let el_bins = (PI / bin).ceil() as usize;
         Self {
-            samples: model.points.iter().step_by(stride).copied().collect(),
+            hidden: (0..az_bins * el_bins).map(|_| OnceLock::new()).collect(),
+            samples: sampled.points,
+            part: sampled.part,
+            area: sampled.area,
+            parts: parts.len(),
             az_bins,
             el_bins,
             bin,
-            hidden: (0..az_bins * el_bins).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -69,6 +92,13 @@ impl ClassView {
                 .collect()
         })
     }
+}
+
+#[derive(Default)]
+struct ClassSamples {
+    points: Vec<Point>,
+    part: Vec<usize>,
+    area: Vec<f32>,
 }
 
 /// Where the hypothesis is and what may hide it.
