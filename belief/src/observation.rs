@@ -8,8 +8,8 @@ use nalgebra::Isometry3;
 pub struct Camera {
     /// Camera to world, optical frame (z forward, x right, y down).
     pub pose: Isometry3<f32>,
-    pub hfov: f32,
-    pub vfov: f32,
+    /// tan of half the horizontal and of half the vertical field of view.
+    pub tan_half_fov: [f32; 2],
     pub max_range: f32,
 }
 
@@ -18,8 +18,10 @@ impl Camera {
     pub fn new(pose: Isometry3<f32>, params: &world::sim::CameraParams) -> Self {
         Self {
             pose,
-            hfov: params.hfov_deg.to_radians(),
-            vfov: params.vfov_deg.to_radians(),
+            tan_half_fov: [
+                (params.hfov_deg.to_radians() / 2.0).tan(),
+                (params.vfov_deg.to_radians() / 2.0).tan(),
+            ],
             max_range: params.max_range,
         }
     }
@@ -28,13 +30,22 @@ impl Camera {
         Point::from(self.pose.translation.vector)
     }
 
+    /// Image coordinates in [−1, 1]² and depth of a world point in front of the camera.
+    pub fn project(&self, p: &Point) -> Option<(f32, f32, f32)> {
+        let c = self.pose.inverse_transform_point(&p.to_point3());
+        (c.z > 0.0).then(|| {
+            (
+                c.x / c.z / self.tan_half_fov[0],
+                c.y / c.z / self.tan_half_fov[1],
+                c.z,
+            )
+        })
+    }
+
     /// Whether a world point projects inside the image, in range.
     pub fn in_view(&self, p: &Point) -> bool {
-        let c = self.pose.inverse_transform_point(&p.to_point3());
-        c.z > 0.0
-            && c.z <= self.max_range
-            && (c.x / c.z).abs() <= (self.hfov / 2.0).tan()
-            && (c.y / c.z).abs() <= (self.vfov / 2.0).tan()
+        self.project(p)
+            .is_some_and(|(u, v, z)| z <= self.max_range && u.abs() <= 1.0 && v.abs() <= 1.0)
     }
 }
 
@@ -67,7 +78,7 @@ impl ObservedDepth {
     /// `cells` across the image's width (the height in proportion).
     pub fn new(camera: Camera, points: &[Point], cells: usize) -> Self {
         let width = cells.max(1);
-        let ratio = (camera.vfov / 2.0).tan() / (camera.hfov / 2.0).tan();
+        let ratio = camera.tan_half_fov[1] / camera.tan_half_fov[0];
         let height = ((width as f32 * ratio).round() as usize).max(1);
         let mut out = Self {
             camera,
@@ -89,18 +100,13 @@ impl ObservedDepth {
     }
 
     fn project(&self, p: &Point) -> Option<(usize, usize, f32)> {
-        let c = self.camera.pose.inverse_transform_point(&p.to_point3());
-        if c.z <= 0.0 {
-            return None;
-        }
-        let u = (c.x / c.z) / (self.camera.hfov / 2.0).tan();
-        let v = (c.y / c.z) / (self.camera.vfov / 2.0).tan();
+        let (u, v, z) = self.camera.project(p)?;
         if u.abs() > 1.0 || v.abs() > 1.0 {
             return None;
         }
         let col = (((u + 1.0) / 2.0 * self.width as f32) as usize).min(self.width - 1);
         let row = (((v + 1.0) / 2.0 * self.height as f32) as usize).min(self.height - 1);
-        Some((col, row, c.z))
+        Some((col, row, z))
     }
 
     /// Whether an observed obstacle point lies in front of `p`, by more than `margin` (m).

@@ -141,12 +141,7 @@ fn belief_process_matches_the_library() {
             primitives: &[],
             table_points: &table,
             table_z: scene.table.height,
-            camera: Camera {
-                pose: scan.sensor_pose,
-                hfov: cam.hfov_deg.to_radians(),
-                vfov: cam.vfov_deg.to_radians(),
-                max_range: cam.max_range,
-            },
+            camera: Camera::new(scan.sensor_pose, &cam),
         };
         b.update(&obs, &models, &params);
         assert_eq!(h.stamp.seq, seq);

@@ -35,6 +35,38 @@ pub enum Primitive {
 }
 
 impl Primitive {
+    /// A sphere holding it: centre and radius.
+    pub fn bounding_sphere(&self) -> (Point, f32) {
+        match *self {
+            Primitive::Sphere { center, radius, .. } => (Point::from(center), radius),
+            Primitive::Cylinder {
+                center,
+                radius,
+                z_min,
+                z_max,
+            } => {
+                let half = (z_max - z_min).max(0.0) / 2.0;
+                (
+                    Point::new(center[0], center[1], z_min + half),
+                    radius.hypot(half),
+                )
+            }
+            Primitive::Box {
+                center,
+                half_extents,
+                z_min,
+                z_max,
+                ..
+            } => {
+                let half = (z_max - z_min).max(0.0) / 2.0;
+                (
+                    Point::new(center[0], center[1], z_min + half),
+                    half_extents[0].hypot(half_extents[1]).hypot(half),
+                )
+            }
+        }
+    }
+
     /// The centre of its footprint on the table.
     pub fn footprint_center(&self) -> [f32; 2] {
         match *self {

@@ -85,24 +85,23 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
                 .collect()
         })
         .collect();
-    let dist = distances(pred, &needed, params.fitness_cap);
+    let dist = distances(
+        pred,
+        &needed,
+        params.visibility.seen_radius,
+        params.fitness_cap,
+    );
     visible
         .par_iter()
         .map(|vis| {
-            let new: Vec<Vec<bool>> = (0..n)
-                .map(|h| {
-                    vis[h]
-                        .iter()
-                        .zip(&seen_before[h])
-                        .map(|(&v, &o)| v && !o)
-                        .collect()
-                })
+            let views: Vec<ViewSummary> = (0..n)
+                .map(|h| ViewSummary::of(&pred.placed[h], &vis[h], &seen_before[h]))
                 .collect();
             let mut gain = 0.0;
             for phi in 0..n {
                 let mut removed = 0.0;
                 for psi in (0..n).filter(|&psi| psi != phi) {
-                    let w = predicted_weight(pred, phi, psi, vis, &new, &dist, params);
+                    let w = predicted_weight(pred, phi, psi, &views, &dist, params);
                     removed += (1.0 - w as f64) * pred.p[psi];
                 }
                 gain += pred.p[phi] / mass * removed;
@@ -110,6 +109,36 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
             gain
         })
         .collect()
+}
+
+/// What one action would show of one hypothesis.
+struct ViewSummary {
+    /// Samples visible now and never before.
+    new: Vec<usize>,
+    /// Surface visible (in model points).
+    shown: f32,
+    /// Visible samples per part.
+    expected: Vec<usize>,
+}
+
+impl ViewSummary {
+    fn of(h: &Placed, visible: &[bool], seen_before: &[bool]) -> Self {
+        let mut expected = vec![0; h.view.parts];
+        let mut shown = 0.0;
+        let mut new = Vec::new();
+        for i in (0..visible.len()).filter(|&i| visible[i]) {
+            expected[h.view.part[i]] += 1;
+            shown += h.view.area[i];
+            if !seen_before[i] {
+                new.push(i);
+            }
+        }
+        Self {
+            new,
+            shown,
+            expected,
+        }
+    }
 }
 
 /// The weight of ψ against the new part of φ's predicted view (eq. 13, and of eq. 14 the
@@ -120,54 +149,49 @@ fn predicted_weight(
     pred: &Prediction,
     phi: usize,
     psi: usize,
-    visible: &[Vec<bool>],
-    new: &[Vec<bool>],
+    views: &[ViewSummary],
     dist: &Distances,
     params: &BeliefParams,
 ) -> f32 {
-    let (view_phi, view_psi) = (pred.placed[phi].view, pred.placed[psi].view);
-    let shown: f32 = (0..visible[phi].len())
-        .filter(|&i| visible[phi][i])
-        .map(|i| view_phi.area[i])
-        .sum();
-    if shown <= 0.0 {
+    let (of_phi, of_psi) = (&views[phi], &views[psi]);
+    if of_phi.shown <= 0.0 || (of_phi.new.is_empty() && of_psi.new.is_empty()) {
         return 1.0;
     }
+    let (view_phi, view_psi) = (pred.placed[phi].view, pred.placed[psi].view);
     let d_phi = dist.get(phi, psi);
-    let sum: f32 = (0..new[phi].len())
-        .filter(|&i| new[phi][i])
-        .map(|i| view_phi.area[i] * d_phi[i])
-        .sum();
-    let e = sum / shown;
-    // Unexplained: φ's new points off ψ's surface (counted in model points, which are spaced
-    // as the belief's reduced target is).
+    // Fitness over the view, the old points counting as matched; and the unexplained
+    // points: φ's new points off ψ's surface (in model points, which are spaced as the
+    // belief's reduced target is).
     let u = &params.unexplained;
-    let far: f32 = (0..new[phi].len())
-        .filter(|&i| new[phi][i] && d_phi[i] >= u.distance)
-        .map(|i| view_phi.area[i])
-        .sum();
-    let unexplained = too_many_unexplained(far as usize, shown as usize, u);
+    let (mut sum, mut far) = (0.0f32, 0.0f32);
+    for &i in &of_phi.new {
+        let a = view_phi.area[i];
+        sum += a * d_phi[i];
+        if d_phi[i] >= u.distance {
+            far += a;
+        }
+    }
+    let e = sum / of_phi.shown;
+    let unexplained = too_many_unexplained(far as usize, of_phi.shown as usize, u);
     // Visibility: ψ's newly visible points where φ has no surface would be seen missing.
     // (φ's surface there is taken as visible: its own self-occlusion is not re-tested.)
     let v = &params.visibility;
     let d_psi = dist.get(psi, phi);
-    let violated = (0..view_psi.parts).any(|k| {
-        let in_part = |j: &usize| view_psi.part[*j] == k;
-        let expected = (0..visible[psi].len())
-            .filter(in_part)
-            .filter(|&j| visible[psi][j])
-            .count();
-        let unseen = (0..new[psi].len())
-            .filter(in_part)
-            .filter(|&j| new[psi][j] && d_psi[j] >= v.seen_radius)
-            .count();
-        too_many_unseen(unseen, expected, v)
-    });
+    let mut unseen = vec![0usize; view_psi.parts];
+    for &j in &of_psi.new {
+        if d_psi[j] >= v.seen_radius {
+            unseen[view_psi.part[j]] += 1;
+        }
+    }
+    let violated = unseen
+        .iter()
+        .zip(&of_psi.expected)
+        .any(|(&u, &x)| too_many_unseen(u, x, v));
     let violations = violated as i32 + unexplained as i32;
     weight_of_error(e, params.e_t) * params.epsilon_p.powi(violations)
 }
 
-fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {
+fn distances(pred: &Prediction, needed: &[Vec<bool>], near: f32, cap: f32) -> Distances {
     let n = pred.placed.len();
     let table = (0..n * n)
         .into_par_iter()
@@ -186,9 +210,11 @@ fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {
                     }
                     let mut q = inv.transform_point(&hx.world(i));
                     q.z -= hy.table_z;
-                    hy.model
-                        .tree
-                        .nearest_within(&q, cap)
+                    // Most samples lie on both surfaces (rotations of one body): a short search
+                    // first, the full one only when it finds nothing.
+                    let tree = &hy.model.tree;
+                    tree.nearest_within(&q, near)
+                        .or_else(|| tree.nearest_within(&q, cap))
                         .map_or(cap, |(_, d)| d)
                 })
                 .collect()

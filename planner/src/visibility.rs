@@ -9,8 +9,13 @@
 //! about a metre away from objects of 10–30 cm, so the direction is taken per point (the
 //! perspective is kept); within one bin the rays are parallel.
 
-use std::f32::consts::{FRAC_PI_2, PI};
+use std::f32::consts::PI;
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::OnceLock;
+
+const UNKNOWN: u8 = 0;
+const SEEN: u8 = 1;
+const HIDDEN: u8 = 2;
 
 use belief::{Camera, ClassModel};
 use cloud::{Point, Pose2, Primitive};
@@ -30,9 +35,8 @@ pub struct ClassView {
     pub parts: usize,
     az_bins: usize,
     el_bins: usize,
-    bin: f32,
     /// Per direction bin: which samples the class itself hides from that direction.
-    hidden: Vec<OnceLock<Vec<bool>>>,
+    hidden: Vec<OnceLock<Vec<AtomicU8>>>,
 }
 
 impl ClassView {
@@ -51,9 +55,11 @@ impl ClassView {
                 sampled.area.push(size as f32 / indices.len() as f32);
             }
         }
+        // Bins about `bin_deg` wide: the pseudo-angle and the sine of the elevation are within
+        // a factor 1.5 of uniform in angle over the elevations a camera sees a table from.
         let bin = bin_deg.clamp(0.5, 45.0).to_radians();
         let az_bins = (2.0 * PI / bin).ceil() as usize;
-        let el_bins = (PI / bin).ceil() as usize;
+        let el_bins = (2.0 / bin).ceil() as usize;
         Self {
             hidden: (0..az_bins * el_bins).map(|_| OnceLock::new()).collect(),
             samples: sampled.points,
@@ -62,35 +68,45 @@ impl ClassView {
             parts: parts.len(),
             az_bins,
             el_bins,
-            bin,
         }
     }
 
+    /// The bin of a unit direction: azimuth by a pseudo-angle (monotonic in the angle, no
+    /// trigonometry: this runs for every sample of every prediction), elevation by its sine.
     fn bin_of(&self, d: &Vector3<f32>) -> usize {
-        let az = d.y.atan2(d.x) + PI;
-        let el = d.z.clamp(-1.0, 1.0).asin() + FRAC_PI_2;
-        let a = ((az / self.bin) as usize).min(self.az_bins - 1);
-        let e = ((el / self.bin) as usize).min(self.el_bins - 1);
+        let a =
+            ((pseudo_angle(d.x, d.y) / 4.0 * self.az_bins as f32) as usize).min(self.az_bins - 1);
+        let e = (((d.z.clamp(-1.0, 1.0) + 1.0) / 2.0 * self.el_bins as f32) as usize)
+            .min(self.el_bins - 1);
         e * self.az_bins + a
     }
 
-    fn hidden_in(&self, model: &ClassModel, bin: usize, margin: f32) -> &[bool] {
-        self.hidden[bin].get_or_init(|| {
-            let (e, a) = (bin / self.az_bins, bin % self.az_bins);
-            let az = (a as f32 + 0.5) * self.bin - PI;
-            let el = (e as f32 + 0.5) * self.bin - FRAC_PI_2;
-            let dir = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
-            let Some(mesh) = &model.mesh else {
-                return vec![false; self.samples.len()];
-            };
-            self.samples
-                .iter()
-                .map(|m| {
-                    let start = Point3::from(m.to_vector() + dir * margin);
-                    mesh.intersects_local_ray(&Ray::new(start, dir), f32::MAX)
-                })
+    /// Whether sample `i` is hidden by the class itself from the direction of `bin`: cast on
+    /// first asking and kept (a sample and bin pair is asked for again and again; most pairs
+    /// never are). Two threads may cast the same pair at once; they agree.
+    fn hidden(&self, model: &ClassModel, bin: usize, i: usize, margin: f32) -> bool {
+        let states = self.hidden[bin].get_or_init(|| {
+            (0..self.samples.len())
+                .map(|_| AtomicU8::new(UNKNOWN))
                 .collect()
-        })
+        });
+        match states[i].load(Ordering::Relaxed) {
+            HIDDEN => return true,
+            SEEN => return false,
+            _ => {}
+        }
+        let Some(mesh) = &model.mesh else {
+            return false;
+        };
+        let (e, a) = (bin / self.az_bins, bin % self.az_bins);
+        let [x, y] = from_pseudo_angle((a as f32 + 0.5) / self.az_bins as f32 * 4.0);
+        let z = (e as f32 + 0.5) / self.el_bins as f32 * 2.0 - 1.0;
+        let dir = Vector3::new(x, y, 0.0).normalize() * (1.0 - z * z).max(0.0).sqrt()
+            + Vector3::new(0.0, 0.0, z);
+        let start = Point3::from(self.samples[i].to_vector() + dir * margin);
+        let hidden = mesh.intersects_local_ray(&Ray::new(start, dir), f32::MAX);
+        states[i].store(if hidden { HIDDEN } else { SEEN }, Ordering::Relaxed);
+        hidden
     }
 }
 
@@ -124,6 +140,17 @@ impl Placed<'_> {
         let sensor = camera.position();
         let mut sensor_obj = self.pose.inverse().transform_point(&sensor);
         sensor_obj.z -= self.table_z;
+        // Only primitives near the lines of sight to this hypothesis can hide any of it.
+        let half = self.model.height / 2.0;
+        let centre = Point::new(self.pose.x, self.pose.y, self.table_z + half);
+        let reach = self.model.radius.hypot(half);
+        let primitives: Vec<&Primitive> = primitives
+            .iter()
+            .filter(|p| {
+                let (c, r) = p.bounding_sphere();
+                distance_to_segment(&c, &sensor, &centre) <= r + reach
+            })
+            .collect();
         (0..self.view.samples.len())
             .map(|i| {
                 let w = self.world(i);
@@ -136,12 +163,50 @@ impl Placed<'_> {
                 };
                 if self
                     .view
-                    .hidden_in(self.model, self.view.bin_of(&d), margin)[i]
+                    .hidden(self.model, self.view.bin_of(&d), i, margin)
                 {
                     return false;
                 }
                 !primitives.iter().any(|p| p.occludes(&w, &sensor, margin))
             })
             .collect()
+    }
+}
+
+fn distance_to_segment(p: &Point, a: &Point, b: &Point) -> f32 {
+    let ab = b.to_vector() - a.to_vector();
+    let t =
+        ((p.to_vector() - a.to_vector()).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+    (a.to_vector() + ab * t - p.to_vector()).norm()
+}
+
+/// A direction in the plane as a number in [0, 4), increasing with its angle (the "diamond
+/// angle": the position along the diamond |x| + |y| = 1).
+fn pseudo_angle(x: f32, y: f32) -> f32 {
+    let s = x.abs() + y.abs();
+    if s <= 0.0 {
+        return 0.0;
+    }
+    let (x, y) = (x / s, y / s);
+    if y >= 0.0 {
+        if x >= 0.0 {
+            y
+        } else {
+            1.0 - x
+        }
+    } else if x < 0.0 {
+        2.0 - y
+    } else {
+        3.0 + x
+    }
+}
+
+/// The point of the diamond |x| + |y| = 1 at pseudo-angle `t` (inverse of `pseudo_angle`).
+fn from_pseudo_angle(t: f32) -> [f32; 2] {
+    match t {
+        t if t < 1.0 => [1.0 - t, t],
+        t if t < 2.0 => [1.0 - t, 2.0 - t],
+        t if t < 3.0 => [t - 3.0, 2.0 - t],
+        t => [t - 3.0, t - 4.0],
     }
 }
