@@ -75,7 +75,7 @@ impl Default for BeliefParams {
             rotations: 8,
             sector_step: 0.035,
             sector_min_gain: 0.00005,
-            sector_probe: 200,
+            sector_probe: 1000,
             fit_voxel: 0.005,
             obstacle_voxel: 0.01,
             fitness_cap: 0.05,

@@ -1,0 +1,73 @@
+//! The in-process closed loop (`vantage eval`) against the simulator's truth: scene 1 in a
+//! few looks, greedy against BFS on random scenes, and the same decisions for the same seed.
+
+use launcher::episode::{run_episode, StageParams, Stages};
+use launcher::eval::{evaluate, load_scenes, stats, table};
+use launcher::summary::Outcome;
+use planner::Policy;
+use world::{builtin_scene, Database};
+
+#[test]
+fn greedy_grasps_scene1_right_within_three_observations() {
+    let db = Database::builtin();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    let scene = builtin_scene("scene1").unwrap();
+    let s = run_episode(&stages, &planner, &scene, 0).unwrap();
+    println!("{}", serde_json::to_string_pretty(&s.decision).unwrap());
+    assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
+    assert_eq!(s.correct, Some(true), "decision {:?}", s.decision);
+    assert!(s.observations <= 3, "{} observations", s.observations);
+}
+
+#[test]
+fn greedy_costs_less_than_bfs_on_30_random_scenes_and_succeeds_as_often() {
+    let db = Database::builtin();
+    let stages = Stages::new(&db, StageParams::default());
+    // Seeds the development runs did not look at (they used 0 …).
+    let seed = 5000;
+    let scenes = load_scenes("random:30", &db, seed).unwrap();
+    let policies = [Policy::Greedy, Policy::Bfs];
+    let summaries = evaluate(&stages, &scenes, &policies, seed, false).unwrap();
+    let st = stats(&summaries, &policies);
+    println!("{}", table(&st));
+    let (greedy, bfs) = (&st[0], &st[1]);
+    assert_eq!(greedy.episodes, 30);
+    assert!(
+        greedy.mean_cost < bfs.mean_cost,
+        "greedy {:.2} vs bfs {:.2}",
+        greedy.mean_cost,
+        bfs.mean_cost
+    );
+    assert!(
+        greedy.correct >= bfs.correct,
+        "greedy right in {}, bfs in {}",
+        greedy.correct,
+        bfs.correct
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_decisions_on_any_thread_count() {
+    let db = Database::builtin();
+    let stages = Stages::new(&db, StageParams::default());
+    let scene = builtin_scene("scene2").unwrap();
+    for policy in [Policy::Greedy, Policy::Random] {
+        let planner = stages.planner(policy);
+        let a = run_episode(&stages, &planner, &scene, 7).unwrap();
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let b = one_thread.install(|| run_episode(&stages, &planner, &scene, 7).unwrap());
+        let path = |s: &launcher::summary::Summary| {
+            s.steps
+                .iter()
+                .map(|st| (st.robot, st.action.clone()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(path(&a), path(&b), "{policy:?}: the same moves");
+        assert_eq!(a.decision, b.decision, "{policy:?}: the same decision");
+        assert_eq!(a.total_cost, b.total_cost);
+    }
+}

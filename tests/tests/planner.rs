@@ -1,0 +1,114 @@
+//! Δ(a) against the simulator's truth: nothing to gain where the robot already stands, most
+//! to gain where the true pan's handle comes into view.
+
+mod common;
+
+use belief::{class_models, Belief, BeliefParams, Hypothesis};
+use planner::{Planner, PlannerParams, Situation};
+use world::truth::target_coverage;
+use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, SimWorld};
+
+#[test]
+fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let scene = builtin_scene("scene1").unwrap();
+    let pr2 = Pr2Params::default();
+    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
+    let start = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    // The obstacles as the segmenter sees them from the start.
+    let first = common::view(&sim, &scene, &db, start, 0).unwrap();
+    // Constructed: the true pan at eight rotations about its axis, and a bowl where it is.
+    let pan = db.index_of("frying_pan").unwrap();
+    let bowl = db.index_of("bowl").unwrap();
+    let truth = scene.target().pose();
+    let axis = models[pan].axis.unwrap();
+    let mut poses: Vec<(usize, cloud::Pose2)> = (0..8)
+        .map(|k| {
+            (
+                pan,
+                truth.rotated_about(axis, k as f32 * std::f32::consts::FRAC_PI_4),
+            )
+        })
+        .collect();
+    poses.push((bowl, truth));
+    let p = 1.0 / poses.len() as f64;
+    let belief = Belief {
+        hypotheses: poses
+            .iter()
+            .map(|&(class_index, pose)| Hypothesis {
+                class_index,
+                pose,
+                anchor: pose,
+                p,
+                last_weight: 1.0,
+                last_error: 0.0,
+                prior_flags: 0,
+            })
+            .collect(),
+        initial_count: poses.len(),
+        steps: 1,
+        probes: Vec::new(),
+    };
+    let planner = Planner::new(
+        &models,
+        pr2.camera.clone(),
+        PlannerParams::default(),
+        params,
+    );
+    let rig = Rig::of(&scene, &pr2);
+    let history = [start];
+    let situation = Situation {
+        belief: &belief,
+        primitives: &first.primitives,
+        table_z: first.table_z,
+        history: &history,
+        rig: &rig,
+    };
+    let here = planner.expected_gains(&situation, &[start]);
+    assert_eq!(
+        here,
+        vec![0.0],
+        "the pose the robot is at shows nothing new"
+    );
+
+    let grid: Vec<RobotPose> = planner.actions(&history).iter().map(|a| a.robot).collect();
+    let gains = planner.expected_gains(&situation, &grid);
+    // What each view really shows of the true pan's handle.
+    let handle: Vec<f32> = grid
+        .iter()
+        .map(|&r| target_coverage(&sim.scan(r, 1), &sim, &scene, &db, 0.006).seen_asymmetric)
+        .collect();
+    for ((r, g), h) in grid.iter().zip(&gains).zip(&handle) {
+        println!(
+            "θ {:+.1} torso {:.3}: Δ {g:.4}, handle {:.0} % seen",
+            r.theta,
+            r.torso,
+            100.0 * h
+        );
+    }
+    let best = (0..grid.len())
+        .max_by(|&a, &b| gains[a].total_cmp(&gains[b]))
+        .unwrap();
+    assert!(
+        handle[best] >= 0.2,
+        "the view of largest Δ shows {:.0} % of the handle",
+        100.0 * handle[best]
+    );
+    let max_where = |keep: &dyn Fn(f32) -> bool| {
+        (0..grid.len())
+            .filter(|&k| keep(handle[k]))
+            .map(|k| gains[k])
+            .fold(0.0, f64::max)
+    };
+    let showing = max_where(&|h| h >= 0.2);
+    let hiding = max_where(&|h| h < 0.02);
+    assert!(
+        showing > hiding,
+        "best Δ where the handle shows {showing:.4}, where it does not {hiding:.4}"
+    );
+}
