@@ -64,7 +64,7 @@ pub fn decide(
         };
     }
     let model = &models[best.class_index];
-    let pose = belief.settled_pose(best, models, params);
+    let pose = best.pose;
     // An "obstacle" standing within the decided object's own footprint is a piece of it that
     // the segmenter cut off (a handle past an occluder): it does not block its grasps.
     let inverse = pose.inverse();

@@ -210,30 +210,6 @@ impl Belief {
                 .is_some_and(|(_, c)| c >= params.min_confidence)
     }
 
-    /// The pose of hypothesis `h` that fits every view best within its rotation sector, with
-    /// no threshold for moving (see `sector_min_gain`): the pose to decide on.
-    pub fn settled_pose(
-        &self,
-        h: &Hypothesis,
-        models: &[ClassModel],
-        params: &BeliefParams,
-    ) -> Pose2 {
-        let model = &models[h.class_index];
-        match model
-            .axis
-            .filter(|_| !model.symmetric_whole && params.rotations > 1 && !self.probes.is_empty())
-        {
-            Some(axis) => {
-                let exact = BeliefParams {
-                    sector_min_gain: 0.0,
-                    ..params.clone()
-                };
-                best_in_sector(&self.probes, model, &h.pose, &h.anchor, axis, &exact)
-            }
-            None => h.pose,
-        }
-    }
-
     /// Whether some state is not ruled out: its mass is at least `ruled_out` of its start 1/N.
     /// When none is, no class fits the target, however the mass left is shared out (a single
     /// candidate that every view contradicts keeps a confidence of 1).

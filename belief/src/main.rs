@@ -13,7 +13,7 @@ use anyhow::{Context, Result};
 use belief::{class_models, Belief, BeliefParams, Camera, Candidate, Observation};
 use clap::Parser;
 use cloud::{Point, Primitive};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Isometry3;
 use wire::messages::{
     BeliefHeader, HypothesisRecord, LabelledPoint, Registration, RegistrationsHeader,
     SegmentsHeader, Stamp, WirePose2, LABEL_OBSTACLE_BASE, LABEL_TABLE, LABEL_TARGET,
@@ -65,12 +65,7 @@ fn owned(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Segments {
     } else {
         c.z
     };
-    let t = h.sensor_pose.translation;
-    let q = h.sensor_pose.rotation_xyzw;
-    let pose = Isometry3::from_parts(
-        Translation3::new(t[0], t[1], t[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[0], q[1], q[2])),
-    );
+    let pose = Isometry3::from(h.sensor_pose);
     let cam = Pr2Params::default().camera;
     Segments {
         obstacles: pick(&|l| l >= LABEL_OBSTACLE_BASE),
@@ -160,13 +155,13 @@ fn run(args: Args) -> Result<()> {
             mass: belief.mass() as f32,
             utility: belief.utility() as f32,
             step: belief.steps as u32,
-            _pad: 0,
+            initial_count: belief.initial_count as u32,
         };
         let hyps = &belief.hypotheses;
         out.send(h, hyps.len(), |i| HypothesisRecord {
             class_index: hyps[i].class_index as u32,
             pose: WirePose2::from(hyps[i].pose),
-            probability: hyps[i].p as f32,
+            probability: hyps[i].p,
             last_weight: hyps[i].last_weight,
             prior_flags: hyps[i].prior_flags,
         })?;

@@ -159,7 +159,7 @@ fn belief_process_matches_the_library() {
         );
         for (r, x) in records.iter().zip(&b.hypotheses) {
             assert_eq!(r.class_index as usize, x.class_index);
-            assert!((r.probability as f64 - x.p).abs() <= 1e-6 * x.p.max(1e-12) + 1e-12);
+            assert!((r.probability - x.p).abs() <= 1e-6 * x.p.max(1e-12) + 1e-12);
             assert_eq!(r.prior_flags, x.prior_flags);
         }
     }

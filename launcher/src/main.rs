@@ -1,5 +1,6 @@
-//! `vantage`: the one command of the project — scenes and scans today; the process graph,
-//! recording, replay, benchmarks, evaluation and reports as their issues land.
+//! `vantage`: the one command of the project — the closed loop (`run`, `eval`), scenes and
+//! scans today; the process graph, recording, replay, benchmarks and reports as their issues
+//! land.
 
 use std::path::PathBuf;
 
@@ -7,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use cloud::io::{write_pcd, PcdEncoding};
 use launcher::episode::{StageParams, Stages};
+use launcher::summary::{ActionRecord, Outcome};
 use planner::Policy;
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::truth::target_coverage;
@@ -25,8 +27,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the main job: today the simulated PR2's first scan of the scene (the stages that
-    /// consume it land with issues #3–#7).
+    /// Run the main job: the closed loop on a scene (built in: scene1) until the robot grasps
+    /// or gives up. Today in one process; the multi-process graph is issue #7.
     Run(RunArgs),
     /// Scenes: make random ones, or show what the robot sees of one.
     #[command(subcommand)]
@@ -73,11 +75,18 @@ struct WorldArgs {
 struct RunArgs {
     #[command(flatten)]
     world: WorldArgs,
+    /// greedy, bfs or random.
+    #[arg(long, default_value = "greedy")]
+    policy: String,
+    /// Seeds the scan noise (and the random policy).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Where to write the scan.
-    #[arg(long, default_value = "vantage-scan.pcd")]
-    out: PathBuf,
+    /// Stage parameters (TOML with [segmenter], [registrar], [belief], [planner], … tables).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Write the run's summary (DESIGN §4) here.
+    #[arg(long)]
+    summary: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -118,6 +127,89 @@ struct ScanArgs {
     out: PathBuf,
 }
 
+fn stage_params(path: Option<&std::path::Path>) -> Result<StageParams> {
+    Ok(match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => StageParams::default(),
+    })
+}
+
+/// The closed loop on one scene, each observation printed, the summary written.
+fn run(args: RunArgs) -> Result<()> {
+    let policy: Policy = args
+        .policy
+        .parse()
+        .map_err(anyhow::Error::msg)
+        .context("--policy")?;
+    let params = stage_params(args.params.as_deref())?;
+    let db = Database::load(&args.world.db)
+        .with_context(|| format!("loading the database {}", args.world.db))?;
+    let scene = Scene::resolve(&args.world.scene, &db)?;
+    eprintln!("building the registration templates …");
+    let stages = Stages::new(&db, params);
+    let planner = stages.planner(policy);
+    let s = launcher::episode::run_episode(&stages, &planner, &scene, args.seed)?;
+    for (k, st) in s.steps.iter().enumerate() {
+        let best = st
+            .hypotheses
+            .iter()
+            .max_by(|a, b| a.p.total_cmp(&b.p))
+            .map_or("-".to_string(), |h| {
+                format!("{} at ({:.3}, {:.3}, {:+.2})", h.class, h.x, h.y, h.yaw)
+            });
+        let action = match &st.action {
+            ActionRecord::Move {
+                theta,
+                torso,
+                expected_gain,
+            } => format!(
+                "move to θ {theta:+.2}, torso {torso:.3} (Δ {expected_gain:.3}, cost {:.1} s)",
+                st.cost
+            ),
+            ActionRecord::Grasp { .. } => "grasp".to_string(),
+            ActionRecord::GiveUp { why } => format!("give up: {why}"),
+        };
+        println!(
+            "observation {} from θ {:+.2}, torso {:.3}: {} hypotheses, f = {:.3}, best {best}; {action}{}",
+            k + 1,
+            st.robot.theta,
+            st.robot.torso,
+            st.hypotheses.len(),
+            st.utility,
+            st.note.as_ref().map_or(String::new(), |n| format!(" [{n}]"))
+        );
+    }
+    match &s.decision {
+        Some(d) => println!(
+            "decision: {} at ({:.3}, {:.3}, {:+.2}), confidence {:.2}; truth: {}; total cost {:.1} s",
+            d.class,
+            d.x,
+            d.y,
+            d.yaw,
+            d.confidence,
+            match s.correct {
+                Some(true) => "right",
+                _ => "wrong",
+            },
+            s.total_cost
+        ),
+        None => println!("no grasp: {}", s.why.as_deref().unwrap_or("")),
+    }
+    if let Some(path) = &args.summary {
+        std::fs::write(path, serde_json::to_string_pretty(&s)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote the summary to {}", path.display());
+    }
+    if s.outcome != Outcome::Grasp {
+        bail!("the run ended without a grasp");
+    }
+    Ok(())
+}
+
 fn eval(args: EvalArgs) -> Result<()> {
     let policies: Vec<Policy> = args
         .policy
@@ -126,14 +218,7 @@ fn eval(args: EvalArgs) -> Result<()> {
         .collect::<Result<_, _>>()
         .map_err(anyhow::Error::msg)
         .context("--policy")?;
-    let params: StageParams = match &args.params {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
-        }
-        None => StageParams::default(),
-    };
+    let params = stage_params(args.params.as_deref())?;
     let db =
         Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
     let scenes = launcher::eval::load_scenes(&args.scenes, &db, args.seed)
@@ -246,15 +331,7 @@ fn main() -> std::process::ExitCode {
 
 fn execute(command: Command) -> Result<()> {
     match command {
-        Command::Run(args) => {
-            let (db, scene, sim) = load_world(&args.world)?;
-            let robot = robot_pose(&scene, None, None)?;
-            show(&scene, &db, &sim, robot);
-            let scan = sim.scan(robot, args.seed);
-            write_scan(&args.out, &scan.points)?;
-            println!("wrote the scan to {}", args.out.display());
-            println!("the segmenter, registrar, belief and planner stages are not built yet (issues #3–#7)");
-        }
+        Command::Run(args) => run(args)?,
         Command::Scene(SceneCommand::Random { seed, out, db }) => {
             let db = Database::load(&db)?;
             let scene = random_scene(&db, seed, &RandomSceneParams::default())?;

@@ -32,14 +32,61 @@ fn random_scene_round_trips_through_the_cli() {
 }
 
 #[test]
-fn run_writes_a_readable_scan_of_scene1() {
+fn run_grasps_the_pan_of_scene1_and_writes_its_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run.json");
+    let o = vantage().args(["run", "--summary"]).arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "grasp");
+    assert_eq!(s["decision"]["class"], "frying_pan");
+    assert_eq!(s["correct"], true);
+    assert!(s["steps"].as_array().unwrap().len() >= 1);
+}
+
+#[test]
+fn scan_writes_a_readable_cloud_of_scene1() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("scan.pcd");
-    let o = vantage().args(["run", "--out"]).arg(&out).output().unwrap();
+    let o = vantage().args(["scan", "--out"]).arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let pcd = cloud::io::read_pcd(&out).unwrap();
     assert!(pcd.points.len() > 100_000, "{} points", pcd.points.len());
     assert!(pcd.points.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn eval_writes_one_summary_per_scene_and_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval.json");
+    let o = vantage()
+        .args(["eval", "--scenes", "paper", "--policy", "greedy,bfs", "--json"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("greedy") && table.contains("bfs"), "{table}");
+    let all: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(all.len(), 8, "4 scenes × 2 policies");
+    for s in &all {
+        for field in ["scene", "policy", "truth", "decision", "outcome", "steps", "total_cost"] {
+            assert!(s.get(field).is_some(), "{field} missing in {s}");
+        }
+    }
+    let o = vantage()
+        .args(["eval", "--policy", "greedy,astar"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("astar"), "{err}");
+    let o = vantage()
+        .args(["eval", "--scenes", "random:many"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("random:N"), "{err}");
 }
 
 #[test]

@@ -84,6 +84,8 @@ fn status_header(scan: &ScanHeader, status: SegmentStatus) -> SegmentsHeader {
     SegmentsHeader {
         stamp: wire::messages::Stamp::new(scan.stamp.seq, scan.stamp.stamp_ns),
         sensor_pose: scan.sensor_pose,
+        robot_theta: scan.robot_theta,
+        robot_torso: scan.robot_torso,
         status: status as u32,
         ..Default::default()
     }

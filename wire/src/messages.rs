@@ -4,7 +4,7 @@ use cloud::{Point, Pose2};
 use iceoryx2::prelude::*;
 
 /// Bumped whenever a message layout changes; a receiver rejects any other version.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The fields every header starts with.
 #[repr(C)]
@@ -58,6 +58,28 @@ pub fn as_points(wire: &[WirePoint]) -> &[Point] {
 pub struct Transform {
     pub translation: [f32; 3],
     pub rotation_xyzw: [f32; 4],
+}
+
+impl From<nalgebra::Isometry3<f32>> for Transform {
+    fn from(t: nalgebra::Isometry3<f32>) -> Self {
+        let v = t.translation.vector;
+        let q = t.rotation.quaternion();
+        Self {
+            translation: [v.x, v.y, v.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        }
+    }
+}
+
+impl From<Transform> for nalgebra::Isometry3<f32> {
+    fn from(t: Transform) -> Self {
+        let [x, y, z] = t.translation;
+        let [i, j, k, w] = t.rotation_xyzw;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(x, y, z),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
+        )
+    }
 }
 
 /// A planar pose on the wire.
@@ -212,6 +234,9 @@ pub struct SegmentsHeader {
     pub sensor_pose: Transform,
     /// Table plane a·x + b·y + c·z + d = 0.
     pub table_plane: [f32; 4],
+    /// The robot pose of the scan, carried through for the planner (θ rad, torso m).
+    pub robot_theta: f32,
+    pub robot_torso: f32,
     pub primitive_count: u32,
     /// A [`SegmentStatus`] as u32: non-zero when the segmenter found no target.
     pub status: u32,
@@ -278,7 +303,8 @@ pub struct BeliefHeader {
     pub mass: f32,
     pub utility: f32,
     pub step: u32,
-    pub _pad: u32,
+    /// N: hypotheses at the first view (the stop rule scales Q by it).
+    pub initial_count: u32,
 }
 
 #[repr(C)]
@@ -287,10 +313,12 @@ pub struct BeliefHeader {
 pub struct HypothesisRecord {
     pub class_index: u32,
     pub pose: WirePose2,
-    /// Unnormalised probability p(φ).
-    pub probability: f32,
+    /// Unnormalised probability p(φ), in full: the planner's choices and the stop rule must
+    /// be the same as the belief's own.
+    pub probability: f64,
     pub last_weight: f32,
-    /// Bit 0 collision, bit 1 visibility, bit 2 table occlusion: the priors violated last step.
+    /// Bit 0 collision, 1 visibility, 2 table occlusion, 3 unexplained points: the priors
+    /// violated last step.
     pub prior_flags: u32,
 }
 
@@ -312,6 +340,7 @@ pub struct CommandHeader {
     /// A [`CommandKind`] as u32.
     pub kind: u32,
     /// Move: target base angle (rad) and torso height (m), expected gain Δ(a) and cost c(a).
+    /// Grasp: where to stand to grasp, and the cost of getting there.
     pub theta: f32,
     pub torso: f32,
     pub expected_gain: f32,

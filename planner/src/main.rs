@@ -1,0 +1,242 @@
+//! The `planner` process: `vantage/belief` and `vantage/segments` in, `vantage/command` out.
+//!
+//! The belief of seq n is paired with the segments of seq n (published before it). The robot
+//! poses of consecutive segments messages make the history (a seq that does not follow the
+//! last starts a new run); the grid of actions is laid about its first pose.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use belief::{class_models, Belief, BeliefParams, Hypothesis};
+use clap::Parser;
+use cloud::Primitive;
+use planner::{Command, Planner, PlannerParams, Situation};
+use serde::{Deserialize, Serialize};
+use wire::messages::{
+    BeliefHeader, CommandHeader, CommandKind, HypothesisRecord, LabelledPoint, SegmentsHeader,
+    Stamp, Transform, WirePose2, LABEL_TARGET,
+};
+use wire::services::{BELIEF, COMMAND, SEGMENTS};
+use wire::{Inbox, Outbox, Services};
+use world::{Database, Pr2Params, Rig, RobotPose};
+
+#[derive(Parser)]
+#[command(about = "Chooses where the robot looks next, or the grasp")]
+struct Args {
+    #[arg(long, default_value = "vantage")]
+    prefix: String,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+    /// A TOML file of NodeParams; defaults for whatever it leaves out.
+    #[arg(long)]
+    params: Option<PathBuf>,
+}
+
+/// What the planner process needs to know beyond its own parameters: the belief's (its stop
+/// rule and priors, which must be the belief process's own) and the robot's geometry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct NodeParams {
+    planner: PlannerParams,
+    belief: BeliefParams,
+    pr2: Pr2Params,
+    /// Radius of the robot's base circle about the table centre (m).
+    base_radius: f32,
+}
+
+impl Default for NodeParams {
+    fn default() -> Self {
+        Self {
+            planner: PlannerParams::default(),
+            belief: BeliefParams::default(),
+            pr2: Pr2Params::default(),
+            base_radius: world::scene::RobotStart::default().radius,
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    wire::stage::exit_code("planner", run(Args::parse()))
+}
+
+/// What the planner keeps of one segments message.
+struct Seen {
+    robot: RobotPose,
+    primitives: Vec<Primitive>,
+    /// The table top under the target, and at the table centre (where the camera aims).
+    table_z: f32,
+    table_height: f32,
+}
+
+fn seen(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Seen {
+    let target: Vec<cloud::Point> = payload
+        .iter()
+        .filter(|l| l.label == LABEL_TARGET)
+        .map(|l| l.point.0)
+        .collect();
+    let p = h.table_plane;
+    let z_at = |x: f32, y: f32| {
+        if p[2].abs() > 1e-6 {
+            -(p[0] * x + p[1] * y + p[3]) / p[2]
+        } else {
+            0.0
+        }
+    };
+    let c = cloud::centroid(&target).unwrap_or_default();
+    Seen {
+        robot: RobotPose {
+            theta: h.robot_theta,
+            torso: h.robot_torso,
+        },
+        primitives: h.primitives[..(h.primitive_count as usize).min(h.primitives.len())]
+            .iter()
+            .filter_map(|p| p.to_cloud())
+            .collect(),
+        table_z: z_at(c.x, c.y),
+        table_height: z_at(0.0, 0.0),
+    }
+}
+
+/// Keeps a segments message and extends the history (or starts a new one).
+fn take(
+    held: &mut BTreeMap<u64, Seen>,
+    history: &mut Vec<(u64, RobotPose)>,
+    h: &SegmentsHeader,
+    payload: &[LabelledPoint],
+) {
+    let seq = h.stamp.seq;
+    let s = seen(h, payload);
+    if history.last().is_none_or(|&(last, _)| seq != last + 1) {
+        history.clear();
+    }
+    history.push((seq, s.robot));
+    held.insert(seq, s);
+}
+
+fn run(args: Args) -> Result<()> {
+    let params: NodeParams = wire::stage::load_params(args.params.as_deref(), "planner")?;
+    let db = Database::load(&args.db)
+        .map_err(|e| anyhow::anyhow!("loading the database {}: {e}", args.db))?;
+    let models = class_models(&db);
+    let planner = Planner::new(
+        &models,
+        params.pr2.camera.clone(),
+        params.planner.clone(),
+        params.belief.clone(),
+    );
+    let services = Services::new(&args.prefix)?;
+    let beliefs = Inbox::<HypothesisRecord, BeliefHeader>::open(&services, &BELIEF)?;
+    let segments = Inbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;
+    let out = Outbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
+    let mut held: BTreeMap<u64, Seen> = BTreeMap::new();
+    // (seq, pose) of this run's observations, in order.
+    let mut history: Vec<(u64, RobotPose)> = Vec::new();
+    while services.node.wait(Duration::ZERO).is_ok() {
+        while let Some(s) = segments.next(Duration::ZERO)? {
+            take(&mut held, &mut history, s.user_header(), s.payload());
+        }
+        let Some(b) = beliefs.next(Duration::from_millis(200))? else {
+            continue;
+        };
+        let header = *b.user_header();
+        let seq = header.stamp.seq;
+        let hypotheses: Vec<Hypothesis> = b
+            .payload()
+            .iter()
+            .filter(|r| (r.class_index as usize) < models.len())
+            .map(|r| Hypothesis {
+                class_index: r.class_index as usize,
+                pose: r.pose.into(),
+                anchor: r.pose.into(),
+                p: r.probability,
+                last_weight: r.last_weight,
+                last_error: 0.0,
+                prior_flags: r.prior_flags,
+            })
+            .collect();
+        drop(b);
+        let deadline = Instant::now() + Duration::from_secs(2);
+        while !held.contains_key(&seq) && Instant::now() < deadline {
+            if let Some(s) = segments.next(Duration::from_millis(50))? {
+                take(&mut held, &mut history, s.user_header(), s.payload());
+            }
+        }
+        let Some(now) = held.get(&seq) else {
+            eprintln!("planner: no segments for seq {seq}; skipped");
+            continue;
+        };
+        let poses: Vec<RobotPose> = history
+            .iter()
+            .filter(|(s, _)| *s <= seq)
+            .map(|&(_, r)| r)
+            .collect();
+        let belief = Belief {
+            initial_count: header.initial_count as usize,
+            steps: header.step as usize,
+            hypotheses,
+            probes: Vec::new(),
+        };
+        let rig = Rig {
+            radius: params.base_radius,
+            head_height: params.pr2.head_height,
+            table_height: now.table_height,
+        };
+        let command = planner.next(&Situation {
+            belief: &belief,
+            primitives: &now.primitives,
+            table_z: now.table_z,
+            history: &poses,
+            rig: &rig,
+        });
+        let (h, why) = to_message(seq, header.stamp.stamp_ns, &command);
+        out.send(h, why.len(), |i| why.as_bytes()[i])?;
+        held.retain(|&k, _| k > seq);
+    }
+    Ok(())
+}
+
+fn to_message(seq: u64, stamp_ns: u64, c: &Command) -> (CommandHeader, String) {
+    let mut h = CommandHeader {
+        stamp: Stamp::new(seq, stamp_ns),
+        ..Default::default()
+    };
+    let why = match c {
+        Command::Move {
+            to,
+            expected_gain,
+            cost,
+        } => {
+            h.kind = CommandKind::Move as u32;
+            (h.theta, h.torso) = (to.theta, to.torso);
+            h.expected_gain = *expected_gain as f32;
+            h.cost = *cost;
+            String::new()
+        }
+        Command::Grasp {
+            class_index,
+            pose,
+            grasp,
+            confidence,
+            from,
+            cost,
+        } => {
+            h.kind = CommandKind::Grasp as u32;
+            (h.theta, h.torso) = (from.theta, from.torso);
+            h.cost = *cost;
+            h.class_index = *class_index as u32;
+            h.pose = WirePose2::from(*pose);
+            h.grasp_pose = Transform::from(*grasp);
+            h.confidence = *confidence as f32;
+            String::new()
+        }
+        Command::GiveUp { why } => {
+            h.kind = CommandKind::GiveUp as u32;
+            why.clone()
+        }
+    };
+    (h, why)
+}
