@@ -43,6 +43,32 @@ pub struct Hypothesis {
     pub last_weight: f32,
     pub last_error: f32,
     pub prior_flags: u32,
+    /// Some applied view showed the asymmetric part (a handle) where this hypothesis puts it.
+    pub asymmetric_seen: bool,
+}
+
+/// Whether two hypotheses are one state (see `BeliefParams::same_state`).
+fn same_state(
+    a: &Hypothesis,
+    b: &Hypothesis,
+    models: &[ClassModel],
+    params: &BeliefParams,
+) -> bool {
+    let [distance, yaw_deg] = params.same_state;
+    let model = &models[a.class_index];
+    let axis = model.axis.filter(|_| model.symmetric_whole);
+    let (d, yaw) = a.pose.error_modulo(&b.pose, axis);
+    a.class_index == b.class_index && d <= distance && yaw <= yaw_deg.to_radians()
+}
+
+/// Whether the belief may stop ([`Belief::settled`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Settled {
+    No,
+    /// It would stop, but the most probable state (this hypothesis) has a handle that no view
+    /// has shown: look at it first.
+    Unconfirmed(usize),
+    Yes,
 }
 
 /// Whether an observation was applied to the belief.
@@ -99,6 +125,7 @@ impl Belief {
                 last_weight: 1.0,
                 last_error: 0.0,
                 prior_flags: 0,
+                asymmetric_seen: false,
             })
             .collect::<Vec<_>>();
         Self {
@@ -180,6 +207,7 @@ impl Belief {
             h.last_weight = w.weight;
             h.last_error = w.error;
             h.prior_flags = w.prior_flags;
+            h.asymmetric_seen |= w.asymmetric_seen;
         }
         self.steps += 1;
         self.probes = probes;
@@ -196,18 +224,43 @@ impl Belief {
         1.0 - self.mass()
     }
 
-    /// f ≥ Q·(1 − 1/N) (see `BeliefParams::q`) and the most probable state holds
-    /// `min_confidence` of the mass; never with no hypothesis left.
-    pub fn should_stop(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
+    /// Whether the belief may stop (Algorithm 1 line 24): f ≥ Q·(1 − 1/N) (see
+    /// `BeliefParams::q`), the most probable state holds `min_confidence` of the mass and is
+    /// not ruled out — and, for a class with a handle, some view has shown the handle where
+    /// that state puts it. Without that last condition the rotation is known only to lie where
+    /// no view could see the handle: a sector of 45°, not a pose to grasp by its handle.
+    pub fn settled(&self, models: &[ClassModel], params: &BeliefParams) -> Settled {
         if self.hypotheses.is_empty() || self.mass() <= 0.0 {
-            return false;
+            return Settled::No;
         }
         let n = self.initial_count.max(1) as f64;
-        self.viable(models, params)
-            && self.utility() >= params.q as f64 * (1.0 - 1.0 / n)
-            && self
-                .best(models, params)
-                .is_some_and(|(_, c)| c >= params.min_confidence)
+        let Some((best, confidence)) = self.best(models, params) else {
+            return Settled::No;
+        };
+        if !self.viable(models, params)
+            || self.utility() < params.q as f64 * (1.0 - 1.0 / n)
+            || confidence < params.min_confidence
+        {
+            return Settled::No;
+        }
+        let confirmed = self
+            .hypotheses
+            .iter()
+            .any(|h| same_state(best, h, models, params) && h.asymmetric_seen);
+        if models[best.class_index].has_handle() && !confirmed {
+            let index = self
+                .hypotheses
+                .iter()
+                .position(|h| std::ptr::eq(h, best))
+                .unwrap_or(0);
+            return Settled::Unconfirmed(index);
+        }
+        Settled::Yes
+    }
+
+    /// [`settled`](Self::settled) is `Yes`.
+    pub fn should_stop(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
+        self.settled(models, params) == Settled::Yes
     }
 
     /// Whether some state is not ruled out: its mass is at least `ruled_out` of its start 1/N.
@@ -227,17 +280,10 @@ impl Belief {
         if m <= 0.0 {
             return None;
         }
-        let [distance, yaw_deg] = params.same_state;
-        let same = |a: &Hypothesis, b: &Hypothesis| {
-            let model = &models[a.class_index];
-            let axis = model.axis.filter(|_| model.symmetric_whole);
-            let (d, yaw) = a.pose.error_modulo(&b.pose, axis);
-            a.class_index == b.class_index && d <= distance && yaw <= yaw_deg.to_radians()
-        };
         let state_mass = |a: &Hypothesis| {
             self.hypotheses
                 .iter()
-                .filter(|b| same(a, b))
+                .filter(|b| same_state(a, b, models, params))
                 .map(|b| b.p)
                 .sum::<f64>()
         };

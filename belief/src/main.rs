@@ -164,6 +164,8 @@ fn run(args: Args) -> Result<()> {
             probability: hyps[i].p,
             last_weight: hyps[i].last_weight,
             prior_flags: hyps[i].prior_flags,
+            asymmetric_seen: hyps[i].asymmetric_seen as u32,
+            _pad: 0,
         })?;
         state = Some((seq, belief));
     }

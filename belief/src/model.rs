@@ -60,9 +60,9 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
 
 impl ClassModel {
     /// The model's parts — the points of each symmetry label present (a pan's body, its
-    /// handle) — each as up to `samples` evenly drawn point indices. A small part gets as many
+    /// handle) — each with its label, as up to `samples` evenly drawn point indices. A small part gets as many
     /// samples as a large one: the handle is what tells rotations apart.
-    pub fn part_samples(&self, samples: usize) -> Vec<Vec<usize>> {
+    pub fn part_samples(&self, samples: usize) -> Vec<(u8, Vec<usize>)> {
         [REVOLVE, ASYMMETRIC]
             .iter()
             .map(|&l| {
@@ -70,10 +70,16 @@ impl ClassModel {
                     .filter(|&i| self.labels[i] == l)
                     .collect();
                 let stride = (part.len() / samples.max(1)).max(1);
-                part.into_iter().step_by(stride).collect::<Vec<_>>()
+                (l, part.into_iter().step_by(stride).collect::<Vec<_>>())
             })
-            .filter(|p| !p.is_empty())
+            .filter(|(_, p)| !p.is_empty())
             .collect()
+    }
+
+    /// Whether the class is told apart from its own rotations by an asymmetric part (a
+    /// handle): it has a revolve axis but is not symmetric as a whole.
+    pub fn has_handle(&self) -> bool {
+        self.axis.is_some() && !self.symmetric_whole
     }
 }
 

@@ -8,6 +8,7 @@ use parry3d::query::{Ray, RayCast};
 use crate::model::ClassModel;
 use crate::observation::{Observation, ObservedDepth};
 use crate::params::{BeliefParams, UnexplainedParams, VisibilityParams};
+use world::symmetry::ASYMMETRIC;
 
 /// Bits of `prior_flags`.
 pub const PRIOR_COLLISION: u32 = 1;
@@ -158,6 +159,16 @@ pub fn too_many_unseen(unseen: usize, expected: usize, v: &VisibilityParams) -> 
     unseen >= v.min_points && unseen as f32 > v.max_unseen_share * expected as f32
 }
 
+/// What the visibility prior found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Visibility {
+    /// In some part too many of the points that should be visible were not seen.
+    pub violated: bool,
+    /// The asymmetric part (a handle) should have been visible — at least `min_points` of it
+    /// — and was seen: where the hypothesis puts it, there it is.
+    pub asymmetric_seen: bool,
+}
+
 /// Visibility prior: in some part of the hypothesis (its symmetric body, its handle), too many
 /// of the points that should be visible — in view, not self-occluded, neither behind an
 /// obstacle primitive nor behind observed obstacle points — were not seen. Judged per part, because a mug's
@@ -170,10 +181,22 @@ pub fn unseen_violation(
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
+    visibility(obs, observed_tree, model, pose, params).violated
+}
+
+/// The visibility prior and whether it saw the asymmetric part (see [`Visibility`]).
+pub fn visibility(
+    obs: &Observation,
+    observed_tree: &KdTree,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+) -> Visibility {
     let v = &params.visibility;
     let observed_depth = ObservedDepth::new(obs.camera, obs.obstacle_points, v.depth_cells);
-    model.part_samples(v.samples).iter().any(|part| {
-        let expected: Vec<Point> = expected_visible(obs, model, pose, part, v.self_margin)
+    let mut out = Visibility::default();
+    for (label, part) in model.part_samples(v.samples) {
+        let expected: Vec<Point> = expected_visible(obs, model, pose, &part, v.self_margin)
             .into_iter()
             .filter(|p| !observed_depth.hides(p, v.depth_margin))
             .collect();
@@ -181,8 +204,13 @@ pub fn unseen_violation(
             .iter()
             .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
             .count();
-        too_many_unseen(unseen, expected.len(), v)
-    })
+        let violated = too_many_unseen(unseen, expected.len(), v);
+        out.violated |= violated;
+        if label == ASYMMETRIC && !violated && expected.len() >= v.min_points {
+            out.asymmetric_seen = true;
+        }
+    }
+    out
 }
 
 /// Table-occlusion prior: observed table points that the hypothesis would hide — inside its
@@ -239,6 +267,8 @@ pub struct Weighing {
     /// w after the prior penalties.
     pub weight: f32,
     pub prior_flags: u32,
+    /// The view showed the asymmetric part where the hypothesis puts it.
+    pub asymmetric_seen: bool,
 }
 
 /// Eq. 13 and 14: the weight of `obs` for the hypothesis (model at pose), with every prior.
@@ -266,7 +296,8 @@ pub fn weigh(
     if collides(obs, model, pose, params) {
         flags |= PRIOR_COLLISION;
     }
-    if unseen_violation(obs, observed_tree, model, pose, params) {
+    let seen = visibility(obs, observed_tree, model, pose, params);
+    if seen.violated {
         flags |= PRIOR_VISIBILITY;
     }
     if hides_seen_table(obs, model, pose, params) {
@@ -278,5 +309,6 @@ pub fn weigh(
         error,
         weight,
         prior_flags: flags,
+        asymmetric_seen: seen.asymmetric_seen,
     }
 }

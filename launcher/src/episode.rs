@@ -257,6 +257,7 @@ pub fn run_episode(
                     p: h.p,
                     last_weight: h.last_weight,
                     prior_flags: h.prior_flags,
+                    asymmetric_seen: h.asymmetric_seen,
                 })
                 .collect(),
             latency,

@@ -47,6 +47,8 @@ pub struct HypothesisRecord {
     pub p: f64,
     pub last_weight: f32,
     pub prior_flags: u32,
+    /// Some view showed its asymmetric part (a handle) where it puts it.
+    pub asymmetric_seen: bool,
 }
 
 /// What the planner commanded after an observation.

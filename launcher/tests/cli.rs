@@ -35,7 +35,11 @@ fn random_scene_round_trips_through_the_cli() {
 fn run_grasps_the_pan_of_scene1_and_writes_its_summary() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run.json");
-    let o = vantage().args(["run", "--summary"]).arg(&out).output().unwrap();
+    let o = vantage()
+        .args(["run", "--summary"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(s["outcome"], "grasp");
@@ -48,7 +52,11 @@ fn run_grasps_the_pan_of_scene1_and_writes_its_summary() {
 fn scan_writes_a_readable_cloud_of_scene1() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("scan.pcd");
-    let o = vantage().args(["scan", "--out"]).arg(&out).output().unwrap();
+    let o = vantage()
+        .args(["scan", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let pcd = cloud::io::read_pcd(&out).unwrap();
     assert!(pcd.points.len() > 100_000, "{} points", pcd.points.len());
@@ -60,7 +68,14 @@ fn eval_writes_one_summary_per_scene_and_policy() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("eval.json");
     let o = vantage()
-        .args(["eval", "--scenes", "paper", "--policy", "greedy,bfs", "--json"])
+        .args([
+            "eval",
+            "--scenes",
+            "paper",
+            "--policy",
+            "greedy,bfs",
+            "--json",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -71,7 +86,15 @@ fn eval_writes_one_summary_per_scene_and_policy() {
         serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(all.len(), 8, "4 scenes × 2 policies");
     for s in &all {
-        for field in ["scene", "policy", "truth", "decision", "outcome", "steps", "total_cost"] {
+        for field in [
+            "scene",
+            "policy",
+            "truth",
+            "decision",
+            "outcome",
+            "steps",
+            "total_cost",
+        ] {
             assert!(s.get(field).is_some(), "{field} missing in {s}");
         }
     }

@@ -10,12 +10,13 @@ pub mod gain;
 pub mod params;
 pub mod visibility;
 
-use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision};
+use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision, Settled};
 use cloud::{Pose2, Primitive};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use world::sim::CameraParams;
+use world::symmetry::ASYMMETRIC;
 use world::{Rig, RobotPose};
 
 pub use actions::{action_grid, bfs_order, cost, same_pose, Action};
@@ -148,8 +149,15 @@ impl<'m> Planner<'m> {
                 why: "no class fits the target".into(),
             };
         }
-        if s.belief.should_stop(self.models, &self.belief_params) {
-            return self.grasp(s, here);
+        match s.belief.settled(self.models, &self.belief_params) {
+            Settled::Yes => return self.grasp(s, here),
+            // The baselines keep to their order until a view happens to show the handle.
+            Settled::Unconfirmed(best) if self.params.policy == Policy::Greedy => {
+                return self
+                    .verify(s, here, best)
+                    .unwrap_or_else(|| self.grasp(s, here));
+            }
+            _ => {}
         }
         if s.history.len() >= self.params.max_observations {
             return Command::GiveUp {
@@ -235,6 +243,55 @@ impl<'m> Planner<'m> {
             }
             Decision::Unknown { why } => Command::GiveUp { why },
         }
+    }
+
+    /// The view that newly shows most of hypothesis `best`'s handle per cost, if any shows
+    /// enough of it for the belief to count it seen (`VisibilityParams::min_points`).
+    fn verify(&self, s: &Situation, here: RobotPose, best: usize) -> Option<Command> {
+        let h = &s.belief.hypotheses[best];
+        let view = &self.classes[h.class_index];
+        let placed = Placed {
+            model: &self.models[h.class_index],
+            view,
+            pose: h.pose,
+            table_z: s.table_z,
+        };
+        let v = &self.belief_params.visibility;
+        let handle = |i: usize| view.part_label[view.part[i]] == ASYMMETRIC;
+        let mut seen_before = vec![false; view.samples.len()];
+        for &r in s.history {
+            let cam = self.camera_at(s.rig, r);
+            for (o, x) in
+                seen_before
+                    .iter_mut()
+                    .zip(placed.visible(&cam, s.primitives, v.self_margin))
+            {
+                *o |= x;
+            }
+        }
+        let mut best_view: Option<(RobotPose, f64)> = None;
+        for a in self.actions(s.history) {
+            if s.history.iter().any(|&r| same_pose(r, a.robot)) {
+                continue;
+            }
+            let cam = self.camera_at(s.rig, a.robot);
+            let shown = placed
+                .visible(&cam, s.primitives, v.self_margin)
+                .iter()
+                .enumerate()
+                .filter(|&(i, &x)| x && !seen_before[i] && handle(i))
+                .count();
+            let score = shown as f64 / cost(here, a.robot, &self.params.cost) as f64;
+            if shown >= v.min_points && best_view.is_none_or(|b| score > b.1) {
+                best_view = Some((a.robot, score));
+            }
+        }
+        let (to, _) = best_view?;
+        Some(Command::Move {
+            to,
+            expected_gain: self.expected_gains(s, &[to])[0],
+            cost: cost(here, to, &self.params.cost),
+        })
     }
 
     /// argmax Δ(a)/c(a) over the grid (Algorithm 1 line 35); the first of equals wins, so the

@@ -156,6 +156,7 @@ fn run(args: Args) -> Result<()> {
                 last_weight: r.last_weight,
                 last_error: 0.0,
                 prior_flags: r.prior_flags,
+                asymmetric_seen: r.asymmetric_seen != 0,
             })
             .collect();
         drop(b);

@@ -29,6 +29,8 @@ pub struct ClassView {
     pub samples: Vec<Point>,
     /// The part (index into the class's parts) of each sample.
     pub part: Vec<usize>,
+    /// The symmetry label of each part.
+    pub part_label: Vec<u8>,
     /// How many model points each sample stands for: a fitness error over the samples
     /// weighted by it is the mean over the surface, as the belief's over a scan.
     pub area: Vec<f32>,
@@ -43,12 +45,8 @@ impl ClassView {
     pub fn new(model: &ClassModel, samples: usize, bin_deg: f32) -> Self {
         let parts = model.part_samples(samples);
         let mut sampled = ClassSamples::default();
-        for (k, indices) in parts.iter().enumerate() {
-            let size = model
-                .labels
-                .iter()
-                .filter(|&&l| l == model.labels[indices[0]])
-                .count();
+        for (k, (label, indices)) in parts.iter().enumerate() {
+            let size = model.labels.iter().filter(|&&l| l == *label).count();
             for &i in indices {
                 sampled.points.push(model.points[i]);
                 sampled.part.push(k);
@@ -64,6 +62,7 @@ impl ClassView {
             hidden: (0..az_bins * el_bins).map(|_| OnceLock::new()).collect(),
             samples: sampled.points,
             part: sampled.part,
+            part_label: parts.iter().map(|(l, _)| *l).collect(),
             area: sampled.area,
             parts: parts.len(),
             az_bins,

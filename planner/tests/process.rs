@@ -65,7 +65,12 @@ fn planner_process_matches_the_library() {
     let truth = scene.target().pose();
     let axis = models[pan].axis.unwrap();
     let mut poses: Vec<(usize, cloud::Pose2)> = (0..8)
-        .map(|k| (pan, truth.rotated_about(axis, k as f32 * std::f32::consts::FRAC_PI_4)))
+        .map(|k| {
+            (
+                pan,
+                truth.rotated_about(axis, k as f32 * std::f32::consts::FRAC_PI_4),
+            )
+        })
         .collect();
     poses.push((bowl, truth));
     let n = poses.len();
@@ -75,11 +80,14 @@ fn planner_process_matches_the_library() {
     }];
     // Step 1: all equal, so the planner moves. Step 2: nine tenths of the mass are gone and
     // the true rotation holds what is left.
-    for (seq, p) in [(1u64, vec![1.0 / n as f64; n]), (2, {
-        let mut p = vec![1e-4; n];
-        p[0] = 0.1;
-        p
-    })] {
+    for (seq, p) in [
+        (1u64, vec![1.0 / n as f64; n]),
+        (2, {
+            let mut p = vec![1e-4; n];
+            p[0] = 0.1;
+            p
+        }),
+    ] {
         let robot = *history.last().unwrap();
         let mut header = SegmentsHeader {
             stamp: Stamp::new(seq, seq * 1000),
@@ -112,6 +120,7 @@ fn planner_process_matches_the_library() {
                 last_weight: 1.0,
                 last_error: 0.0,
                 prior_flags: 0,
+                asymmetric_seen: true,
             })
             .collect();
         let belief = Belief {
@@ -137,6 +146,8 @@ fn planner_process_matches_the_library() {
                     probability: hs[i].p,
                     last_weight: 1.0,
                     prior_flags: 0,
+                    asymmetric_seen: 1,
+                    _pad: 0,
                 },
             )
             .unwrap();

@@ -125,6 +125,7 @@ fn the_true_hypothesis_takes_no_prior_penalty_in_50_random_scenes() {
     let params = BeliefParams::default();
     let mut checked = 0;
     let mut poor = Vec::new();
+    let mut missed = Vec::new();
     for seed in 0..60u64 {
         let scene = random_scene(&db, 500 + seed, &RandomSceneParams::default()).unwrap();
         let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
@@ -140,6 +141,22 @@ fn the_true_hypothesis_takes_no_prior_penalty_in_50_random_scenes() {
         ) else {
             continue;
         };
+        // The priors judge the segments they are given: a target segment that is not the
+        // target (IoU < 0.95, the segmenter's own bar; issue #3) is counted, not judged.
+        let id = sim.target_id();
+        let found = v.segments.target.len();
+        let hits = v
+            .segments
+            .target
+            .iter()
+            .filter(|&&i| v.scan.truth[i] == id)
+            .count();
+        let truth = v.scan.truth.iter().filter(|&&t| t == id).count();
+        let iou = hits as f32 / (found + truth - hits).max(1) as f32;
+        if iou < 0.95 {
+            missed.push(format!("seed {seed}: target IoU {iou:.2}"));
+            continue;
+        }
         let obs = v.observation();
         let tree = KdTree::new(obs.target);
         let t = scene.target();
@@ -157,9 +174,11 @@ fn the_true_hypothesis_takes_no_prior_penalty_in_50_random_scenes() {
         checked += 1;
     }
     println!(
-        "{checked} scenes; the truth fits poorly (w < 0.5) in {}:\n{}",
+        "{checked} scenes; the truth fits poorly (w < 0.5) in {}:\n{}\nsegmentation misses, not judged: {}\n{}",
         poor.len(),
-        poor.join("\n")
+        poor.join("\n"),
+        missed.len(),
+        missed.join("\n")
     );
     assert!(checked >= 50, "only {checked} scenes segmented");
 }

@@ -48,6 +48,7 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
                 last_weight: 1.0,
                 last_error: 0.0,
                 prior_flags: 0,
+                asymmetric_seen: false,
             })
             .collect(),
         initial_count: poses.len(),

@@ -320,6 +320,9 @@ pub struct HypothesisRecord {
     /// Bit 0 collision, 1 visibility, 2 table occlusion, 3 unexplained points: the priors
     /// violated last step.
     pub prior_flags: u32,
+    /// Non-zero when some view showed the asymmetric part where this hypothesis puts it.
+    pub asymmetric_seen: u32,
+    pub _pad: u32,
 }
 
 #[repr(u32)]
