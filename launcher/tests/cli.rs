@@ -45,7 +45,7 @@ fn run_grasps_the_pan_of_scene1_and_writes_its_summary() {
     assert_eq!(s["outcome"], "grasp");
     assert_eq!(s["decision"]["class"], "frying_pan");
     assert_eq!(s["correct"], true);
-    assert!(s["steps"].as_array().unwrap().len() >= 1);
+    assert!(!s["steps"].as_array().unwrap().is_empty());
 }
 
 #[test]
