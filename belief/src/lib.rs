@@ -176,7 +176,7 @@ impl Belief {
                 let model = &models[h.class_index];
                 let pose = match model
                     .axis
-                    .filter(|_| !model.symmetric_whole && params.rotations > 1)
+                    .filter(|_| model.parts.is_some() && params.rotations > 1)
                 {
                     Some(axis) => best_in_sector(&probes, model, &h.pose, &h.anchor, axis, params),
                     None => h.pose,
@@ -318,22 +318,50 @@ fn best_in_sector(
 ) -> Pose2 {
     let half = std::f32::consts::PI / params.rotations as f32;
     let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
-    let score = |p: &Pose2| {
-        probes
-            .iter()
-            .map(|(points, table_z)| {
-                weight::fitness_error(points, model, p, *table_z, params.fitness_cap)
-            })
-            .filter(|e| e.is_finite())
-            .sum::<f32>()
-            / probes.len().max(1) as f32
+    let cap = params.fitness_cap;
+    let Some((body, handle)) = &model.parts else {
+        return *current;
     };
-    let mut best = (*current, score(current) - params.sector_min_gain);
+    // Every probe point in the anchor's object frame, with its distance to the body (the same
+    // at every rotation about the axis).
+    let inv = anchor.inverse();
+    let points: Vec<(cloud::Point, f32)> = probes
+        .iter()
+        .flat_map(|(pts, table_z)| {
+            pts.iter().map(move |p| {
+                let mut q = inv.transform_point(p);
+                q.z -= table_z;
+                q
+            })
+        })
+        .map(|q| (q, body.nearest_within(&q, cap).map_or(cap, |(_, d)| d)))
+        .collect();
+    if points.is_empty() {
+        return *current;
+    }
+    // The mean distance to the model turned by `angle` about the axis (from the anchor).
+    let score = |angle: f32| {
+        let (s, c) = (-angle).sin_cos();
+        let sum: f32 = points
+            .iter()
+            .map(|(q, to_body)| {
+                let (x, y) = (q.x - axis[0], q.y - axis[1]);
+                let turned =
+                    cloud::Point::new(axis[0] + c * x - s * y, axis[1] + s * x + c * y, q.z);
+                handle
+                    .nearest_within(&turned, *to_body)
+                    .map_or(*to_body, |(_, d)| d.min(*to_body))
+            })
+            .sum();
+        sum / points.len() as f32
+    };
+    let at_current = cloud::pose::wrap_angle(current.yaw - anchor.yaw);
+    let mut best = (*current, score(at_current) - params.sector_min_gain);
     for k in -steps..=steps {
-        let turned = anchor.rotated_about(axis, k as f32 * params.sector_step);
-        let s = score(&turned);
+        let angle = k as f32 * params.sector_step;
+        let s = score(angle);
         if s < best.1 {
-            best = (turned, s);
+            best = (anchor.rotated_about(axis, angle), s);
         }
     }
     best.0

@@ -16,6 +16,10 @@ pub struct ClassModel {
     /// Each point's symmetry label (`world::symmetry`).
     pub labels: Vec<u8>,
     pub tree: KdTree,
+    /// For a class with a handle: its symmetric body's points and its handle's, apart. Turned
+    /// about the axis the body stays where it is, so a rotation search measures each observed
+    /// point's distance to the body once and only the handle's per rotation.
+    pub parts: Option<(KdTree, KdTree)>,
     /// The volume for the collision prior: the convex hull of the symmetric part and that of
     /// the rest (a pan's body and its handle), so that the space between a handle and its body
     /// does not count as the object's.
@@ -40,6 +44,7 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             tree: KdTree::new(&o.points),
             points: o.points.clone(),
             labels: o.labels.clone(),
+            parts: split_parts(o),
             hulls: part_hulls(&o.points, &o.labels),
             mesh: o.mesh.to_trimesh(),
             radius: o.footprint_radius(),
@@ -81,6 +86,22 @@ impl ClassModel {
     pub fn has_handle(&self) -> bool {
         self.axis.is_some() && !self.symmetric_whole
     }
+}
+
+fn split_parts(o: &world::ObjectModel) -> Option<(KdTree, KdTree)> {
+    if o.axis.is_none() || o.symmetric_whole() {
+        return None;
+    }
+    let of = |label: u8| -> Vec<Point> {
+        o.points
+            .iter()
+            .zip(&o.labels)
+            .filter(|(_, &l)| l == label)
+            .map(|(p, _)| *p)
+            .collect()
+    };
+    let (body, handle) = (of(REVOLVE), of(ASYMMETRIC));
+    (!body.is_empty() && !handle.is_empty()).then(|| (KdTree::new(&body), KdTree::new(&handle)))
 }
 
 /// A convex volume as the intersection of half-spaces n·q ≤ d: the depth of an inside point
