@@ -54,9 +54,13 @@ fn run(args: Args) -> Result<()> {
             stamp: Stamp::new(h.stamp.seq, h.stamp.stamp_ns),
         };
         if h.stamp.schema_version != SCHEMA_VERSION || h.status != SegmentStatus::Ok as u32 {
-            // Nothing to register: say so with an empty message, keep the previous fits.
+            // Nothing to register: say so with an empty message, keep the previous fits for
+            // the next view of the same run (the closed loop in one process does the same).
             drop(sample);
             out.send(header, 0, |_| Registration::default())?;
+            if let Some((seq, _)) = previous.as_mut().filter(|(seq, _)| h.stamp.seq == *seq + 1) {
+                *seq = h.stamp.seq;
+            }
             continue;
         }
         let points: Vec<Point> = sample

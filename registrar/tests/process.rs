@@ -1,6 +1,6 @@
 //! The `registrar` binary as its own process: segments in, one registration per class out,
-//! equal to what the library computes; a failed segmentation gives an empty message; SIGTERM
-//! ends it cleanly.
+//! equal to what the library computes; a failed segmentation gives an empty message and the
+//! run goes on past it; SIGTERM ends it cleanly.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -114,6 +114,31 @@ fn registrar_process_matches_the_library() {
         .unwrap();
     let (h, regs) = await_message(&registrations);
     assert_eq!((h.stamp.seq, regs.len()), (3, 0));
+
+    // The run goes on past the failed view: seq 4 refines the fits of seq 2.
+    let (pts, sensor) = &views[0];
+    segments
+        .send(header(4, sensor), pts.len(), |i| LabelledPoint {
+            point: WirePoint(pts[i]),
+            label: LABEL_TARGET,
+        })
+        .unwrap();
+    let (h, regs) = await_message(&registrations);
+    assert_eq!(h.stamp.seq, 4);
+    let expected = lib.refine(
+        &Target {
+            points: pts,
+            sensor: *sensor,
+            table_z: scene.table.height,
+        },
+        previous.as_ref().unwrap(),
+    );
+    for (r, e) in regs.iter().zip(&expected) {
+        assert_eq!(
+            (r.pose.x, r.pose.y, r.pose.yaw),
+            (e.pose.x, e.pose.y, e.pose.yaw)
+        );
+    }
 
     assert!(child.terminate().unwrap().success());
 }
