@@ -84,13 +84,10 @@ impl<'d> Stages<'d> {
 /// The user's pointer at the target: its true centre (the simulator knows it).
 pub fn target_hint(scene: &Scene, db: &Database) -> Point {
     let t = scene.target();
-    let height = db.get(&t.name).map_or(0.1, |o| o.height());
-    Point::new(t.x, t.y, scene.table.height + height / 2.0)
-}
-
-/// The noise seed of observation `step` of an episode seeded `seed`.
-fn scan_seed(seed: u64, step: usize) -> u64 {
-    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ step as u64
+    match db.get(&t.name) {
+        Some(object) => scene.centre_on_table(object, t.x, t.y),
+        None => Point::new(t.x, t.y, scene.table.height),
+    }
 }
 
 fn ms(t: Instant) -> f64 {
@@ -124,7 +121,7 @@ pub fn run_episode(
         let mut latency = Latency::default();
         let mut note = None;
         let t = Instant::now();
-        let scan = sim.scan(robot, scan_seed(seed, history.len()));
+        let scan = sim.scan(robot, world::sim::scan_seed(seed, history.len()));
         latency.scan_ms = ms(t);
         history.push(robot);
         let sensor = Point::from(scan.sensor_pose.translation.vector);
@@ -187,11 +184,12 @@ pub fn run_episode(
                     note = Some(why);
                 }
                 latency.belief_ms = ms(t);
-                // The next scan's hint: the centre of the most probable hypothesis (the
-                // segment's own centroid moves with what the view shows of the object).
+                // The next scan's hint: the centre of the most probable state (the segment's
+                // own centroid moves with what the view shows of the object). The planner
+                // process sends the same state with its move, for `pr2sim`.
                 if let Some((h, _)) = b.best(&stages.models, &params.belief) {
-                    let model = &stages.models[h.class_index];
-                    hint = Point::new(h.pose.x, h.pose.y, table_z + model.height / 2.0);
+                    let object = &db.objects[h.class_index];
+                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
                 }
             }
             Ok(_) => note = Some("the target segment is empty".to_string()),

@@ -193,7 +193,14 @@ fn run(args: Args) -> Result<()> {
             history: &poses,
             rig: &rig,
         });
-        let (h, why) = to_message(seq, header.stamp.stamp_ns, &command);
+        let (mut h, why) = to_message(seq, header.stamp.stamp_ns, &command);
+        if let (Command::Move { .. }, Some((best, _))) =
+            (&command, belief.best(&models, &params.belief))
+        {
+            // Where the target is now believed to be: `pr2sim` aims the next scan's hint there.
+            h.class_index = best.class_index as u32;
+            h.pose = WirePose2::from(best.pose);
+        }
         out.send(h, why.len(), |i| why.as_bytes()[i])?;
         held.retain(|&k, _| k > seq);
     }

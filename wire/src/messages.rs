@@ -348,7 +348,8 @@ pub struct CommandHeader {
     pub torso: f32,
     pub expected_gain: f32,
     pub cost: f32,
-    /// Grasp: class, object pose, gripper pose in the world frame, confidence.
+    /// Grasp: class, object pose, gripper pose in the world frame, confidence. Move: the class
+    /// and pose of the most probable state (the next scan's target hint).
     pub class_index: u32,
     pub pose: WirePose2,
     pub grasp_pose: Transform,

@@ -8,7 +8,7 @@ use std::f32::consts::FRAC_PI_2;
 use cloud::Pose2;
 use serde::{Deserialize, Serialize};
 
-use crate::database::Database;
+use crate::database::{Database, ObjectModel};
 use crate::error::WorldError;
 use crate::mesh::{cuboid, cylinder, sphere, Mesh};
 
@@ -210,6 +210,12 @@ impl Scene {
                 ),
             )),
         }
+    }
+
+    /// The centre of an object of this class standing at (x, y) on the table: where a user
+    /// points at it, and where the next scan's hint goes once the belief has placed it.
+    pub fn centre_on_table(&self, object: &ObjectModel, x: f32, y: f32) -> cloud::Point {
+        cloud::Point::new(x, y, self.table.height + object.height() / 2.0)
     }
 
     pub fn target_index(&self) -> Option<usize> {

@@ -128,6 +128,12 @@ impl Rig {
     }
 }
 
+/// The noise seed of observation `step` (0 first) of a run seeded `seed`: the in-process loop
+/// and the `pr2sim` process draw the same scans.
+pub fn scan_seed(seed: u64, step: usize) -> u64 {
+    seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ step as u64
+}
+
 /// One depth scan in the world frame (origin on the floor under the table centre, z up).
 #[derive(Clone, Debug)]
 pub struct Scan {

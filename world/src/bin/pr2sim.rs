@@ -1,0 +1,143 @@
+//! The `pr2sim` process: the simulated PR2. It publishes a scan on `vantage/scan` from the
+//! scene's start pose, then one more after each move commanded on `vantage/command`, and ends
+//! on a grasp or a give-up.
+//!
+//! Scan n (from 1) is drawn with `world::sim::scan_seed(seed, n − 1)`, and its hint is the
+//! user's pointer at the target for the first and, after that, the centre of the state the
+//! planner's move names: the same scans and hints as `vantage eval`'s loop in one process.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use cloud::Point;
+use wire::messages::{
+    CommandHeader, CommandKind, ScanHeader, Stamp, Transform, WirePoint, SCHEMA_VERSION,
+};
+use wire::services::{COMMAND, SCAN};
+use wire::{Inbox, Outbox, Services};
+use world::{Database, Pr2Params, RobotPose, Scene, SimWorld};
+
+#[derive(Parser)]
+#[command(about = "The simulated PR2: scans on request of the planner's moves")]
+struct Args {
+    #[arg(long, default_value = "vantage")]
+    prefix: String,
+    /// Built-in scene name (scene1 … scene4) or a scene TOML file.
+    #[arg(long, default_value = "scene1")]
+    scene: String,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+    /// Seeds the scan noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// A TOML file of Pr2Params; defaults for whatever it leaves out.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Wait at most this long (s) for a reader of the first scan.
+    #[arg(long, default_value_t = 60.0)]
+    wait: f64,
+}
+
+fn main() -> ExitCode {
+    wire::stage::exit_code("pr2sim", run(Args::parse()))
+}
+
+fn run(args: Args) -> Result<()> {
+    let params: Pr2Params = wire::stage::load_params(args.params.as_deref(), "pr2sim")?;
+    let db =
+        Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
+    let scene = Scene::resolve(&args.scene, &db)?;
+    let sim = SimWorld::new(&scene, &db, params)?;
+    let target = scene.target();
+    let mut hint = match db.get(&target.name) {
+        Some(object) => scene.centre_on_table(object, target.x, target.y),
+        None => Point::new(target.x, target.y, scene.table.height),
+    };
+    let services = Services::new(&args.prefix)?;
+    let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
+    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
+    let deadline = Instant::now() + Duration::from_secs_f64(args.wait.max(0.0));
+    while scans.subscribers() == 0 {
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "nobody subscribed to the scans within {} s",
+            args.wait
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut robot = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    let mut seq = 1u64;
+    publish(&scans, &sim, robot, hint, seq, args.seed)?;
+    while services.node.wait(Duration::ZERO).is_ok() {
+        let Some(c) = commands.next(Duration::from_millis(200))? else {
+            continue;
+        };
+        let h = *c.user_header();
+        let why = String::from_utf8_lossy(c.payload()).into_owned();
+        drop(c);
+        if h.stamp.schema_version != SCHEMA_VERSION || h.stamp.seq != seq {
+            eprintln!(
+                "pr2sim: ignored a command for seq {} (schema {}); waiting for seq {seq}",
+                h.stamp.seq, h.stamp.schema_version
+            );
+            continue;
+        }
+        match h.kind {
+            k if k == CommandKind::Move as u32 => {
+                robot = RobotPose {
+                    theta: h.theta,
+                    torso: h.torso.clamp(0.0, world::scene::TORSO_MAX),
+                };
+                if let Some(object) = db.objects.get(h.class_index as usize) {
+                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
+                }
+                seq += 1;
+                publish(&scans, &sim, robot, hint, seq, args.seed)?;
+            }
+            k if k == CommandKind::Grasp as u32 => {
+                let name = db
+                    .objects
+                    .get(h.class_index as usize)
+                    .map_or("?", |o| o.name.as_str());
+                println!(
+                    "pr2sim: grasp {name} at ({:.3}, {:.3}, {:+.2}) from θ {:+.2}, torso {:.3}, confidence {:.2}",
+                    h.pose.x, h.pose.y, h.pose.yaw, h.theta, h.torso, h.confidence
+                );
+                return Ok(());
+            }
+            _ => {
+                println!("pr2sim: the planner gave up: {why}");
+                return Ok(());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn publish(
+    scans: &Outbox<WirePoint, ScanHeader>,
+    sim: &SimWorld,
+    robot: RobotPose,
+    hint: Point,
+    seq: u64,
+    seed: u64,
+) -> Result<()> {
+    let scan = sim.scan(robot, world::sim::scan_seed(seed, seq as usize - 1));
+    let header = ScanHeader {
+        stamp: Stamp::new(seq, wire::services::monotonic_ns()),
+        robot_theta: robot.theta,
+        robot_torso: robot.torso,
+        sensor_pose: Transform::from(scan.sensor_pose),
+        target_hint: [hint.x, hint.y, hint.z],
+    };
+    let points = &scan.points;
+    scans.send(header, points.len(), |i| WirePoint(points[i]))?;
+    Ok(())
+}
