@@ -144,7 +144,9 @@ pub fn run_episode(
                     .flat_map(|o| o.indices.iter().map(|&i| scan.points[i]))
                     .collect();
                 primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
-                table_z = seg.table.z_at(hint.x, hint.y);
+                // The table under the target's centroid, as the stage processes take it.
+                let c = cloud::centroid(&target).unwrap_or(hint);
+                table_z = seg.table.z_at(c.x, c.y);
                 let t = Instant::now();
                 let reg_target = Target {
                     points: &target,

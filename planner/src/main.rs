@@ -38,25 +38,16 @@ struct Args {
 
 /// What the planner process needs to know beyond its own parameters: the belief's (its stop
 /// rule and priors, which must be the belief process's own) and the robot's geometry.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct NodeParams {
     planner: PlannerParams,
     belief: BeliefParams,
     pr2: Pr2Params,
-    /// Radius of the robot's base circle about the table centre (m).
-    base_radius: f32,
-}
-
-impl Default for NodeParams {
-    fn default() -> Self {
-        Self {
-            planner: PlannerParams::default(),
-            belief: BeliefParams::default(),
-            pr2: Pr2Params::default(),
-            base_radius: world::scene::RobotStart::default().radius,
-        }
-    }
+    /// Where the robot stands and aims its camera (base radius, head height, table height).
+    /// Without it: the PR2's head height, a 1 m base circle, and the table height measured
+    /// at the table centre from each scan's plane.
+    rig: Option<Rig>,
 }
 
 fn main() -> ExitCode {
@@ -181,11 +172,11 @@ fn run(args: Args) -> Result<()> {
             hypotheses,
             probes: Vec::new(),
         };
-        let rig = Rig {
-            radius: params.base_radius,
+        let rig = params.rig.unwrap_or(Rig {
+            radius: world::scene::RobotStart::default().radius,
             head_height: params.pr2.head_height,
             table_height: now.table_height,
-        };
+        });
         let command = planner.next(&Situation {
             belief: &belief,
             primitives: &now.primitives,

@@ -123,6 +123,20 @@ impl Services {
             .map_err(|e| err(format!("cannot open or create: {e:?}")))
     }
 
+    /// How many subscribers the service has now: a launcher waits for its whole graph to
+    /// listen before the first message (history is 0: a late reader misses it).
+    pub fn subscriber_count<T, H>(&self, spec: &ServiceSpec) -> Result<usize, ServiceError>
+    where
+        T: Debug + ZeroCopySend + 'static,
+        H: Debug + ZeroCopySend + 'static,
+    {
+        use iceoryx2::prelude::PortFactory as _;
+        Ok(self
+            .factory::<T, H>(spec)?
+            .dynamic_config()
+            .number_of_subscribers())
+    }
+
     pub fn publisher<T, H>(&self, spec: &ServiceSpec) -> Result<Pub<T, H>, ServiceError>
     where
         T: Debug + ZeroCopySend + 'static,
