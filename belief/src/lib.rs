@@ -104,20 +104,24 @@ impl Belief {
             let model = &models[c.class_index];
             let only_symmetric = c.symmetry_labels == 1 << REVOLVE;
             match model.axis {
-                Some(axis) if only_symmetric && !model.symmetric_whole => {
-                    for k in 0..params.rotations.max(1) {
-                        let angle =
-                            std::f32::consts::TAU * k as f32 / params.rotations.max(1) as f32;
-                        poses.push((c.class_index, c.pose.rotated_about(axis, angle)));
-                    }
-                }
+                Some(axis) if only_symmetric && !model.symmetric_whole => poses.extend(
+                    c.pose
+                        .turns_about(axis, params.rotations)
+                        .into_iter()
+                        .map(|p| (c.class_index, p)),
+                ),
                 _ => poses.push((c.class_index, c.pose)),
             }
         }
+        Self::uniform(&poses)
+    }
+
+    /// Hypotheses at these (class, pose) states, each with p = 1/N, before any observation.
+    pub fn uniform(poses: &[(usize, Pose2)]) -> Self {
         let p = 1.0 / poses.len().max(1) as f64;
         let hypotheses = poses
-            .into_iter()
-            .map(|(class_index, pose)| Hypothesis {
+            .iter()
+            .map(|&(class_index, pose)| Hypothesis {
                 class_index,
                 pose,
                 anchor: pose,

@@ -58,22 +58,13 @@ fn owned(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Segments {
             .collect::<Vec<_>>()
     };
     let target = pick(&|l| l == LABEL_TARGET);
-    let plane = h.table_plane;
-    let c = cloud::centroid(&target).unwrap_or_default();
-    let table_z = if plane[2].abs() > 1e-6 {
-        -(plane[0] * c.x + plane[1] * c.y + plane[3]) / plane[2]
-    } else {
-        c.z
-    };
+    let table_z = h.table_z_under(&target);
     let pose = Isometry3::from(h.sensor_pose);
     let cam = Pr2Params::default().camera;
     Segments {
         obstacles: pick(&|l| l >= LABEL_OBSTACLE_BASE),
         table: pick(&|l| l == LABEL_TABLE),
-        primitives: h.primitives[..(h.primitive_count as usize).min(h.primitives.len())]
-            .iter()
-            .filter_map(|p| p.to_cloud())
-            .collect(),
+        primitives: h.cloud_primitives(),
         target,
         table_z,
         camera: Camera::new(pose, &cam),

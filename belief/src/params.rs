@@ -43,8 +43,9 @@ pub struct BeliefParams {
     /// to each new measurement too, Discussion 2).
     pub sector_step: f32,
     /// ... moving only when the new rotation's fitness error is this much (m) below the
-    /// current pose's: about a tenth of what a handle seen 15° off adds, ten times the
-    /// difference that noise makes between rotations of a symmetric body.
+    /// current pose's, so that views which show no handle (every rotation fits alike) do not
+    /// walk it about. Set by the closed-loop runs: 0.2 mm kept hypotheses 10–15° off the
+    /// truth, 0.05 mm let them converge.
     pub sector_min_gain: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,

@@ -87,6 +87,15 @@ impl Pose2 {
             .compose(&to_axis.inverse())
     }
 
+    /// This pose turned about `axis` by each of `n` equal steps of the full turn, the first
+    /// step 0 (this pose itself).
+    pub fn turns_about(&self, axis: [f32; 2], n: usize) -> Vec<Pose2> {
+        let n = n.max(1);
+        (0..n)
+            .map(|k| self.rotated_about(axis, std::f32::consts::TAU * k as f32 / n as f32))
+            .collect()
+    }
+
     /// Distance in the plane and absolute yaw difference (wrapped), for comparing poses.
     pub fn error_to(&self, other: &Pose2) -> (f32, f32) {
         let d = ((self.x - other.x).powi(2) + (self.y - other.y).powi(2)).sqrt();

@@ -81,17 +81,20 @@ impl<'d> Stages<'d> {
     }
 }
 
-/// The user's pointer at the target: its true centre (the simulator knows it).
-pub fn target_hint(scene: &Scene, db: &Database) -> Point {
-    let t = scene.target();
-    match db.get(&t.name) {
-        Some(object) => scene.centre_on_table(object, t.x, t.y),
-        None => Point::new(t.x, t.y, scene.table.height),
-    }
-}
-
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The registrar's fits as the belief takes them.
+pub fn candidates(fits: &[ClassFit]) -> Vec<Candidate> {
+    fits.iter()
+        .map(|f| Candidate {
+            class_index: f.class_index,
+            pose: f.pose,
+            error: f.fitness.error,
+            symmetry_labels: f.fitness.symmetry_labels,
+        })
+        .collect()
 }
 
 /// One scene in closed loop with one planner, from the scene's start pose.
@@ -109,7 +112,7 @@ pub fn run_episode(
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
-    let mut hint = target_hint(scene, db);
+    let mut hint = scene.target_hint(db);
     let mut history: Vec<RobotPose> = Vec::new();
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut belief: Option<Belief> = None;
@@ -161,16 +164,7 @@ pub fn run_episode(
                 latency.register_ms = ms(t);
                 let t = Instant::now();
                 let b = belief.get_or_insert_with(|| {
-                    let candidates: Vec<Candidate> = fits
-                        .iter()
-                        .map(|f| Candidate {
-                            class_index: f.class_index,
-                            pose: f.pose,
-                            error: f.fitness.error,
-                            symmetry_labels: f.fitness.symmetry_labels,
-                        })
-                        .collect();
-                    Belief::spawn(&candidates, &stages.models, &params.belief)
+                    Belief::spawn(&candidates(&fits), &stages.models, &params.belief)
                 });
                 let obs = Observation {
                     target: &target,

@@ -58,15 +58,7 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
     let seen_before: Vec<Vec<bool>> = pred
         .placed
         .par_iter()
-        .map(|h| {
-            let mut old = vec![false; h.view.samples.len()];
-            for cam in pred.past {
-                for (o, v) in old.iter_mut().zip(h.visible(cam, pred.primitives, margin)) {
-                    *o |= v;
-                }
-            }
-            old
-        })
+        .map(|h| h.visible_from_any(pred.past, pred.primitives, margin))
         .collect();
     // visible[a][h]
     let visible: Vec<Vec<Vec<bool>>> = cameras

@@ -258,17 +258,12 @@ impl<'m> Planner<'m> {
         };
         let v = &self.belief_params.visibility;
         let handle = |i: usize| view.part_label[view.part[i]] == ASYMMETRIC;
-        let mut seen_before = vec![false; view.samples.len()];
-        for &r in s.history {
-            let cam = self.camera_at(s.rig, r);
-            for (o, x) in
-                seen_before
-                    .iter_mut()
-                    .zip(placed.visible(&cam, s.primitives, v.self_margin))
-            {
-                *o |= x;
-            }
-        }
+        let past: Vec<Camera> = s
+            .history
+            .iter()
+            .map(|&r| self.camera_at(s.rig, r))
+            .collect();
+        let seen_before = placed.visible_from_any(&past, s.primitives, v.self_margin);
         let mut best_view: Option<(RobotPose, f64)> = None;
         for a in self.actions(s.history) {
             if s.history.iter().any(|&r| same_pose(r, a.robot)) {

@@ -69,26 +69,15 @@ fn seen(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Seen {
         .filter(|l| l.label == LABEL_TARGET)
         .map(|l| l.point.0)
         .collect();
-    let p = h.table_plane;
-    let z_at = |x: f32, y: f32| {
-        if p[2].abs() > 1e-6 {
-            -(p[0] * x + p[1] * y + p[3]) / p[2]
-        } else {
-            0.0
-        }
-    };
-    let c = cloud::centroid(&target).unwrap_or_default();
+    let table_z = h.table_z_under(&target);
     Seen {
         robot: RobotPose {
             theta: h.robot_theta,
             torso: h.robot_torso,
         },
-        primitives: h.primitives[..(h.primitive_count as usize).min(h.primitives.len())]
-            .iter()
-            .filter_map(|p| p.to_cloud())
-            .collect(),
-        table_z: z_at(c.x, c.y),
-        table_height: z_at(0.0, 0.0),
+        primitives: h.cloud_primitives(),
+        table_z,
+        table_height: h.table_z_at(0.0, 0.0).unwrap_or(table_z),
     }
 }
 

@@ -133,6 +133,22 @@ impl Placed<'_> {
         p
     }
 
+    /// Which samples any of `cameras` would see (the views taken so far).
+    pub fn visible_from_any(
+        &self,
+        cameras: &[Camera],
+        primitives: &[Primitive],
+        margin: f32,
+    ) -> Vec<bool> {
+        let mut seen = vec![false; self.view.samples.len()];
+        for cam in cameras {
+            for (s, v) in seen.iter_mut().zip(self.visible(cam, primitives, margin)) {
+                *s |= v;
+            }
+        }
+        seen
+    }
+
     /// Which samples `camera` would see. `margin` (m): the first stretch of each line of sight
     /// that is not tested, so that a surface point does not hide itself.
     pub fn visible(&self, camera: &Camera, primitives: &[Primitive], margin: f32) -> Vec<bool> {

@@ -5,7 +5,7 @@
 use std::process::{Command as Process, Stdio};
 use std::time::{Duration, Instant};
 
-use belief::{class_models, Belief, BeliefParams, Hypothesis};
+use belief::{class_models, Belief, BeliefParams};
 use planner::{Command, Planner, PlannerParams, Situation};
 use wire::messages::{
     BeliefHeader, CommandHeader, CommandKind, HypothesisRecord, LabelledPoint, Primitive,
@@ -64,13 +64,10 @@ fn planner_process_matches_the_library() {
     let bowl = db.index_of("bowl").unwrap();
     let truth = scene.target().pose();
     let axis = models[pan].axis.unwrap();
-    let mut poses: Vec<(usize, cloud::Pose2)> = (0..8)
-        .map(|k| {
-            (
-                pan,
-                truth.rotated_about(axis, k as f32 * std::f32::consts::FRAC_PI_4),
-            )
-        })
+    let mut poses: Vec<(usize, cloud::Pose2)> = truth
+        .turns_about(axis, 8)
+        .into_iter()
+        .map(|p| (pan, p))
         .collect();
     poses.push((bowl, truth));
     let n = poses.len();
@@ -109,26 +106,13 @@ fn planner_process_matches_the_library() {
                 label: LABEL_TARGET,
             })
             .unwrap();
-        let hypotheses: Vec<Hypothesis> = poses
-            .iter()
-            .zip(&p)
-            .map(|(&(class_index, pose), &p)| Hypothesis {
-                class_index,
-                pose,
-                anchor: pose,
-                p,
-                last_weight: 1.0,
-                last_error: 0.0,
-                prior_flags: 0,
-                asymmetric_seen: true,
-            })
-            .collect();
-        let belief = Belief {
-            hypotheses,
-            initial_count: n,
-            steps: seq as usize,
-            probes: Vec::new(),
-        };
+        let mut belief = Belief::uniform(&poses);
+        belief.steps = seq as usize;
+        for (h, &p) in belief.hypotheses.iter_mut().zip(&p) {
+            h.p = p;
+            // As if the handle had been seen: the grasp needs no verification view.
+            h.asymmetric_seen = true;
+        }
         let hs = &belief.hypotheses;
         beliefs
             .send(

@@ -70,13 +70,7 @@ fn run(args: Args) -> Result<()> {
             .map(|l| l.point.0)
             .collect();
         drop(sample);
-        let plane = h.table_plane;
-        let c = cloud::centroid(&points).unwrap_or_default();
-        let table_z = if plane[2].abs() > 1e-6 {
-            -(plane[0] * c.x + plane[1] * c.y + plane[3]) / plane[2]
-        } else {
-            c.z
-        };
+        let table_z = h.table_z_under(&points);
         let t = h.sensor_pose.translation;
         let target = Target {
             points: &points,

@@ -32,16 +32,6 @@ impl View {
     }
 }
 
-/// The hint a user would give: the target's true centre.
-pub fn hint(scene: &Scene, db: &Database) -> Point {
-    let t = scene.target();
-    Point::new(
-        t.x,
-        t.y,
-        scene.table.height + db.get(&t.name).unwrap().height() / 2.0,
-    )
-}
-
 pub fn view(
     sim: &SimWorld,
     scene: &Scene,
@@ -53,7 +43,7 @@ pub fn view(
     let input = SegmenterInput {
         points: &scan.points,
         sensor: Point::from(scan.sensor_pose.translation.vector),
-        hint: hint(scene, db),
+        hint: scene.target_hint(db),
     };
     let segments = segment(&input, &SegmenterParams::default()).ok()?;
     let target = segments.target.iter().map(|&i| scan.points[i]).collect();
@@ -63,7 +53,7 @@ pub fn view(
         .flat_map(|o| o.indices.iter().map(|&i| scan.points[i]))
         .collect();
     let primitives = segments.obstacles.iter().map(|o| o.primitive).collect();
-    let c = hint(scene, db);
+    let c = scene.target_hint(db);
     let table_z = segments.table.z_at(c.x, c.y);
     Some(View {
         scan,
@@ -78,17 +68,9 @@ pub fn view(
 /// The registrar's fits of a view's target, as the belief takes them.
 pub fn candidates(reg: &Registrar, v: &View) -> Vec<Candidate> {
     let sensor = Point::from(v.scan.sensor_pose.translation.vector);
-    reg.register(&Target {
+    launcher::episode::candidates(&reg.register(&Target {
         points: &v.target,
         sensor,
         table_z: v.table_z,
-    })
-    .iter()
-    .map(|f| Candidate {
-        class_index: f.class_index,
-        pose: f.pose,
-        error: f.fitness.error,
-        symmetry_labels: f.fitness.symmetry_labels,
-    })
-    .collect()
+    }))
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use belief::{class_models, Belief, BeliefParams, Hypothesis};
+use belief::{class_models, Belief, BeliefParams};
 use planner::{Planner, PlannerParams, Situation};
 use world::truth::target_coverage;
 use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, SimWorld};
@@ -27,34 +27,13 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
     let bowl = db.index_of("bowl").unwrap();
     let truth = scene.target().pose();
     let axis = models[pan].axis.unwrap();
-    let mut poses: Vec<(usize, cloud::Pose2)> = (0..8)
-        .map(|k| {
-            (
-                pan,
-                truth.rotated_about(axis, k as f32 * std::f32::consts::FRAC_PI_4),
-            )
-        })
+    let mut poses: Vec<(usize, cloud::Pose2)> = truth
+        .turns_about(axis, 8)
+        .into_iter()
+        .map(|p| (pan, p))
         .collect();
     poses.push((bowl, truth));
-    let p = 1.0 / poses.len() as f64;
-    let belief = Belief {
-        hypotheses: poses
-            .iter()
-            .map(|&(class_index, pose)| Hypothesis {
-                class_index,
-                pose,
-                anchor: pose,
-                p,
-                last_weight: 1.0,
-                last_error: 0.0,
-                prior_flags: 0,
-                asymmetric_seen: false,
-            })
-            .collect(),
-        initial_count: poses.len(),
-        steps: 1,
-        probes: Vec::new(),
-    };
+    let belief = Belief::uniform(&poses);
     let planner = Planner::new(
         &models,
         pr2.camera.clone(),

@@ -243,6 +243,31 @@ pub struct SegmentsHeader {
     pub primitives: [Primitive; MAX_PRIMITIVES],
 }
 
+impl SegmentsHeader {
+    /// The table plane's height at (x, y); `None` for a plane that is not a table (vertical,
+    /// or the zeros of a status-only message).
+    pub fn table_z_at(&self, x: f32, y: f32) -> Option<f32> {
+        let [a, b, c, d] = self.table_plane;
+        (c.abs() > 1e-6).then(|| -(a * x + b * y + d) / c)
+    }
+
+    /// The table's height under the target segment (at its centroid), as every stage takes
+    /// it; the centroid's own height when there is no plane.
+    pub fn table_z_under(&self, target: &[cloud::Point]) -> f32 {
+        let c = cloud::centroid(target).unwrap_or_default();
+        self.table_z_at(c.x, c.y).unwrap_or(c.z)
+    }
+
+    /// The obstacle primitives it carries.
+    pub fn cloud_primitives(&self) -> Vec<cloud::Primitive> {
+        let n = (self.primitive_count as usize).min(self.primitives.len());
+        self.primitives[..n]
+            .iter()
+            .filter_map(|p| p.to_cloud())
+            .collect()
+    }
+}
+
 /// Why a segments message has no target (`SegmentsHeader::status`).
 #[repr(u32)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]

@@ -218,6 +218,16 @@ impl Scene {
         cloud::Point::new(x, y, self.table.height + object.height() / 2.0)
     }
 
+    /// Where a user points at the target: its true centre (the simulator knows it); on the
+    /// table top if its class is not in `db`.
+    pub fn target_hint(&self, db: &Database) -> cloud::Point {
+        let t = self.target();
+        match db.get(&t.name) {
+            Some(object) => self.centre_on_table(object, t.x, t.y),
+            None => cloud::Point::new(t.x, t.y, self.table.height),
+        }
+    }
+
     pub fn target_index(&self) -> Option<usize> {
         self.objects.iter().position(|o| o.target)
     }

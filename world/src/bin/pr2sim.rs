@@ -52,11 +52,7 @@ fn run(args: Args) -> Result<()> {
         Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
     let scene = Scene::resolve(&args.scene, &db)?;
     let sim = SimWorld::new(&scene, &db, params)?;
-    let target = scene.target();
-    let mut hint = match db.get(&target.name) {
-        Some(object) => scene.centre_on_table(object, target.x, target.y),
-        None => Point::new(target.x, target.y, scene.table.height),
-    };
+    let mut hint = scene.target_hint(&db);
     let services = Services::new(&args.prefix)?;
     let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
     let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
