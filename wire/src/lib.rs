@@ -4,6 +4,7 @@
 //! written once into shared memory by the publisher and read in place by every subscriber.
 //! Stage libraries never see this crate; the thin binaries convert at the edge.
 
+pub mod log;
 pub mod messages;
 pub mod port;
 pub mod services;

@@ -1,0 +1,325 @@
+//! The MCAP file itself: writing a log (profile ros2, every channel registered up front,
+//! chunks finished on demand so that a crash loses only the open chunk), reading one back
+//! linearly (a file cut short reads up to its last whole chunk), and recovering a cut file.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata, Record};
+
+use super::codec::{check_decodes, Assembler, Encoder, LogMessage, Topic, TOPICS};
+use super::ros::{schema, schema_name};
+
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{path}: message {index} ({topic}, log time {log_time} ns): {source}")]
+    Decode {
+        path: PathBuf,
+        index: usize,
+        topic: String,
+        log_time: u64,
+        source: super::codec::DecodeError,
+    },
+}
+
+/// Writes the log of one run.
+pub struct LogWriter<W: Write + Seek = BufWriter<File>> {
+    writer: mcap::Writer<W>,
+    channels: Vec<(Topic, u16)>,
+    encoder: Encoder,
+    path: PathBuf,
+}
+
+impl LogWriter {
+    pub fn create(path: &Path, class_names: Vec<String>) -> Result<Self, LogError> {
+        let file = File::create(path).map_err(|source| LogError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::new(BufWriter::new(file), path, class_names)
+    }
+}
+
+impl<W: Write + Seek> LogWriter<W> {
+    pub fn new(w: W, path: &Path, class_names: Vec<String>) -> Result<Self, LogError> {
+        let err = |source| LogError::Mcap {
+            path: path.into(),
+            source,
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("vantage ", env!("CARGO_PKG_VERSION")))
+            .compression(None)
+            .create(w)
+            .map_err(err)?;
+        let mut channels = Vec::new();
+        let mut schemas: Vec<(&str, u16)> = Vec::new();
+        for topic in TOPICS {
+            let schema_id = match schemas.iter().find(|(t, _)| *t == topic.ty) {
+                Some((_, id)) => *id,
+                None => {
+                    let id = writer
+                        .add_schema(
+                            &schema_name(topic.ty),
+                            "ros2msg",
+                            schema(topic.ty).as_bytes(),
+                        )
+                        .map_err(err)?;
+                    schemas.push((topic.ty, id));
+                    id
+                }
+            };
+            let id = writer
+                .add_channel(schema_id, topic.name, "cdr", &BTreeMap::new())
+                .map_err(err)?;
+            channels.push((*topic, id));
+        }
+        Ok(Self {
+            writer,
+            channels,
+            encoder: Encoder::new(class_names),
+            path: path.into(),
+        })
+    }
+
+    fn err(&self, source: mcap::McapError) -> LogError {
+        LogError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// A metadata record (the graph file, a stage's parameters).
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), LogError> {
+        self.writer
+            .write_metadata(&Metadata {
+                name: name.into(),
+                metadata: entries,
+            })
+            .map_err(|e| self.err(e))
+    }
+
+    /// One message on its channels; the MCAP sequence is the message's seq, `publish_time`
+    /// its `publish_ns`, `log_time` when the recorder received it.
+    pub fn write(&mut self, msg: &LogMessage, log_time_ns: u64) -> Result<(), LogError> {
+        let stamp = *msg.stamp();
+        for (topic, bytes) in self.encoder.encode(msg) {
+            let channel_id = self
+                .channels
+                .iter()
+                .find(|(t, _)| *t == topic)
+                .map(|(_, id)| *id)
+                .expect("every topic is registered in new()");
+            self.writer
+                .write_to_known_channel(
+                    &MessageHeader {
+                        channel_id,
+                        sequence: stamp.seq as u32,
+                        log_time: log_time_ns,
+                        publish_time: stamp.publish_ns,
+                    },
+                    &bytes,
+                )
+                .map_err(|e| self.err(e))?;
+        }
+        Ok(())
+    }
+
+    /// Ends the open chunk and pushes it to the file: what is written so far survives a crash.
+    pub fn flush(&mut self) -> Result<(), LogError> {
+        self.writer.flush().map_err(|e| self.err(e))
+    }
+
+    /// Writes the summary and index; the file is complete.
+    pub fn finish(mut self) -> Result<(), LogError> {
+        self.writer.finish().map_err(|e| self.err(e))?;
+        Ok(())
+    }
+}
+
+/// A log read back.
+#[derive(Debug, Default)]
+pub struct Log {
+    /// In file order, with the time the recorder received each.
+    pub messages: Vec<(u64, LogMessage)>,
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Records per topic, every one of which decoded.
+    pub records: BTreeMap<String, usize>,
+    /// Why reading stopped before the end, for a file cut short.
+    pub cut_short: Option<String>,
+}
+
+impl Log {
+    /// The messages of one service (`scan`, `segments`, …), in order.
+    pub fn of<'a>(&'a self, service: &'a str) -> impl Iterator<Item = &'a LogMessage> + 'a {
+        self.messages
+            .iter()
+            .map(|(_, m)| m)
+            .filter(move |m| m.service() == service)
+    }
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
+    std::fs::read(path).map_err(|source| LogError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// Reads a log linearly, decoding every record (the display-only channels too). A file cut
+/// short reads up to the damage, which `cut_short` describes; a record that does not decode is
+/// an error naming it.
+pub fn read_log(path: &Path) -> Result<Log, LogError> {
+    let bytes = read_bytes(path)?;
+    parse_log(&bytes, path)
+}
+
+pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
+    let mut log = Log::default();
+    let records = mcap::read::ChunkFlattener::new(bytes).map_err(|source| LogError::Mcap {
+        path: path.into(),
+        source,
+    })?;
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut assembler = Assembler::default();
+    let mut index = 0;
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                log.cut_short = Some(e.to_string());
+                break;
+            }
+        };
+        match record {
+            Record::Channel(c) => {
+                topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) => {
+                log.metadata.insert(m.name, m.metadata);
+            }
+            Record::Message { header, data } => {
+                let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
+                let fail = |source| LogError::Decode {
+                    path: path.into(),
+                    index,
+                    topic: topic.clone(),
+                    log_time: header.log_time,
+                    source,
+                };
+                check_decodes(&topic, &data).map_err(fail)?;
+                if let Some(m) = assembler
+                    .push(&topic, header.sequence, &data)
+                    .map_err(fail)?
+                {
+                    log.messages.push((header.log_time, m));
+                }
+                *log.records.entry(topic).or_default() += 1;
+                index += 1;
+            }
+            _ => {}
+        }
+    }
+    Ok(log)
+}
+
+/// What `recover` kept.
+#[derive(Debug)]
+pub struct Recovered {
+    pub messages: usize,
+    pub metadata: usize,
+    /// Why the input stopped early; `None` when it was whole.
+    pub cut_short: Option<String>,
+}
+
+/// Copies every readable record of a log cut short (schemas, channels, messages, metadata)
+/// into a new, complete file.
+pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
+    let bytes = read_bytes(input)?;
+    let in_err = |source| LogError::Mcap {
+        path: input.into(),
+        source,
+    };
+    let out_err = |source| LogError::Mcap {
+        path: output.into(),
+        source,
+    };
+    let file = File::create(output).map_err(|source| LogError::Io {
+        path: output.into(),
+        source,
+    })?;
+    let mut writer = mcap::WriteOptions::new()
+        .profile("ros2")
+        .compression(None)
+        .create(BufWriter::new(file))
+        .map_err(out_err)?;
+    let mut schemas: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut done = Recovered {
+        messages: 0,
+        metadata: 0,
+        cut_short: None,
+    };
+    for record in mcap::read::ChunkFlattener::new(&bytes).map_err(in_err)? {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                done.cut_short = Some(e.to_string());
+                break;
+            }
+        };
+        match record {
+            Record::Schema { header, data } => {
+                let id = writer
+                    .add_schema(&header.name, &header.encoding, &data)
+                    .map_err(out_err)?;
+                schemas.insert(header.id, id);
+            }
+            Record::Channel(c) => {
+                let schema_id = schemas.get(&c.schema_id).copied().unwrap_or(0);
+                let id = writer
+                    .add_channel(schema_id, &c.topic, &c.message_encoding, &c.metadata)
+                    .map_err(out_err)?;
+                channels.insert(c.id, id);
+            }
+            Record::Message { header, data } => {
+                // A message of a channel that was never declared cannot be placed: skipped.
+                if let Some(&channel_id) = channels.get(&header.channel_id) {
+                    writer
+                        .write_to_known_channel(
+                            &MessageHeader {
+                                channel_id,
+                                ..header
+                            },
+                            &data,
+                        )
+                        .map_err(out_err)?;
+                    done.messages += 1;
+                }
+            }
+            Record::Metadata(m) => {
+                writer.write_metadata(&m).map_err(out_err)?;
+                done.metadata += 1;
+            }
+            _ => {}
+        }
+    }
+    writer.finish().map_err(out_err)?;
+    Ok(done)
+}

@@ -1,0 +1,12 @@
+//! The MCAP log of DESIGN §5: ROS 2 types and schemas (`ros`), each service's messages as
+//! channels and back (`codec`), and the file (`file`: write, read, recover).
+
+pub mod codec;
+pub mod file;
+pub mod ros;
+
+pub use codec::{LogMessage, Owned};
+pub use file::{parse_log, read_log, recover, Log, LogError, LogWriter, Recovered};
+
+#[cfg(test)]
+mod tests;
