@@ -97,6 +97,65 @@ pub fn candidates(fits: &[ClassFit]) -> Vec<Candidate> {
         .collect()
 }
 
+/// One observation as `vantage run` prints it.
+pub fn describe_step(k: usize, st: &StepRecord) -> String {
+    let best = st
+        .hypotheses
+        .iter()
+        .max_by(|a, b| a.p.total_cmp(&b.p))
+        .map_or("-".to_string(), |h| {
+            format!("{} at ({:.3}, {:.3}, {:+.2})", h.class, h.x, h.y, h.yaw)
+        });
+    let action = match &st.action {
+        ActionRecord::Move {
+            theta,
+            torso,
+            expected_gain,
+        } => format!(
+            "move to θ {theta:+.2}, torso {torso:.3} (Δ {expected_gain:.3}, cost {:.1} s)",
+            st.cost
+        ),
+        ActionRecord::Grasp { .. } => "grasp".to_string(),
+        ActionRecord::GiveUp { why } => format!("give up: {why}"),
+    };
+    format!(
+        "observation {k} from θ {:+.2}, torso {:.3}: {} hypotheses, f = {:.3}, best {best}; {action}{}",
+        st.robot.theta,
+        st.robot.torso,
+        st.hypotheses.len(),
+        st.utility,
+        st.note.as_ref().map_or(String::new(), |n| format!(" [{n}]"))
+    )
+}
+
+/// The target's true class and pose (simulation only).
+pub fn truth_of(scene: &Scene) -> ObjectPose {
+    let t = scene.target();
+    ObjectPose {
+        class: t.name.clone(),
+        x: t.x,
+        y: t.y,
+        yaw: t.yaw,
+    }
+}
+
+/// A decision is right when its class is the target's and its pose is within the tolerance
+/// of the truth, modulo the class's symmetry.
+pub fn is_correct(
+    db: &Database,
+    scene: &Scene,
+    tolerance: &Tolerance,
+    class_index: usize,
+    pose: &cloud::Pose2,
+) -> bool {
+    let truth = scene.target();
+    let Some(model) = db.objects.get(class_index) else {
+        return false;
+    };
+    let (dxy, dyaw) = pose_error(model, pose, &truth.pose());
+    model.name == truth.name && dxy <= tolerance.distance && dyaw <= tolerance.yaw_deg.to_radians()
+}
+
 /// One scene in closed loop with one planner, from the scene's start pose.
 pub fn run_episode(
     stages: &Stages,
@@ -299,27 +358,16 @@ pub fn run_episode(
             }
         }
     };
-    let truth = scene.target();
-    let true_pose = truth.pose();
-    let correct = decision.as_ref().map(|(class_index, d, pose)| {
-        let model = &db.objects[*class_index];
-        let (dxy, dyaw) = pose_error(model, pose, &true_pose);
-        d.class == truth.name
-            && dxy <= params.tolerance.distance
-            && dyaw <= params.tolerance.yaw_deg.to_radians()
-    });
+    let correct = decision
+        .as_ref()
+        .map(|(class_index, _, pose)| is_correct(db, scene, &params.tolerance, *class_index, pose));
     Ok(Summary {
         scene: scene.name.clone(),
         policy: planner.params.policy.name().to_string(),
         seed,
         outcome,
         why,
-        truth: Some(ObjectPose {
-            class: truth.name.clone(),
-            x: truth.x,
-            y: truth.y,
-            yaw: truth.yaw,
-        }),
+        truth: Some(truth_of(scene)),
         decision: decision.map(|(_, d, _)| d),
         correct: Some(correct.unwrap_or(false)),
         observations: history.len(),

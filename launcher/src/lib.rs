@@ -1,6 +1,10 @@
-//! The launcher's library: the in-process closed loop and the summary it writes, shared by
-//! the `vantage` command and the end-to-end tests.
+//! The launcher's library: the in-process closed loop and the summary it writes, the graph
+//! file, the supervisor of its processes and the live run, shared by the `vantage` command and
+//! the end-to-end tests.
 
 pub mod episode;
 pub mod eval;
+pub mod graph;
+pub mod live;
 pub mod summary;
+pub mod supervisor;

@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use cloud::io::{write_pcd, PcdEncoding};
 use launcher::episode::{StageParams, Stages};
-use launcher::summary::{ActionRecord, Outcome};
+use launcher::summary::Outcome;
 use planner::Policy;
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::truth::target_coverage;
@@ -27,8 +27,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the main job: the closed loop on a scene (built in: scene1) until the robot grasps
-    /// or gives up. Today in one process; the multi-process graph is issue #7.
+    /// Run the main job: the graph of processes (pr2sim, segmenter, registrar, belief,
+    /// planner, recorder) on a scene (built in: scene1) until the robot grasps or gives up.
     Run(RunArgs),
     /// Scenes: make random ones, or show what the robot sees of one.
     #[command(subcommand)]
@@ -75,18 +75,37 @@ struct WorldArgs {
 struct RunArgs {
     #[command(flatten)]
     world: WorldArgs,
-    /// greedy, bfs or random.
-    #[arg(long, default_value = "greedy")]
-    policy: String,
+    /// greedy, bfs or random (default: the graph's [params.planner], greedy).
+    #[arg(long)]
+    policy: Option<String>,
     /// Seeds the scan noise (and the random policy).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Stage parameters (TOML with [segmenter], [registrar], [belief], [planner], … tables).
+    /// Stage parameters (TOML with [segmenter], [registrar], [belief], [planner], … tables);
+    /// they replace the graph's [params].
     #[arg(long)]
     params: Option<PathBuf>,
     /// Write the run's summary (DESIGN §4) here.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// The graph file (default: the built-in closed loop, launcher/graphs/closed_loop.toml).
+    #[arg(long)]
+    graph: Option<PathBuf>,
+    /// Where the recorder writes the MCAP log (default: runs/SCENE-POLICY-seedN.mcap).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Do not record (a graph without a recorder node never records).
+    #[arg(long, conflicts_with = "record")]
+    no_record: bool,
+    /// The iceoryx2 service prefix (default: the graph's). Two runs at once need two.
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Give up on a run that has not decided after this long (s).
+    #[arg(long, default_value_t = 600.0)]
+    timeout: f64,
+    /// The stage libraries in this process instead of the graph (what `vantage eval` runs).
+    #[arg(long)]
+    in_process: bool,
 }
 
 #[derive(Subcommand)]
@@ -138,51 +157,70 @@ fn stage_params(path: Option<&std::path::Path>) -> Result<StageParams> {
     })
 }
 
-/// The closed loop on one scene, each observation printed, the summary written.
+/// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
+/// libraries in this process — each observation printed, the summary written.
 fn run(args: RunArgs) -> Result<()> {
-    let policy: Policy = args
-        .policy
-        .parse()
-        .map_err(anyhow::Error::msg)
-        .context("--policy")?;
-    let params = stage_params(args.params.as_deref())?;
+    let graph = match &args.graph {
+        Some(path) => launcher::graph::Graph::load(path)?,
+        None => launcher::graph::Graph::builtin(),
+    };
+    let mut params = match &args.params {
+        Some(_) => stage_params(args.params.as_deref())?,
+        None => graph.params.clone(),
+    };
+    if let Some(p) = &args.policy {
+        params.planner.policy = p.parse().map_err(anyhow::Error::msg).context("--policy")?;
+    }
     let db = Database::load(&args.world.db)
         .with_context(|| format!("loading the database {}", args.world.db))?;
     let scene = Scene::resolve(&args.world.scene, &db)?;
-    eprintln!("building the registration templates …");
-    let stages = Stages::new(&db, params);
-    let planner = stages.planner(policy);
-    let s = launcher::episode::run_episode(&stages, &planner, &scene, args.seed)?;
-    for (k, st) in s.steps.iter().enumerate() {
-        let best = st
-            .hypotheses
-            .iter()
-            .max_by(|a, b| a.p.total_cmp(&b.p))
-            .map_or("-".to_string(), |h| {
-                format!("{} at ({:.3}, {:.3}, {:+.2})", h.class, h.x, h.y, h.yaw)
-            });
-        let action = match &st.action {
-            ActionRecord::Move {
-                theta,
-                torso,
-                expected_gain,
-            } => format!(
-                "move to θ {theta:+.2}, torso {torso:.3} (Δ {expected_gain:.3}, cost {:.1} s)",
-                st.cost
-            ),
-            ActionRecord::Grasp { .. } => "grasp".to_string(),
-            ActionRecord::GiveUp { why } => format!("give up: {why}"),
+    let s = if args.in_process {
+        eprintln!("building the registration templates …");
+        let policy = params.planner.policy;
+        let stages = Stages::new(&db, params);
+        let planner = stages.planner(policy);
+        let s = launcher::episode::run_episode(&stages, &planner, &scene, args.seed)?;
+        for (k, st) in s.steps.iter().enumerate() {
+            println!("{}", launcher::episode::describe_step(k + 1, st));
+        }
+        s
+    } else {
+        let record = (!args.no_record).then(|| {
+            args.record.clone().unwrap_or_else(|| {
+                PathBuf::from(format!(
+                    "runs/{}-{}-seed{}.mcap",
+                    scene.name,
+                    params.planner.policy.name(),
+                    args.seed
+                ))
+            })
+        });
+        if let Some(dir) = record.as_ref().and_then(|r| r.parent()) {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+            }
+        }
+        let settings = launcher::graph::RunSettings {
+            prefix: args.prefix.clone().unwrap_or_else(|| graph.prefix.clone()),
+            scene: args.world.scene.clone(),
+            db: args.world.db.clone(),
+            seed: args.seed,
+            rig: world::Rig::of(&scene, &params.pr2),
+            params,
+            record: record.clone(),
+            metadata: Vec::new(),
         };
-        println!(
-            "observation {} from θ {:+.2}, torso {:.3}: {} hypotheses, f = {:.3}, best {best}; {action}{}",
-            k + 1,
-            st.robot.theta,
-            st.robot.torso,
-            st.hypotheses.len(),
-            st.utility,
-            st.note.as_ref().map_or(String::new(), |n| format!(" [{n}]"))
-        );
-    }
+        let limits = launcher::live::Limits {
+            run: std::time::Duration::from_secs_f64(args.timeout),
+            ..Default::default()
+        };
+        let s = launcher::live::run_graph(&graph, &settings, &db, &scene, limits)?;
+        if let Some(r) = &record {
+            println!("recorded the run to {}", r.display());
+        }
+        s
+    };
     match &s.decision {
         Some(d) => println!(
             "decision: {} at ({:.3}, {:.3}, {:+.2}), confidence {:.2}; truth: {}; total cost {:.1} s",

@@ -9,7 +9,9 @@ pub mod messages;
 pub mod port;
 pub mod services;
 pub mod stage;
+pub mod tap;
 
 pub use messages::*;
 pub use port::{Inbox, Outbox, Stamped};
 pub use services::{ServiceSpec, Services};
+pub use tap::Tap;

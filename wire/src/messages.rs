@@ -357,6 +357,8 @@ pub enum CommandKind {
     Move = 0,
     Grasp = 1,
     GiveUp = 2,
+    /// Given up because no database class fits the target (the outcome "unknown").
+    Unknown = 3,
 }
 
 /// `vantage/command`; the payload is UTF-8 text: why, for a give-up, empty otherwise.

@@ -71,6 +71,32 @@ where
         })
     }
 
+    /// The event that announces samples, for a process that waits on several inboxes at once
+    /// (a `WaitSet`).
+    pub fn listener(&self) -> &Listener<ipc::Service> {
+        &self.listener
+    }
+
+    /// Hands every sample waiting now to `each`, consuming the events that announced them (so
+    /// that a WaitSet does not wake again for them).
+    pub fn drain(&self, mut each: impl FnMut(Received<T, H>)) -> Result<(), ServiceError> {
+        let err = |what: String| ServiceError {
+            service: "inbox".into(),
+            what,
+        };
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| err(format!("events: {e:?}")))?;
+        while let Some(s) = self
+            .subscriber
+            .receive()
+            .map_err(|e| err(format!("receive: {e:?}")))?
+        {
+            each(s);
+        }
+        Ok(())
+    }
+
     /// The next sample, waiting up to `timeout` for one to be announced (not at all for zero).
     pub fn next(&self, timeout: Duration) -> Result<Option<Received<T, H>>, ServiceError> {
         let err = |what: String| ServiceError {

@@ -22,9 +22,10 @@ pub struct ServiceSpec {
     pub name: &'static str,
     /// Payload elements the publisher's first segment holds; it grows by powers of two.
     pub initial_slice_len: usize,
-    /// The stages that read it, plus the recorder and a spare for a tool.
+    /// The stages that read it, plus the recorder and the launcher (a spare where it fits).
     pub max_subscribers: usize,
     /// Samples a subscriber may hold unread; the pipeline runs in lockstep, so two suffice.
+    /// A subscriber holds at most one sample at a time (every reader copies what it keeps).
     pub buffer: usize,
 }
 
@@ -40,7 +41,8 @@ pub const SCAN: ServiceSpec = ServiceSpec {
 pub const SEGMENTS: ServiceSpec = ServiceSpec {
     name: "segments",
     initial_slice_len: SCAN_POINTS,
-    max_subscribers: 4,
+    // registrar, belief, planner, recorder, launcher.
+    max_subscribers: 5,
     buffer: 2,
 };
 pub const REGISTRATIONS: ServiceSpec = ServiceSpec {
@@ -117,7 +119,7 @@ impl Services {
             .max_publishers(1)
             .max_subscribers(spec.max_subscribers)
             .subscriber_max_buffer_size(spec.buffer)
-            .subscriber_max_borrowed_samples(spec.buffer)
+            .subscriber_max_borrowed_samples(1)
             .history_size(0)
             .open_or_create()
             .map_err(|e| err(format!("cannot open or create: {e:?}")))
@@ -202,6 +204,27 @@ impl Services {
             .open_or_create()
             .map_err(|e| err(format!("{e:?}")))
     }
+}
+
+/// Removes what processes that died without cleaning up left behind (their nodes, ports and
+/// shared memory), as a launcher does before it starts a graph. Returns how many dead nodes
+/// were cleaned; a node that cannot be cleaned (another user's) is left alone.
+pub fn remove_stale_resources() -> Result<usize, ServiceError> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let mut cleaned = 0;
+    Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                cleaned += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ServiceError {
+        service: "node list".into(),
+        what: format!("{e:?}"),
+    })?;
+    Ok(cleaned)
 }
 
 /// Monotonic clock in ns (CLOCK_MONOTONIC, shared by every process on the machine), for

@@ -1,0 +1,195 @@
+//! The `recorder` process: subscribes to every service of a graph and writes the MCAP log of
+//! DESIGN §5. Samples are copied out of shared memory at once (the stages' buffers stay free)
+//! into a bounded queue; a writer thread encodes and writes them and ends a chunk at least every
+//! `--flush-ms`, so a crash loses about that much. Drops are counted, printed at exit and
+//! written into the log's `recorder` metadata, never silent.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::mpsc::{sync_channel, RecvTimeoutError, TrySendError};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use wire::log::{LogMessage, LogWriter};
+use wire::services::monotonic_ns;
+use wire::{Services, Tap};
+
+#[derive(Parser)]
+#[command(about = "Records every service of a graph into an MCAP log")]
+struct Args {
+    #[arg(long, default_value = "vantage")]
+    prefix: String,
+    /// The log to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// `builtin` or a database manifest: names the classes in the log.
+    #[arg(long, default_value = "builtin")]
+    db: String,
+    /// NAME=FILE: a text file (the graph, a stage's parameters) to keep as metadata NAME.
+    #[arg(long = "meta", value_name = "NAME=FILE")]
+    meta: Vec<String>,
+    /// End the open chunk at least this often (ms): a crash loses at most about this much.
+    #[arg(long, default_value_t = 1000)]
+    flush_ms: u64,
+    /// Messages held between receiving and writing; more are dropped and counted.
+    #[arg(long, default_value_t = 32)]
+    queue: usize,
+}
+
+fn main() -> ExitCode {
+    wire::stage::exit_code("recorder", run(Args::parse()))
+}
+
+const SERVICES: [&str; 5] = ["scan", "segments", "registrations", "belief", "command"];
+
+/// Per service: received, dropped because the queue was full, and missed (a gap in seq: a
+/// sample the recorder never saw).
+#[derive(Default)]
+struct Counters {
+    received: [u64; 5],
+    dropped: [u64; 5],
+    missed: [u64; 5],
+    last_seq: [u64; 5],
+}
+
+impl Counters {
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        for (i, s) in SERVICES.iter().enumerate() {
+            m.insert(format!("{s}.received"), self.received[i].to_string());
+            m.insert(format!("{s}.dropped"), self.dropped[i].to_string());
+            m.insert(format!("{s}.missed"), self.missed[i].to_string());
+        }
+        m
+    }
+
+    fn any_lost(&self) -> bool {
+        self.dropped.iter().chain(&self.missed).any(|&n| n > 0)
+    }
+}
+
+fn run(args: Args) -> Result<()> {
+    let db = world::Database::load(&args.db)
+        .with_context(|| format!("loading the database {}", args.db))?;
+    let names = db.objects.iter().map(|o| o.name.clone()).collect();
+    let mut writer = LogWriter::create(&args.out, names)?;
+    for m in &args.meta {
+        let (name, file) = m
+            .split_once('=')
+            .with_context(|| format!("--meta {m}: expected NAME=FILE"))?;
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("--meta {name}: reading {file}"))?;
+        writer.metadata(
+            name,
+            [
+                ("path".to_string(), file.to_string()),
+                ("toml".to_string(), text),
+            ]
+            .into(),
+        )?;
+    }
+    writer.flush()?;
+
+    let services = Services::new(&args.prefix)?;
+    let tap = Tap::open(&services)?;
+
+    let (tx, rx) = sync_channel::<(u64, LogMessage)>(args.queue.max(1));
+    let flush_every = Duration::from_millis(args.flush_ms.max(1));
+    let writing = std::thread::spawn(move || -> Result<LogWriter> {
+        let mut last_flush = Instant::now();
+        loop {
+            match rx.recv_timeout(flush_every) {
+                Ok((t, m)) => writer.write(&m, t)?,
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return Ok(writer),
+            }
+            if last_flush.elapsed() >= flush_every {
+                writer.flush()?;
+                last_flush = Instant::now();
+            }
+        }
+    });
+
+    let mut counters = Counters::default();
+    let mut push = |m: LogMessage| {
+        let k = SERVICES
+            .iter()
+            .position(|&s| s == m.service())
+            .expect("a service of the tap");
+        let seq = m.stamp().seq;
+        counters.received[k] += 1;
+        if counters.last_seq[k] != 0 && seq > counters.last_seq[k] + 1 {
+            counters.missed[k] += seq - counters.last_seq[k] - 1;
+        }
+        counters.last_seq[k] = counters.last_seq[k].max(seq);
+        if let Err(TrySendError::Full(_)) = tx.try_send((monotonic_ns(), m)) {
+            counters.dropped[k] += 1;
+        }
+    };
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("cannot create a waitset: {e:?}"))?;
+    let _guards = tap
+        .listeners()
+        .into_iter()
+        .map(|l| waitset.attach_notification(l))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("cannot wait on a service: {e:?}"))?;
+    // A tick too, so that the loop notices a termination request even when all is quiet.
+    let _tick = waitset
+        .attach_interval(Duration::from_millis(500))
+        .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
+    let mut failure: Option<anyhow::Error> = None;
+    let mut on_event = |_: WaitSetAttachmentId<ipc::Service>| match tap.drain(&mut push) {
+        Ok(()) => CallbackProgression::Continue,
+        Err(e) => {
+            failure = Some(e.into());
+            CallbackProgression::Stop
+        }
+    };
+    let waited = loop {
+        match waitset.wait_and_process_once(&mut on_event) {
+            Ok(WaitSetRunResult::AllEventsHandled) => {}
+            Ok(_) => break Ok(()),
+            Err(e) => break Err(anyhow::anyhow!("waitset: {e:?}")),
+        }
+    };
+    drop(on_event);
+    if let Err(e) = waited {
+        failure = Some(e);
+    }
+    drop(push);
+    drop(tx);
+    let mut writer = writing
+        .join()
+        .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+    writer.metadata("recorder", counters.metadata())?;
+    writer.finish()?;
+    let line: Vec<String> = SERVICES
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            format!(
+                "{s} {} (dropped {}, missed {})",
+                counters.received[i], counters.dropped[i], counters.missed[i]
+            )
+        })
+        .collect();
+    eprintln!(
+        "recorder: {}{}",
+        line.join(", "),
+        if counters.any_lost() {
+            " — MESSAGES LOST"
+        } else {
+            ""
+        }
+    );
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,368 @@
+//! The graph file: which processes make up a run, with their parameters and restart policies,
+//! and the command line each one gets (`launcher/graphs/closed_loop.toml` is the built-in one).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use world::Rig;
+
+use crate::episode::StageParams;
+
+/// What a node is: it decides the flags and parameters the launcher gives the process.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    Pr2sim,
+    Segmenter,
+    Registrar,
+    Belief,
+    Planner,
+    Recorder,
+}
+
+impl Role {
+    pub const ALL: [Role; 6] = [
+        Role::Pr2sim,
+        Role::Segmenter,
+        Role::Registrar,
+        Role::Belief,
+        Role::Planner,
+        Role::Recorder,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Pr2sim => "pr2sim",
+            Role::Segmenter => "segmenter",
+            Role::Registrar => "registrar",
+            Role::Belief => "belief",
+            Role::Planner => "planner",
+            Role::Recorder => "recorder",
+        }
+    }
+
+    /// The stages every run needs; the recorder is optional.
+    pub fn required(self) -> bool {
+        self != Role::Recorder
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    Never,
+    #[default]
+    OnFailure,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeSpec {
+    pub role: Role,
+    /// Unique within the graph; the role's name by default.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// A binary beside `vantage` (the role's own by default), or a path.
+    #[serde(default)]
+    pub binary: Option<String>,
+    /// Added to the command line after the launcher's flags.
+    #[serde(default)]
+    pub args: Vec<String>,
+    #[serde(default)]
+    pub restart: RestartPolicy,
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    #[serde(default = "default_backoff_ms")]
+    pub backoff_ms: u64,
+    #[serde(default = "default_max_backoff_ms")]
+    pub max_backoff_ms: u64,
+}
+
+fn default_max_restarts() -> u32 {
+    5
+}
+fn default_backoff_ms() -> u64 {
+    200
+}
+fn default_max_backoff_ms() -> u64 {
+    5000
+}
+
+impl NodeSpec {
+    pub fn name(&self) -> &str {
+        self.name.as_deref().unwrap_or(self.role.name())
+    }
+
+    /// The wait before restart number `n` (from 0): doubled each time, capped.
+    pub fn backoff(&self, n: u32) -> std::time::Duration {
+        let ms = self
+            .backoff_ms
+            .saturating_mul(1u64 << n.min(20))
+            .min(self.max_backoff_ms.max(self.backoff_ms));
+        std::time::Duration::from_millis(ms)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GraphFile {
+    #[serde(default = "default_prefix")]
+    prefix: String,
+    #[serde(default)]
+    params: StageParams,
+    #[serde(rename = "node")]
+    nodes: Vec<NodeSpec>,
+}
+
+fn default_prefix() -> String {
+    "vantage".into()
+}
+
+/// A graph, checked: every stage once, names unique.
+#[derive(Clone, Debug)]
+pub struct Graph {
+    pub prefix: String,
+    pub params: StageParams,
+    pub nodes: Vec<NodeSpec>,
+    /// The file's text, kept in the log so that a replay can reproduce the run.
+    pub text: String,
+    /// Where it came from: a path, or "built-in".
+    pub source: String,
+}
+
+pub const BUILTIN: &str = include_str!("../graphs/closed_loop.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum GraphError {
+    #[error("{source_name}: {message}")]
+    Invalid {
+        source_name: String,
+        message: String,
+    },
+    #[error("reading {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+impl Graph {
+    pub fn builtin() -> Self {
+        Self::parse(BUILTIN, "built-in graph").expect("the built-in graph is valid")
+    }
+
+    pub fn load(path: &Path) -> Result<Self, GraphError> {
+        let text = std::fs::read_to_string(path).map_err(|source| GraphError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    pub fn parse(text: &str, source: &str) -> Result<Self, GraphError> {
+        let invalid = |message: String| GraphError::Invalid {
+            source_name: source.into(),
+            message,
+        };
+        // toml's message names the line, the column and the field.
+        let file: GraphFile = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+        for role in Role::ALL {
+            let n = file.nodes.iter().filter(|n| n.role == role).count();
+            if n > 1 {
+                return Err(invalid(format!(
+                    "{n} nodes with role {}: a graph has one of each",
+                    role.name()
+                )));
+            }
+            if n == 0 && role.required() {
+                return Err(invalid(format!("no node with role {}", role.name())));
+            }
+        }
+        for (i, a) in file.nodes.iter().enumerate() {
+            if file.nodes[..i].iter().any(|b| b.name() == a.name()) {
+                return Err(invalid(format!("two nodes are named {}", a.name())));
+            }
+        }
+        if file.prefix.is_empty() || file.prefix.contains(char::is_whitespace) {
+            return Err(invalid(format!(
+                "prefix {:?}: not a service prefix",
+                file.prefix
+            )));
+        }
+        Ok(Self {
+            prefix: file.prefix,
+            params: file.params,
+            nodes: file.nodes,
+            text: text.to_string(),
+            source: source.into(),
+        })
+    }
+
+    pub fn has(&self, role: Role) -> bool {
+        self.nodes.iter().any(|n| n.role == role)
+    }
+}
+
+/// What the command line of `vantage run` decides for every node.
+#[derive(Clone, Debug)]
+pub struct RunSettings {
+    pub prefix: String,
+    pub scene: String,
+    pub db: String,
+    pub seed: u64,
+    pub params: StageParams,
+    pub rig: Rig,
+    pub record: Option<PathBuf>,
+    /// Files the recorder keeps as metadata: (name, file).
+    pub metadata: Vec<(String, PathBuf)>,
+}
+
+/// One process to start: its program, arguments, and the parameters file written for it.
+#[derive(Clone, Debug)]
+pub struct Launch {
+    pub program: PathBuf,
+    pub args: Vec<String>,
+    pub params_file: Option<PathBuf>,
+}
+
+/// A binary beside the running `vantage` (where cargo puts every binary of the workspace), or
+/// the path given.
+pub fn find_binary(name: &str) -> PathBuf {
+    if name.contains('/') {
+        return PathBuf::from(name);
+    }
+    let here = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_default();
+    here.join(name)
+}
+
+/// The TOML text of a node's parameters; `None` for a node that takes none.
+pub fn params_text(role: Role, s: &RunSettings) -> Result<Option<String>, toml::ser::Error> {
+    let p = &s.params;
+    Ok(Some(match role {
+        Role::Pr2sim => toml::to_string(&p.pr2)?,
+        Role::Segmenter => toml::to_string(&p.segmenter)?,
+        Role::Registrar => toml::to_string(&p.registrar)?,
+        Role::Belief => toml::to_string(&p.belief)?,
+        Role::Planner => {
+            // The planner process's own parameters file: [planner], [belief] (the stop rule
+            // and priors must be the belief's), [pr2] (the camera), [rig].
+            let mut t = toml::Table::new();
+            t.insert("planner".into(), toml::Value::try_from(&p.planner)?);
+            t.insert("belief".into(), toml::Value::try_from(&p.belief)?);
+            t.insert("pr2".into(), toml::Value::try_from(&p.pr2)?);
+            t.insert("rig".into(), toml::Value::try_from(s.rig)?);
+            toml::to_string(&t)?
+        }
+        Role::Recorder => return Ok(None),
+    }))
+}
+
+impl Launch {
+    /// The command line of `node`, given the parameters file written for it (see
+    /// [`params_text`]); a log with no `--record` goes into `dir`.
+    pub fn of(
+        node: &NodeSpec,
+        s: &RunSettings,
+        params_file: Option<PathBuf>,
+        dir: &Path,
+    ) -> Launch {
+        let program = find_binary(node.binary.as_deref().unwrap_or(node.role.name()));
+        let mut args: Vec<String> = vec!["--prefix".into(), s.prefix.clone()];
+        if let Some(f) = &params_file {
+            args.extend(["--params".into(), f.display().to_string()]);
+        }
+        match node.role {
+            Role::Pr2sim => args.extend([
+                "--scene".into(),
+                s.scene.clone(),
+                "--db".into(),
+                s.db.clone(),
+                "--seed".into(),
+                s.seed.to_string(),
+            ]),
+            Role::Segmenter => {}
+            Role::Registrar | Role::Belief | Role::Planner => {
+                args.extend(["--db".into(), s.db.clone()])
+            }
+            Role::Recorder => {
+                let out = s.record.clone().unwrap_or_else(|| dir.join("run.mcap"));
+                args.extend([
+                    "--out".into(),
+                    out.display().to_string(),
+                    "--db".into(),
+                    s.db.clone(),
+                ]);
+                for (name, file) in &s.metadata {
+                    args.extend(["--meta".into(), format!("{name}={}", file.display())]);
+                }
+            }
+        }
+        args.extend(node.args.iter().cloned());
+        Launch {
+            program,
+            args,
+            params_file,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_builtin_graph_has_every_stage() {
+        let g = Graph::builtin();
+        for role in Role::ALL {
+            assert!(g.has(role), "{}", role.name());
+        }
+        assert_eq!(g.prefix, "vantage");
+    }
+
+    #[test]
+    fn bad_graphs_say_what_is_wrong() {
+        let no_planner = BUILTIN.replace("role = \"planner\"", "role = \"belief\"\nname = \"b2\"");
+        let e = Graph::parse(&no_planner, "g.toml").unwrap_err().to_string();
+        assert!(e.contains("g.toml") && e.contains("belief"), "{e}");
+        let typo = BUILTIN.replace("restart = \"never\"", "restart = \"sometimes\"");
+        let e = Graph::parse(&typo, "g.toml").unwrap_err().to_string();
+        assert!(e.contains("restart") && e.contains("line"), "{e}");
+        let unknown = format!("{BUILTIN}\n[params.planner]\nbogus = 1\n");
+        let e = Graph::parse(&unknown, "g.toml").unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
+    }
+
+    #[test]
+    fn backoff_doubles_up_to_its_cap() {
+        let n = &Graph::builtin().nodes[1];
+        let ms: Vec<u128> = (0..7).map(|k| n.backoff(k).as_millis()).collect();
+        assert_eq!(ms, [200, 400, 800, 1600, 3200, 5000, 5000]);
+    }
+
+    #[test]
+    fn the_planner_gets_the_rig_and_its_params_parse_back() {
+        let s = RunSettings {
+            prefix: "p".into(),
+            scene: "scene1".into(),
+            db: "builtin".into(),
+            seed: 3,
+            params: StageParams::default(),
+            rig: Rig {
+                radius: 1.0,
+                head_height: 1.3,
+                table_height: 0.75,
+            },
+            record: None,
+            metadata: vec![],
+        };
+        let text = params_text(Role::Planner, &s).unwrap().unwrap();
+        let t: toml::Table = toml::from_str(&text).unwrap();
+        assert_eq!(t["rig"]["table_height"].as_float(), Some(0.75));
+        let seg = params_text(Role::Segmenter, &s).unwrap().unwrap();
+        let back: segmenter::SegmenterParams = toml::from_str(&seg).unwrap();
+        assert_eq!(back, s.params.segmenter);
+    }
+}

@@ -1,0 +1,494 @@
+//! `vantage run`: the graph as processes — stale resources removed, every node started (the
+//! robot last, once all others listen), watched on every service through a WaitSet, a status
+//! line, restarts, the shutdown, and the run's summary built from the messages themselves.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use indicatif::{ProgressBar, ProgressStyle};
+use wire::log::LogMessage;
+use wire::messages::{
+    BeliefHeader, CommandHeader, CommandKind, HypothesisRecord, LabelledPoint, Registration,
+    RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
+};
+use wire::services::{BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
+use wire::{Services, Tap};
+use world::{Database, Scene};
+
+use crate::episode::{is_correct, truth_of};
+use crate::graph::{Graph, Launch, Role, RunSettings};
+use crate::summary::{
+    ActionRecord, DecisionRecord, HypothesisRecord as HypothesisSummary, Latency, Outcome,
+    RobotRecord, StepRecord, Summary,
+};
+use crate::supervisor::{Event, NodeState, Supervisor};
+
+/// How long a run may take, and how long the stages may take to start listening.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub startup: Duration,
+    pub run: Duration,
+    /// After each stop signal.
+    pub grace: Duration,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            startup: Duration::from_secs(180),
+            run: Duration::from_secs(600),
+            grace: Duration::from_secs(3),
+        }
+    }
+}
+
+/// What one observation's messages said, gathered by seq as they arrive.
+#[derive(Default)]
+struct Seen {
+    robot: Option<RobotRecord>,
+    scan_ns: u64,
+    segments_ns: u64,
+    segments_status: u32,
+    registrations_ns: u64,
+    belief: Option<(BeliefHeader, Vec<HypothesisRecord>)>,
+    belief_ns: u64,
+}
+
+/// The run as the launcher sees it on the wire.
+struct Watch<'a> {
+    db: &'a Database,
+    seen: BTreeMap<u64, Seen>,
+    steps: Vec<StepRecord>,
+    last: Option<(CommandHeader, String)>,
+    total_cost: f32,
+}
+
+fn ms_between(from: u64, to: u64) -> f64 {
+    if from == 0 || to < from {
+        0.0
+    } else {
+        (to - from) as f64 / 1e6
+    }
+}
+
+impl Watch<'_> {
+    fn class(&self, i: u32) -> String {
+        self.db
+            .objects
+            .get(i as usize)
+            .map_or_else(|| format!("class {i}"), |o| o.name.clone())
+    }
+
+    /// Takes one message; returns the printed line of an observation when its command came.
+    fn take(&mut self, m: LogMessage) -> Option<String> {
+        let seq = m.stamp().seq;
+        let publish = m.stamp().publish_ns;
+        let seen = self.seen.entry(seq).or_default();
+        match m {
+            LogMessage::Scan(s) => {
+                seen.robot = Some(RobotRecord {
+                    theta: s.header.robot_theta,
+                    torso: s.header.robot_torso,
+                });
+                seen.scan_ns = publish;
+            }
+            LogMessage::Segments(s) => {
+                seen.segments_ns = publish;
+                seen.segments_status = s.header.status;
+            }
+            LogMessage::Registrations(_) => seen.registrations_ns = publish,
+            LogMessage::Belief(b) => {
+                seen.belief = Some((b.header, b.payload));
+                seen.belief_ns = publish;
+            }
+            LogMessage::Command(c) => return Some(self.step(seq, publish, c.header, c.payload)),
+        }
+        None
+    }
+
+    fn step(&mut self, seq: u64, publish: u64, h: CommandHeader, why: Vec<u8>) -> String {
+        let why = String::from_utf8_lossy(&why).into_owned();
+        let seen = self.seen.remove(&seq).unwrap_or_default();
+        let (belief, hyps) = seen.belief.unwrap_or_default();
+        let action = match h.kind {
+            k if k == CommandKind::Move as u32 => ActionRecord::Move {
+                theta: h.theta,
+                torso: h.torso,
+                expected_gain: h.expected_gain.into(),
+            },
+            k if k == CommandKind::Grasp as u32 => ActionRecord::Grasp {
+                theta: h.theta,
+                torso: h.torso,
+            },
+            _ => ActionRecord::GiveUp { why: why.clone() },
+        };
+        let robot = seen.robot.unwrap_or(RobotRecord {
+            theta: f32::NAN,
+            torso: f32::NAN,
+        });
+        let step = StepRecord {
+            robot,
+            action,
+            cost: h.cost,
+            utility: belief.utility.into(),
+            hypotheses: hyps
+                .iter()
+                .map(|r| HypothesisSummary {
+                    class: self.class(r.class_index),
+                    x: r.pose.x,
+                    y: r.pose.y,
+                    yaw: r.pose.yaw,
+                    p: r.probability,
+                    last_weight: r.last_weight,
+                    prior_flags: r.prior_flags,
+                    asymmetric_seen: r.asymmetric_seen != 0,
+                })
+                .collect(),
+            latency: Latency {
+                scan_ms: 0.0,
+                segment_ms: ms_between(seen.scan_ns, seen.segments_ns),
+                register_ms: ms_between(seen.segments_ns, seen.registrations_ns),
+                belief_ms: ms_between(seen.registrations_ns, seen.belief_ns),
+                plan_ms: ms_between(seen.belief_ns, publish),
+            },
+            note: (seen.segments_status != 0)
+                .then(|| format!("segmenter status {}", seen.segments_status)),
+        };
+        let line = crate::episode::describe_step(self.steps.len() + 1, &step);
+        if h.kind == CommandKind::Move as u32 || h.kind == CommandKind::Grasp as u32 {
+            self.total_cost += h.cost;
+        }
+        self.steps.push(step);
+        if h.kind != CommandKind::Move as u32 {
+            self.last = Some((h, why));
+        }
+        line
+    }
+}
+
+/// Per service, how many subscribers the graph has once every node (and the launcher's own
+/// tap) listens.
+fn expected_subscribers(graph: &Graph) -> [(usize, &'static str); 5] {
+    let n = |roles: &[Role]| roles.iter().filter(|r| graph.has(**r)).count() + 1;
+    [
+        (n(&[Role::Segmenter, Role::Recorder]), "scan"),
+        (
+            n(&[Role::Registrar, Role::Belief, Role::Planner, Role::Recorder]),
+            "segments",
+        ),
+        (n(&[Role::Belief, Role::Recorder]), "registrations"),
+        (n(&[Role::Planner, Role::Recorder]), "belief"),
+        (n(&[Role::Recorder]), "command"),
+    ]
+}
+
+fn subscribers(services: &Services) -> Result<[usize; 5]> {
+    Ok([
+        services.subscriber_count::<WirePoint, ScanHeader>(&SCAN)?,
+        services.subscriber_count::<LabelledPoint, SegmentsHeader>(&SEGMENTS)?,
+        services.subscriber_count::<Registration, RegistrationsHeader>(&REGISTRATIONS)?,
+        services.subscriber_count::<HypothesisRecord, BeliefHeader>(&BELIEF)?,
+        services.subscriber_count::<u8, CommandHeader>(&COMMAND)?,
+    ])
+}
+
+fn status_line(sup: &Supervisor, observation: usize, utility: f64, next: &str) -> String {
+    let nodes: Vec<String> = sup
+        .nodes
+        .iter()
+        .map(|n| {
+            let mark = match &n.state {
+                NodeState::Running => "●".to_string(),
+                NodeState::Restarting(_) => format!("↻{}", n.restarts + 1),
+                NodeState::Done => "✓".to_string(),
+                NodeState::Failed(_) => "✗".to_string(),
+                NodeState::Stopped => "○".to_string(),
+            };
+            format!("{} {mark}", n.name())
+        })
+        .collect();
+    format!(
+        "{} │ observation {observation} │ f {utility:.3} │ {next}",
+        nodes.join("  ")
+    )
+}
+
+/// Runs the graph on one scene to its decision and returns the summary.
+pub fn run_graph(
+    graph: &Graph,
+    settings: &RunSettings,
+    db: &Database,
+    scene: &Scene,
+    limits: Limits,
+) -> Result<Summary> {
+    let cleaned = wire::services::remove_stale_resources()?;
+    if cleaned > 0 {
+        eprintln!("removed the stale resources of {cleaned} dead iceoryx2 node(s)");
+    }
+    let dir = std::env::temp_dir().join(format!(
+        "vantage-run-{}-{}",
+        settings.prefix.replace('/', "_"),
+        std::process::id()
+    ));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let graph_file = dir.join("graph.toml");
+    std::fs::write(&graph_file, &graph.text)?;
+
+    let mut settings = settings.clone();
+    settings.metadata = vec![("graph".into(), graph_file)];
+    // Parameters first (the recorder keeps them all as metadata), then the launches.
+    let mut params_files: Vec<Option<PathBuf>> = Vec::new();
+    for node in &graph.nodes {
+        let file = match crate::graph::params_text(node.role, &settings)? {
+            Some(text) => {
+                let f = dir.join(format!("{}.toml", node.name()));
+                std::fs::write(&f, text).with_context(|| format!("writing {}", f.display()))?;
+                settings
+                    .metadata
+                    .push((format!("params/{}", node.role.name()), f.clone()));
+                Some(f)
+            }
+            None => None,
+        };
+        params_files.push(file);
+    }
+    let launches: Vec<_> = graph
+        .nodes
+        .iter()
+        .zip(params_files)
+        .map(|(n, f)| (n.clone(), Launch::of(n, &settings, f, &dir)))
+        .collect();
+    for (spec, l) in &launches {
+        if !l.program.exists() {
+            bail!(
+                "node {}: {} is not built (cargo build --release --workspace builds every binary)",
+                spec.name(),
+                l.program.display()
+            );
+        }
+    }
+    let services = Services::new(&settings.prefix)?;
+    let tap = Tap::open(&services)?;
+    let mut sup = Supervisor::new(launches, &dir);
+    let robot = sup.index(Role::Pr2sim).expect("a checked graph has pr2sim");
+
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(ProgressStyle::with_template("{spinner} {msg}").expect("a valid template"));
+    bar.enable_steady_tick(Duration::from_millis(250));
+
+    for i in 0..sup.nodes.len() {
+        if i != robot {
+            sup.start(i)?;
+        }
+    }
+    let want = expected_subscribers(graph);
+    let started = Instant::now();
+    loop {
+        let have = subscribers(&services)?;
+        if have.iter().zip(&want).all(|(h, (w, _))| h >= w) {
+            break;
+        }
+        for e in sup.poll() {
+            if let Event::Exited { node, status, .. } = e {
+                let n = &sup.nodes[node];
+                bail!(
+                    "{} ended while starting ({status}); its last words:\n{}",
+                    n.name(),
+                    n.log_tail(10)
+                );
+            }
+        }
+        if started.elapsed() > limits.startup {
+            let missing: Vec<String> = have
+                .iter()
+                .zip(&want)
+                .filter(|(h, (w, _))| *h < w)
+                .map(|(h, (w, s))| format!("{s} {h}/{w}"))
+                .collect();
+            bail!(
+                "the graph did not start listening within {:?} ({})",
+                limits.startup,
+                missing.join(", ")
+            );
+        }
+        bar.set_message(format!(
+            "{} │ starting ({:.0} s)",
+            status_line(&sup, 0, 0.0, "waiting for every node to listen"),
+            started.elapsed().as_secs_f64()
+        ));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    sup.start(robot)?;
+
+    let mut watch = Watch {
+        db,
+        seen: BTreeMap::new(),
+        steps: Vec::new(),
+        last: None,
+        total_cost: 0.0,
+    };
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("cannot create a waitset: {e:?}"))?;
+    let _guards = tap
+        .listeners()
+        .into_iter()
+        .map(|l| waitset.attach_notification(l))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("cannot wait on a service: {e:?}"))?;
+    // The status line and the children are looked at on this tick when all is quiet.
+    let _tick = waitset
+        .attach_interval(Duration::from_millis(200))
+        .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
+    let run_started = Instant::now();
+    let mut next = "scanning".to_string();
+    let mut utility = 0.0;
+    let mut lines: Vec<String> = Vec::new();
+    let mut drain_error = None;
+    let ended: Result<()> = loop {
+        let mut on_event = |_: WaitSetAttachmentId<ipc::Service>| {
+            if let Err(e) = tap.drain(|m| {
+                if let LogMessage::Belief(b) = &m {
+                    utility = b.header.utility.into();
+                }
+                if let Some(line) = watch.take(m) {
+                    lines.push(line);
+                }
+            }) {
+                drain_error = Some(e);
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        };
+        let r = waitset.wait_and_process_once(&mut on_event);
+        if let Some(e) = drain_error.take() {
+            break Err(e.into());
+        }
+        for line in lines.drain(..) {
+            bar.suspend(|| println!("{line}"));
+        }
+        match r {
+            Ok(WaitSetRunResult::AllEventsHandled) => {}
+            Ok(WaitSetRunResult::Interrupt) | Ok(WaitSetRunResult::TerminationRequest) => {
+                break Err(anyhow::anyhow!("interrupted"));
+            }
+            Ok(_) => {}
+            Err(e) => break Err(anyhow::anyhow!("waitset: {e:?}")),
+        }
+        for e in sup.poll() {
+            let msg = match e {
+                Event::Exited {
+                    node,
+                    status,
+                    will_restart,
+                } => {
+                    let n = &sup.nodes[node];
+                    if matches!(n.state, NodeState::Done) {
+                        continue;
+                    }
+                    format!(
+                        "{} ended ({status}){}; its last words:\n{}",
+                        n.name(),
+                        if will_restart { ", restarting" } else { "" },
+                        n.log_tail(5)
+                    )
+                }
+                Event::Restarted { node, restarts } => {
+                    format!("{} restarted ({restarts})", sup.nodes[node].name())
+                }
+            };
+            bar.suspend(|| eprintln!("{msg}"));
+        }
+        if watch.last.is_some() {
+            break Ok(());
+        }
+        if let Some(n) = sup
+            .nodes
+            .iter()
+            .find(|n| matches!(n.state, NodeState::Failed(_)) && n.role() != Role::Recorder)
+        {
+            break Err(anyhow::anyhow!("{} failed: {:?}", n.name(), n.state));
+        }
+        if sup.nodes[robot].state == NodeState::Done {
+            break Err(anyhow::anyhow!("pr2sim ended before the planner decided"));
+        }
+        if run_started.elapsed() > limits.run {
+            break Err(anyhow::anyhow!("no decision within {:?}", limits.run));
+        }
+        if let Some(s) = watch.steps.last() {
+            next = match &s.action {
+                ActionRecord::Move { theta, torso, .. } => {
+                    format!("moving to θ {theta:+.2}, torso {torso:.3}")
+                }
+                _ => "deciding".into(),
+            };
+        }
+        bar.set_message(status_line(&sup, watch.steps.len(), utility, &next));
+    };
+    // The robot ends by itself on the decision; then the stages; the recorder last, so that it
+    // has logged the decision.
+    let deadline = Instant::now() + limits.grace;
+    while ended.is_ok() && sup.nodes[robot].state == NodeState::Running && Instant::now() < deadline
+    {
+        sup.poll();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    bar.set_message(status_line(&sup, watch.steps.len(), utility, "stopping"));
+    sup.stop_all(limits.grace);
+    bar.finish_and_clear();
+    if let Some(i) = sup.index(Role::Recorder) {
+        let tail = sup.nodes[i].log_tail(3);
+        if !tail.is_empty() {
+            eprintln!("{tail}");
+        }
+    }
+    ended?;
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let (h, why) = watch
+        .last
+        .clone()
+        .expect("the loop ended on the last command");
+    let outcome = match h.kind {
+        k if k == CommandKind::Grasp as u32 => Outcome::Grasp,
+        k if k == CommandKind::Unknown as u32 => Outcome::Unknown,
+        _ => Outcome::GaveUp,
+    };
+    let decision = (outcome == Outcome::Grasp).then(|| {
+        let m = nalgebra::Isometry3::from(h.grasp_pose).to_homogeneous();
+        DecisionRecord {
+            class: watch.class(h.class_index),
+            x: h.pose.x,
+            y: h.pose.y,
+            yaw: h.pose.yaw,
+            grasp_pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
+            confidence: h.confidence.into(),
+        }
+    });
+    let correct = decision.as_ref().map(|_| {
+        is_correct(
+            db,
+            scene,
+            &settings.params.tolerance,
+            h.class_index as usize,
+            &h.pose.into(),
+        )
+    });
+    Ok(Summary {
+        scene: scene.name.clone(),
+        policy: settings.params.planner.policy.name().to_string(),
+        seed: settings.seed,
+        outcome,
+        why: (!why.is_empty()).then_some(why),
+        truth: Some(truth_of(scene)),
+        decision,
+        correct: Some(correct.unwrap_or(false)),
+        observations: watch.steps.len(),
+        steps: watch.steps,
+        total_cost: watch.total_cost,
+    })
+}

@@ -1,0 +1,245 @@
+//! The processes of a graph: started in a process group of their own (a Ctrl-C at the terminal
+//! reaches only the launcher, which stops them in order) and tied to the launcher's life
+//! (PR_SET_PDEATHSIG: if it dies, even by SIGKILL, they are killed), restarted with backoff when
+//! they fail, stopped SIGINT → SIGTERM → SIGKILL.
+
+use std::fs::File;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::graph::{Launch, NodeSpec, RestartPolicy, Role};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum NodeState {
+    Running,
+    /// Failed; started again at the instant given.
+    Restarting(Instant),
+    /// Ended by itself with success (pr2sim after the decision).
+    Done,
+    /// Failed for good (no restarts left, or none allowed).
+    Failed(String),
+    /// Stopped by the launcher.
+    Stopped,
+}
+
+pub struct Node {
+    pub spec: NodeSpec,
+    pub launch: Launch,
+    pub state: NodeState,
+    pub restarts: u32,
+    pub log: PathBuf,
+    child: Option<Child>,
+}
+
+impl Node {
+    pub fn name(&self) -> &str {
+        self.spec.name()
+    }
+
+    pub fn role(&self) -> Role {
+        self.spec.role
+    }
+
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(Child::id)
+    }
+
+    /// The last lines the process wrote (stdout and stderr go to its log file).
+    pub fn log_tail(&self, lines: usize) -> String {
+        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let all: Vec<&str> = text.lines().collect();
+        all[all.len().saturating_sub(lines)..].join("\n")
+    }
+
+    fn signal(&self, sig: i32) {
+        if let Some(c) = &self.child {
+            // SAFETY: kill(2) on the pid of a child this node owns and has not yet reaped.
+            unsafe { libc::kill(c.id() as i32, sig) };
+        }
+    }
+}
+
+/// What happened to a node since the last poll.
+#[derive(Debug)]
+pub enum Event {
+    Exited {
+        node: usize,
+        status: String,
+        will_restart: bool,
+    },
+    Restarted {
+        node: usize,
+        restarts: u32,
+    },
+}
+
+fn describe(status: ExitStatus) -> String {
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exit code {c}"),
+        (None, Some(s)) => format!("killed by signal {s}"),
+        _ => "ended".into(),
+    }
+}
+
+pub struct Supervisor {
+    pub nodes: Vec<Node>,
+}
+
+impl Supervisor {
+    pub fn new(nodes: Vec<(NodeSpec, Launch)>, log_dir: &Path) -> Self {
+        Self {
+            nodes: nodes
+                .into_iter()
+                .map(|(spec, launch)| Node {
+                    log: log_dir.join(format!("{}.log", spec.name())),
+                    spec,
+                    launch,
+                    state: NodeState::Stopped,
+                    restarts: 0,
+                    child: None,
+                })
+                .collect(),
+        }
+    }
+
+    pub fn index(&self, role: Role) -> Option<usize> {
+        self.nodes.iter().position(|n| n.role() == role)
+    }
+
+    /// Starts node `i` (again).
+    pub fn start(&mut self, i: usize) -> std::io::Result<()> {
+        let node = &mut self.nodes[i];
+        let log = File::options().create(true).append(true).open(&node.log)?;
+        let parent = std::process::id() as i32;
+        let mut cmd = Command::new(&node.launch.program);
+        cmd.args(&node.launch.args)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .process_group(0);
+        // SAFETY: the closure runs in the child between fork and exec and calls only
+        // async-signal-safe functions (prctl, getppid, _exit).
+        unsafe {
+            cmd.pre_exec(move || {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The launcher may have died before prctl took effect.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let child = cmd.spawn().map_err(|e| {
+            std::io::Error::new(
+                e.kind(),
+                format!("starting {}: {e}", node.launch.program.display()),
+            )
+        })?;
+        node.child = Some(child);
+        node.state = NodeState::Running;
+        Ok(())
+    }
+
+    /// Reaps nodes that ended, schedules restarts by their policy, and starts those whose
+    /// backoff has passed. `pr2sim` ending with success is the end of a run, not a failure.
+    pub fn poll(&mut self) -> Vec<Event> {
+        let mut events = Vec::new();
+        for i in 0..self.nodes.len() {
+            let node = &mut self.nodes[i];
+            if let Some(child) = node.child.as_mut() {
+                if let Ok(Some(status)) = child.try_wait() {
+                    node.child = None;
+                    let done = status.success() && node.role() == Role::Pr2sim;
+                    let can_restart = node.spec.restart == RestartPolicy::OnFailure
+                        && node.restarts < node.spec.max_restarts;
+                    let will_restart = !done && can_restart;
+                    node.state = if done {
+                        NodeState::Done
+                    } else if will_restart {
+                        NodeState::Restarting(Instant::now() + node.spec.backoff(node.restarts))
+                    } else {
+                        NodeState::Failed(describe(status))
+                    };
+                    events.push(Event::Exited {
+                        node: i,
+                        status: describe(status),
+                        will_restart,
+                    });
+                }
+            }
+            if let NodeState::Restarting(at) = self.nodes[i].state {
+                if Instant::now() >= at {
+                    self.nodes[i].restarts += 1;
+                    match self.start(i) {
+                        Ok(()) => events.push(Event::Restarted {
+                            node: i,
+                            restarts: self.nodes[i].restarts,
+                        }),
+                        Err(e) => self.nodes[i].state = NodeState::Failed(e.to_string()),
+                    }
+                }
+            }
+        }
+        events
+    }
+
+    /// Stops the nodes in `order`, each SIGINT, then SIGTERM, then SIGKILL, waiting `grace`
+    /// after each signal for it to end.
+    pub fn stop(&mut self, order: &[usize], grace: Duration) {
+        for &i in order {
+            let node = &mut self.nodes[i];
+            if node.child.is_none() {
+                if let NodeState::Restarting(_) = node.state {
+                    node.state = NodeState::Stopped;
+                }
+                continue;
+            }
+            for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGKILL] {
+                node.signal(sig);
+                let deadline = Instant::now() + grace;
+                let mut ended = false;
+                while Instant::now() < deadline {
+                    if let Some(Ok(Some(_))) = node.child.as_mut().map(Child::try_wait) {
+                        ended = true;
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                if ended {
+                    break;
+                }
+            }
+            if let Some(mut c) = node.child.take() {
+                let _ = c.wait();
+            }
+            if !matches!(node.state, NodeState::Failed(_) | NodeState::Done) {
+                node.state = NodeState::Stopped;
+            }
+        }
+    }
+
+    /// Stops every node: the robot, the stages, then the recorder, so that it logs to the end.
+    pub fn stop_all(&mut self, grace: Duration) {
+        let mut order: Vec<usize> = (0..self.nodes.len())
+            .filter(|&i| self.nodes[i].role() != Role::Recorder)
+            .collect();
+        order.extend(self.index(Role::Recorder));
+        self.stop(&order, grace);
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        // However the launcher ends (an error, a panic), no child outlives it.
+        for node in &mut self.nodes {
+            if let Some(mut c) = node.child.take() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
