@@ -2,9 +2,11 @@
 //! file, the supervisor of its processes and the live run, shared by the `vantage` command and
 //! the end-to-end tests.
 
+pub mod diff;
 pub mod episode;
 pub mod eval;
 pub mod graph;
 pub mod live;
+pub mod replay;
 pub mod summary;
 pub mod supervisor;

@@ -217,6 +217,25 @@ fn status_line(sup: &Supervisor, observation: usize, utility: f64, next: &str) -
     )
 }
 
+/// What a replay needs to know of the run besides the graph and the parameters.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct RunInfo {
+    pub scene: String,
+    pub db: String,
+    pub seed: u64,
+    pub prefix: String,
+}
+
+fn run_text(s: &RunSettings) -> String {
+    toml::to_string(&RunInfo {
+        scene: s.scene.clone(),
+        db: s.db.clone(),
+        seed: s.seed,
+        prefix: s.prefix.clone(),
+    })
+    .expect("plain fields serialise")
+}
+
 /// Runs the graph on one scene to its decision and returns the summary.
 pub fn run_graph(
     graph: &Graph,
@@ -238,8 +257,10 @@ pub fn run_graph(
     let graph_file = dir.join("graph.toml");
     std::fs::write(&graph_file, &graph.text)?;
 
+    let run_file = dir.join("run.toml");
+    std::fs::write(&run_file, run_text(settings))?;
     let mut settings = settings.clone();
-    settings.metadata = vec![("graph".into(), graph_file)];
+    settings.metadata = vec![("graph".into(), graph_file), ("run".into(), run_file)];
     // Parameters first (the recorder keeps them all as metadata), then the launches.
     let mut params_files: Vec<Option<PathBuf>> = Vec::new();
     for node in &graph.nodes {

@@ -37,6 +37,49 @@ enum Command {
     Scan(ScanArgs),
     /// Run scenes in closed loop in this process (no IPC), the policies side by side.
     Eval(EvalArgs),
+    /// Start one stage alone on the inputs a log recorded, in lockstep; with --diff, compare
+    /// its outputs with the recorded ones (exit 1 when they differ).
+    Replay(ReplayArgs),
+    /// MCAP logs: what one holds, or recover one cut short.
+    #[command(subcommand)]
+    Mcap(McapCommand),
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    /// A log that `vantage run` recorded.
+    log: PathBuf,
+    /// segmenter, registrar, belief or planner.
+    #[arg(long)]
+    stage: String,
+    /// Compare the outputs with the recorded ones, message by message.
+    #[arg(long)]
+    diff: bool,
+    /// The stage's binary (default: the one beside vantage), e.g. a changed build.
+    #[arg(long)]
+    binary: Option<String>,
+    /// The stage's parameters (default: the ones the log recorded).
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Write the replayed outputs here (MCAP).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// How long one observation's output may take (s).
+    #[arg(long, default_value_t = 120.0)]
+    timeout: f64,
+}
+
+#[derive(Subcommand)]
+enum McapCommand {
+    /// Channels, message counts, metadata and the recorder's drop counters.
+    Info { log: PathBuf },
+    /// Copy what is readable of a log cut short (a crash) into a complete file.
+    Recover {
+        log: PathBuf,
+        /// Default: LOG with `.recovered.mcap`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Args)]
@@ -248,6 +291,102 @@ fn run(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
+fn replay(args: ReplayArgs) -> Result<()> {
+    use launcher::graph::Role;
+    let stage = Role::ALL
+        .into_iter()
+        .find(|r| r.name() == args.stage && launcher::replay::io_of(*r).is_some())
+        .with_context(|| {
+            format!(
+                "--stage {}: expected segmenter, registrar, belief or planner",
+                args.stage
+            )
+        })?;
+    let log = wire::log::read_log(&args.log)?;
+    if let Some(why) = &log.cut_short {
+        eprintln!(
+            "warning: {} was cut short ({why}); replaying what it holds",
+            args.log.display()
+        );
+    }
+    let opts = launcher::replay::ReplayOptions {
+        stage,
+        binary: args.binary.clone(),
+        params: args.params.clone(),
+        out: args.out.clone(),
+        timeout: std::time::Duration::from_secs_f64(args.timeout),
+    };
+    let results = launcher::replay::replay(&log, &args.log, &opts)?;
+    let mut differing = 0;
+    for r in &results {
+        let report: Vec<String> = match (&r.recorded, &r.replayed) {
+            (Some(a), Some(b)) if args.diff => launcher::diff::differences(a, b),
+            (Some(_), Some(_)) => Vec::new(),
+            (None, Some(_)) => vec!["an output the log does not have".into()],
+            (Some(_), None) => vec!["no output within the timeout".into()],
+            (None, None) => Vec::new(),
+        };
+        if report.is_empty() {
+            println!("seq {}: same", r.seq);
+        } else {
+            differing += 1;
+            println!("seq {}: DIFFERS", r.seq);
+            for line in report {
+                println!("    {line}");
+            }
+        }
+    }
+    if let Some(out) = &args.out {
+        println!("wrote the replayed outputs to {}", out.display());
+    }
+    if differing > 0 {
+        bail!(
+            "{differing} of {} {} outputs differ from the log",
+            results.len(),
+            stage.name()
+        );
+    }
+    println!(
+        "{}: {} outputs{}",
+        stage.name(),
+        results.len(),
+        if args.diff {
+            ", every one identical to the log"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}
+
+fn mcap_info(path: &std::path::Path) -> Result<()> {
+    let log = wire::log::read_log(path)?;
+    for (topic, n) in &log.records {
+        println!("{topic:28} {n:5} records");
+    }
+    for (name, entries) in &log.metadata {
+        match entries.get("toml") {
+            Some(text) => println!("metadata {name}: {} lines of TOML", text.lines().count()),
+            None => println!(
+                "metadata {name}: {}",
+                entries
+                    .iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+        }
+    }
+    match &log.cut_short {
+        Some(why) => println!(
+            "cut short: {why} (`vantage mcap recover {}` makes a whole file)",
+            path.display()
+        ),
+        None => println!("{} messages, complete", log.messages.len()),
+    }
+    Ok(())
+}
+
 fn eval(args: EvalArgs) -> Result<()> {
     let policies: Vec<Policy> = args
         .policy
@@ -392,6 +531,28 @@ fn execute(command: Command) -> Result<()> {
             show(&scene, &db, &sim, robot);
         }
         Command::Eval(args) => eval(args)?,
+        Command::Replay(args) => replay(args)?,
+        Command::Mcap(McapCommand::Info { log }) => mcap_info(&log)?,
+        Command::Mcap(McapCommand::Recover { log, out }) => {
+            let out = out.unwrap_or_else(|| log.with_extension("recovered.mcap"));
+            let r = wire::log::recover(&log, &out)?;
+            match &r.cut_short {
+                Some(why) => println!(
+                    "{} was cut short ({why}); kept {} messages and {} metadata records in {}",
+                    log.display(),
+                    r.messages,
+                    r.metadata,
+                    out.display()
+                ),
+                None => println!(
+                    "{} was whole; copied {} messages and {} metadata records to {}",
+                    log.display(),
+                    r.messages,
+                    r.metadata,
+                    out.display()
+                ),
+            }
+        }
         Command::Scan(args) => {
             let (_, scene, sim) = load_world(&args.world)?;
             let robot = robot_pose(&scene, args.theta, args.torso)?;

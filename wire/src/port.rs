@@ -97,6 +97,17 @@ where
         Ok(())
     }
 
+    /// Waits up to `timeout` for a sample to be announced, without taking it.
+    pub fn wait(&self, timeout: Duration) -> Result<(), ServiceError> {
+        match self.listener.timed_wait(|_| {}, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(ServiceError {
+                service: "inbox".into(),
+                what: format!("wait: {e:?}"),
+            }),
+        }
+    }
+
     /// The next sample, waiting up to `timeout` for one to be announced (not at all for zero).
     pub fn next(&self, timeout: Duration) -> Result<Option<Received<T, H>>, ServiceError> {
         let err = |what: String| ServiceError {

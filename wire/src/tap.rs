@@ -1,6 +1,8 @@
 //! Every service of a graph read at once, each sample copied out of shared memory as a
 //! [`LogMessage`]: what the recorder logs, the launcher watches and replay collects.
 
+use std::fmt::Debug;
+
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 
@@ -12,68 +14,107 @@ use crate::messages::{
 use crate::services::{ServiceError, BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
 use crate::{Inbox, Services};
 
-/// A subscriber on each of the five services.
+/// The services of a graph, in pipeline order.
+pub const SERVICE_NAMES: [&str; 5] = ["scan", "segments", "registrations", "belief", "command"];
+
+/// A subscriber on each of the five services (or on some of them).
 pub struct Tap {
-    scans: Inbox<WirePoint, ScanHeader>,
-    segments: Inbox<LabelledPoint, SegmentsHeader>,
-    registrations: Inbox<Registration, RegistrationsHeader>,
-    beliefs: Inbox<HypothesisRecord, BeliefHeader>,
-    commands: Inbox<u8, CommandHeader>,
+    scans: Option<Inbox<WirePoint, ScanHeader>>,
+    segments: Option<Inbox<LabelledPoint, SegmentsHeader>>,
+    registrations: Option<Inbox<Registration, RegistrationsHeader>>,
+    beliefs: Option<Inbox<HypothesisRecord, BeliefHeader>>,
+    commands: Option<Inbox<u8, CommandHeader>>,
+}
+
+fn drain_into<T, H>(
+    inbox: &Option<Inbox<T, H>>,
+    each: &mut impl FnMut(LogMessage),
+    wrap: impl Fn(Owned<H, T>) -> LogMessage,
+) -> Result<(), ServiceError>
+where
+    T: Debug + Clone + ZeroCopySend + 'static,
+    H: Debug + Copy + Default + ZeroCopySend + 'static,
+{
+    match inbox {
+        Some(inbox) => inbox.drain(|s| {
+            each(wrap(Owned {
+                header: *s.user_header(),
+                payload: s.payload().to_vec(),
+            }))
+        }),
+        None => Ok(()),
+    }
 }
 
 impl Tap {
+    /// Subscribes to every service.
     pub fn open(services: &Services) -> Result<Self, ServiceError> {
+        Self::open_some(services, &SERVICE_NAMES)
+    }
+
+    /// Subscribes to the services named (`scan`, `segments`, `registrations`, `belief`,
+    /// `command`) only.
+    pub fn open_some(services: &Services, names: &[&str]) -> Result<Self, ServiceError> {
+        let has = |s: &str| names.contains(&s);
         Ok(Self {
-            scans: Inbox::open(services, &SCAN)?,
-            segments: Inbox::open(services, &SEGMENTS)?,
-            registrations: Inbox::open(services, &REGISTRATIONS)?,
-            beliefs: Inbox::open(services, &BELIEF)?,
-            commands: Inbox::open(services, &COMMAND)?,
+            scans: has("scan")
+                .then(|| Inbox::open(services, &SCAN))
+                .transpose()?,
+            segments: has("segments")
+                .then(|| Inbox::open(services, &SEGMENTS))
+                .transpose()?,
+            registrations: has("registrations")
+                .then(|| Inbox::open(services, &REGISTRATIONS))
+                .transpose()?,
+            beliefs: has("belief")
+                .then(|| Inbox::open(services, &BELIEF))
+                .transpose()?,
+            commands: has("command")
+                .then(|| Inbox::open(services, &COMMAND))
+                .transpose()?,
         })
     }
 
-    /// The five "ready" events, to attach to a WaitSet.
-    pub fn listeners(&self) -> [&Listener<ipc::Service>; 5] {
-        [
-            self.scans.listener(),
-            self.segments.listener(),
-            self.registrations.listener(),
-            self.beliefs.listener(),
-            self.commands.listener(),
-        ]
+    /// The "ready" events of the services it reads, to attach to a WaitSet.
+    pub fn listeners(&self) -> Vec<&Listener<ipc::Service>> {
+        let mut v = Vec::new();
+        v.extend(self.scans.as_ref().map(Inbox::listener));
+        v.extend(self.segments.as_ref().map(Inbox::listener));
+        v.extend(self.registrations.as_ref().map(Inbox::listener));
+        v.extend(self.beliefs.as_ref().map(Inbox::listener));
+        v.extend(self.commands.as_ref().map(Inbox::listener));
+        v
     }
 
     /// Every sample waiting now, copied, in pipeline order of the services.
     pub fn drain(&self, mut each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
-        self.scans.drain(|s| {
-            each(LogMessage::Scan(Owned {
-                header: *s.user_header(),
-                payload: s.payload().to_vec(),
-            }))
-        })?;
-        self.segments.drain(|s| {
-            each(LogMessage::Segments(Owned {
-                header: *s.user_header(),
-                payload: s.payload().to_vec(),
-            }))
-        })?;
-        self.registrations.drain(|s| {
-            each(LogMessage::Registrations(Owned {
-                header: *s.user_header(),
-                payload: s.payload().to_vec(),
-            }))
-        })?;
-        self.beliefs.drain(|s| {
-            each(LogMessage::Belief(Owned {
-                header: *s.user_header(),
-                payload: s.payload().to_vec(),
-            }))
-        })?;
-        self.commands.drain(|s| {
-            each(LogMessage::Command(Owned {
-                header: *s.user_header(),
-                payload: s.payload().to_vec(),
-            }))
-        })
+        drain_into(&self.scans, &mut each, LogMessage::Scan)?;
+        drain_into(&self.segments, &mut each, LogMessage::Segments)?;
+        drain_into(&self.registrations, &mut each, LogMessage::Registrations)?;
+        drain_into(&self.beliefs, &mut each, LogMessage::Belief)?;
+        drain_into(&self.commands, &mut each, LogMessage::Command)
+    }
+}
+
+impl Tap {
+    /// Waits up to `timeout` for the first service it reads to announce a sample (a tap of one
+    /// service, as replay uses; several are waited on with a WaitSet over `listeners`).
+    pub fn wait(&self, timeout: std::time::Duration) -> Result<(), ServiceError> {
+        if let Some(i) = &self.scans {
+            return i.wait(timeout);
+        }
+        if let Some(i) = &self.segments {
+            return i.wait(timeout);
+        }
+        if let Some(i) = &self.registrations {
+            return i.wait(timeout);
+        }
+        if let Some(i) = &self.beliefs {
+            return i.wait(timeout);
+        }
+        match &self.commands {
+            Some(i) => i.wait(timeout),
+            None => Ok(()),
+        }
     }
 }

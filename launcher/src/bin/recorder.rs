@@ -44,7 +44,7 @@ fn main() -> ExitCode {
     wire::stage::exit_code("recorder", run(Args::parse()))
 }
 
-const SERVICES: [&str; 5] = ["scan", "segments", "registrations", "belief", "command"];
+use wire::tap::SERVICE_NAMES as SERVICES;
 
 /// Per service: received, dropped because the queue was full, and missed (a gap in seq: a
 /// sample the recorder never saw).
@@ -158,11 +158,9 @@ fn run(args: Args) -> Result<()> {
             Err(e) => break Err(anyhow::anyhow!("waitset: {e:?}")),
         }
     };
-    drop(on_event);
     if let Err(e) = waited {
         failure = Some(e);
     }
-    drop(push);
     drop(tx);
     let mut writer = writing
         .join()

@@ -24,6 +24,9 @@ pub struct Owned<H, T> {
 }
 
 /// A message of any service.
+// The segments header (its fixed array of primitives) makes that variant large; messages are
+// few and held in place, so boxing would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum LogMessage {
     Scan(Owned<ScanHeader, WirePoint>),

@@ -30,7 +30,7 @@ pub enum LogError {
         index: usize,
         topic: String,
         log_time: u64,
-        source: super::codec::DecodeError,
+        source: Box<super::codec::DecodeError>,
     },
 }
 
@@ -221,7 +221,7 @@ pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
                     index,
                     topic: topic.clone(),
                     log_time: header.log_time,
-                    source,
+                    source: Box::new(source),
                 };
                 check_decodes(&topic, &data).map_err(fail)?;
                 if let Some(m) = assembler

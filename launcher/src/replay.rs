@@ -1,0 +1,264 @@
+//! `vantage replay`: one stage alone, fed its recorded inputs in lockstep (the inputs of one
+//! observation, then wait for its output), its outputs recorded and, with `--diff`, compared
+//! with the ones the log holds, message by message.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use wire::log::{Log, LogMessage, LogWriter, Owned};
+use wire::messages::{
+    BeliefHeader, HypothesisRecord, LabelledPoint, Registration, RegistrationsHeader, ScanHeader,
+    SegmentsHeader, WirePoint,
+};
+use wire::services::{BELIEF, REGISTRATIONS, SCAN, SEGMENTS};
+use wire::{Outbox, Services, Stamped, Tap};
+
+use crate::graph::{Launch, NodeSpec, RestartPolicy, Role, RunSettings};
+use crate::live::RunInfo;
+use crate::supervisor::Supervisor;
+
+/// The services a stage reads, in the order they are fed for one observation, and the one it
+/// writes.
+pub fn io_of(role: Role) -> Option<(&'static [&'static str], &'static str)> {
+    Some(match role {
+        Role::Segmenter => (&["scan"], "segments"),
+        Role::Registrar => (&["segments"], "registrations"),
+        Role::Belief => (&["segments", "registrations"], "belief"),
+        Role::Planner => (&["segments", "belief"], "command"),
+        Role::Pr2sim | Role::Recorder => return None,
+    })
+}
+
+/// Publishers for recorded messages.
+struct Feeder {
+    scan: Option<Outbox<WirePoint, ScanHeader>>,
+    segments: Option<Outbox<LabelledPoint, SegmentsHeader>>,
+    registrations: Option<Outbox<Registration, RegistrationsHeader>>,
+    belief: Option<Outbox<HypothesisRecord, BeliefHeader>>,
+}
+
+fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend, H>(
+    out: &Option<Outbox<T, H>>,
+    m: &Owned<H, T>,
+) -> Result<()>
+where
+    H: Copy + std::fmt::Debug + Default + Stamped + iceoryx2::prelude::ZeroCopySend,
+{
+    let out = out.as_ref().context("a publisher for this input")?;
+    out.send(m.header, m.payload.len(), |i| m.payload[i])?;
+    Ok(())
+}
+
+impl Feeder {
+    fn open(services: &Services, inputs: &[&str]) -> Result<Self> {
+        let has = |s: &str| inputs.contains(&s);
+        Ok(Self {
+            scan: has("scan")
+                .then(|| Outbox::open(services, &SCAN))
+                .transpose()?,
+            segments: has("segments")
+                .then(|| Outbox::open(services, &SEGMENTS))
+                .transpose()?,
+            registrations: has("registrations")
+                .then(|| Outbox::open(services, &REGISTRATIONS))
+                .transpose()?,
+            belief: has("belief")
+                .then(|| Outbox::open(services, &BELIEF))
+                .transpose()?,
+        })
+    }
+
+    /// Every input has its stage subscribed.
+    fn listened(&self) -> bool {
+        let ok = |n: Option<usize>| n.is_none_or(|n| n >= 1);
+        ok(self.scan.as_ref().map(Outbox::subscribers))
+            && ok(self.segments.as_ref().map(Outbox::subscribers))
+            && ok(self.registrations.as_ref().map(Outbox::subscribers))
+            && ok(self.belief.as_ref().map(Outbox::subscribers))
+    }
+
+    fn send(&self, m: &LogMessage) -> Result<()> {
+        match m {
+            LogMessage::Scan(m) => send(&self.scan, m),
+            LogMessage::Segments(m) => send(&self.segments, m),
+            LogMessage::Registrations(m) => send(&self.registrations, m),
+            LogMessage::Belief(m) => send(&self.belief, m),
+            LogMessage::Command(_) => bail!("no stage reads commands"),
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct ReplayOptions {
+    pub stage: Role,
+    /// The stage's binary (default: the one beside `vantage`).
+    pub binary: Option<String>,
+    /// Parameters to use instead of the recorded ones.
+    pub params: Option<PathBuf>,
+    /// Where to write the replayed outputs.
+    pub out: Option<PathBuf>,
+    /// How long one observation's output may take.
+    pub timeout: Duration,
+}
+
+/// One observation: the recorded output and the replayed one.
+pub struct Replayed {
+    pub seq: u64,
+    pub recorded: Option<LogMessage>,
+    pub replayed: Option<LogMessage>,
+}
+
+/// Replays `opts.stage` on the inputs `log` holds; returns, per observation, both outputs.
+pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Replayed>> {
+    let (inputs, output) = io_of(opts.stage).with_context(|| {
+        format!(
+            "{} is not a stage that can be replayed (segmenter, registrar, belief, planner)",
+            opts.stage.name()
+        )
+    })?;
+    let info: RunInfo = log
+        .metadata
+        .get("run")
+        .and_then(|m| m.get("toml"))
+        .map(|t| toml::from_str(t))
+        .transpose()
+        .with_context(|| format!("{}: the `run` metadata", log_path.display()))?
+        .with_context(|| {
+            format!(
+                "{}: no `run` metadata (a log that `vantage run` recorded has it)",
+                log_path.display()
+            )
+        })?;
+    let dir = std::env::temp_dir().join(format!("vantage-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let params_file = match &opts.params {
+        Some(p) => p.clone(),
+        None => {
+            let key = format!("params/{}", opts.stage.name());
+            let text = log
+                .metadata
+                .get(&key)
+                .and_then(|m| m.get("toml"))
+                .with_context(|| format!("{}: no `{key}` metadata", log_path.display()))?;
+            let f = dir.join(format!("{}.toml", opts.stage.name()));
+            std::fs::write(&f, text)?;
+            f
+        }
+    };
+    let prefix = format!("vantage-replay-{}", std::process::id());
+    let settings = RunSettings {
+        prefix: prefix.clone(),
+        scene: info.scene.clone(),
+        db: info.db.clone(),
+        seed: info.seed,
+        params: Default::default(),
+        rig: world::Rig {
+            radius: 0.0,
+            head_height: 0.0,
+            table_height: 0.0,
+        },
+        record: None,
+        metadata: Vec::new(),
+    };
+    let spec = NodeSpec {
+        role: opts.stage,
+        name: None,
+        binary: opts.binary.clone(),
+        args: Vec::new(),
+        restart: RestartPolicy::Never,
+        max_restarts: 0,
+        backoff_ms: 0,
+        max_backoff_ms: 0,
+    };
+    let launch = Launch::of(&spec, &settings, Some(params_file), &dir);
+    if !launch.program.exists() {
+        bail!("{} is not built", launch.program.display());
+    }
+    let services = Services::new(&prefix)?;
+    let feeder = Feeder::open(&services, inputs)?;
+    let tap = Tap::open_some(&services, &[output])?;
+    let mut sup = Supervisor::new(vec![(spec, launch)], &dir);
+    sup.start(0)?;
+    let started = Instant::now();
+    while !feeder.listened() {
+        if let Some(crate::supervisor::Event::Exited { status, .. }) = sup.poll().into_iter().next()
+        {
+            bail!(
+                "{} ended while starting ({status}):\n{}",
+                opts.stage.name(),
+                sup.nodes[0].log_tail(10)
+            );
+        }
+        if started.elapsed() > Duration::from_secs(180) {
+            bail!("{} did not subscribe within 3 minutes", opts.stage.name());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+
+    let mut seqs: Vec<u64> = log
+        .messages
+        .iter()
+        .filter(|(_, m)| inputs.contains(&m.service()))
+        .map(|(_, m)| m.stamp().seq)
+        .collect();
+    seqs.sort_unstable();
+    seqs.dedup();
+    let mut writer = match &opts.out {
+        Some(p) => Some(LogWriter::create(p, Vec::new())?),
+        None => None,
+    };
+    let bar = ProgressBar::new(seqs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} observations {msg}")
+            .expect("a valid template"),
+    );
+    let mut results = Vec::new();
+    for &seq in &seqs {
+        for service in inputs {
+            for m in log.of(service).filter(|m| m.stamp().seq == seq) {
+                feeder.send(m)?;
+            }
+        }
+        let deadline = Instant::now() + opts.timeout;
+        let mut replayed = None;
+        while replayed.is_none() && Instant::now() < deadline {
+            // Wait on the output's own event: no busy loop.
+            let mut got = Vec::new();
+            tap.drain(|m| got.push(m))?;
+            replayed = got
+                .into_iter()
+                .find(|m| m.service() == output && m.stamp().seq == seq);
+            if replayed.is_none() {
+                tap.wait(Duration::from_millis(100))?;
+            }
+            if let Some(crate::supervisor::Event::Exited { status, .. }) =
+                sup.poll().into_iter().next()
+            {
+                bail!(
+                    "{} ended during the replay ({status}):\n{}",
+                    opts.stage.name(),
+                    sup.nodes[0].log_tail(10)
+                );
+            }
+        }
+        if let (Some(w), Some(m)) = (writer.as_mut(), replayed.as_ref()) {
+            w.write(m, wire::services::monotonic_ns())?;
+        }
+        let recorded = log.of(output).find(|m| m.stamp().seq == seq).cloned();
+        results.push(Replayed {
+            seq,
+            recorded,
+            replayed,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    sup.stop_all(Duration::from_secs(3));
+    if let Some(w) = writer {
+        w.finish()?;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(results)
+}
