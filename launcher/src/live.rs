@@ -467,7 +467,9 @@ pub fn run_graph(
             eprintln!("{tail}");
         }
     }
-    ended?;
+    if let Err(e) = ended {
+        return Err(e.context(format!("every node's log is in {}", dir.display())));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 
     let (h, why) = watch

@@ -243,3 +243,94 @@ impl Drop for Supervisor {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::graph::NodeSpec;
+
+    fn node(script: &str, restart: RestartPolicy, max_restarts: u32) -> (NodeSpec, Launch) {
+        (
+            NodeSpec {
+                role: Role::Segmenter,
+                name: None,
+                binary: None,
+                args: Vec::new(),
+                restart,
+                max_restarts,
+                backoff_ms: 50,
+                max_backoff_ms: 100,
+            },
+            Launch {
+                program: "/bin/sh".into(),
+                args: vec!["-c".into(), script.into()],
+                params_file: None,
+            },
+        )
+    }
+
+    #[test]
+    fn a_failing_node_is_restarted_with_backoff_until_it_has_no_restarts_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sup = Supervisor::new(
+            vec![node("echo started; exit 3", RestartPolicy::OnFailure, 3)],
+            dir.path(),
+        );
+        let t = Instant::now();
+        sup.start(0).unwrap();
+        let mut restarted = Vec::new();
+        while !matches!(sup.nodes[0].state, NodeState::Failed(_)) {
+            for e in sup.poll() {
+                if let Event::Restarted { restarts, .. } = e {
+                    restarted.push(restarts);
+                }
+            }
+            assert!(t.elapsed() < Duration::from_secs(10), "never gave up");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(restarted, [1, 2, 3]);
+        // Backoffs 50, 100, 100 ms.
+        assert!(
+            t.elapsed() >= Duration::from_millis(250),
+            "{:?}",
+            t.elapsed()
+        );
+        assert_eq!(sup.nodes[0].state, NodeState::Failed("exit code 3".into()));
+        assert_eq!(
+            sup.nodes[0].log_tail(10).lines().count(),
+            4,
+            "every start logged"
+        );
+    }
+
+    #[test]
+    fn a_node_that_ignores_sigint_and_sigterm_is_killed() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sup = Supervisor::new(
+            vec![
+                node(
+                    "trap '' INT TERM; echo ready; sleep 30",
+                    RestartPolicy::Never,
+                    0,
+                ),
+                node("sleep 30", RestartPolicy::Never, 0),
+            ],
+            dir.path(),
+        );
+        sup.nodes[1].spec.name = Some("other".into());
+        sup.start(0).unwrap();
+        sup.start(1).unwrap();
+        // Let the shell set its traps before it is signalled.
+        while !sup.nodes[0].log_tail(1).contains("ready") {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let t = Instant::now();
+        sup.stop_all(Duration::from_millis(200));
+        // SIGINT and SIGTERM each waited out, then SIGKILL; the other went at SIGINT.
+        let took = t.elapsed();
+        assert!(took >= Duration::from_millis(400), "{took:?}");
+        assert!(took < Duration::from_secs(5), "{took:?}");
+        assert!(sup.nodes.iter().all(|n| n.state == NodeState::Stopped));
+        assert!(sup.nodes.iter().all(|n| n.pid().is_none()));
+    }
+}

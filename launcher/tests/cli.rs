@@ -32,11 +32,11 @@ fn random_scene_round_trips_through_the_cli() {
 }
 
 #[test]
-fn run_grasps_the_pan_of_scene1_and_writes_its_summary() {
+fn run_in_process_grasps_the_pan_of_scene1_and_writes_its_summary() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run.json");
     let o = vantage()
-        .args(["run", "--summary"])
+        .args(["run", "--in-process", "--summary"])
         .arg(&out)
         .output()
         .unwrap();

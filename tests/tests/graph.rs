@@ -1,25 +1,20 @@
-//! The process graph by hand (the launcher's graph is issue #7): pr2sim, segmenter, registrar,
-//! belief and planner as their own processes on one iceoryx2 prefix, a built-in scene to a
-//! grasp — the same moves and the same decision as the closed loop in one process.
+//! The process graph end to end, through `vantage run` as a user starts it: pr2sim, the four
+//! stages and the recorder as their own processes. A built-in scene ends in the correct grasp
+//! with the same moves and decision as the closed loop in one process (`vantage eval`'s); the
+//! MCAP it writes reads back with every channel decodable; each stage replayed alone on the log
+//! reproduces its recorded outputs; a log cut short recovers.
 //!
-//! The stage binaries are looked up beside this test's own (target/<profile>/), where
+//! The binaries are looked up beside this test's own (target/<profile>/), where
 //! `cargo test --workspace` builds them.
 
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use launcher::episode::{run_episode, StageParams, Stages};
-use launcher::summary::ActionRecord;
+use launcher::summary::{ActionRecord, Summary};
 use planner::Policy;
-use wire::messages::{
-    BeliefHeader, CommandHeader, CommandKind, HypothesisRecord, LabelledPoint, Registration,
-    RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
-};
-use wire::services::{BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
-use wire::stage::ChildGuard;
-use wire::{Inbox, Services};
-use world::{builtin_scene, Database, Pr2Params, Rig};
+use wire::log::codec::TOPICS;
+use world::{builtin_scene, Database};
 
 fn binary(name: &str) -> PathBuf {
     let dir = std::env::current_exe()
@@ -37,124 +32,177 @@ fn binary(name: &str) -> PathBuf {
     path
 }
 
-fn spawn(name: &str, args: &[&str]) -> ChildGuard {
-    ChildGuard(
-        Command::new(binary(name))
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .spawn()
-            .unwrap(),
-    )
-}
-
-#[test]
-fn the_graph_grasps_scene1_as_the_closed_loop_does() {
-    graph_agrees_with_the_closed_loop("scene1");
-}
-
-#[test]
-fn the_graph_grasps_scene4_as_the_closed_loop_does() {
-    // Five observations, the torso raised on the way.
-    graph_agrees_with_the_closed_loop("scene4");
-}
-
-fn graph_agrees_with_the_closed_loop(name: &str) {
-    let prefix = format!("vantage-graph-test-{name}-{}", std::process::id());
-    let scene = builtin_scene(name).unwrap();
-    let pr2 = Pr2Params::default();
-    let rig = Rig::of(&scene, &pr2);
-    let dir = tempfile::tempdir().unwrap();
-    let planner_params = dir.path().join("planner.toml");
-    std::fs::write(
-        &planner_params,
-        format!(
-            "[rig]\nradius = {}\nhead_height = {}\ntable_height = {}\n",
-            rig.radius, rig.head_height, rig.table_height
-        ),
-    )
-    .unwrap();
-    let services = Services::new(&prefix).unwrap();
-    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
-    let p = ["--prefix", prefix.as_str()];
-    let mut stages = vec![
-        spawn("segmenter", &p),
-        spawn("registrar", &p),
-        spawn("belief", &p),
-        spawn(
-            "planner",
-            &[&p[..], &["--params", planner_params.to_str().unwrap()]].concat(),
-        ),
-    ];
-    // Every stage listening before the first scan: no message is kept for a late reader.
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let listening = || {
-        services
-            .subscriber_count::<WirePoint, ScanHeader>(&SCAN)
-            .unwrap()
-            >= 1
-            && services
-                .subscriber_count::<LabelledPoint, SegmentsHeader>(&SEGMENTS)
-                .unwrap()
-                >= 3
-            && services
-                .subscriber_count::<Registration, RegistrationsHeader>(&REGISTRATIONS)
-                .unwrap()
-                >= 1
-            && services
-                .subscriber_count::<HypothesisRecord, BeliefHeader>(&BELIEF)
-                .unwrap()
-                >= 1
-    };
-    while !listening() {
-        assert!(Instant::now() < deadline, "the stages never all subscribed");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let mut robot = spawn(
-        "pr2sim",
-        &[&p[..], &["--scene", name, "--seed", "0"]].concat(),
+fn vantage(args: &[&str]) -> Output {
+    let out = Command::new(binary("vantage")).args(args).output().unwrap();
+    eprintln!(
+        "vantage {}:\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
 
-    let mut moves = Vec::new();
-    let decision = loop {
-        let c = commands.next(Duration::from_secs(120)).unwrap();
-        let h = *c.expect("a command within 2 minutes").user_header();
-        match h.kind {
-            k if k == CommandKind::Move as u32 => moves.push((h.theta, h.torso)),
-            k if k == CommandKind::Grasp as u32 => break h,
-            _ => panic!("the graph gave up after {} moves", moves.len()),
-        }
-    };
-
-    let db = Database::builtin();
-    let in_process = Stages::new(&db, StageParams::default());
-    let planner = in_process.planner(Policy::Greedy);
-    let s = run_episode(&in_process, &planner, &scene, 0).unwrap();
-    let expected_moves: Vec<(f32, f32)> = s
-        .steps
+fn moves(s: &Summary) -> Vec<(f32, f32)> {
+    s.steps
         .iter()
         .filter_map(|st| match st.action {
             ActionRecord::Move { theta, torso, .. } => Some((theta, torso)),
             _ => None,
         })
-        .collect();
-    assert_eq!(moves, expected_moves, "the same moves");
-    let d = s.decision.expect("the closed loop grasps");
-    assert_eq!(db.objects[decision.class_index as usize].name, d.class);
-    assert_eq!(
-        (decision.pose.x, decision.pose.y, decision.pose.yaw),
-        (d.x, d.y, d.yaw),
-        "the same pose"
-    );
-    assert_eq!(s.correct, Some(true));
+        .collect()
+}
 
-    // pr2sim ends on the grasp; the stages end on SIGTERM.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while robot.0.try_wait().unwrap().is_none() {
-        assert!(Instant::now() < deadline, "pr2sim did not end on the grasp");
-        std::thread::sleep(Duration::from_millis(20));
+/// `vantage run` on a built-in scene; returns its summary.
+fn run_graph(name: &str, dir: &Path, record: Option<&Path>) -> Summary {
+    let prefix = format!("vantage-graph-test-{name}-{}", std::process::id());
+    let summary = dir.join("summary.json");
+    let mut args = vec![
+        "run".to_string(),
+        "--scene".into(),
+        name.into(),
+        "--prefix".into(),
+        prefix,
+        "--summary".into(),
+        summary.display().to_string(),
+    ];
+    match record {
+        Some(r) => args.extend(["--record".into(), r.display().to_string()]),
+        None => args.push("--no-record".into()),
     }
-    for stage in &mut stages {
-        assert!(stage.terminate().unwrap().success());
+    let out = vantage(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(out.status.success(), "vantage run failed");
+    serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap()
+}
+
+/// The graph's run equals the in-process loop's: same moves, same decision, correct.
+fn agrees_with_the_closed_loop(name: &str, graph: &Summary) {
+    let db = Database::builtin();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    let s = run_episode(&stages, &planner, &builtin_scene(name).unwrap(), 0).unwrap();
+    assert_eq!(moves(graph), moves(&s), "the same moves");
+    let (a, b) = (
+        graph.decision.as_ref().unwrap(),
+        s.decision.as_ref().unwrap(),
+    );
+    assert_eq!(
+        (&a.class, a.x, a.y, a.yaw),
+        (&b.class, b.x, b.y, b.yaw),
+        "the same decision"
+    );
+    assert_eq!(graph.outcome, s.outcome);
+    assert_eq!(graph.observations, s.observations);
+    assert_eq!(graph.correct, Some(true), "the simulator's truth agrees");
+    // The same hypotheses and probabilities at every step.
+    for (x, y) in graph.steps.iter().zip(&s.steps) {
+        let p = |st: &launcher::summary::StepRecord| -> Vec<(String, f32, f64)> {
+            st.hypotheses
+                .iter()
+                .map(|h| (h.class.clone(), h.yaw, h.p))
+                .collect()
+        };
+        assert_eq!(p(x), p(y));
     }
+}
+
+#[test]
+fn the_graph_grasps_scene1_records_it_and_each_stage_replays_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let log_path = dir.path().join("run.mcap");
+    let s = run_graph("scene1", dir.path(), Some(&log_path));
+    agrees_with_the_closed_loop("scene1", &s);
+
+    // The log: whole, every channel present and decoded, the run's files as metadata, no drops.
+    let log = wire::log::read_log(&log_path).unwrap();
+    assert!(log.cut_short.is_none());
+    for t in TOPICS {
+        if t.name != "/vantage/grasp" {
+            assert_eq!(
+                log.records.get(t.name),
+                Some(&s.observations),
+                "{} has one record per observation",
+                t.name
+            );
+        }
+    }
+    assert_eq!(log.records["/vantage/grasp"], 1);
+    for key in [
+        "graph",
+        "run",
+        "params/segmenter",
+        "params/registrar",
+        "params/belief",
+        "params/planner",
+        "params/pr2sim",
+        "recorder",
+    ] {
+        assert!(log.metadata.contains_key(key), "metadata {key}");
+    }
+    for (k, v) in &log.metadata["recorder"] {
+        if k.ends_with(".dropped") || k.ends_with(".missed") {
+            assert_eq!(v, "0", "{k}");
+        }
+    }
+
+    // Each stage alone reproduces what it published in the run.
+    for stage in ["segmenter", "registrar", "belief", "planner"] {
+        let out = vantage(&[
+            "replay",
+            log_path.to_str().unwrap(),
+            "--stage",
+            stage,
+            "--diff",
+        ]);
+        assert!(out.status.success(), "replay of {stage} differs");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            text.matches(": same").count(),
+            s.observations,
+            "every output of {stage} compared"
+        );
+    }
+
+    // A changed stage is told apart: other belief parameters change the probabilities.
+    let changed = dir.path().join("belief.toml");
+    std::fs::write(&changed, "epsilon_p = 0.5\n").unwrap();
+    let out = vantage(&[
+        "replay",
+        log_path.to_str().unwrap(),
+        "--stage",
+        "belief",
+        "--diff",
+        "--params",
+        changed.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success(), "a changed belief must not pass");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("DIFFERS"));
+
+    // Cut short as a crash would leave it: reads up to the damage, and recovers whole.
+    let bytes = std::fs::read(&log_path).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 4]).unwrap();
+    let partial = wire::log::read_log(&cut).unwrap();
+    assert!(partial.cut_short.is_some());
+    assert!(!partial.messages.is_empty() && partial.messages.len() < log.messages.len());
+    let fixed = dir.path().join("fixed.mcap");
+    let out = vantage(&[
+        "mcap",
+        "recover",
+        cut.to_str().unwrap(),
+        "--out",
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let again = wire::log::read_log(&fixed).unwrap();
+    assert!(again.cut_short.is_none());
+    assert_eq!(again.messages, partial.messages);
+}
+
+#[test]
+fn the_graph_grasps_scene4_as_the_closed_loop_does() {
+    // Five observations, the torso raised on the way.
+    let dir = tempfile::tempdir().unwrap();
+    let s = run_graph("scene4", dir.path(), None);
+    agrees_with_the_closed_loop("scene4", &s);
 }
