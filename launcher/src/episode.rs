@@ -373,5 +373,6 @@ pub fn run_episode(
         observations: history.len(),
         steps,
         total_cost,
+        processes: Vec::new(),
     })
 }

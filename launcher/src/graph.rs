@@ -298,6 +298,10 @@ impl Launch {
                 for (name, file) in &s.metadata {
                     args.extend(["--meta".into(), format!("{name}={}", file.display())]);
                 }
+                args.extend([
+                    "--meta-at-exit".into(),
+                    format!("usage={}", dir.join("usage.toml").display()),
+                ]);
             }
         }
         args.extend(node.args.iter().cloned());

@@ -2,6 +2,7 @@
 //! file, the supervisor of its processes and the live run, shared by the `vantage` command and
 //! the end-to-end tests.
 
+pub mod bench;
 pub mod diff;
 pub mod episode;
 pub mod eval;

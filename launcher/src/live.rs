@@ -23,9 +23,9 @@ use crate::episode::{is_correct, truth_of};
 use crate::graph::{Graph, Launch, Role, RunSettings};
 use crate::summary::{
     ActionRecord, DecisionRecord, HypothesisRecord as HypothesisSummary, Latency, Outcome,
-    RobotRecord, StepRecord, Summary,
+    ProcessRecord, RobotRecord, StepRecord, Summary,
 };
-use crate::supervisor::{Event, NodeState, Supervisor};
+use crate::supervisor::{Event, NodeState, Supervisor, Usage};
 
 /// How long a run may take, and how long the stages may take to start listening.
 #[derive(Clone, Copy, Debug)]
@@ -459,6 +459,17 @@ pub fn run_graph(
         std::thread::sleep(Duration::from_millis(10));
     }
     bar.set_message(status_line(&sup, watch.steps.len(), utility, "stopping"));
+    // What each process cost, read before it is stopped, for the summary and (through a file
+    // the recorder reads as it stops) the log.
+    let usage: BTreeMap<String, Usage> = sup
+        .nodes
+        .iter()
+        .filter_map(|n| Some((n.name().to_string(), n.usage()?)))
+        .collect();
+    std::fs::write(
+        dir.join("usage.toml"),
+        toml::to_string(&usage).unwrap_or_default(),
+    )?;
     sup.stop_all(limits.grace);
     bar.finish_and_clear();
     if let Some(i) = sup.index(Role::Recorder) {
@@ -513,5 +524,13 @@ pub fn run_graph(
         observations: watch.steps.len(),
         steps: watch.steps,
         total_cost: watch.total_cost,
+        processes: usage
+            .into_iter()
+            .map(|(name, u)| ProcessRecord {
+                name,
+                cpu_s: u.cpu_s,
+                peak_mib: u.peak_mib,
+            })
+            .collect(),
     })
 }

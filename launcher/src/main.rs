@@ -40,6 +40,19 @@ enum Command {
     /// Start one stage alone on the inputs a log recorded, in lockstep; with --diff, compare
     /// its outputs with the recorded ones (exit 1 when they differ).
     Replay(ReplayArgs),
+    /// Per-process latency, CPU and memory over graph runs (the built-in scenes, or --log),
+    /// the decision cycle; with --ipc the hand-off of clouds, iceoryx2 against a socket.
+    Bench(BenchArgs),
+    /// The receiving process of `bench --ipc` (started by it).
+    #[command(hide = true)]
+    BenchPeer {
+        #[arg(long)]
+        prefix: String,
+        #[arg(long)]
+        socket: PathBuf,
+        #[arg(long)]
+        count: usize,
+    },
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
@@ -67,6 +80,23 @@ struct ReplayArgs {
     /// How long one observation's output may take (s).
     #[arg(long, default_value_t = 120.0)]
     timeout: f64,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// The hand-off of clouds of 10k … 1M points between two processes: iceoryx2 against
+    /// serialise + Unix socket, in the same run.
+    #[arg(long)]
+    ipc: bool,
+    /// Clouds per size for --ipc.
+    #[arg(long, default_value_t = 100)]
+    count: usize,
+    /// Logs of graph runs to measure (repeatable); without, the graph runs each built-in scene.
+    #[arg(long)]
+    log: Vec<PathBuf>,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -359,6 +389,65 @@ fn replay(args: ReplayArgs) -> Result<()> {
     Ok(())
 }
 
+fn bench(args: BenchArgs) -> Result<()> {
+    let json = if args.ipc {
+        eprintln!(
+            "sending {} clouds of each size through iceoryx2, then through a Unix socket …",
+            args.count
+        );
+        let rows = launcher::bench::ipc_bench(args.count.max(1))?;
+        print!("{}", launcher::bench::ipc_table(&rows));
+        serde_json::to_string_pretty(&rows)?
+    } else {
+        let dir = std::env::temp_dir().join(format!("vantage-bench-runs-{}", std::process::id()));
+        let paths = if args.log.is_empty() {
+            std::fs::create_dir_all(&dir)?;
+            let graph = launcher::graph::Graph::builtin();
+            let db = Database::builtin();
+            let mut paths = Vec::new();
+            for name in world::BUILTIN_SCENES {
+                let scene = Scene::resolve(name, &db)?;
+                let path = dir.join(format!("{name}.mcap"));
+                eprintln!("running the graph on {name} …");
+                let settings = launcher::graph::RunSettings {
+                    prefix: format!("vantage-bench-{}", std::process::id()),
+                    scene: name.to_string(),
+                    db: "builtin".into(),
+                    seed: 0,
+                    rig: world::Rig::of(&scene, &graph.params.pr2),
+                    params: graph.params.clone(),
+                    record: Some(path.clone()),
+                    metadata: Vec::new(),
+                };
+                launcher::live::run_graph(
+                    &graph,
+                    &settings,
+                    &db,
+                    &scene,
+                    launcher::live::Limits::default(),
+                )?;
+                paths.push(path);
+            }
+            paths
+        } else {
+            args.log.clone()
+        };
+        let logs = paths
+            .iter()
+            .map(|p| wire::log::read_log(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        let b = launcher::bench::from_logs(&logs);
+        print!("{}", launcher::bench::graph_table(&b));
+        let _ = std::fs::remove_dir_all(&dir);
+        serde_json::to_string_pretty(&b)?
+    };
+    if let Some(path) = &args.json {
+        std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
 fn mcap_info(path: &std::path::Path) -> Result<()> {
     let log = wire::log::read_log(path)?;
     for (topic, n) in &log.records {
@@ -532,6 +621,12 @@ fn execute(command: Command) -> Result<()> {
         }
         Command::Eval(args) => eval(args)?,
         Command::Replay(args) => replay(args)?,
+        Command::Bench(args) => bench(args)?,
+        Command::BenchPeer {
+            prefix,
+            socket,
+            count,
+        } => launcher::bench::ipc_peer(&prefix, &socket, count)?,
         Command::Mcap(McapCommand::Info { log }) => mcap_info(&log)?,
         Command::Mcap(McapCommand::Recover { log, out }) => {
             let out = out.unwrap_or_else(|| log.with_extension("recovered.mcap"));

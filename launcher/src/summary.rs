@@ -112,4 +112,16 @@ pub struct Summary {
     pub steps: Vec<StepRecord>,
     pub total_cost: f32,
     pub observations: usize,
+    /// Per process of a graph run (`vantage run`; empty in one process): what it cost.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub processes: Vec<ProcessRecord>,
+}
+
+/// One process of a graph run: CPU time (user + system, over its life, startup included) and
+/// peak resident memory (shared memory it mapped included).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProcessRecord {
+    pub name: String,
+    pub cpu_s: f64,
+    pub peak_mib: f64,
 }

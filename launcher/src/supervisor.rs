@@ -53,12 +53,40 @@ impl Node {
         all[all.len().saturating_sub(lines)..].join("\n")
     }
 
+    /// CPU time (user + system, s) and peak resident memory (MiB) of the running process, over
+    /// its life so far (startup included), from /proc.
+    pub fn usage(&self) -> Option<Usage> {
+        let pid = self.pid()?;
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        // Fields after the command name, which is in parentheses and may hold spaces.
+        let rest = &stat[stat.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+        let hwm_kb = status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())?;
+        Some(Usage {
+            cpu_s: ticks / hz.max(1.0),
+            peak_mib: hwm_kb / 1024.0,
+        })
+    }
+
     fn signal(&self, sig: i32) {
         if let Some(c) = &self.child {
             // SAFETY: kill(2) on the pid of a child this node owns and has not yet reaped.
             unsafe { libc::kill(c.id() as i32, sig) };
         }
     }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Usage {
+    pub cpu_s: f64,
+    pub peak_mib: f64,
 }
 
 /// What happened to a node since the last poll.

@@ -32,6 +32,10 @@ struct Args {
     /// NAME=FILE: a text file (the graph, a stage's parameters) to keep as metadata NAME.
     #[arg(long = "meta", value_name = "NAME=FILE")]
     meta: Vec<String>,
+    /// NAME=FILE: a text file read when the recorder stops (if it exists then), kept as
+    /// metadata NAME: the launcher leaves each process's CPU time and memory there.
+    #[arg(long = "meta-at-exit", value_name = "NAME=FILE")]
+    meta_at_exit: Vec<String>,
     /// End the open chunk at least this often (ms): a crash loses at most about this much.
     #[arg(long, default_value_t = 1000)]
     flush_ms: u64,
@@ -72,25 +76,35 @@ impl Counters {
     }
 }
 
+/// Keeps the text file of a `NAME=FILE` argument as metadata NAME (`path`, `toml`); a file
+/// that is not there is an error only when `required`.
+fn keep_file(writer: &mut LogWriter, arg: &str, required: bool) -> Result<()> {
+    let (name, file) = arg
+        .split_once('=')
+        .with_context(|| format!("{arg}: expected NAME=FILE"))?;
+    let text = match std::fs::read_to_string(file) {
+        Ok(t) => t,
+        Err(_) if !required => return Ok(()),
+        Err(e) => return Err(e).with_context(|| format!("metadata {name}: reading {file}")),
+    };
+    writer.metadata(
+        name,
+        [
+            ("path".to_string(), file.to_string()),
+            ("toml".to_string(), text),
+        ]
+        .into(),
+    )?;
+    Ok(())
+}
+
 fn run(args: Args) -> Result<()> {
     let db = world::Database::load(&args.db)
         .with_context(|| format!("loading the database {}", args.db))?;
     let names = db.objects.iter().map(|o| o.name.clone()).collect();
     let mut writer = LogWriter::create(&args.out, names)?;
     for m in &args.meta {
-        let (name, file) = m
-            .split_once('=')
-            .with_context(|| format!("--meta {m}: expected NAME=FILE"))?;
-        let text = std::fs::read_to_string(file)
-            .with_context(|| format!("--meta {name}: reading {file}"))?;
-        writer.metadata(
-            name,
-            [
-                ("path".to_string(), file.to_string()),
-                ("toml".to_string(), text),
-            ]
-            .into(),
-        )?;
+        keep_file(&mut writer, m, true)?;
     }
     writer.flush()?;
 
@@ -165,6 +179,9 @@ fn run(args: Args) -> Result<()> {
     let mut writer = writing
         .join()
         .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+    for m in &args.meta_at_exit {
+        keep_file(&mut writer, m, false)?;
+    }
     writer.metadata("recorder", counters.metadata())?;
     writer.finish()?;
     let line: Vec<String> = SERVICES

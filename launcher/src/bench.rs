@@ -1,0 +1,446 @@
+//! `vantage bench`: per-stage latency of graph runs (from their logs: the time from a stage's
+//! input being published to its output being published), the decision cycle (scan published →
+//! command published), each process's CPU time and peak memory; and with `--ipc`, the hand-off
+//! of clouds between two processes through iceoryx2 against a copy through a Unix socket.
+
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use cloud::Point;
+use serde::Serialize;
+use wire::log::Log;
+use wire::messages::{ScanHeader, Stamp, WirePoint};
+use wire::services::monotonic_ns;
+use wire::{Inbox, Outbox, ServiceSpec, Services};
+
+use crate::supervisor::Usage;
+
+/// p50, p90, p99 and max of a sample, in its unit.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Percentiles {
+    pub n: usize,
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        // Nearest rank: the smallest value with at least q of the sample at or below it.
+        let at = |q: f64| -> f64 {
+            if v.is_empty() {
+                return f64::NAN;
+            }
+            let rank = (q * v.len() as f64).ceil() as usize;
+            v[rank.clamp(1, v.len()) - 1]
+        };
+        Self {
+            n: v.len(),
+            p50: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: v.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// The stages of a graph, each with the service it reads for timing and the one it writes.
+const STAGES: [(&str, &str, &str); 4] = [
+    ("segmenter", "scan", "segments"),
+    ("registrar", "segments", "registrations"),
+    ("belief", "registrations", "belief"),
+    ("planner", "belief", "command"),
+];
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StageRow {
+    pub stage: String,
+    /// Input published → output published (ms).
+    pub latency_ms: Percentiles,
+    /// Over the runs' processes: CPU time summed (s), peak memory the largest (MiB).
+    pub cpu_s: Option<f64>,
+    pub peak_mib: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct GraphBench {
+    pub logs: usize,
+    pub observations: usize,
+    pub stages: Vec<StageRow>,
+    /// Scan published → command published (ms).
+    pub decision_cycle_ms: Percentiles,
+    /// The other processes (pr2sim, recorder): CPU and memory.
+    pub others: Vec<(String, Usage)>,
+}
+
+fn publish_times(log: &Log) -> BTreeMap<(&'static str, u64), u64> {
+    log.messages
+        .iter()
+        .map(|(_, m)| ((m.service(), m.stamp().seq), m.stamp().publish_ns))
+        .collect()
+}
+
+fn usage_of(log: &Log) -> BTreeMap<String, Usage> {
+    log.metadata
+        .get("usage")
+        .and_then(|m| m.get("toml"))
+        .and_then(|t| toml::from_str(t).ok())
+        .unwrap_or_default()
+}
+
+/// Latencies and usage over the given logs.
+pub fn from_logs(logs: &[Log]) -> GraphBench {
+    let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); STAGES.len()];
+    let mut cycle = Vec::new();
+    let mut usage: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+    let mut observations = 0;
+    for log in logs {
+        let t = publish_times(log);
+        let ms = |a: Option<&u64>, b: Option<&u64>| match (a, b) {
+            (Some(&a), Some(&b)) if b >= a && a > 0 => Some((b - a) as f64 / 1e6),
+            _ => None,
+        };
+        for seq in log.of("scan").map(|m| m.stamp().seq) {
+            observations += 1;
+            for (k, (_, input, output)) in STAGES.iter().enumerate() {
+                if let Some(x) = ms(t.get(&(*input, seq)), t.get(&(*output, seq))) {
+                    per_stage[k].push(x);
+                }
+            }
+            if let Some(x) = ms(t.get(&("scan", seq)), t.get(&("command", seq))) {
+                cycle.push(x);
+            }
+        }
+        for (name, u) in usage_of(log) {
+            let e = usage.entry(name).or_default();
+            e.0 += u.cpu_s;
+            e.1 = e.1.max(u.peak_mib);
+        }
+    }
+    let stages = STAGES
+        .iter()
+        .zip(&per_stage)
+        .map(|((name, _, _), v)| StageRow {
+            stage: name.to_string(),
+            latency_ms: Percentiles::of(v),
+            cpu_s: usage.get(*name).map(|u| u.0),
+            peak_mib: usage.get(*name).map(|u| u.1),
+        })
+        .collect();
+    let others = usage
+        .iter()
+        .filter(|(n, _)| !STAGES.iter().any(|(s, _, _)| s == n))
+        .map(|(n, u)| {
+            (
+                n.clone(),
+                Usage {
+                    cpu_s: u.0,
+                    peak_mib: u.1,
+                },
+            )
+        })
+        .collect();
+    GraphBench {
+        logs: logs.len(),
+        observations,
+        stages,
+        decision_cycle_ms: Percentiles::of(&cycle),
+        others,
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+pub fn graph_table(b: &GraphBench) -> String {
+    let mut s = format!(
+        "{} logs, {} observations; latency = input published → output published\n\
+         {:<16} {:>4} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}\n",
+        b.logs,
+        b.observations,
+        "process",
+        "n",
+        "p50 ms",
+        "p90 ms",
+        "p99 ms",
+        "max ms",
+        "CPU s",
+        "peak MiB"
+    );
+    let row = |name: &str, p: &Percentiles, cpu: Option<f64>, mem: Option<f64>| {
+        format!(
+            "{name:<16} {:>4} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9} {:>9}\n",
+            p.n,
+            p.p50,
+            p.p90,
+            p.p99,
+            p.max,
+            opt(cpu, 2),
+            opt(mem, 0)
+        )
+    };
+    for r in &b.stages {
+        s += &row(&r.stage, &r.latency_ms, r.cpu_s, r.peak_mib);
+    }
+    for (name, u) in &b.others {
+        s += &format!(
+            "{name:<16} {:>4} {:>9} {:>9} {:>9} {:>9} {:>9.2} {:>9.0}\n",
+            "", "", "", "", "", u.cpu_s, u.peak_mib
+        );
+    }
+    s += &row("decision cycle", &b.decision_cycle_ms, None, None);
+    s += &format!(
+        "decision cycle p50 {:.1} ms (goal < 250 ms); CPU time is over each process's life, \
+         startup (templates) included\n",
+        b.decision_cycle_ms.p50
+    );
+    s
+}
+
+/// The service the IPC benchmark sends clouds on: one subscriber, room for the largest cloud.
+pub const BENCH_CLOUD: ServiceSpec = ServiceSpec {
+    name: "bench_cloud",
+    initial_slice_len: 1 << 20,
+    max_subscribers: 1,
+    buffer: 2,
+};
+
+pub const IPC_SIZES: [usize; 4] = [10_000, 100_000, 300_000, 1_000_000];
+
+#[derive(Clone, Debug, Serialize)]
+pub struct IpcRow {
+    pub points: usize,
+    /// Publish → received, the payload written before and read after (µs).
+    pub iceoryx2_us: Percentiles,
+    /// Serialise → write to a Unix socket → read → deserialise (µs).
+    pub socket_us: Percentiles,
+    /// Socket p50 / iceoryx2 p50.
+    pub speedup_p50: f64,
+}
+
+fn cloud(n: usize, k: usize) -> Vec<Point> {
+    (0..n)
+        .map(|i| Point::new(i as f32 * 1e-6, k as f32, 0.75))
+        .collect()
+}
+
+fn checksum(points: &[Point]) -> f64 {
+    points.iter().map(|p| f64::from(p.x + p.y + p.z)).sum()
+}
+
+/// One line the peer prints per received cloud.
+fn peer_line(transport: &str, points: usize, ns: u64, sum: f64) -> String {
+    format!("{transport} {points} {ns} {sum}")
+}
+
+/// The receiving side (`vantage bench-peer`): `count` clouds on iceoryx2, then `count` per size
+/// on the socket; one line per cloud on stdout.
+pub fn ipc_peer(prefix: &str, socket: &Path, count: usize) -> Result<()> {
+    let services = Services::new(prefix)?;
+    let inbox = Inbox::<WirePoint, ScanHeader>::open(&services, &BENCH_CLOUD)?;
+    let total = count * IPC_SIZES.len();
+    let mut out = std::io::stdout().lock();
+    let mut got = 0;
+    while got < total {
+        let Some(s) = inbox.next(Duration::from_secs(30))? else {
+            bail!("no cloud within 30 s ({got} of {total})");
+        };
+        let received = monotonic_ns();
+        let sent = s.user_header().stamp.publish_ns;
+        // Read every point after the hand-off, in place.
+        let sum = checksum(wire::messages::as_points(s.payload()));
+        writeln!(
+            out,
+            "{}",
+            peer_line("iceoryx2", s.payload().len(), received - sent, sum)
+        )?;
+        got += 1;
+    }
+    let mut stream = UnixStream::connect(socket)
+        .with_context(|| format!("connecting to {}", socket.display()))?;
+    let mut head = [0u8; 16];
+    for _ in 0..total {
+        stream.read_exact(&mut head)?;
+        let started = u64::from_le_bytes(head[..8].try_into().expect("8 bytes"));
+        let len = u64::from_le_bytes(head[8..].try_into().expect("8 bytes")) as usize;
+        let mut bytes = vec![0u8; len * 12];
+        stream.read_exact(&mut bytes)?;
+        let points: Vec<Point> = bytes
+            .chunks_exact(12)
+            .map(|b| {
+                let f = |i: usize| f32::from_le_bytes(b[i..i + 4].try_into().expect("4 bytes"));
+                Point::new(f(0), f(4), f(8))
+            })
+            .collect();
+        let done = monotonic_ns();
+        writeln!(
+            out,
+            "{}",
+            peer_line("socket", len, done - started, checksum(&points))
+        )?;
+    }
+    Ok(())
+}
+
+/// The sending side: spawns the peer (this binary, `bench-peer`), sends `count` clouds of each
+/// size through iceoryx2, then the same payloads through a Unix socket.
+pub fn ipc_bench(count: usize) -> Result<Vec<IpcRow>> {
+    let prefix = format!("vantage-bench-{}", std::process::id());
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir)?;
+    let socket = dir.join("cloud.sock");
+    let listener = UnixListener::bind(&socket)?;
+    let services = Services::new(&prefix)?;
+    let outbox = Outbox::<WirePoint, ScanHeader>::open(&services, &BENCH_CLOUD)?;
+    let me = std::env::current_exe()?;
+    let child = Command::new(me)
+        .args(["bench-peer", "--prefix", &prefix, "--socket"])
+        .arg(&socket)
+        .args(["--count", &count.to_string()])
+        .stdout(Stdio::piped())
+        .spawn()?;
+    let mut child = wire::stage::ChildGuard(child);
+    let started = Instant::now();
+    while outbox.subscribers() == 0 {
+        if started.elapsed() > Duration::from_secs(30) {
+            bail!("the benchmark's peer did not subscribe");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let bar = indicatif::ProgressBar::new((2 * count * IPC_SIZES.len()) as u64);
+    let clouds: Vec<Vec<Point>> = IPC_SIZES.iter().map(|&n| cloud(n, 1)).collect();
+    let mut expected: Vec<(usize, f64)> = Vec::new();
+    for c in &clouds {
+        for _ in 0..count {
+            // Written into shared memory before the send; the clock starts in `send`.
+            outbox.send(
+                ScanHeader {
+                    stamp: Stamp::new(0, 0),
+                    ..Default::default()
+                },
+                c.len(),
+                |i| WirePoint(c[i]),
+            )?;
+            expected.push((c.len(), checksum(c)));
+            // The receiver is idle when the next cloud comes, as in the pipeline.
+            std::thread::sleep(Duration::from_millis(5));
+            bar.inc(1);
+        }
+    }
+    let (mut stream, _) = listener.accept()?;
+    for c in &clouds {
+        for _ in 0..count {
+            let t0 = monotonic_ns();
+            let mut bytes = Vec::with_capacity(16 + c.len() * 12);
+            bytes.extend_from_slice(&t0.to_le_bytes());
+            bytes.extend_from_slice(&(c.len() as u64).to_le_bytes());
+            for p in c {
+                for v in [p.x, p.y, p.z] {
+                    bytes.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            stream.write_all(&bytes)?;
+            std::thread::sleep(Duration::from_millis(5));
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    let mut text = String::new();
+    child
+        .0
+        .stdout
+        .take()
+        .context("the peer's stdout")?
+        .read_to_string(&mut text)?;
+    let status = child.0.wait()?;
+    let _ = std::fs::remove_dir_all(&dir);
+    if !status.success() {
+        bail!("the benchmark's peer failed ({status})");
+    }
+    let mut times: BTreeMap<(String, usize), Vec<f64>> = BTreeMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let [transport, n, ns, sum] = f[..] else {
+            bail!("the peer said {line:?}");
+        };
+        let n: usize = n.parse()?;
+        let sum: f64 = sum.parse()?;
+        let want = expected[i % expected.len()];
+        if n != want.0 || (sum - want.1).abs() > 1e-6 * want.1.abs().max(1.0) {
+            bail!(
+                "{transport}: cloud {i} arrived damaged ({n} points, checksum {sum} ≠ {})",
+                want.1
+            );
+        }
+        times
+            .entry((transport.to_string(), n))
+            .or_default()
+            .push(ns.parse::<f64>()? / 1e3);
+    }
+    Ok(IPC_SIZES
+        .iter()
+        .map(|&n| {
+            let i = Percentiles::of(times.get(&("iceoryx2".into(), n)).map_or(&[][..], |v| v));
+            let s = Percentiles::of(times.get(&("socket".into(), n)).map_or(&[][..], |v| v));
+            IpcRow {
+                points: n,
+                iceoryx2_us: i,
+                socket_us: s,
+                speedup_p50: s.p50 / i.p50,
+            }
+        })
+        .collect())
+}
+
+pub fn ipc_table(rows: &[IpcRow]) -> String {
+    let mut s = format!(
+        "{:>9} │ {:>12} {:>12} {:>12} │ {:>12} {:>12} │ {:>8}\n",
+        "points", "iox2 p50 µs", "iox2 p99 µs", "iox2 max µs", "sock p50 µs", "sock p99 µs", "×"
+    );
+    for r in rows {
+        s += &format!(
+            "{:>9} │ {:>12.1} {:>12.1} {:>12.1} │ {:>12.1} {:>12.1} │ {:>8.0}\n",
+            r.points,
+            r.iceoryx2_us.p50,
+            r.iceoryx2_us.p99,
+            r.iceoryx2_us.max,
+            r.socket_us.p50,
+            r.socket_us.p99,
+            r.speedup_p50
+        );
+    }
+    if let Some(r) = rows.iter().find(|r| r.points == 1_000_000) {
+        s += &format!(
+            "1M points: iceoryx2 p50 {:.1} µs (goal < 50), {:.0}× the socket (goal ≥ 100×)\n",
+            r.iceoryx2_us.p50, r.speedup_p50
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_by_nearest_rank() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        let p = Percentiles::of(&v);
+        assert_eq!(
+            (p.n, p.p50, p.p90, p.p99, p.max),
+            (100, 50.0, 90.0, 99.0, 100.0)
+        );
+        let one = Percentiles::of(&[7.0, f64::NAN]);
+        assert_eq!((one.n, one.p50, one.max), (1, 7.0, 7.0));
+        assert!(Percentiles::of(&[]).p50.is_nan());
+    }
+}
