@@ -3,12 +3,12 @@
 //! line, restarts, the shutdown, and the run's summary built from the messages themselves.
 
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+
 use indicatif::{ProgressBar, ProgressStyle};
 use wire::log::LogMessage;
 use wire::messages::{
@@ -16,6 +16,7 @@ use wire::messages::{
     RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
 };
 use wire::services::{BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
+use wire::tap::Ended;
 use wire::{Services, Tap};
 use world::{Database, Scene};
 
@@ -352,53 +353,19 @@ pub fn run_graph(
         last: None,
         total_cost: 0.0,
     };
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("cannot create a waitset: {e:?}"))?;
-    let _guards = tap
-        .listeners()
-        .into_iter()
-        .map(|l| waitset.attach_notification(l))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| anyhow::anyhow!("cannot wait on a service: {e:?}"))?;
-    // The status line and the children are looked at on this tick when all is quiet.
-    let _tick = waitset
-        .attach_interval(Duration::from_millis(200))
-        .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
     let run_started = Instant::now();
     let mut next = "scanning".to_string();
     let mut utility = 0.0;
-    let mut lines: Vec<String> = Vec::new();
-    let mut drain_error = None;
-    let ended: Result<()> = loop {
-        let mut on_event = |_: WaitSetAttachmentId<ipc::Service>| {
-            if let Err(e) = tap.drain(|m| {
-                if let LogMessage::Belief(b) = &m {
-                    utility = b.header.utility.into();
-                }
-                if let Some(line) = watch.take(m) {
-                    lines.push(line);
-                }
-            }) {
-                drain_error = Some(e);
-                return CallbackProgression::Stop;
+    let mut ended: Result<()> = Ok(());
+    // The status line and the children are looked at on the tick when all is quiet.
+    let how = tap.watch(Duration::from_millis(200), |messages| {
+        for m in messages {
+            if let LogMessage::Belief(b) = &m {
+                utility = b.header.utility.into();
             }
-            CallbackProgression::Continue
-        };
-        let r = waitset.wait_and_process_once(&mut on_event);
-        if let Some(e) = drain_error.take() {
-            break Err(e.into());
-        }
-        for line in lines.drain(..) {
-            bar.suspend(|| println!("{line}"));
-        }
-        match r {
-            Ok(WaitSetRunResult::AllEventsHandled) => {}
-            Ok(WaitSetRunResult::Interrupt) | Ok(WaitSetRunResult::TerminationRequest) => {
-                break Err(anyhow::anyhow!("interrupted"));
+            if let Some(line) = watch.take(m) {
+                bar.suspend(|| println!("{line}"));
             }
-            Ok(_) => {}
-            Err(e) => break Err(anyhow::anyhow!("waitset: {e:?}")),
         }
         for e in sup.poll() {
             let msg = match e {
@@ -425,20 +392,24 @@ pub fn run_graph(
             bar.suspend(|| eprintln!("{msg}"));
         }
         if watch.last.is_some() {
-            break Ok(());
+            return ControlFlow::Break(());
         }
-        if let Some(n) = sup
+        let failed = sup
             .nodes
             .iter()
-            .find(|n| matches!(n.state, NodeState::Failed(_)) && n.role() != Role::Recorder)
-        {
-            break Err(anyhow::anyhow!("{} failed: {:?}", n.name(), n.state));
-        }
-        if sup.nodes[robot].state == NodeState::Done {
-            break Err(anyhow::anyhow!("pr2sim ended before the planner decided"));
-        }
-        if run_started.elapsed() > limits.run {
-            break Err(anyhow::anyhow!("no decision within {:?}", limits.run));
+            .find(|n| matches!(n.state, NodeState::Failed(_)) && n.role() != Role::Recorder);
+        let failure = if let Some(n) = failed {
+            Some(anyhow::anyhow!("{} failed: {:?}", n.name(), n.state))
+        } else if sup.nodes[robot].state == NodeState::Done {
+            Some(anyhow::anyhow!("pr2sim ended before the planner decided"))
+        } else if run_started.elapsed() > limits.run {
+            Some(anyhow::anyhow!("no decision within {:?}", limits.run))
+        } else {
+            None
+        };
+        if let Some(e) = failure {
+            ended = Err(e);
+            return ControlFlow::Break(());
         }
         if let Some(s) = watch.steps.last() {
             next = match &s.action {
@@ -449,7 +420,13 @@ pub fn run_graph(
             };
         }
         bar.set_message(status_line(&sup, watch.steps.len(), utility, &next));
-    };
+        ControlFlow::Continue(())
+    });
+    match how {
+        Ok(Ended::Stopped) => {}
+        Ok(Ended::Signal) => ended = Err(anyhow::anyhow!("interrupted")),
+        Err(e) => ended = Err(e.into()),
+    }
     // The robot ends by itself on the decision; then the stages; the recorder last, so that it
     // has logged the decision.
     let deadline = Instant::now() + limits.grace;

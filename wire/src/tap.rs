@@ -96,7 +96,58 @@ impl Tap {
     }
 }
 
+/// Why [`Tap::watch`] returned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ended {
+    /// The callback asked to stop.
+    Stopped,
+    /// SIGINT or SIGTERM.
+    Signal,
+}
+
 impl Tap {
+    /// Waits on every service it reads (a WaitSet, no polling) and on a `tick`; at each wake,
+    /// hands what arrived (nothing, on a tick) to `on_wake`, until it breaks or a termination
+    /// signal comes.
+    pub fn watch(
+        &self,
+        tick: std::time::Duration,
+        mut on_wake: impl FnMut(Vec<LogMessage>) -> std::ops::ControlFlow<()>,
+    ) -> Result<Ended, ServiceError> {
+        use iceoryx2::waitset::WaitSetRunResult;
+        let err = |what: String| ServiceError {
+            service: "waitset".into(),
+            what,
+        };
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .map_err(|e| err(format!("cannot create: {e:?}")))?;
+        let _guards = self
+            .listeners()
+            .into_iter()
+            .map(|l| waitset.attach_notification(l))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| err(format!("cannot attach a service: {e:?}")))?;
+        let _tick = waitset
+            .attach_interval(tick)
+            .map_err(|e| err(format!("cannot attach a tick: {e:?}")))?;
+        loop {
+            // Which attachment woke us does not matter: every service is drained after.
+            match waitset.wait_and_process_once(|_| CallbackProgression::Continue) {
+                Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
+                    return Ok(Ended::Signal)
+                }
+                Ok(_) => {}
+                Err(e) => return Err(err(format!("wait: {e:?}"))),
+            }
+            let mut got = Vec::new();
+            self.drain(|m| got.push(m))?;
+            if on_wake(got).is_break() {
+                return Ok(Ended::Stopped);
+            }
+        }
+    }
+
     /// Waits up to `timeout` for the first service it reads to announce a sample (a tap of one
     /// service, as replay uses; several are waited on with a WaitSet over `listeners`).
     pub fn wait(&self, timeout: std::time::Duration) -> Result<(), ServiceError> {

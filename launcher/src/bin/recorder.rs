@@ -12,8 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use std::ops::ControlFlow;
 use wire::log::{LogMessage, LogWriter};
 use wire::services::monotonic_ns;
 use wire::{Services, Tap};
@@ -144,37 +143,11 @@ fn run(args: Args) -> Result<()> {
             counters.dropped[k] += 1;
         }
     };
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("cannot create a waitset: {e:?}"))?;
-    let _guards = tap
-        .listeners()
-        .into_iter()
-        .map(|l| waitset.attach_notification(l))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| anyhow::anyhow!("cannot wait on a service: {e:?}"))?;
-    // A tick too, so that the loop notices a termination request even when all is quiet.
-    let _tick = waitset
-        .attach_interval(Duration::from_millis(500))
-        .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
-    let mut failure: Option<anyhow::Error> = None;
-    let mut on_event = |_: WaitSetAttachmentId<ipc::Service>| match tap.drain(&mut push) {
-        Ok(()) => CallbackProgression::Continue,
-        Err(e) => {
-            failure = Some(e.into());
-            CallbackProgression::Stop
-        }
-    };
-    let waited = loop {
-        match waitset.wait_and_process_once(&mut on_event) {
-            Ok(WaitSetRunResult::AllEventsHandled) => {}
-            Ok(_) => break Ok(()),
-            Err(e) => break Err(anyhow::anyhow!("waitset: {e:?}")),
-        }
-    };
-    if let Err(e) = waited {
-        failure = Some(e);
-    }
+    // Until SIGINT or SIGTERM; the tick only keeps the wait short.
+    let watched = tap.watch(Duration::from_millis(500), |messages| {
+        messages.into_iter().for_each(&mut push);
+        ControlFlow::Continue(())
+    });
     drop(tx);
     let mut writer = writing
         .join()
@@ -203,8 +176,6 @@ fn run(args: Args) -> Result<()> {
             ""
         }
     );
-    match failure {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    watched?;
+    Ok(())
 }
