@@ -31,7 +31,7 @@ pub struct Candidate {
     pub symmetry_labels: u32,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hypothesis {
     pub class_index: usize,
     pub pose: Pose2,
@@ -82,7 +82,7 @@ pub enum UpdateOutcome {
 }
 
 /// The hypotheses and their unnormalised probabilities.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Belief {
     pub hypotheses: Vec<Hypothesis>,
     /// Hypotheses at the first view: N of the paper.

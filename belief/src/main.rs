@@ -33,6 +33,9 @@ struct Args {
     /// A TOML file of BeliefParams; defaults for whatever it leaves out.
     #[arg(long)]
     params: Option<PathBuf>,
+    /// Keep the belief after each view here, for a restart after a crash.
+    #[arg(long)]
+    state: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -82,7 +85,8 @@ fn run(args: Args) -> Result<()> {
     let segments = Inbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;
     let out = Outbox::<HypothesisRecord, BeliefHeader>::open(&services, &BELIEF)?;
     let mut held: BTreeMap<u64, Segments> = BTreeMap::new();
-    let mut state: Option<(u64, Belief)> = None;
+    // The belief after each seq: a view updates the belief after the one before it.
+    let mut after = wire::stage::StateStore::<Belief>::open(args.state.as_deref())?;
     while services.node.wait(Duration::ZERO).is_ok() {
         while let Some(s) = segments.next(Duration::ZERO)? {
             held.insert(
@@ -123,11 +127,10 @@ fn run(args: Args) -> Result<()> {
             continue;
         };
         held.retain(|&k, _| k > seq);
-        let belief = match state.take() {
-            Some((last, b)) if seq == last + 1 => b,
-            _ => Belief::spawn(&candidates, &models, &params),
+        let mut belief = match seq.checked_sub(1).and_then(|s| after.after(s)) {
+            Some(b) => b,
+            None => Belief::spawn(&candidates, &models, &params),
         };
-        let mut belief = belief;
         if !candidates.is_empty() && !seg.target.is_empty() {
             let obs = Observation {
                 target: &seg.target,
@@ -158,7 +161,7 @@ fn run(args: Args) -> Result<()> {
             asymmetric_seen: hyps[i].asymmetric_seen as u32,
             _pad: 0,
         })?;
-        state = Some((seq, belief));
+        after.keep(seq, belief)?;
     }
     Ok(())
 }

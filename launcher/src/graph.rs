@@ -284,9 +284,13 @@ impl Launch {
                 s.seed.to_string(),
             ]),
             Role::Segmenter => {}
-            Role::Registrar | Role::Belief | Role::Planner => {
-                args.extend(["--db".into(), s.db.clone()])
-            }
+            Role::Registrar | Role::Belief | Role::Planner => args.extend([
+                "--db".into(),
+                s.db.clone(),
+                // Where a restarted process finds the state it had (the run's own folder).
+                "--state".into(),
+                dir.join("state").join(node.name()).display().to_string(),
+            ]),
             Role::Recorder => {
                 let out = s.record.clone().unwrap_or_else(|| dir.join("run.mcap"));
                 args.extend([

@@ -66,6 +66,8 @@ struct Watch<'a> {
     steps: Vec<StepRecord>,
     last: Option<(CommandHeader, String)>,
     total_cost: f32,
+    /// The seqs whose command came.
+    decided: Vec<u64>,
 }
 
 fn ms_between(from: u64, to: u64) -> f64 {
@@ -106,7 +108,12 @@ impl Watch<'_> {
                 seen.belief = Some((b.header, b.payload));
                 seen.belief_ns = publish;
             }
-            LogMessage::Command(c) => return Some(self.step(seq, publish, c.header, c.payload)),
+            // A scan sent again (after a crash) brings its command again: one step per seq.
+            LogMessage::Command(_) if self.decided.contains(&seq) => {}
+            LogMessage::Command(c) => {
+                self.decided.push(seq);
+                return Some(self.step(seq, publish, c.header, c.payload));
+            }
         }
         None
     }
@@ -352,6 +359,7 @@ pub fn run_graph(
         steps: Vec::new(),
         last: None,
         total_cost: 0.0,
+        decided: Vec::new(),
     };
     let run_started = Instant::now();
     let mut next = "scanning".to_string();
@@ -378,6 +386,8 @@ pub fn run_graph(
                     if matches!(n.state, NodeState::Done) {
                         continue;
                     }
+                    // A process killed outright leaves its iceoryx2 node behind.
+                    let _ = wire::services::remove_stale_resources();
                     format!(
                         "{} ended ({status}){}; its last words:\n{}",
                         n.name(),
@@ -448,6 +458,7 @@ pub fn run_graph(
         toml::to_string(&usage).unwrap_or_default(),
     )?;
     sup.stop_all(limits.grace);
+    let _ = wire::services::remove_stale_resources();
     bar.finish_and_clear();
     if let Some(i) = sup.index(Role::Recorder) {
         let tail = sup.nodes[i].log_tail(3);

@@ -233,10 +233,15 @@ fn stage_params(path: Option<&std::path::Path>) -> Result<StageParams> {
 /// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
 /// libraries in this process — each observation printed, the summary written.
 fn run(args: RunArgs) -> Result<()> {
-    let graph = match &args.graph {
+    let mut graph = match &args.graph {
         Some(path) => launcher::graph::Graph::load(path)?,
         None => launcher::graph::Graph::builtin(),
     };
+    if args.no_record {
+        graph
+            .nodes
+            .retain(|n| n.role != launcher::graph::Role::Recorder);
+    }
     let mut params = match &args.params {
         Some(_) => stage_params(args.params.as_deref())?,
         None => graph.params.clone(),

@@ -1,8 +1,8 @@
 //! The `planner` process: `vantage/belief` and `vantage/segments` in, `vantage/command` out.
 //!
 //! The belief of seq n is paired with the segments of seq n (published before it). The robot
-//! poses of consecutive segments messages make the history (a seq that does not follow the
-//! last starts a new run); the grid of actions is laid about its first pose.
+//! poses of the run up to a seq are those up to the seq before and its own (kept per seq, so a
+//! repeated seq sees the same history); the grid of actions is laid about its first pose.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -20,6 +20,7 @@ use wire::messages::{
     Stamp, Transform, WirePose2, LABEL_TARGET,
 };
 use wire::services::{BELIEF, COMMAND, SEGMENTS};
+use wire::stage::StateStore;
 use wire::{Inbox, Outbox, Services};
 use world::{Database, Pr2Params, Rig, RobotPose};
 
@@ -34,6 +35,9 @@ struct Args {
     /// A TOML file of NodeParams; defaults for whatever it leaves out.
     #[arg(long)]
     params: Option<PathBuf>,
+    /// Keep the robot's poses of the run here, for a restart after a crash.
+    #[arg(long)]
+    state: Option<PathBuf>,
 }
 
 /// What the planner process needs to know beyond its own parameters: the belief's (its stop
@@ -81,20 +85,24 @@ fn seen(h: &SegmentsHeader, payload: &[LabelledPoint]) -> Seen {
     }
 }
 
-/// Keeps a segments message and extends the history (or starts a new one).
+/// Keeps a segments message, and the poses of the run up to it: those up to the seq before,
+/// and its own (a seq with none before it starts a new run).
 fn take(
     held: &mut BTreeMap<u64, Seen>,
-    history: &mut Vec<(u64, RobotPose)>,
+    history: &mut StateStore<Vec<RobotPose>>,
     h: &SegmentsHeader,
     payload: &[LabelledPoint],
-) {
+) -> Result<()> {
     let seq = h.stamp.seq;
     let s = seen(h, payload);
-    if history.last().is_none_or(|&(last, _)| seq != last + 1) {
-        history.clear();
-    }
-    history.push((seq, s.robot));
+    let mut poses = seq
+        .checked_sub(1)
+        .and_then(|p| history.after(p))
+        .unwrap_or_default();
+    poses.push(s.robot);
+    history.keep(seq, poses)?;
     held.insert(seq, s);
+    Ok(())
 }
 
 fn run(args: Args) -> Result<()> {
@@ -114,10 +122,11 @@ fn run(args: Args) -> Result<()> {
     let out = Outbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
     let mut held: BTreeMap<u64, Seen> = BTreeMap::new();
     // (seq, pose) of this run's observations, in order.
-    let mut history: Vec<(u64, RobotPose)> = Vec::new();
+    // The robot's poses of the run up to each seq.
+    let mut history = StateStore::<Vec<RobotPose>>::open(args.state.as_deref())?;
     while services.node.wait(Duration::ZERO).is_ok() {
         while let Some(s) = segments.next(Duration::ZERO)? {
-            take(&mut held, &mut history, s.user_header(), s.payload());
+            take(&mut held, &mut history, s.user_header(), s.payload())?;
         }
         let Some(b) = beliefs.next(Duration::from_millis(200))? else {
             continue;
@@ -143,18 +152,14 @@ fn run(args: Args) -> Result<()> {
         let deadline = Instant::now() + Duration::from_secs(2);
         while !held.contains_key(&seq) && Instant::now() < deadline {
             if let Some(s) = segments.next(Duration::from_millis(50))? {
-                take(&mut held, &mut history, s.user_header(), s.payload());
+                take(&mut held, &mut history, s.user_header(), s.payload())?;
             }
         }
         let Some(now) = held.get(&seq) else {
             eprintln!("planner: no segments for seq {seq}; skipped");
             continue;
         };
-        let poses: Vec<RobotPose> = history
-            .iter()
-            .filter(|(s, _)| *s <= seq)
-            .map(|&(_, r)| r)
-            .collect();
+        let poses: Vec<RobotPose> = history.after(seq).unwrap_or_default();
         let belief = Belief {
             initial_count: header.initial_count as usize,
             steps: header.step as usize,

@@ -214,7 +214,7 @@ pub fn icp(
 }
 
 /// How well the class at `pose` explains the target.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fitness {
     /// The paper's e: mean Euclidean distance from each target point to its nearest model point,
     /// each distance capped at `fitness_cap` (a point that far is unexplained either way, and

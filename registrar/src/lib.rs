@@ -18,7 +18,7 @@ pub use params::RegistrarParams;
 use template::{describe, Template};
 
 /// One class's registration.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ClassFit {
     pub class_index: usize,
     pub pose: Pose2,

@@ -30,6 +30,9 @@ struct Args {
     /// A TOML file of RegistrarParams; defaults for whatever it leaves out.
     #[arg(long)]
     params: Option<PathBuf>,
+    /// Keep the fits after each view here, for a restart after a crash.
+    #[arg(long)]
+    state: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -44,7 +47,8 @@ fn run(args: Args) -> Result<()> {
     let services = Services::new(&args.prefix)?;
     let segments = Inbox::<LabelledPoint, SegmentsHeader>::open(&services, &SEGMENTS)?;
     let out = Outbox::<Registration, RegistrationsHeader>::open(&services, &REGISTRATIONS)?;
-    let mut previous: Option<(u64, Vec<ClassFit>)> = None;
+    // The fits after each seq: a view refines the fits after the one before it.
+    let mut fits_after = wire::stage::StateStore::<Vec<ClassFit>>::open(args.state.as_deref())?;
     while services.node.wait(Duration::ZERO).is_ok() {
         let Some(sample) = segments.next(Duration::from_millis(200))? else {
             continue;
@@ -53,13 +57,15 @@ fn run(args: Args) -> Result<()> {
         let header = RegistrationsHeader {
             stamp: Stamp::new(h.stamp.seq, h.stamp.stamp_ns),
         };
+        let seq = h.stamp.seq;
+        let previous = seq.checked_sub(1).and_then(|s| fits_after.after(s));
         if h.stamp.schema_version != SCHEMA_VERSION || h.status != SegmentStatus::Ok as u32 {
             // Nothing to register: say so with an empty message, keep the previous fits for
             // the next view of the same run (the closed loop in one process does the same).
             drop(sample);
             out.send(header, 0, |_| Registration::default())?;
-            if let Some((seq, _)) = previous.as_mut().filter(|(seq, _)| h.stamp.seq == *seq + 1) {
-                *seq = h.stamp.seq;
+            if let Some(prev) = previous {
+                fits_after.keep(seq, prev)?;
             }
             continue;
         }
@@ -78,11 +84,11 @@ fn run(args: Args) -> Result<()> {
             table_z,
         };
         let fits = match &previous {
-            Some((seq, prev)) if h.stamp.seq == seq + 1 => registrar.refine(&target, prev),
-            _ => registrar.register(&target),
+            Some(prev) => registrar.refine(&target, prev),
+            None => registrar.register(&target),
         };
         out.send(header, fits.len(), |i| to_wire(&fits[i]))?;
-        previous = Some((h.stamp.seq, fits));
+        fits_after.keep(seq, fits)?;
     }
     Ok(())
 }

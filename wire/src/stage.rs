@@ -1,10 +1,13 @@
-//! What every stage process does the same way: read its parameters, report a fatal error.
+//! What every stage process does the same way: read its parameters, keep its state where a
+//! restart finds it, report a fatal error.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
+use serde::Serialize;
 
 /// Parameters from an optional TOML file, the defaults for whatever it leaves out.
 pub fn load_params<T: DeserializeOwned + Default>(path: Option<&Path>, stage: &str) -> Result<T> {
@@ -13,6 +16,73 @@ pub fn load_params<T: DeserializeOwned + Default>(path: Option<&Path>, stage: &s
     };
     let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
     toml::from_str(&text).with_context(|| format!("{}: not valid {stage} parameters", p.display()))
+}
+
+/// A stage's state after each seq, kept in memory and (with `--state DIR`) on disk, so that a
+/// repeated seq (pr2sim sends a scan again when the pipeline went silent) is recomputed from
+/// the state before it, in this process or in one restarted after a crash: the same inputs
+/// then give the same outputs.
+pub struct StateStore<T> {
+    dir: Option<PathBuf>,
+    after: BTreeMap<u64, T>,
+}
+
+/// States kept, the newest; a repeat is of the last seq or the one before.
+const KEEP: usize = 3;
+
+impl<T: Clone + Serialize + DeserializeOwned> StateStore<T> {
+    pub fn open(dir: Option<&Path>) -> Result<Self> {
+        if let Some(d) = dir {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+        }
+        Ok(Self {
+            dir: dir.map(Path::to_path_buf),
+            after: BTreeMap::new(),
+        })
+    }
+
+    fn file(dir: &Path, seq: u64) -> PathBuf {
+        dir.join(format!("{seq}.json"))
+    }
+
+    /// The state after `seq`, from memory or, in a restarted process, from disk.
+    pub fn after(&self, seq: u64) -> Option<T> {
+        if let Some(s) = self.after.get(&seq) {
+            return Some(s.clone());
+        }
+        let path = Self::file(self.dir.as_ref()?, seq);
+        let text = std::fs::read_to_string(&path).ok()?;
+        match serde_json::from_str(&text) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!(
+                    "state {}: unreadable ({e}); starting afresh",
+                    path.display()
+                );
+                None
+            }
+        }
+    }
+
+    /// Keeps the state after `seq` (written to a temporary file, then renamed: a crash never
+    /// leaves half a state).
+    pub fn keep(&mut self, seq: u64, state: T) -> Result<()> {
+        if let Some(dir) = &self.dir {
+            let path = Self::file(dir, seq);
+            let tmp = path.with_extension("json.tmp");
+            std::fs::write(&tmp, serde_json::to_vec(&state)?)
+                .with_context(|| format!("writing {}", tmp.display()))?;
+            std::fs::rename(&tmp, &path).with_context(|| format!("renaming {}", tmp.display()))?;
+            if let Some(old) = seq.checked_sub(KEEP as u64) {
+                let _ = std::fs::remove_file(Self::file(dir, old));
+            }
+        }
+        self.after.insert(seq, state);
+        while self.after.len() > KEEP {
+            self.after.pop_first();
+        }
+        Ok(())
+    }
 }
 
 /// The exit of a stage's `main`: 0, or 1 with the chain of causes on stderr.

@@ -40,6 +40,10 @@ struct Args {
     /// Wait at most this long (s) for a reader of the first scan.
     #[arg(long, default_value_t = 60.0)]
     wait: f64,
+    /// Scan again (the same seq, the same scan) when no command came this long (s) after a
+    /// scan: a stage that crashed and restarted lost it. 0: never.
+    #[arg(long, default_value_t = 10.0)]
+    resend_after: f64,
 }
 
 fn main() -> ExitCode {
@@ -71,8 +75,17 @@ fn run(args: Args) -> Result<()> {
     };
     let mut seq = 1u64;
     publish(&scans, &sim, robot, hint, seq, args.seed)?;
+    let mut sent = Instant::now();
     while services.node.wait(Duration::ZERO).is_ok() {
         let Some(c) = commands.next(Duration::from_millis(200))? else {
+            if args.resend_after > 0.0 && sent.elapsed().as_secs_f64() > args.resend_after {
+                eprintln!(
+                    "pr2sim: no command for scan {seq} within {} s; scanning again",
+                    args.resend_after
+                );
+                publish(&scans, &sim, robot, hint, seq, args.seed)?;
+                sent = Instant::now();
+            }
             continue;
         };
         let h = *c.user_header();
@@ -96,6 +109,7 @@ fn run(args: Args) -> Result<()> {
                 }
                 seq += 1;
                 publish(&scans, &sim, robot, hint, seq, args.seed)?;
+                sent = Instant::now();
             }
             k if k == CommandKind::Grasp as u32 => {
                 let name = db

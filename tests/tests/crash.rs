@@ -1,0 +1,190 @@
+//! Crashes, through `vantage run` as a user starts it: a stage killed with SIGKILL in the middle
+//! of a run is restarted by the launcher, the scan it lost is sent again, and the run ends in the
+//! same correct grasp as a run without the crash — no orphan process, no stale iceoryx2 node
+//! afterwards. A launcher killed with SIGKILL takes its children with it.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use launcher::episode::{run_episode, StageParams, Stages};
+use launcher::summary::{ActionRecord, Summary};
+use planner::Policy;
+use wire::messages::CommandHeader;
+use wire::services::COMMAND;
+use wire::stage::ChildGuard;
+use wire::{Inbox, Services};
+use world::{builtin_scene, Database};
+
+fn binary(name: &str) -> PathBuf {
+    let dir = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .and_then(|d| d.parent())
+        .unwrap()
+        .to_path_buf();
+    dir.join(name)
+}
+
+/// The processes whose command line mentions `needle` (a run's own prefix), as (pid, cmdline).
+fn processes_with(needle: &str) -> Vec<(u32, String)> {
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(raw) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let cmd = String::from_utf8_lossy(&raw).replace('\0', " ");
+        if cmd.contains(needle) && pid != std::process::id() {
+            found.push((pid, cmd));
+        }
+    }
+    found
+}
+
+fn start_run(prefix: &str, summary: &std::path::Path, graph: &std::path::Path) -> ChildGuard {
+    ChildGuard(
+        Command::new(binary("vantage"))
+            .args([
+                "run",
+                "--scene",
+                "scene1",
+                "--no-record",
+                "--prefix",
+                prefix,
+            ])
+            .arg("--summary")
+            .arg(summary)
+            .arg("--graph")
+            .arg(graph)
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+/// Waits for the planner's first command of a run on `prefix`.
+fn first_command(commands: &Inbox<u8, CommandHeader>) {
+    let deadline = Instant::now() + Duration::from_secs(240);
+    loop {
+        assert!(Instant::now() < deadline, "no command within 4 minutes");
+        if commands.next(Duration::from_millis(500)).unwrap().is_some() {
+            return;
+        }
+    }
+}
+
+fn wait_exit(child: &mut Child, within: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + within;
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        assert!(Instant::now() < deadline, "vantage run did not end");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The robot's moves (θ, torso) and the decision's class and pose.
+type Course = (Vec<(f32, f32)>, Option<(String, f32, f32, f32)>);
+
+fn moves_and_decision(s: &Summary) -> Course {
+    let moves = s
+        .steps
+        .iter()
+        .filter_map(|st| match st.action {
+            ActionRecord::Move { theta, torso, .. } => Some((theta, torso)),
+            _ => None,
+        })
+        .collect();
+    let d = s
+        .decision
+        .as_ref()
+        .map(|d| (d.class.clone(), d.x, d.y, d.yaw));
+    (moves, d)
+}
+
+/// The built-in graph, pr2sim scanning again after 3 s of silence (not 10) to keep this short.
+fn graph_file(dir: &std::path::Path) -> PathBuf {
+    let text = launcher::graph::BUILTIN.replace(
+        "role = \"pr2sim\"\nrestart = \"never\"",
+        "role = \"pr2sim\"\nrestart = \"never\"\nargs = [\"--resend-after\", \"3\"]",
+    );
+    assert_ne!(text, launcher::graph::BUILTIN);
+    let path = dir.join("graph.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_stage_killed_mid_run_is_restarted_and_the_run_ends_in_the_same_grasp_and_a_killed_launcher_leaves_no_orphan(
+) {
+    let db = Database::builtin();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    let expected = run_episode(&stages, &planner, &builtin_scene("scene1").unwrap(), 0).unwrap();
+    assert_eq!(expected.correct, Some(true));
+    let dir = tempfile::tempdir().unwrap();
+    let graph = graph_file(dir.path());
+    // One after another: each case looks for orphans and stale nodes of its own run.
+    for stage in ["segmenter", "registrar", "belief", "planner"] {
+        let prefix = format!("vantage-crash-{stage}-{}", std::process::id());
+        let services = Services::new(&prefix).unwrap();
+        let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
+        let summary = dir.path().join(format!("{stage}.json"));
+        let mut run = start_run(&prefix, &summary, &graph);
+        first_command(&commands);
+        let victims: Vec<(u32, String)> = processes_with(&prefix)
+            .into_iter()
+            .filter(|(_, cmd)| cmd.contains(&format!("/{stage} ")))
+            .collect();
+        assert_eq!(victims.len(), 1, "one {stage} process: {victims:?}");
+        // SAFETY: kill(2) on a pid just read from /proc, a child of the run under test.
+        unsafe { libc::kill(victims[0].0 as i32, libc::SIGKILL) };
+
+        let status = wait_exit(&mut run.0, Duration::from_secs(300));
+        assert!(status.success(), "the run with {stage} killed failed");
+        let s: Summary = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        assert_eq!(s.correct, Some(true), "{stage} killed: the grasp is wrong");
+        assert_eq!(
+            moves_and_decision(&s),
+            moves_and_decision(&expected),
+            "{stage} killed: the run went another way"
+        );
+        let left = processes_with(&prefix);
+        assert!(left.is_empty(), "{stage} killed: orphans {left:?}");
+        drop(commands);
+        drop(services);
+        assert_eq!(
+            wire::services::remove_stale_resources().unwrap(),
+            0,
+            "{stage} killed: the launcher left a dead node's resources behind"
+        );
+    }
+    // Last (its children die by SIGKILL and leave dead nodes for the next launcher to clean).
+    a_launcher_killed_outright_takes_its_children_with_it(&graph);
+}
+
+fn a_launcher_killed_outright_takes_its_children_with_it(graph: &std::path::Path) {
+    let dir = tempfile::tempdir().unwrap();
+    let prefix = format!("vantage-crash-launcher-{}", std::process::id());
+    let services = Services::new(&prefix).unwrap();
+    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
+    let mut run = start_run(&prefix, &dir.path().join("s.json"), graph);
+    first_command(&commands);
+    let children = processes_with(&prefix);
+    assert!(children.len() >= 5, "the graph runs: {children:?}");
+    run.0.kill().unwrap();
+    run.0.wait().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let left = processes_with(&prefix);
+        if left.is_empty() {
+            break;
+        }
+        assert!(Instant::now() < deadline, "orphans: {left:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
