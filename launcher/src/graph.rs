@@ -209,6 +209,8 @@ pub struct RunSettings {
     pub prefix: String,
     pub scene: String,
     pub db: String,
+    /// The database's class names, in order (the recorder names classes in the log with them).
+    pub class_names: Vec<String>,
     pub seed: u64,
     pub params: StageParams,
     pub rig: Rig,
@@ -296,8 +298,8 @@ impl Launch {
                 args.extend([
                     "--out".into(),
                     out.display().to_string(),
-                    "--db".into(),
-                    s.db.clone(),
+                    "--class-names".into(),
+                    s.class_names.join(","),
                 ]);
                 for (name, file) in &s.metadata {
                     args.extend(["--meta".into(), format!("{name}={}", file.display())]);
@@ -356,6 +358,7 @@ mod tests {
             prefix: "p".into(),
             scene: "scene1".into(),
             db: "builtin".into(),
+            class_names: vec![],
             seed: 3,
             params: StageParams::default(),
             rig: Rig {

@@ -461,9 +461,17 @@ pub fn run_graph(
     let _ = wire::services::remove_stale_resources();
     bar.finish_and_clear();
     if let Some(i) = sup.index(Role::Recorder) {
-        let tail = sup.nodes[i].log_tail(3);
+        let n = &sup.nodes[i];
+        let tail = n.log_tail(3 + 2 * n.restarts as usize);
         if !tail.is_empty() {
             eprintln!("{tail}");
+        }
+        if n.restarts > 0 {
+            eprintln!(
+                "the recorder restarted {} time(s): the log it was writing is cut short (`vantage mcap \
+                 recover` it); the rest of the run is in the numbered files beside it",
+                n.restarts
+            );
         }
     }
     if let Err(e) = ended {

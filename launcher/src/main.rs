@@ -273,6 +273,11 @@ fn run(args: RunArgs) -> Result<()> {
                 ))
             })
         });
+        if let Some(r) = record.as_ref().filter(|r| r.exists()) {
+            // The path the user asked for: an earlier run's log there is replaced (a restarted
+            // recorder, by contrast, never overwrites the log it was writing).
+            std::fs::remove_file(r).with_context(|| format!("replacing {}", r.display()))?;
+        }
         if let Some(dir) = record.as_ref().and_then(|r| r.parent()) {
             if !dir.as_os_str().is_empty() {
                 std::fs::create_dir_all(dir)
@@ -283,6 +288,7 @@ fn run(args: RunArgs) -> Result<()> {
             prefix: args.prefix.clone().unwrap_or_else(|| graph.prefix.clone()),
             scene: args.world.scene.clone(),
             db: args.world.db.clone(),
+            class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
             seed: args.seed,
             rig: world::Rig::of(&scene, &params.pr2),
             params,
@@ -418,6 +424,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                     prefix: format!("vantage-bench-{}", std::process::id()),
                     scene: name.to_string(),
                     db: "builtin".into(),
+                    class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
                     seed: 0,
                     rig: world::Rig::of(&scene, &graph.params.pr2),
                     params: graph.params.clone(),

@@ -152,6 +152,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         prefix: prefix.clone(),
         scene: info.scene.clone(),
         db: info.db.clone(),
+        class_names: Vec::new(),
         seed: info.seed,
         params: Default::default(),
         rig: world::Rig {

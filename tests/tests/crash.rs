@@ -44,18 +44,22 @@ fn processes_with(needle: &str) -> Vec<(u32, String)> {
     found
 }
 
-fn start_run(prefix: &str, summary: &std::path::Path, graph: &std::path::Path) -> ChildGuard {
+fn start_run(
+    prefix: &str,
+    summary: &std::path::Path,
+    graph: &std::path::Path,
+    record: Option<&std::path::Path>,
+) -> ChildGuard {
+    let mut cmd = Command::new(binary("vantage"));
+    // Scene 4 when recording: five observations leave time to kill the recorder mid-run.
+    let scene = if record.is_some() { "scene4" } else { "scene1" };
+    cmd.args(["run", "--scene", scene, "--prefix", prefix]);
+    match record {
+        Some(r) => cmd.arg("--record").arg(r),
+        None => cmd.arg("--no-record"),
+    };
     ChildGuard(
-        Command::new(binary("vantage"))
-            .args([
-                "run",
-                "--scene",
-                "scene1",
-                "--no-record",
-                "--prefix",
-                prefix,
-            ])
-            .arg("--summary")
+        cmd.arg("--summary")
             .arg(summary)
             .arg("--graph")
             .arg(graph)
@@ -106,12 +110,18 @@ fn moves_and_decision(s: &Summary) -> Course {
     (moves, d)
 }
 
-/// The built-in graph, pr2sim scanning again after 3 s of silence (not 10) to keep this short.
+/// The built-in graph, pr2sim scanning again after 3 s of silence (not 10) and the recorder
+/// flushing every 100 ms (not 1 s), to keep this short.
 fn graph_file(dir: &std::path::Path) -> PathBuf {
-    let text = launcher::graph::BUILTIN.replace(
-        "role = \"pr2sim\"\nrestart = \"never\"",
-        "role = \"pr2sim\"\nrestart = \"never\"\nargs = [\"--resend-after\", \"3\"]",
-    );
+    let text = launcher::graph::BUILTIN
+        .replace(
+            "role = \"pr2sim\"\nrestart = \"never\"",
+            "role = \"pr2sim\"\nrestart = \"never\"\nargs = [\"--resend-after\", \"3\"]",
+        )
+        .replace(
+            "role = \"recorder\"\nrestart = \"on-failure\"",
+            "role = \"recorder\"\nrestart = \"on-failure\"\nargs = [\"--flush-ms\", \"100\"]",
+        );
     assert_ne!(text, launcher::graph::BUILTIN);
     let path = dir.join("graph.toml");
     std::fs::write(&path, text).unwrap();
@@ -134,7 +144,7 @@ fn a_stage_killed_mid_run_is_restarted_and_the_run_ends_in_the_same_grasp_and_a_
         let services = Services::new(&prefix).unwrap();
         let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
         let summary = dir.path().join(format!("{stage}.json"));
-        let mut run = start_run(&prefix, &summary, &graph);
+        let mut run = start_run(&prefix, &summary, &graph, None);
         first_command(&commands);
         let victims: Vec<(u32, String)> = processes_with(&prefix)
             .into_iter()
@@ -163,8 +173,50 @@ fn a_stage_killed_mid_run_is_restarted_and_the_run_ends_in_the_same_grasp_and_a_
             "{stage} killed: the launcher left a dead node's resources behind"
         );
     }
+    a_killed_recorder_does_not_stop_the_run_and_its_log_recovers(&graph);
     // Last (its children die by SIGKILL and leave dead nodes for the next launcher to clean).
     a_launcher_killed_outright_takes_its_children_with_it(&graph);
+}
+
+fn a_killed_recorder_does_not_stop_the_run_and_its_log_recovers(graph: &std::path::Path) {
+    let dir = tempfile::tempdir().unwrap();
+    let prefix = format!("vantage-crash-recorder-{}", std::process::id());
+    let services = Services::new(&prefix).unwrap();
+    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
+    let log = dir.path().join("run.mcap");
+    let summary = dir.path().join("s.json");
+    let mut run = start_run(&prefix, &summary, graph, Some(&log));
+    first_command(&commands);
+    let victim: Vec<(u32, String)> = processes_with(&prefix)
+        .into_iter()
+        .filter(|(_, cmd)| cmd.contains("/recorder "))
+        .collect();
+    assert_eq!(victim.len(), 1, "{victim:?}");
+    // SAFETY: kill(2) on a pid just read from /proc, a child of the run under test.
+    unsafe { libc::kill(victim[0].0 as i32, libc::SIGKILL) };
+    let status = wait_exit(&mut run.0, Duration::from_secs(300));
+    assert!(status.success(), "a killed recorder stopped the run");
+    let s: Summary = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s.correct, Some(true));
+
+    // The cut log reads up to its last flushed chunk (the metadata, written and flushed at
+    // the start, at least) and recovers into a whole file.
+    let cut = wire::log::read_log(&log).unwrap();
+    assert!(
+        cut.cut_short.is_some(),
+        "the killed recorder's log is cut short"
+    );
+    assert!(cut.metadata.contains_key("graph"));
+    let fixed = dir.path().join("fixed.mcap");
+    wire::log::recover(&log, &fixed).unwrap();
+    let fixed = wire::log::read_log(&fixed).unwrap();
+    assert!(fixed.cut_short.is_none());
+    assert_eq!(fixed.messages, cut.messages);
+    // A restarted recorder never overwrites the log: what it wrote is beside it, whole.
+    let rest = dir.path().join("run.1.mcap");
+    if rest.exists() {
+        assert!(wire::log::read_log(&rest).unwrap().cut_short.is_none());
+    }
 }
 
 fn a_launcher_killed_outright_takes_its_children_with_it(graph: &std::path::Path) {
@@ -172,7 +224,7 @@ fn a_launcher_killed_outright_takes_its_children_with_it(graph: &std::path::Path
     let prefix = format!("vantage-crash-launcher-{}", std::process::id());
     let services = Services::new(&prefix).unwrap();
     let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND).unwrap();
-    let mut run = start_run(&prefix, &dir.path().join("s.json"), graph);
+    let mut run = start_run(&prefix, &dir.path().join("s.json"), graph, None);
     first_command(&commands);
     let children = processes_with(&prefix);
     assert!(children.len() >= 5, "the graph runs: {children:?}");

@@ -25,9 +25,9 @@ struct Args {
     /// The log to write.
     #[arg(long)]
     out: PathBuf,
-    /// `builtin` or a database manifest: names the classes in the log.
-    #[arg(long, default_value = "builtin")]
-    db: String,
+    /// The database's class names, comma-separated, in order: they name classes in the log.
+    #[arg(long, default_value = "", value_delimiter = ',')]
+    class_names: Vec<String>,
     /// NAME=FILE: a text file (the graph, a stage's parameters) to keep as metadata NAME.
     #[arg(long = "meta", value_name = "NAME=FILE")]
     meta: Vec<String>,
@@ -75,6 +75,19 @@ impl Counters {
     }
 }
 
+/// `path`, or the first of `STEM.1.mcap`, `STEM.2.mcap`, … that does not exist: a log is never
+/// overwritten.
+fn free_path(path: &std::path::Path) -> PathBuf {
+    if !path.exists() {
+        return path.to_path_buf();
+    }
+    let stem = path.with_extension("");
+    (1..)
+        .map(|k| PathBuf::from(format!("{}.{k}.mcap", stem.display())))
+        .find(|p| !p.exists())
+        .expect("some number is free")
+}
+
 /// Keeps the text file of a `NAME=FILE` argument as metadata NAME (`path`, `toml`); a file
 /// that is not there is an error only when `required`.
 fn keep_file(writer: &mut LogWriter, arg: &str, required: bool) -> Result<()> {
@@ -98,16 +111,31 @@ fn keep_file(writer: &mut LogWriter, arg: &str, required: bool) -> Result<()> {
 }
 
 fn run(args: Args) -> Result<()> {
-    let db = world::Database::load(&args.db)
-        .with_context(|| format!("loading the database {}", args.db))?;
-    let names = db.objects.iter().map(|o| o.name.clone()).collect();
-    let mut writer = LogWriter::create(&args.out, names)?;
+    // The node first, and its termination handling: from here on SIGINT and SIGTERM end the
+    // recording with a whole file.
+    let services = Services::new(&args.prefix)?;
+    let _ = services.node.wait(Duration::ZERO);
+    let names = args
+        .class_names
+        .iter()
+        .filter(|n| !n.is_empty())
+        .cloned()
+        .collect();
+    let out = free_path(&args.out);
+    if out != args.out {
+        // A recorder restarted after a crash: the cut log stays for `vantage mcap recover`.
+        eprintln!(
+            "recorder: {} exists; recording to {}",
+            args.out.display(),
+            out.display()
+        );
+    }
+    let mut writer = LogWriter::create(&out, names)?;
     for m in &args.meta {
         keep_file(&mut writer, m, true)?;
     }
     writer.flush()?;
 
-    let services = Services::new(&args.prefix)?;
     let tap = Tap::open(&services)?;
 
     let (tx, rx) = sync_channel::<(u64, LogMessage)>(args.queue.max(1));
