@@ -24,6 +24,8 @@ pub enum LogError {
         path: PathBuf,
         source: mcap::McapError,
     },
+    #[error("{path}: not an MCAP file (it does not start with the MCAP magic bytes)")]
+    NotMcap { path: PathBuf },
     #[error("{path}: message {index} ({topic}, log time {log_time} ns): {source}")]
     Decode {
         path: PathBuf,
@@ -175,11 +177,23 @@ impl Log {
     }
 }
 
+/// The file's bytes, which must at least start as an MCAP file does (anything after that may
+/// be cut short).
 fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
-    std::fs::read(path).map_err(|source| LogError::Io {
+    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
         path: path.into(),
         source,
-    })
+    })?;
+    check_magic(&bytes, path)?;
+    Ok(bytes)
+}
+
+fn check_magic(bytes: &[u8], path: &Path) -> Result<(), LogError> {
+    if bytes.starts_with(mcap::MAGIC) {
+        Ok(())
+    } else {
+        Err(LogError::NotMcap { path: path.into() })
+    }
 }
 
 /// Reads a log linearly, decoding every record (the display-only channels too). A file cut
@@ -191,6 +205,7 @@ pub fn read_log(path: &Path) -> Result<Log, LogError> {
 }
 
 pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
+    check_magic(bytes, path)?;
     let mut log = Log::default();
     let records = mcap::read::ChunkFlattener::new(bytes).map_err(|source| LogError::Mcap {
         path: path.into(),
