@@ -13,9 +13,15 @@ fn fails_saying(dir: &Path, args: &[&str], says: &[&str]) {
     let o = vantage().current_dir(dir).args(args).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "vantage {args:?} succeeded: {err}");
-    assert!(!err.contains("panicked"), "vantage {args:?} panicked: {err}");
+    assert!(
+        !err.contains("panicked"),
+        "vantage {args:?} panicked: {err}"
+    );
     for s in says {
-        assert!(err.contains(s), "vantage {args:?} does not say {s:?}: {err}");
+        assert!(
+            err.contains(s),
+            "vantage {args:?} does not say {s:?}: {err}"
+        );
     }
 }
 
@@ -28,31 +34,75 @@ fn bad_graph_params_and_database_files_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write(d, "g1.toml", b"[[node]]\nrole = \"segmentr\"\n");
-    fails_saying(d, &["run", "--graph", "g1.toml"], &["g1.toml", "line 2", "segmentr"]);
+    fails_saying(
+        d,
+        &["run", "--graph", "g1.toml"],
+        &["g1.toml", "line 2", "segmentr"],
+    );
     write(d, "g2.toml", b"[[node]]\nrole = \"segmenter\"\n");
-    fails_saying(d, &["run", "--graph", "g2.toml"], &["g2.toml", "no node with role"]);
-    write(d, "g3.toml", b"prefix = 3\n[[node]]\nrole = \"segmenter\"\n");
+    fails_saying(
+        d,
+        &["run", "--graph", "g2.toml"],
+        &["g2.toml", "no node with role"],
+    );
+    write(
+        d,
+        "g3.toml",
+        b"prefix = 3\n[[node]]\nrole = \"segmenter\"\n",
+    );
     fails_saying(d, &["run", "--graph", "g3.toml"], &["g3.toml", "prefix"]);
 
     write(d, "p.toml", b"[belief]\nbogus = 1\n");
-    fails_saying(d, &["run", "--in-process", "--params", "p.toml"], &["p.toml", "bogus"]);
+    fails_saying(
+        d,
+        &["run", "--in-process", "--params", "p.toml"],
+        &["p.toml", "bogus"],
+    );
 
     write(d, "m1.toml", b"[[object]]\nname = \"thing\"\n");
-    fails_saying(d, &["scene", "show", "--db", "m1.toml"], &["m1.toml", "mesh"]);
+    fails_saying(
+        d,
+        &["scene", "show", "--db", "m1.toml"],
+        &["m1.toml", "mesh"],
+    );
     write(d, "bad.obj", b"v 0 0 0\nv 1 0 0\nv 0 x 0\nf 1 2 3\n");
-    write(d, "m2.toml", b"[[object]]\nname = \"thing\"\nmesh = \"bad.obj\"\n");
-    fails_saying(d, &["scene", "show", "--db", "m2.toml"], &["bad.obj", "line 3"]);
+    write(
+        d,
+        "m2.toml",
+        b"[[object]]\nname = \"thing\"\nmesh = \"bad.obj\"\n",
+    );
+    fails_saying(
+        d,
+        &["scene", "show", "--db", "m2.toml"],
+        &["bad.obj", "line 3"],
+    );
     // A binary STL that says 1000 triangles and holds one.
     let mut stl = vec![0u8; 80];
     stl.extend_from_slice(&1000u32.to_le_bytes());
     stl.extend_from_slice(&[0u8; 50]);
     write(d, "bad.stl", &stl);
-    write(d, "m3.toml", b"[[object]]\nname = \"thing\"\nmesh = \"bad.stl\"\n");
+    write(
+        d,
+        "m3.toml",
+        b"[[object]]\nname = \"thing\"\nmesh = \"bad.stl\"\n",
+    );
     fails_saying(d, &["scene", "show", "--db", "m3.toml"], &["bad.stl"]);
-    write(d, "bad.ply", b"ply\nformat ascii 1.0\nelement vertex two\nend_header\n");
-    write(d, "m4.toml", b"[[object]]\nname = \"thing\"\nmesh = \"bad.ply\"\n");
+    write(
+        d,
+        "bad.ply",
+        b"ply\nformat ascii 1.0\nelement vertex two\nend_header\n",
+    );
+    write(
+        d,
+        "m4.toml",
+        b"[[object]]\nname = \"thing\"\nmesh = \"bad.ply\"\n",
+    );
     fails_saying(d, &["scene", "show", "--db", "m4.toml"], &["bad.ply"]);
-    write(d, "m5.toml", b"[[object]]\nname = \"thing\"\nmesh = \"nowhere.obj\"\n");
+    write(
+        d,
+        "m5.toml",
+        b"[[object]]\nname = \"thing\"\nmesh = \"nowhere.obj\"\n",
+    );
     fails_saying(d, &["scene", "show", "--db", "m5.toml"], &["nowhere.obj"]);
 }
 
@@ -60,7 +110,11 @@ fn bad_graph_params_and_database_files_are_named() {
 fn bad_logs_are_named_and_a_cut_one_is_told_apart() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    write(d, "garbage.mcap", b"this is not an mcap file at all, not even close");
+    write(
+        d,
+        "garbage.mcap",
+        b"this is not an mcap file at all, not even close",
+    );
     fails_saying(d, &["mcap", "info", "garbage.mcap"], &["garbage.mcap"]);
     fails_saying(
         d,
@@ -100,5 +154,8 @@ fn bad_logs_are_named_and_a_cut_one_is_told_apart() {
         .unwrap();
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(out.contains("cut short") && out.contains("recover"), "{out}");
+    assert!(
+        out.contains("cut short") && out.contains("recover"),
+        "{out}"
+    );
 }

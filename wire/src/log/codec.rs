@@ -331,7 +331,7 @@ pub enum DecodeError {
     Cdr {
         topic: String,
         ty: &'static str,
-        source: cdr::Error,
+        source: super::cdr_read::CdrError,
     },
     #[error("{topic}: {what}")]
     Layout { topic: String, what: String },

@@ -1,6 +1,7 @@
 //! The MCAP log of DESIGN §5: ROS 2 types and schemas (`ros`), each service's messages as
 //! channels and back (`codec`), and the file (`file`: write, read, recover).
 
+pub mod cdr_read;
 pub mod codec;
 pub mod file;
 pub mod ros;

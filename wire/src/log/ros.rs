@@ -304,8 +304,11 @@ pub fn encode<T: Serialize>(value: &T) -> Vec<u8> {
     cdr::serialize::<_, _, cdr::CdrLe>(value, cdr::Infinite).expect("in-memory CDR cannot fail")
 }
 
-pub fn decode<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, cdr::Error> {
-    cdr::deserialize(bytes)
+/// Reads what [`encode`] wrote, every length checked against the input first.
+pub fn decode<T: serde::de::DeserializeOwned>(
+    bytes: &[u8],
+) -> Result<T, super::cdr_read::CdrError> {
+    super::cdr_read::from_bytes(bytes)
 }
 
 #[cfg(test)]

@@ -1,0 +1,7 @@
+//! A graph file's text: an error naming what is wrong, never a panic.
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = launcher::graph::Graph::parse(text, "fuzz.toml");
+    }
+});
