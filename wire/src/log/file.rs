@@ -204,9 +204,86 @@ pub fn read_log(path: &Path) -> Result<Log, LogError> {
     parse_log(&bytes, path)
 }
 
+/// The longest prefix of an MCAP file whose records (and, in an uncompressed chunk, the
+/// records inside it) all fit in the bytes there are, and why it ends early. The mcap crate
+/// adds a record's declared length to an offset unchecked (it overflows on a corrupt length,
+/// found by fuzzing), so it only ever sees this prefix.
+fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
+    let u64_at = |b: &[u8], at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
+    };
+    let u32_at = |b: &[u8], at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
+    };
+    // Every record's declared length fits in `b`; `None` names the first that does not.
+    let walk = |b: &[u8], base: usize| -> Result<(), String> {
+        let mut at = 0usize;
+        while at < b.len() {
+            let len = u64_at(b, at + 1)
+                .ok_or(format!("byte {}: a record header cut short", base + at))?;
+            let room = (b.len() - at - 9) as u64;
+            if b.len() - at < 9 || len > room {
+                return Err(format!(
+                    "byte {}: a record declares {len} bytes, {room} follow",
+                    base + at
+                ));
+            }
+            at += 9 + len as usize;
+        }
+        Ok(())
+    };
+    let mut at = mcap::MAGIC.len();
+    while at + 9 <= bytes.len() {
+        let opcode = bytes[at];
+        let len = u64_at(bytes, at + 1).unwrap_or(u64::MAX);
+        let room = (bytes.len() - at - 9) as u64;
+        if len > room {
+            return (
+                at,
+                Some(format!(
+                    "byte {at}: a record declares {len} bytes, {room} follow"
+                )),
+            );
+        }
+        let body = &bytes[at + 9..at + 9 + len as usize];
+        if opcode == 0x06 {
+            // A chunk: start, end, uncompressed size (u64 each), crc (u32), compression
+            // (string), records length (u64), records.
+            let inner = u32_at(body, 28).and_then(|n| {
+                let compression_end = 32usize.checked_add(n as usize)?;
+                let compressed = n != 0;
+                let records_len = u64_at(body, compression_end)? as usize;
+                let start = compression_end + 8;
+                let records = body.get(start..start.checked_add(records_len)?)?;
+                Some((compressed, records, at + 9 + start))
+            });
+            match inner {
+                Some((false, records, base)) => {
+                    if let Err(why) = walk(records, base) {
+                        return (at, Some(why));
+                    }
+                }
+                // Compressed chunks are not read here at all (the mcap crate is built without
+                // compression): it says so itself.
+                Some((true, _, _)) => {}
+                None => {
+                    return (
+                        at,
+                        Some(format!("byte {at}: a chunk whose header is corrupt")),
+                    )
+                }
+            }
+        }
+        at += 9 + len as usize;
+    }
+    (bytes.len(), None)
+}
+
 pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
     check_magic(bytes, path)?;
     let mut log = Log::default();
+    let (sane, why) = sane_prefix(bytes);
+    let bytes = &bytes[..sane];
     let records = mcap::read::ChunkFlattener::new(bytes).map_err(|source| LogError::Mcap {
         path: path.into(),
         source,
@@ -218,7 +295,7 @@ pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
         let record = match record {
             Ok(r) => r,
             Err(e) => {
-                log.cut_short = Some(e.to_string());
+                log.cut_short = Some(why.clone().unwrap_or_else(|| e.to_string()));
                 break;
             }
         };
@@ -291,11 +368,12 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         metadata: 0,
         cut_short: None,
     };
-    for record in mcap::read::ChunkFlattener::new(&bytes).map_err(in_err)? {
+    let (sane, why) = sane_prefix(&bytes);
+    for record in mcap::read::ChunkFlattener::new(&bytes[..sane]).map_err(in_err)? {
         let record = match record {
             Ok(r) => r,
             Err(e) => {
-                done.cut_short = Some(e.to_string());
+                done.cut_short = Some(why.clone().unwrap_or_else(|| e.to_string()));
                 break;
             }
         };

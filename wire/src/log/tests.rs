@@ -228,3 +228,31 @@ fn a_record_that_does_not_decode_is_named() {
     bytes.truncate(bytes.len() - 13);
     assert!(a.push(topic.name, 1, &bytes).is_err());
 }
+
+#[test]
+fn a_record_declaring_a_huge_length_is_a_cut_not_a_panic() {
+    // Found by fuzzing (fuzz/ target mcap): a record length near u64::MAX made the mcap crate
+    // overflow an offset.
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend_from_slice(&[0x01]);
+    bytes.extend_from_slice(&(u64::MAX - 3).to_le_bytes());
+    bytes.extend_from_slice(b"rest");
+    let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
+    assert!(log.cut_short.unwrap().contains("declares"));
+    // And inside a chunk: a whole log whose first chunk's first record claims too much.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    write(&path, 1..2, true);
+    let mut whole = std::fs::read(&path).unwrap();
+    // The header record first, then the first chunk.
+    let header_len = u64::from_le_bytes(whole[9..17].try_into().unwrap()) as usize;
+    let chunk = 8 + 9 + header_len;
+    assert_eq!(whole[chunk], 0x06, "a chunk follows the header");
+    let compression_len =
+        u32::from_le_bytes(whole[chunk + 9 + 28..chunk + 9 + 32].try_into().unwrap());
+    let first = chunk + 9 + 32 + compression_len as usize + 8;
+    whole[first + 1..first + 9].copy_from_slice(&(u64::MAX - 1).to_le_bytes());
+    let log = parse_log(&whole, &path).unwrap();
+    assert!(log.cut_short.is_some());
+    assert!(log.messages.is_empty());
+}
