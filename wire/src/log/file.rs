@@ -204,10 +204,85 @@ pub fn read_log(path: &Path) -> Result<Log, LogError> {
     parse_log(&bytes, path)
 }
 
+/// A field of a record body, as far as its length goes.
+#[derive(Clone, Copy)]
+enum Field {
+    /// Fixed size.
+    N(usize),
+    /// A u32 length, then that many bytes (a string, a byte array, a map of fixed entries).
+    Len32,
+    /// A u64 length, then that many bytes.
+    Len64,
+    /// A u32 byte length, then string pairs within it.
+    StringMap,
+    /// The rest of the body.
+    Rest,
+}
+
+/// The fields of each record type of the MCAP spec whose lengths the mcap crate trusts.
+fn layout(opcode: u8) -> &'static [Field] {
+    use Field::*;
+    match opcode {
+        0x01 => &[Len32, Len32],                                           // header
+        0x02 => &[N(8), N(8), N(4)],                                       // footer
+        0x03 => &[N(2), Len32, Len32, Len32],                              // schema
+        0x04 => &[N(2), N(2), Len32, Len32, StringMap],                    // channel
+        0x05 => &[N(2), N(4), N(8), N(8), Rest],                           // message
+        0x07 => &[N(2), Len32],                                            // message index
+        0x08 => &[N(8), N(8), N(8), N(8), Len32, N(8), Len32, N(8), N(8)], // chunk index
+        0x09 => &[N(8), N(8), Len32, Len32, Len64, N(4)],                  // attachment
+        0x0A => &[N(8), N(8), N(8), N(8), N(8), Len32, Len32],             // attachment index
+        0x0B => &[N(8), N(2), N(4), N(4), N(4), N(4), N(8), N(8), Len32],  // statistics
+        0x0C => &[Len32, StringMap],                                       // metadata
+        0x0D => &[N(8), N(8), Len32],                                      // metadata index
+        0x0E => &[N(1), N(8), N(8)],                                       // summary offset
+        0x0F => &[N(4)],                                                   // data end
+        _ => &[Rest],
+    }
+}
+
+/// Whether every length in a record body stays inside it.
+fn body_fits(opcode: u8, body: &[u8]) -> bool {
+    let len_at = |at: usize, n: usize| -> Option<usize> {
+        let b = body.get(at..at + n)?;
+        Some(if n == 4 {
+            u32::from_le_bytes(b.try_into().ok()?) as usize
+        } else {
+            usize::try_from(u64::from_le_bytes(b.try_into().ok()?)).ok()?
+        })
+    };
+    let mut at = 0usize;
+    for f in layout(opcode) {
+        let next = match *f {
+            Field::N(n) => at.checked_add(n),
+            Field::Len32 => len_at(at, 4).and_then(|n| (at + 4).checked_add(n)),
+            Field::Len64 => len_at(at, 8).and_then(|n| (at + 8).checked_add(n)),
+            Field::StringMap => len_at(at, 4).and_then(|n| {
+                let end = (at + 4).checked_add(n)?;
+                let mut p = at + 4;
+                while p < end {
+                    let k = len_at(p, 4)?;
+                    p = (p + 4).checked_add(k)?;
+                    let v = len_at(p, 4)?;
+                    p = (p + 4).checked_add(v)?;
+                }
+                (p == end).then_some(end)
+            }),
+            Field::Rest => Some(body.len()),
+        };
+        match next {
+            Some(n) if n <= body.len() => at = n,
+            _ => return false,
+        }
+    }
+    true
+}
+
 /// The longest prefix of an MCAP file whose records (and, in an uncompressed chunk, the
-/// records inside it) all fit in the bytes there are, and why it ends early. The mcap crate
-/// adds a record's declared length to an offset unchecked (it overflows on a corrupt length,
-/// found by fuzzing), so it only ever sees this prefix.
+/// records inside it) all fit in the bytes there are, with every length inside each record
+/// fitting the record, and why it ends early. The mcap crate trusts declared lengths (it
+/// overflowed an offset, and allocated 4 GiB for a string, on corrupt input found by fuzzing),
+/// so it only ever sees this prefix.
 fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     let u64_at = |b: &[u8], at: usize| -> Option<u64> {
         Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
@@ -228,6 +303,9 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
                     base + at
                 ));
             }
+            if !body_fits(b[at], &b[at + 9..at + 9 + len as usize]) {
+                return Err(format!("byte {}: a corrupt record", base + at));
+            }
             at += 9 + len as usize;
         }
         Ok(())
@@ -246,6 +324,14 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
             );
         }
         let body = &bytes[at + 9..at + 9 + len as usize];
+        if opcode != 0x06 && !body_fits(opcode, body) {
+            return (
+                at,
+                Some(format!(
+                    "byte {at}: a corrupt record (opcode {opcode:#04x})"
+                )),
+            );
+        }
         if opcode == 0x06 {
             // A chunk: start, end, uncompressed size (u64 each), crc (u32), compression
             // (string), records length (u64), records.

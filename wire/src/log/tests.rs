@@ -256,3 +256,17 @@ fn a_record_declaring_a_huge_length_is_a_cut_not_a_panic() {
     assert!(log.cut_short.is_some());
     assert!(log.messages.is_empty());
 }
+
+#[test]
+fn a_string_declaring_a_huge_length_inside_a_record_is_a_cut_not_an_allocation() {
+    // Found by fuzzing: a header record whose profile string claims ~4 GiB.
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend_from_slice(&[0x01, 7, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xfe, 0xff, 0, 0]);
+    let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
+    assert!(log.cut_short.unwrap().contains("corrupt"));
+    // What `vantage` writes passes the check whole.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    write(&path, 1..3, true);
+    assert!(read_log(&path).unwrap().cut_short.is_none());
+}
