@@ -215,6 +215,9 @@ enum Field {
     Len64,
     /// A u32 byte length, then string pairs within it.
     StringMap,
+    /// A u32 byte length, then entries of this many bytes, read whole until the length is
+    /// reached (so the last may run past it, as the mcap crate reads them).
+    Entries(usize),
     /// The rest of the body.
     Rest,
 }
@@ -223,20 +226,20 @@ enum Field {
 fn layout(opcode: u8) -> &'static [Field] {
     use Field::*;
     match opcode {
-        0x01 => &[Len32, Len32],                                           // header
-        0x02 => &[N(8), N(8), N(4)],                                       // footer
-        0x03 => &[N(2), Len32, Len32, Len32],                              // schema
-        0x04 => &[N(2), N(2), Len32, Len32, StringMap],                    // channel
-        0x05 => &[N(2), N(4), N(8), N(8), Rest],                           // message
-        0x07 => &[N(2), Len32],                                            // message index
-        0x08 => &[N(8), N(8), N(8), N(8), Len32, N(8), Len32, N(8), N(8)], // chunk index
-        0x09 => &[N(8), N(8), Len32, Len32, Len64, N(4)],                  // attachment
-        0x0A => &[N(8), N(8), N(8), N(8), N(8), Len32, Len32],             // attachment index
-        0x0B => &[N(8), N(2), N(4), N(4), N(4), N(4), N(8), N(8), Len32],  // statistics
-        0x0C => &[Len32, StringMap],                                       // metadata
-        0x0D => &[N(8), N(8), Len32],                                      // metadata index
-        0x0E => &[N(1), N(8), N(8)],                                       // summary offset
-        0x0F => &[N(4)],                                                   // data end
+        0x01 => &[Len32, Len32],                        // header
+        0x02 => &[N(8), N(8), N(4)],                    // footer
+        0x03 => &[N(2), Len32, Len32, Len32],           // schema
+        0x04 => &[N(2), N(2), Len32, Len32, StringMap], // channel
+        0x05 => &[N(2), N(4), N(8), N(8), Rest],        // message
+        0x07 => &[N(2), Entries(16)],                   // message index
+        0x08 => &[N(8), N(8), N(8), N(8), Entries(10), N(8), Len32, N(8), N(8)], // chunk index
+        0x09 => &[N(8), N(8), Len32, Len32, Len64, N(4)], // attachment
+        0x0A => &[N(8), N(8), N(8), N(8), N(8), Len32, Len32], // attachment index
+        0x0B => &[N(8), N(2), N(4), N(4), N(4), N(4), N(8), N(8), Entries(10)], // statistics
+        0x0C => &[Len32, StringMap],                    // metadata
+        0x0D => &[N(8), N(8), Len32],                   // metadata index
+        0x0E => &[N(1), N(8), N(8)],                    // summary offset
+        0x0F => &[N(4)],                                // data end
         _ => &[Rest],
     }
 }
@@ -268,6 +271,9 @@ fn body_fits(opcode: u8, body: &[u8]) -> bool {
                 }
                 (p == end).then_some(end)
             }),
+            Field::Entries(k) => {
+                len_at(at, 4).and_then(|n| (at + 4).checked_add(n.div_ceil(k).checked_mul(k)?))
+            }
             Field::Rest => Some(body.len()),
         };
         match next {

@@ -270,3 +270,36 @@ fn a_string_declaring_a_huge_length_inside_a_record_is_a_cut_not_an_allocation()
     write(&path, 1..3, true);
     assert!(read_log(&path).unwrap().cut_short.is_none());
 }
+
+#[test]
+fn every_input_the_fuzzer_broke_the_reader_with_reads_without_harm() {
+    // fuzz/artifacts/mcap, each prefixed with the magic as the fuzz target does.
+    let found: [&[u8]; 2] = [
+        &[
+            0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x02, 0x00,
+        ],
+        &[
+            0x01, 0x07, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xfe, 0xff, 0, 0, 0,
+        ],
+    ];
+    for f in found {
+        let mut bytes = mcap::MAGIC.to_vec();
+        bytes.extend_from_slice(f);
+        let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
+        assert!(log.cut_short.is_some());
+    }
+    // A chunk index whose map claims 2 bytes: its 10-byte entry is read whole, so the string
+    // after it is where the mcap crate looks, and that one claims ~2.5 GiB.
+    let mut body = vec![0u8; 32];
+    body.extend_from_slice(&2u32.to_le_bytes());
+    body.extend_from_slice(&[0u8; 10]);
+    body.extend_from_slice(&[0u8; 8]);
+    body.extend_from_slice(&0x9797_9797u32.to_le_bytes());
+    body.extend_from_slice(&[0u8; 16]);
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.push(0x08);
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
+    assert!(log.cut_short.unwrap().contains("corrupt"));
+}
