@@ -284,6 +284,25 @@ fn body_fits(opcode: u8, body: &[u8]) -> bool {
     true
 }
 
+/// Where the last whole, sound record inside a chunk cut short ends (as an offset in the file;
+/// `body` starts at `base`); `None` when not even one is there, or the chunk is compressed.
+fn partial_chunk(
+    body: &[u8],
+    base: usize,
+    whole: &dyn Fn(&[u8]) -> Option<usize>,
+) -> Option<usize> {
+    let compression = u32::from_le_bytes(body.get(28..32)?.try_into().ok()?) as usize;
+    if compression != 0 {
+        return None;
+    }
+    let start = 32 + 8;
+    let mut at = start;
+    while let Some(n) = body.get(at..).and_then(whole) {
+        at += n;
+    }
+    (at > start).then_some(base + at)
+}
+
 /// The longest prefix of an MCAP file whose records (and, in an uncompressed chunk, the
 /// records inside it) all fit in the bytes there are, with every length inside each record
 /// fitting the record, and why it ends early. The mcap crate trusts declared lengths (it
@@ -316,18 +335,26 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
         }
         Ok(())
     };
+    // The size of the whole, sound record at the start of `b`, if there is one.
+    let walk_one = |b: &[u8]| -> Option<usize> {
+        let len = usize::try_from(u64_at(b, 1)?).ok()?;
+        let end = 9usize.checked_add(len)?;
+        (end <= b.len() && body_fits(b[0], &b[9..end])).then_some(end)
+    };
     let mut at = mcap::MAGIC.len();
     while at + 9 <= bytes.len() {
         let opcode = bytes[at];
         let len = u64_at(bytes, at + 1).unwrap_or(u64::MAX);
         let room = (bytes.len() - at - 9) as u64;
         if len > room {
-            return (
-                at,
-                Some(format!(
-                    "byte {at}: a record declares {len} bytes, {room} follow"
-                )),
-            );
+            let why = format!("byte {at}: a record declares {len} bytes, {room} follow");
+            // A chunk cut short (a crash): the whole records at its start are still read.
+            if opcode == 0x06 && len < 1 << 40 {
+                if let Some(end) = partial_chunk(&bytes[at + 9..], at + 9, &walk_one) {
+                    return (end, Some(why));
+                }
+            }
+            return (at, Some(why));
         }
         let body = &bytes[at + 9..at + 9 + len as usize];
         if opcode != 0x06 && !body_fits(opcode, body) {

@@ -303,3 +303,19 @@ fn every_input_the_fuzzer_broke_the_reader_with_reads_without_harm() {
     let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
     assert!(log.cut_short.unwrap().contains("corrupt"));
 }
+
+#[test]
+fn a_chunk_cut_short_still_gives_its_whole_records() {
+    // One chunk for everything (no flush), cut inside it, as a crash mid-chunk leaves a file.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let written = write(&path, 1..4, false);
+    let whole = std::fs::read(&path).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &whole[..whole.len() * 6 / 10]).unwrap();
+    let log = read_log(&cut).unwrap();
+    assert!(log.cut_short.is_some());
+    assert!(!log.messages.is_empty() && log.messages.len() < written.len());
+    let read: Vec<LogMessage> = log.messages.iter().map(|(_, m)| m.clone()).collect();
+    assert_eq!(read[..], written[..read.len()]);
+}
