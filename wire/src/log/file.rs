@@ -296,11 +296,15 @@ fn partial_chunk(
         return None;
     }
     let start = 32 + 8;
-    let mut at = start;
-    while let Some(n) = body.get(at..).and_then(whole) {
+    // Within what is there of the records section, and never past its declared length.
+    let declared = usize::try_from(u64::from_le_bytes(body.get(32..40)?.try_into().ok()?)).ok()?;
+    let records = body.get(start..)?;
+    let records = &records[..declared.min(records.len())];
+    let mut at = 0;
+    while let Some(n) = records.get(at..).and_then(whole) {
         at += n;
     }
-    (at > start).then_some(base + at)
+    (at > 0).then_some(base + start + at)
 }
 
 /// The longest prefix of an MCAP file whose records (and, in an uncompressed chunk, the

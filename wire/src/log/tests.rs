@@ -274,13 +274,12 @@ fn a_string_declaring_a_huge_length_inside_a_record_is_a_cut_not_an_allocation()
 #[test]
 fn every_input_the_fuzzer_broke_the_reader_with_reads_without_harm() {
     // fuzz/artifacts/mcap, each prefixed with the magic as the fuzz target does.
-    let found: [&[u8]; 2] = [
-        &[
-            0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x02, 0x00,
-        ],
-        &[
-            0x01, 0x07, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xfe, 0xff, 0, 0, 0,
-        ],
+    let found: [&[u8]; 4] = [
+        include_bytes!("fuzz_found/crash-fb0465b6d8c6c3256ee41c413bbde090841789b1"),
+        include_bytes!("fuzz_found/oom-029a74da2ed4f7fbadfe87861f5de4e66758f7cf"),
+        include_bytes!("fuzz_found/oom-c152377ca8215281d8f38d0c2eb18d3b29509b98"),
+        // A chunk cut short whose first record is longer than its records section says.
+        include_bytes!("fuzz_found/crash-b2d90fc88145bc38591b654d21cb7376e4439d68"),
     ];
     for f in found {
         let mut bytes = mcap::MAGIC.to_vec();
