@@ -219,6 +219,10 @@ pub struct RunSettings {
     pub metadata: Vec<(String, PathBuf)>,
 }
 
+/// The file in a run's folder where the launcher leaves each process's CPU time and memory
+/// before it stops the recorder, which keeps it as the log's `usage` metadata.
+pub const USAGE_FILE: &str = "usage.toml";
+
 /// One process to start: its program, arguments, and the parameters file written for it.
 #[derive(Clone, Debug)]
 pub struct Launch {
@@ -306,7 +310,7 @@ impl Launch {
                 }
                 args.extend([
                     "--meta-at-exit".into(),
-                    format!("usage={}", dir.join("usage.toml").display()),
+                    format!("usage={}", dir.join(USAGE_FILE).display()),
                 ]);
             }
         }

@@ -454,7 +454,7 @@ pub fn run_graph(
         .filter_map(|n| Some((n.name().to_string(), n.usage()?)))
         .collect();
     std::fs::write(
-        dir.join("usage.toml"),
+        dir.join(crate::graph::USAGE_FILE),
         toml::to_string(&usage).unwrap_or_default(),
     )?;
     sup.stop_all(limits.grace);

@@ -74,3 +74,21 @@ pub fn candidates(reg: &Registrar, v: &View) -> Vec<Candidate> {
         table_z: v.table_z,
     }))
 }
+
+/// A binary of the workspace, beside this test's own (target/<profile>/), where
+/// `cargo test --workspace` builds them.
+pub fn binary(name: &str) -> std::path::PathBuf {
+    let dir = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .and_then(|d| d.parent())
+        .unwrap()
+        .to_path_buf();
+    let path = dir.join(name);
+    assert!(
+        path.exists(),
+        "{} is not built: run `cargo test --workspace` (or `cargo build --workspace`)",
+        path.display()
+    );
+    path
+}

@@ -7,6 +7,9 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::binary;
 use launcher::episode::{run_episode, StageParams, Stages};
 use launcher::summary::{ActionRecord, Summary};
 use planner::Policy;
@@ -15,16 +18,6 @@ use wire::services::COMMAND;
 use wire::stage::ChildGuard;
 use wire::{Inbox, Services};
 use world::{builtin_scene, Database};
-
-fn binary(name: &str) -> PathBuf {
-    let dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .and_then(|d| d.parent())
-        .unwrap()
-        .to_path_buf();
-    dir.join(name)
-}
 
 /// The processes whose command line mentions `needle` (a run's own prefix), as (pid, cmdline).
 fn processes_with(needle: &str) -> Vec<(u32, String)> {

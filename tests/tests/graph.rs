@@ -7,30 +7,17 @@
 //! The binaries are looked up beside this test's own (target/<profile>/), where
 //! `cargo test --workspace` builds them.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
+mod common;
+
+use common::binary;
 use launcher::episode::{run_episode, StageParams, Stages};
 use launcher::summary::{ActionRecord, Summary};
 use planner::Policy;
 use wire::log::codec::TOPICS;
 use world::{builtin_scene, Database};
-
-fn binary(name: &str) -> PathBuf {
-    let dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .and_then(|d| d.parent())
-        .unwrap()
-        .to_path_buf();
-    let path = dir.join(name);
-    assert!(
-        path.exists(),
-        "{} is not built: run `cargo test --workspace` (or `cargo build --workspace`)",
-        path.display()
-    );
-    path
-}
 
 fn vantage(args: &[&str]) -> Output {
     let out = Command::new(binary("vantage")).args(args).output().unwrap();
