@@ -202,7 +202,9 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
         if let Some(k) = ["x", "y", "z"].iter().position(|n| *n == f.name) {
             xyz[k] = offset;
         }
-        offset += f.count;
+        offset = offset
+            .checked_add(f.count)
+            .ok_or_else(|| ParseError::line(data_line, "COUNT: the values per point overflow"))?;
     }
     let values_per_point = offset;
     if xyz.contains(&usize::MAX) {
@@ -224,7 +226,19 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             ));
         }
     }
-    let mut values = vec![0.0f64; values_per_point];
+    // Every value takes at least a byte of data: a larger COUNT is a corrupt header (and would
+    // ask for a buffer of that many values).
+    if n > 0 && values_per_point > r.remaining().len() {
+        return Err(ParseError::line(
+            data_line,
+            format!(
+                "COUNT: a point of {values_per_point} values is longer than the {} bytes of \
+                 data after the header",
+                r.remaining().len()
+            ),
+        ));
+    }
+    let mut values = vec![0.0f64; if n == 0 { 0 } else { values_per_point }];
     let mut points = Vec::with_capacity(n.min(r.remaining().len()));
     match encoding {
         PcdEncoding::Ascii => {
@@ -402,6 +416,20 @@ mod tests {
             parse_pcd(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n")
                 .unwrap_err();
         assert!(e.what.contains("binary_compressed"));
+
+        // Found by the pcd fuzz target: a COUNT of 5·10¹⁴ asked for a buffer of that many
+        // values (and a larger one overflowed the sum).
+        for count in ["500002671686718", "18446744073709551615"] {
+            let text = format!(
+                "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 {count}\nWIDTH 3\nDATA ascii\n0 1 2\n"
+            );
+            let e = parse_pcd(text.as_bytes()).unwrap_err();
+            assert!(e.what.contains("COUNT"), "{e}");
+        }
+        let empty = parse_pcd(
+            b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 99999999999\nWIDTH 0\nDATA ascii\n",
+        );
+        assert!(empty.is_ok_and(|d| d.points.is_empty()));
 
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("bad.pcd");
