@@ -1,10 +1,18 @@
 #!/usr/bin/env bash
-# Installs what the build needs beyond the Rust toolchain: libclang, for the bindgen step of
-# iceoryx2's POSIX layer. Safe to run again; does nothing when it is there.
+# Installs what the build and the reports need beyond the Rust toolchain: libclang, for the
+# bindgen step of iceoryx2's POSIX layer, and a TrueType font (DejaVu) for the text of
+# `vantage report`'s plots. Safe to run again; installs only what is missing.
 set -euo pipefail
+missing=()
 if ! ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 && ! ls /usr/lib/*/libclang*.so* >/dev/null 2>&1; then
+  missing+=(libclang-dev)
+fi
+if [ -z "${VANTAGE_FONT:-}" ] && [ ! -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
+  missing+=(fonts-dejavu-core)
+fi
+if [ ${#missing[@]} -gt 0 ]; then
   SUDO=""
   [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libclang-dev >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
 fi

@@ -93,6 +93,12 @@ pub struct Belief {
     pub probes: Vec<(Vec<cloud::Point>, f32)>,
 }
 
+/// Q·(1 − 1/N): the utility a belief of N first-view hypotheses stops at (see
+/// `BeliefParams::q`); what reports draw as the goal line.
+pub fn stop_utility(q: f32, initial_count: usize) -> f64 {
+    q as f64 * (1.0 - 1.0 / initial_count.max(1) as f64)
+}
+
 impl Belief {
     /// The first view's hypotheses (Algorithm 1 lines 9–14): every class with e < e_T; a class
     /// whose matched points all carry the revolve label gets one hypothesis per rotation about
@@ -228,6 +234,12 @@ impl Belief {
         1.0 - self.mass()
     }
 
+    /// The utility at which this belief may stop: Q·(1 − 1/N), N its hypotheses at the first
+    /// view (see `BeliefParams::q`).
+    pub fn stop_utility(&self, params: &BeliefParams) -> f64 {
+        stop_utility(params.q, self.initial_count)
+    }
+
     /// Whether the belief may stop (Algorithm 1 line 24): f ≥ Q·(1 − 1/N) (see
     /// `BeliefParams::q`), the most probable state holds `min_confidence` of the mass and is
     /// not ruled out — and, for a class with a handle, some view has shown the handle where
@@ -237,12 +249,11 @@ impl Belief {
         if self.hypotheses.is_empty() || self.mass() <= 0.0 {
             return Settled::No;
         }
-        let n = self.initial_count.max(1) as f64;
         let Some((best, confidence)) = self.best(models, params) else {
             return Settled::No;
         };
         if !self.viable(models, params)
-            || self.utility() < params.q as f64 * (1.0 - 1.0 / n)
+            || self.utility() < self.stop_utility(params)
             || confidence < params.min_confidence
         {
             return Settled::No;

@@ -314,6 +314,7 @@ pub fn run_episode(
                 })
                 .collect(),
             latency,
+            obstacles: primitives.clone(),
             note,
         });
         match command {
@@ -372,6 +373,8 @@ pub fn run_episode(
         correct: Some(correct.unwrap_or(false)),
         observations: history.len(),
         steps,
+        stop_utility: belief.as_ref().map(|b| b.stop_utility(&params.belief)),
+        layout: Some(scene.clone()),
         total_cost,
         processes: Vec::new(),
     })

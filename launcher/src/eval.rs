@@ -102,13 +102,19 @@ pub struct PolicyStats {
 }
 
 pub fn stats(summaries: &[Summary], policies: &[Policy]) -> Vec<PolicyStats> {
+    let names: Vec<String> = policies.iter().map(|p| p.name().to_string()).collect();
+    stats_by_name(summaries, &names)
+}
+
+/// [`stats`] for policies named as the summaries name them.
+pub fn stats_by_name(summaries: &[Summary], policies: &[String]) -> Vec<PolicyStats> {
     policies
         .iter()
         .map(|p| {
-            let mine: Vec<&Summary> = summaries.iter().filter(|s| s.policy == p.name()).collect();
+            let mine: Vec<&Summary> = summaries.iter().filter(|s| &s.policy == p).collect();
             let n = mine.len().max(1) as f64;
             PolicyStats {
-                policy: p.name().to_string(),
+                policy: p.clone(),
                 episodes: mine.len(),
                 correct: mine.iter().filter(|s| s.correct == Some(true)).count(),
                 wrong: mine

@@ -9,5 +9,7 @@ pub mod eval;
 pub mod graph;
 pub mod live;
 pub mod replay;
+pub mod report;
 pub mod summary;
 pub mod supervisor;
+pub mod watch;

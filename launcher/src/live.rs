@@ -12,7 +12,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use wire::log::LogMessage;
 use wire::messages::{
-    BeliefHeader, CommandHeader, CommandKind, HypothesisRecord, LabelledPoint, Registration,
+    BeliefHeader, CommandHeader, HypothesisRecord, LabelledPoint, Registration,
     RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
 };
 use wire::services::{BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
@@ -20,13 +20,10 @@ use wire::tap::Ended;
 use wire::{Services, Tap};
 use world::{Database, Scene};
 
-use crate::episode::{is_correct, truth_of};
 use crate::graph::{Graph, Launch, Role, RunSettings};
-use crate::summary::{
-    ActionRecord, DecisionRecord, HypothesisRecord as HypothesisSummary, Latency, Outcome,
-    ProcessRecord, RobotRecord, StepRecord, Summary,
-};
+use crate::summary::{ActionRecord, ProcessRecord, Summary};
 use crate::supervisor::{Event, NodeState, Supervisor, Usage};
+use crate::watch::{RunContext, Watch};
 
 /// How long a run may take, and how long the stages may take to start listening.
 #[derive(Clone, Copy, Debug)]
@@ -44,137 +41,6 @@ impl Default for Limits {
             run: Duration::from_secs(600),
             grace: Duration::from_secs(3),
         }
-    }
-}
-
-/// What one observation's messages said, gathered by seq as they arrive.
-#[derive(Default)]
-struct Seen {
-    robot: Option<RobotRecord>,
-    scan_ns: u64,
-    segments_ns: u64,
-    segments_status: u32,
-    registrations_ns: u64,
-    belief: Option<(BeliefHeader, Vec<HypothesisRecord>)>,
-    belief_ns: u64,
-}
-
-/// The run as the launcher sees it on the wire.
-struct Watch<'a> {
-    db: &'a Database,
-    seen: BTreeMap<u64, Seen>,
-    steps: Vec<StepRecord>,
-    last: Option<(CommandHeader, String)>,
-    total_cost: f32,
-    /// The seqs whose command came.
-    decided: Vec<u64>,
-}
-
-fn ms_between(from: u64, to: u64) -> f64 {
-    if from == 0 || to < from {
-        0.0
-    } else {
-        (to - from) as f64 / 1e6
-    }
-}
-
-impl Watch<'_> {
-    fn class(&self, i: u32) -> String {
-        self.db
-            .objects
-            .get(i as usize)
-            .map_or_else(|| format!("class {i}"), |o| o.name.clone())
-    }
-
-    /// Takes one message; returns the printed line of an observation when its command came.
-    fn take(&mut self, m: LogMessage) -> Option<String> {
-        let seq = m.stamp().seq;
-        let publish = m.stamp().publish_ns;
-        let seen = self.seen.entry(seq).or_default();
-        match m {
-            LogMessage::Scan(s) => {
-                seen.robot = Some(RobotRecord {
-                    theta: s.header.robot_theta,
-                    torso: s.header.robot_torso,
-                });
-                seen.scan_ns = publish;
-            }
-            LogMessage::Segments(s) => {
-                seen.segments_ns = publish;
-                seen.segments_status = s.header.status;
-            }
-            LogMessage::Registrations(_) => seen.registrations_ns = publish,
-            LogMessage::Belief(b) => {
-                seen.belief = Some((b.header, b.payload));
-                seen.belief_ns = publish;
-            }
-            // A scan sent again (after a crash) brings its command again: one step per seq.
-            LogMessage::Command(_) if self.decided.contains(&seq) => {}
-            LogMessage::Command(c) => {
-                self.decided.push(seq);
-                return Some(self.step(seq, publish, c.header, c.payload));
-            }
-        }
-        None
-    }
-
-    fn step(&mut self, seq: u64, publish: u64, h: CommandHeader, why: Vec<u8>) -> String {
-        let why = String::from_utf8_lossy(&why).into_owned();
-        let seen = self.seen.remove(&seq).unwrap_or_default();
-        let (belief, hyps) = seen.belief.unwrap_or_default();
-        let action = match h.kind {
-            k if k == CommandKind::Move as u32 => ActionRecord::Move {
-                theta: h.theta,
-                torso: h.torso,
-                expected_gain: h.expected_gain.into(),
-            },
-            k if k == CommandKind::Grasp as u32 => ActionRecord::Grasp {
-                theta: h.theta,
-                torso: h.torso,
-            },
-            _ => ActionRecord::GiveUp { why: why.clone() },
-        };
-        let robot = seen.robot.unwrap_or(RobotRecord {
-            theta: f32::NAN,
-            torso: f32::NAN,
-        });
-        let step = StepRecord {
-            robot,
-            action,
-            cost: h.cost,
-            utility: belief.utility.into(),
-            hypotheses: hyps
-                .iter()
-                .map(|r| HypothesisSummary {
-                    class: self.class(r.class_index),
-                    x: r.pose.x,
-                    y: r.pose.y,
-                    yaw: r.pose.yaw,
-                    p: r.probability,
-                    last_weight: r.last_weight,
-                    prior_flags: r.prior_flags,
-                    asymmetric_seen: r.asymmetric_seen != 0,
-                })
-                .collect(),
-            latency: Latency {
-                scan_ms: 0.0,
-                segment_ms: ms_between(seen.scan_ns, seen.segments_ns),
-                register_ms: ms_between(seen.segments_ns, seen.registrations_ns),
-                belief_ms: ms_between(seen.registrations_ns, seen.belief_ns),
-                plan_ms: ms_between(seen.belief_ns, publish),
-            },
-            note: (seen.segments_status != 0)
-                .then(|| format!("segmenter status {}", seen.segments_status)),
-        };
-        let line = crate::episode::describe_step(self.steps.len() + 1, &step);
-        if h.kind == CommandKind::Move as u32 || h.kind == CommandKind::Grasp as u32 {
-            self.total_cost += h.cost;
-        }
-        self.steps.push(step);
-        if h.kind != CommandKind::Move as u32 {
-            self.last = Some((h, why));
-        }
-        line
     }
 }
 
@@ -353,14 +219,7 @@ pub fn run_graph(
     }
     sup.start(robot)?;
 
-    let mut watch = Watch {
-        db,
-        seen: BTreeMap::new(),
-        steps: Vec::new(),
-        last: None,
-        total_cost: 0.0,
-        decided: Vec::new(),
-    };
+    let mut watch = Watch::new(db.objects.iter().map(|o| o.name.clone()).collect());
     let run_started = Instant::now();
     let mut next = "scanning".to_string();
     let mut utility = 0.0;
@@ -479,54 +338,21 @@ pub fn run_graph(
     }
     let _ = std::fs::remove_dir_all(&dir);
 
-    let (h, why) = watch
-        .last
-        .clone()
-        .expect("the loop ended on the last command");
-    let outcome = match h.kind {
-        k if k == CommandKind::Grasp as u32 => Outcome::Grasp,
-        k if k == CommandKind::Unknown as u32 => Outcome::Unknown,
-        _ => Outcome::GaveUp,
-    };
-    let decision = (outcome == Outcome::Grasp).then(|| {
-        let m = nalgebra::Isometry3::from(h.grasp_pose).to_homogeneous();
-        DecisionRecord {
-            class: watch.class(h.class_index),
-            x: h.pose.x,
-            y: h.pose.y,
-            yaw: h.pose.yaw,
-            grasp_pose: std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)])),
-            confidence: h.confidence.into(),
-        }
-    });
-    let correct = decision.as_ref().map(|_| {
-        is_correct(
-            db,
-            scene,
-            &settings.params.tolerance,
-            h.class_index as usize,
-            &h.pose.into(),
-        )
-    });
-    Ok(Summary {
-        scene: scene.name.clone(),
+    let mut summary = watch.summary(&RunContext {
+        scene_name: scene.name.clone(),
         policy: settings.params.planner.policy.name().to_string(),
         seed: settings.seed,
-        outcome,
-        why: (!why.is_empty()).then_some(why),
-        truth: Some(truth_of(scene)),
-        decision,
-        correct: Some(correct.unwrap_or(false)),
-        observations: watch.steps.len(),
-        steps: watch.steps,
-        total_cost: watch.total_cost,
-        processes: usage
-            .into_iter()
-            .map(|(name, u)| ProcessRecord {
-                name,
-                cpu_s: u.cpu_s,
-                peak_mib: u.peak_mib,
-            })
-            .collect(),
-    })
+        truth: Some((scene, db)),
+        tolerance: settings.params.tolerance,
+        q: settings.params.belief.q,
+    });
+    summary.processes = usage
+        .into_iter()
+        .map(|(name, u)| ProcessRecord {
+            name,
+            cpu_s: u.cpu_s,
+            peak_mib: u.peak_mib,
+        })
+        .collect();
+    Ok(summary)
 }

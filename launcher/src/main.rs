@@ -53,9 +53,23 @@ enum Command {
         #[arg(long)]
         count: usize,
     },
+    /// Plots and an index.html of a run (summary JSON or MCAP log) or a batch (eval --json).
+    Report(ReportArgs),
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// `vantage run --summary` JSON, `vantage eval --json` JSON, or a log `vantage run` recorded.
+    input: PathBuf,
+    /// Folder to write the PNGs and index.html into (made if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// The database the runs used (`builtin` or a manifest), for the objects on the maps.
+    #[arg(long, default_value = "builtin")]
+    db: String,
 }
 
 #[derive(Args)]
@@ -132,6 +146,10 @@ struct EvalArgs {
     /// Write every episode's summary here (a JSON array).
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Write the report here: success and cost per policy, cost distributions, a page per
+    /// scene (as `vantage report`).
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -496,6 +514,10 @@ fn eval(args: EvalArgs) -> Result<()> {
         .collect::<Result<_, _>>()
         .map_err(anyhow::Error::msg)
         .context("--policy")?;
+    if args.report.is_some() {
+        // Before the batch, not after it: a machine without a font would lose the run.
+        plots::ensure_font().context("--report")?;
+    }
     let params = stage_params(args.params.as_deref())?;
     let db =
         Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
@@ -517,6 +539,30 @@ fn eval(args: EvalArgs) -> Result<()> {
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {} summaries to {}", summaries.len(), path.display());
     }
+    if let Some(dir) = &args.report {
+        let w = launcher::report::write_report(dir, &summaries, Some(&db), true)?;
+        println!("wrote {} plots and {}", w.images.len(), w.index.display());
+    }
+    Ok(())
+}
+
+fn report(args: ReportArgs) -> Result<()> {
+    let runs = launcher::report::load_runs(&args.input)?;
+    let db = Database::load(&args.db)
+        .map_err(|e| {
+            eprintln!(
+                "the maps have no objects: loading the database {}: {e}",
+                args.db
+            )
+        })
+        .ok();
+    let w = launcher::report::write_report(&args.out, &runs, db.as_ref(), true)?;
+    println!(
+        "{} run(s): wrote {} plots and {}",
+        runs.len(),
+        w.images.len(),
+        w.index.display()
+    );
     Ok(())
 }
 
@@ -632,6 +678,7 @@ fn execute(command: Command) -> Result<()> {
             show(&scene, &db, &sim, robot);
         }
         Command::Eval(args) => eval(args)?,
+        Command::Report(args) => report(args)?,
         Command::Replay(args) => replay(args)?,
         Command::Bench(args) => bench(args)?,
         Command::BenchPeer {

@@ -90,6 +90,9 @@ pub struct StepRecord {
     pub utility: f64,
     pub hypotheses: Vec<HypothesisRecord>,
     pub latency: Latency,
+    /// The obstacle primitives the segmenter fitted to this observation.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<cloud::Primitive>,
     /// Why the observation could not be used, if it could not.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
@@ -110,6 +113,12 @@ pub struct Summary {
     /// (simulation only).
     pub correct: Option<bool>,
     pub steps: Vec<StepRecord>,
+    /// The utility the belief stops at, Q·(1 − 1/N) (what reports mark on the utility plot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_utility: Option<f64>,
+    /// The scene as simulated: table, objects, obstacles (simulation only; the report's map).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layout: Option<world::Scene>,
     pub total_cost: f32,
     pub observations: usize,
     /// Per process of a graph run (`vantage run`; empty in one process): what it cost.

@@ -92,3 +92,26 @@ pub fn binary(name: &str) -> std::path::PathBuf {
     );
     path
 }
+
+/// Decodes a PNG whole and checks it is `size` and not blank (a chart has more than a
+/// background and a frame).
+pub fn check_png(path: &std::path::Path, size: (u32, u32)) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap_or_else(|e| panic!("{} is not a PNG: {e}", path.display()));
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader
+        .next_frame(&mut pixels)
+        .unwrap_or_else(|e| panic!("{} does not decode: {e}", path.display()));
+    assert_eq!((info.width, info.height), size, "{}", path.display());
+    let channels = info.line_size / info.width as usize;
+    let colours: std::collections::BTreeSet<&[u8]> =
+        pixels[..info.buffer_size()].chunks(channels).collect();
+    assert!(
+        colours.len() > 16,
+        "{} has only {} colours: blank?",
+        path.display(),
+        colours.len()
+    );
+}

@@ -12,7 +12,7 @@ use std::process::{Command, Output};
 
 mod common;
 
-use common::binary;
+use common::{binary, check_png};
 use launcher::episode::{run_episode, StageParams, Stages};
 use launcher::summary::{ActionRecord, Summary};
 use planner::Policy;
@@ -90,7 +90,10 @@ fn agrees_with_the_closed_loop(name: &str, graph: &Summary) {
                 .collect()
         };
         assert_eq!(p(x), p(y));
+        assert_eq!(x.obstacles, y.obstacles, "the same obstacle primitives");
     }
+    assert_eq!(graph.stop_utility, s.stop_utility);
+    assert_eq!(graph.layout, s.layout);
 }
 
 #[test]
@@ -130,6 +133,29 @@ fn the_graph_grasps_scene1_records_it_and_each_stage_replays_identically() {
         if k.ends_with(".dropped") || k.ends_with(".missed") {
             assert_eq!(v, "0", "{k}");
         }
+    }
+
+    // The log alone tells the run as the launcher summed it up (what `vantage report LOG`
+    // draws), and its report draws.
+    let from_log = launcher::report::summary_of_log(&log_path).unwrap();
+    assert_eq!(moves(&from_log), moves(&s));
+    assert_eq!(from_log.decision, s.decision);
+    assert_eq!(from_log.correct, Some(true));
+    assert_eq!(from_log.stop_utility, s.stop_utility);
+    assert_eq!(from_log.layout, s.layout);
+    assert_eq!(from_log.policy, "greedy");
+    for (a, b) in from_log.steps.iter().zip(&s.steps) {
+        assert_eq!(
+            (&a.hypotheses, &a.obstacles, a.utility),
+            (&b.hypotheses, &b.obstacles, b.utility)
+        );
+    }
+    let report = dir.path().join("report");
+    let w = launcher::report::write_report(&report, &[from_log], Some(&Database::builtin()), false)
+        .unwrap();
+    assert_eq!(w.images.len(), 4, "utility ×2, probabilities, map");
+    for (path, size) in &w.images {
+        check_png(path, *size);
     }
 
     // Each stage alone reproduces what it published in the run.

@@ -188,8 +188,13 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
     Ok(bytes)
 }
 
+/// Whether these bytes start as an MCAP file does.
+pub fn is_mcap(bytes: &[u8]) -> bool {
+    bytes.starts_with(mcap::MAGIC)
+}
+
 fn check_magic(bytes: &[u8], path: &Path) -> Result<(), LogError> {
-    if bytes.starts_with(mcap::MAGIC) {
+    if is_mcap(bytes) {
         Ok(())
     } else {
         Err(LogError::NotMcap { path: path.into() })

@@ -7,7 +7,7 @@ pub mod file;
 pub mod ros;
 
 pub use codec::{LogMessage, Owned};
-pub use file::{parse_log, read_log, recover, Log, LogError, LogWriter, Recovered};
+pub use file::{is_mcap, parse_log, read_log, recover, Log, LogError, LogWriter, Recovered};
 
 #[cfg(test)]
 mod tests;
