@@ -53,11 +53,33 @@ enum Command {
         #[arg(long)]
         count: usize,
     },
+    /// Greedy against the optimal policy (exhaustive search) on small random instances, beside
+    /// the bound of the paper's §IV-C.
+    Optimal(OptimalArgs),
     /// Plots and an index.html of a run (summary JSON or MCAP log) or a batch (eval --json).
     Report(ReportArgs),
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
+}
+
+#[derive(Args)]
+struct OptimalArgs {
+    /// How many random instances.
+    #[arg(long, default_value_t = 50)]
+    instances: u64,
+    /// Instance i is seeded seed + i.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Hypotheses per instance: 3 … this (at most 8).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u8).range(3..=8))]
+    max_hypotheses: u8,
+    /// Actions per instance: 6 … this (at most 12).
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u8).range(6..=12))]
+    max_actions: u8,
+    /// Write the rows as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -546,6 +568,38 @@ fn eval(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
+fn optimal(args: OptimalArgs) -> Result<()> {
+    use planner::optimal::{table, Comparison, InstanceParams};
+    use rayon::prelude::*;
+    let params = InstanceParams {
+        hypotheses: 3..=args.max_hypotheses as usize,
+        actions: 6..=args.max_actions as usize,
+        ..Default::default()
+    };
+    let bar = indicatif::ProgressBar::new(args.instances);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} instances  {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let rows: Vec<Comparison> = (0..args.instances)
+        .into_par_iter()
+        .map(|i| {
+            let c = Comparison::of(args.seed.wrapping_add(i), &params);
+            bar.inc(1);
+            c
+        })
+        .collect();
+    bar.finish_and_clear();
+    print!("{}", table(&rows));
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
 fn report(args: ReportArgs) -> Result<()> {
     let runs = launcher::report::load_runs(&args.input)?;
     let db = Database::load(&args.db)
@@ -679,6 +733,7 @@ fn execute(command: Command) -> Result<()> {
         }
         Command::Eval(args) => eval(args)?,
         Command::Report(args) => report(args)?,
+        Command::Optimal(args) => optimal(args)?,
         Command::Replay(args) => replay(args)?,
         Command::Bench(args) => bench(args)?,
         Command::BenchPeer {

@@ -89,18 +89,31 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
             let views: Vec<ViewSummary> = (0..n)
                 .map(|h| ViewSummary::of(&pred.placed[h], &vis[h], &seen_before[h]))
                 .collect();
-            let mut gain = 0.0;
-            for phi in 0..n {
-                let mut removed = 0.0;
-                for psi in (0..n).filter(|&psi| psi != phi) {
-                    let w = predicted_weight(pred, phi, psi, &views, &dist, params);
-                    removed += (1.0 - w as f64) * pred.p[psi];
-                }
-                gain += pred.p[phi] / mass * removed;
-            }
-            gain
+            expected_gain(&pred.p, |phi, psi| {
+                predicted_weight(pred, phi, psi, &views, &dist, params)
+            })
         })
         .collect()
+}
+
+/// Eq. 21–23 for one action: Σ_φ P(φ|ψ) Σ_{ψ′≠φ} (1 − w_φ(ψ′)) p(ψ′), the mass the action is
+/// expected to remove, with P(φ|ψ) the normalised belief `p` and `weight(φ, ψ′)` the weight
+/// of ψ′ when φ is the truth.
+pub fn expected_gain(p: &[f64], weight: impl Fn(usize, usize) -> f32) -> f64 {
+    let mass: f64 = p.iter().sum();
+    if mass <= 0.0 {
+        return 0.0;
+    }
+    let n = p.len();
+    let mut gain = 0.0;
+    for phi in 0..n {
+        let mut removed = 0.0;
+        for psi in (0..n).filter(|&psi| psi != phi) {
+            removed += (1.0 - weight(phi, psi) as f64) * p[psi];
+        }
+        gain += p[phi] / mass * removed;
+    }
+    gain
 }
 
 /// What one action would show of one hypothesis.

@@ -7,6 +7,7 @@
 
 pub mod actions;
 pub mod gain;
+pub mod optimal;
 pub mod params;
 pub mod visibility;
 

@@ -128,3 +128,39 @@ fn report_says_what_is_wrong_with_its_input() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn the_optimal_policy_table_covers_fifty_small_instances() {
+    let out = Command::new(binary("vantage"))
+        .args(["optimal", "--instances", "50"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(|c: char| c.is_whitespace() || c == '|')
+                .filter(|t| !t.is_empty())
+                .map(|t| t.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 50, "{text}");
+    for r in &rows {
+        // seed N K goal | greedy E, optimal E, ratio | greedy W, optimal W, ratio | bound
+        assert!(r[1] <= 8.0 && r[2] <= 12.0, "small: {r:?}");
+        assert!(
+            r[5] <= r[4] + 1e-6,
+            "the optimum costs no more than greedy: {r:?}"
+        );
+        assert!(r[8] <= r[7] + 1e-6, "in the worst case too: {r:?}");
+    }
+    assert!(text.contains("50 instances."), "{text}");
+}

@@ -164,6 +164,11 @@ pub fn parse_ply(data: &[u8]) -> Result<PlyData, ParseError> {
             }
             out.vertices.reserve(el.count.min(data.len() / 3));
         }
+        // A binary record of no properties takes no bytes: there is nothing to read, however
+        // large its count (a loop over it would never end; found by the ply fuzz target).
+        if el.properties.is_empty() && encoding != PlyEncoding::Ascii {
+            continue;
+        }
         let mut scalars = vec![0.0f64; el.properties.len()];
         let mut list: Vec<f64> = Vec::new();
         for i in 0..el.count {
@@ -367,6 +372,15 @@ mod tests {
         let text = b"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nproperty int flags\nend_header\n0 0 0 255\n1 0 0 255\n1 1 0 255\n0 1 0 255\n4 0 1 2 3 7\n";
         let d = parse_ply(text).unwrap();
         assert_eq!(d.faces, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn a_binary_element_of_no_properties_is_read_at_once_whatever_its_count() {
+        // Found by the ply fuzz target: 2⁶⁴ − 1 records of zero bytes each never ended.
+        let text = b"ply\nformat binary_little_endian 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nelement junk 18446744073709551615\nend_header\n";
+        // (Before the fix this test never returned.)
+        let d = parse_ply(text).unwrap();
+        assert!(d.vertices.is_empty());
     }
 
     #[test]
