@@ -90,8 +90,24 @@ pub struct Belief {
     pub steps: usize,
     /// A few target points of every applied view (world frame, with the table height under
     /// them): a rotation hypothesis is re-aligned to fit all views at once, not the last one.
-    pub probes: Vec<(Vec<cloud::Point>, f32)>,
+    /// At most `max_probe_views`, one per viewpoint.
+    pub probes: Vec<Probe>,
 }
+
+/// A few target points of one view, for re-aligning rotations across views.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Probe {
+    /// World frame.
+    pub points: Vec<cloud::Point>,
+    /// The table's height under them.
+    pub table_z: f32,
+    /// Where the camera was.
+    pub from: [f32; 3],
+}
+
+/// Cameras closer than this (m) took the same view: a PR2's base and torso repeat to about a
+/// centimetre.
+const SAME_VIEWPOINT: f32 = 0.01;
 
 /// Q·(1 − 1/N): the utility a belief of N first-view hypotheses stops at (see
 /// `BeliefParams::q`); what reports draw as the goal line.
@@ -178,7 +194,24 @@ impl Belief {
         let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
         let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
         let mut probes = self.probes.clone();
-        probes.push((probe, obs.table_z));
+        let from: [f32; 3] = obs.camera.pose.translation.vector.into();
+        let distance = |a: &[f32; 3]| {
+            a.iter()
+                .zip(&from)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f32>()
+                .sqrt()
+        };
+        probes.retain(|p| distance(&p.from) >= SAME_VIEWPOINT);
+        probes.push(Probe {
+            points: probe,
+            table_z: obs.table_z,
+            from,
+        });
+        // Past the cap, the oldest but the first (the view the hypotheses came from) go.
+        while probes.len() > params.max_probe_views.max(2) {
+            probes.remove(1);
+        }
         let weighings: Vec<(Pose2, Weighing)> = self
             .hypotheses
             .par_iter()
@@ -324,7 +357,7 @@ impl Belief {
 /// part fit every rotation alike and must not move the hypothesis: noise would walk it about
 /// its sector, away from where the views that did show the handle put it.
 fn best_in_sector(
-    probes: &[(Vec<cloud::Point>, f32)],
+    probes: &[Probe],
     model: &ClassModel,
     current: &Pose2,
     anchor: &Pose2,
@@ -342,10 +375,10 @@ fn best_in_sector(
     let inv = anchor.inverse();
     let points: Vec<(cloud::Point, f32)> = probes
         .iter()
-        .flat_map(|(pts, table_z)| {
-            pts.iter().map(move |p| {
+        .flat_map(|probe| {
+            probe.points.iter().map(move |p| {
                 let mut q = inv.transform_point(p);
-                q.z -= table_z;
+                q.z -= probe.table_z;
                 q
             })
         })

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result};
 use belief::{class_models, Belief, BeliefParams, Camera, Candidate, Observation};
@@ -113,22 +113,22 @@ fn run(args: Args) -> Result<()> {
         drop(r);
         // The segments of this seq were published before its registrations; wait a little if
         // they have not been read yet.
-        let deadline = Instant::now() + Duration::from_secs(2);
-        while !held.contains_key(&seq) && Instant::now() < deadline {
-            if let Some(s) = segments.next(Duration::from_millis(50))? {
+        wire::stage::wait_for_seq(&mut held, seq, Duration::from_secs(2), |held, wait| {
+            if let Some(s) = segments.next(wait)? {
                 held.insert(
                     s.user_header().stamp.seq,
                     owned(s.user_header(), s.payload()),
                 );
             }
-        }
+            Ok(())
+        })?;
         let Some(seg) = held.remove(&seq) else {
             eprintln!("belief: no segments for seq {seq}; skipped");
             continue;
         };
         held.retain(|&k, _| k > seq);
-        let mut belief = match seq.checked_sub(1).and_then(|s| after.after(s)) {
-            Some(b) => b,
+        let mut belief = match after.latest_before(seq) {
+            Some((_, b)) => b,
             None => Belief::spawn(&candidates, &models, &params),
         };
         if !candidates.is_empty() && !seg.target.is_empty() {

@@ -49,6 +49,11 @@ pub struct BeliefParams {
     pub sector_min_gain: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,
+    /// Views whose probes that search keeps: the first and the latest. A view from where an
+    /// earlier one was taken replaces it (the same surface again), so an episode of distinct
+    /// views keeps them all; a robot scanning on from one spot (`vantage soak`) no longer
+    /// makes every update slower than the one before.
+    pub max_probe_views: usize,
     /// The observed target is reduced to one point per voxel of this edge (m) before weighing.
     pub fit_voxel: f32,
     /// Obstacle points are reduced to one per voxel of this edge (m) for the collision prior,
@@ -77,6 +82,7 @@ impl Default for BeliefParams {
             sector_step: 0.035,
             sector_min_gain: 0.00005,
             sector_probe: 1000,
+            max_probe_views: 16,
             fit_voxel: 0.005,
             obstacle_voxel: 0.01,
             fitness_cap: 0.05,

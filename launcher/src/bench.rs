@@ -144,6 +144,8 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
                 Usage {
                     cpu_s: u.0,
                     peak_mib: u.1,
+                    // A log keeps the peak, not the memory at one moment.
+                    rss_mib: f64::NAN,
                 },
             )
         })

@@ -10,6 +10,7 @@ pub mod graph;
 pub mod live;
 pub mod replay;
 pub mod report;
+pub mod soak;
 pub mod summary;
 pub mod supervisor;
 pub mod watch;

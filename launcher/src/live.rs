@@ -21,6 +21,7 @@ use wire::{Services, Tap};
 use world::{Database, Scene};
 
 use crate::graph::{Graph, Launch, Role, RunSettings};
+use crate::soak::Soak;
 use crate::summary::{ActionRecord, ProcessRecord, Summary};
 use crate::supervisor::{Event, NodeState, Supervisor, Usage};
 use crate::watch::{RunContext, Watch};
@@ -117,6 +118,7 @@ pub fn run_graph(
     db: &Database,
     scene: &Scene,
     limits: Limits,
+    mut soak: Option<&mut Soak>,
 ) -> Result<Summary> {
     let cleaned = wire::services::remove_stale_resources()?;
     if cleaned > 0 {
@@ -230,7 +232,8 @@ pub fn run_graph(
             if let LogMessage::Belief(b) = &m {
                 utility = b.header.utility.into();
             }
-            if let Some(line) = watch.take(m) {
+            // A soak's observations come ten a second: its windows are printed instead.
+            if let Some(line) = watch.take(m).filter(|_| soak.is_none()) {
                 bar.suspend(|| println!("{line}"));
             }
         }
@@ -260,7 +263,16 @@ pub fn run_graph(
             };
             bar.suspend(|| eprintln!("{msg}"));
         }
-        if watch.last.is_some() {
+        // A soak ends on its clock, not on the planner's decision (pr2sim runs free).
+        if let Some(s) = soak.as_deref_mut() {
+            let (over, line) = s.tick(&sup, &watch);
+            if let Some(line) = line {
+                bar.suspend(|| println!("{line}"));
+            }
+            if over {
+                return ControlFlow::Break(());
+            }
+        } else if watch.last.is_some() {
             return ControlFlow::Break(());
         }
         let failed = sup

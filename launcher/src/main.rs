@@ -56,11 +56,40 @@ enum Command {
     /// Greedy against the optimal policy (exhaustive search) on small random instances, beside
     /// the bound of the paper's §IV-C.
     Optimal(OptimalArgs),
+    /// The graph free-running (pr2sim scanning at --rate) for --duration: scans lost, the
+    /// decision cycle and each process's memory, per window.
+    Soak(SoakArgs),
     /// Plots and an index.html of a run (summary JSON or MCAP log) or a batch (eval --json).
     Report(ReportArgs),
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
+}
+
+#[derive(Args)]
+struct SoakArgs {
+    /// A graph TOML file; default: the built-in graph.
+    #[arg(long)]
+    graph: Option<PathBuf>,
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Scans per second.
+    #[arg(long, default_value_t = 10.0)]
+    rate: f64,
+    /// How long (s).
+    #[arg(long, default_value_t = 600.0)]
+    duration: f64,
+    /// One line of figures per window (s).
+    #[arg(long, default_value_t = 30.0)]
+    window: f64,
+    /// Record the soak to this MCAP file (about 50 MB/s at 10 scans/s); default: no log.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Write the windows and the verdict as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -339,7 +368,7 @@ fn run(args: RunArgs) -> Result<()> {
             run: std::time::Duration::from_secs_f64(args.timeout),
             ..Default::default()
         };
-        let s = launcher::live::run_graph(&graph, &settings, &db, &scene, limits)?;
+        let s = launcher::live::run_graph(&graph, &settings, &db, &scene, limits, None)?;
         if let Some(r) = &record {
             println!("recorded the run to {}", r.display());
         }
@@ -477,6 +506,7 @@ fn bench(args: BenchArgs) -> Result<()> {
                     &db,
                     &scene,
                     launcher::live::Limits::default(),
+                    None,
                 )?;
                 paths.push(path);
             }
@@ -564,6 +594,72 @@ fn eval(args: EvalArgs) -> Result<()> {
     if let Some(dir) = &args.report {
         let w = launcher::report::write_report(dir, &summaries, Some(&db), true)?;
         println!("wrote {} plots and {}", w.images.len(), w.index.display());
+    }
+    Ok(())
+}
+
+fn soak(args: SoakArgs) -> Result<()> {
+    let secs = |name: &str, v: f64| {
+        anyhow::ensure!(
+            v.is_finite() && v > 0.0,
+            "--{name} must be positive, got {v}"
+        );
+        Ok(std::time::Duration::from_secs_f64(v))
+    };
+    let duration = secs("duration", args.duration)?;
+    let window = secs("window", args.window)?;
+    secs("rate", args.rate)?;
+    let mut graph = match &args.graph {
+        Some(path) => launcher::graph::Graph::load(path)?,
+        None => launcher::graph::Graph::builtin(),
+    };
+    if args.record.is_none() {
+        graph
+            .nodes
+            .retain(|n| n.role != launcher::graph::Role::Recorder);
+    }
+    for n in &mut graph.nodes {
+        if n.role == launcher::graph::Role::Pr2sim {
+            n.args.extend(["--rate".to_string(), args.rate.to_string()]);
+        }
+    }
+    let db = Database::load(&args.world.db)
+        .with_context(|| format!("loading the database {}", args.world.db))?;
+    let scene = Scene::resolve(&args.world.scene, &db)?;
+    let params = graph.params.clone();
+    let settings = launcher::graph::RunSettings {
+        prefix: format!("vantage-soak-{}", std::process::id()),
+        scene: args.world.scene.clone(),
+        db: args.world.db.clone(),
+        class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
+        seed: args.seed,
+        rig: world::Rig::of(&scene, &params.pr2),
+        params,
+        record: args.record.clone(),
+        metadata: Vec::new(),
+    };
+    let limits = launcher::live::Limits {
+        run: duration + std::time::Duration::from_secs(120),
+        ..Default::default()
+    };
+    eprintln!(
+        "soak: {} at {} scans/s for {:.0} s, a line every {:.0} s",
+        scene.name, args.rate, args.duration, args.window
+    );
+    let mut soak = launcher::soak::Soak::new(duration, window);
+    launcher::live::run_graph(&graph, &settings, &db, &scene, limits, Some(&mut soak))?;
+    let verdict = launcher::soak::report(&soak.windows, args.rate);
+    print!("{verdict}");
+    if let Some(path) = &args.json {
+        let doc = serde_json::json!({
+            "scene": scene.name,
+            "rate": args.rate,
+            "duration_s": args.duration,
+            "windows": soak.windows,
+            "verdict": verdict,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&doc)?)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
 }
@@ -734,6 +830,7 @@ fn execute(command: Command) -> Result<()> {
         Command::Eval(args) => eval(args)?,
         Command::Report(args) => report(args)?,
         Command::Optimal(args) => optimal(args)?,
+        Command::Soak(args) => soak(args)?,
         Command::Replay(args) => replay(args)?,
         Command::Bench(args) => bench(args)?,
         Command::BenchPeer {

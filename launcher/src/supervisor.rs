@@ -65,13 +65,17 @@ impl Node {
         // SAFETY: sysconf has no preconditions.
         let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
         let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-        let hwm_kb = status
-            .lines()
-            .find_map(|l| l.strip_prefix("VmHWM:"))
-            .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())?;
+        let kb = |key: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+        };
+        let (hwm_kb, rss_kb) = (kb("VmHWM:")?, kb("VmRSS:")?);
         Some(Usage {
             cpu_s: ticks / hz.max(1.0),
             peak_mib: hwm_kb / 1024.0,
+            rss_mib: rss_kb / 1024.0,
         })
     }
 
@@ -87,6 +91,9 @@ impl Node {
 pub struct Usage {
     pub cpu_s: f64,
     pub peak_mib: f64,
+    /// Resident now (shared memory it mapped included).
+    #[serde(default)]
+    pub rss_mib: f64,
 }
 
 /// What happened to a node since the last poll.

@@ -32,6 +32,10 @@ pub struct Watch {
     classes: Vec<String>,
     seen: BTreeMap<u64, Seen>,
     pub steps: Vec<StepRecord>,
+    /// Scans seen (a scan sent again counts again).
+    pub scans: usize,
+    /// Messages seen per service (`scan`, `segments`, …).
+    pub received: BTreeMap<&'static str, usize>,
     /// The command that ended the run (grasp, give up, unknown) and its give-up text.
     pub last: Option<(CommandHeader, String)>,
     total_cost: f32,
@@ -53,6 +57,8 @@ impl Watch {
             classes,
             seen: BTreeMap::new(),
             steps: Vec::new(),
+            scans: 0,
+            received: BTreeMap::new(),
             last: None,
             total_cost: 0.0,
             decided: Vec::new(),
@@ -70,9 +76,11 @@ impl Watch {
     pub fn take(&mut self, m: LogMessage) -> Option<String> {
         let seq = m.stamp().seq;
         let publish = m.stamp().publish_ns;
+        *self.received.entry(m.service()).or_default() += 1;
         let seen = self.seen.entry(seq).or_default();
         match m {
             LogMessage::Scan(s) => {
+                self.scans += 1;
                 seen.robot = Some(RobotRecord {
                     theta: s.header.robot_theta,
                     torso: s.header.robot_torso,

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::Result;
 use belief::{class_models, Belief, BeliefParams, Hypothesis};
@@ -95,9 +95,9 @@ fn take(
 ) -> Result<()> {
     let seq = h.stamp.seq;
     let s = seen(h, payload);
-    let mut poses = seq
-        .checked_sub(1)
-        .and_then(|p| history.after(p))
+    let mut poses = history
+        .latest_before(seq)
+        .map(|(_, p)| p)
         .unwrap_or_default();
     poses.push(s.robot);
     history.keep(seq, poses)?;
@@ -149,12 +149,12 @@ fn run(args: Args) -> Result<()> {
             })
             .collect();
         drop(b);
-        let deadline = Instant::now() + Duration::from_secs(2);
-        while !held.contains_key(&seq) && Instant::now() < deadline {
-            if let Some(s) = segments.next(Duration::from_millis(50))? {
-                take(&mut held, &mut history, s.user_header(), s.payload())?;
+        wire::stage::wait_for_seq(&mut held, seq, Duration::from_secs(2), |held, wait| {
+            if let Some(s) = segments.next(wait)? {
+                take(held, &mut history, s.user_header(), s.payload())?;
             }
-        }
+            Ok(())
+        })?;
         let Some(now) = held.get(&seq) else {
             eprintln!("planner: no segments for seq {seq}; skipped");
             continue;

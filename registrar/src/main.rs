@@ -58,7 +58,7 @@ fn run(args: Args) -> Result<()> {
             stamp: Stamp::new(h.stamp.seq, h.stamp.stamp_ns),
         };
         let seq = h.stamp.seq;
-        let previous = seq.checked_sub(1).and_then(|s| fits_after.after(s));
+        let previous = fits_after.latest_before(seq).map(|(_, f)| f);
         if h.stamp.schema_version != SCHEMA_VERSION || h.status != SegmentStatus::Ok as u32 {
             // Nothing to register: say so with an empty message, keep the previous fits for
             // the next view of the same run (the closed loop in one process does the same).

@@ -64,6 +64,25 @@ impl<T: Clone + Serialize + DeserializeOwned> StateStore<T> {
         }
     }
 
+    /// The state after the newest seq before `seq`, and that seq: in lockstep seq − 1; when
+    /// scans were lost on the way (a robot scanning faster than the pipeline), the last one
+    /// this stage did see, so that its state carries on rather than starting afresh.
+    pub fn latest_before(&self, seq: u64) -> Option<(u64, T)> {
+        let in_memory = self.after.range(..seq).next_back().map(|(&k, _)| k);
+        let on_disk = self.dir.as_ref().and_then(|d| {
+            std::fs::read_dir(d)
+                .ok()?
+                .filter_map(|e| {
+                    let name = e.ok()?.file_name();
+                    name.to_str()?.strip_suffix(".json")?.parse::<u64>().ok()
+                })
+                .filter(|&k| k < seq)
+                .max()
+        });
+        let newest = in_memory.max(on_disk)?;
+        Some((newest, self.after(newest)?))
+    }
+
     /// Keeps the state after `seq` (written to a temporary file, then renamed: a crash never
     /// leaves half a state).
     pub fn keep(&mut self, seq: u64, state: T) -> Result<()> {
@@ -83,6 +102,27 @@ impl<T: Clone + Serialize + DeserializeOwned> StateStore<T> {
         }
         Ok(())
     }
+}
+
+/// Waits up to `patience` for the message of `seq` on a second input, reading it into `held`
+/// with `read_one` (which waits at most the time it is given). Gives up at once when a later
+/// seq is held: messages come in seq order, so the one for `seq` was overwritten in the
+/// subscriber's buffer and will not come.
+pub fn wait_for_seq<V>(
+    held: &mut BTreeMap<u64, V>,
+    seq: u64,
+    patience: std::time::Duration,
+    mut read_one: impl FnMut(&mut BTreeMap<u64, V>, std::time::Duration) -> Result<()>,
+) -> Result<()> {
+    let deadline = std::time::Instant::now() + patience;
+    let step = std::time::Duration::from_millis(50);
+    while !held.contains_key(&seq)
+        && held.keys().next_back().is_none_or(|&k| k < seq)
+        && std::time::Instant::now() < deadline
+    {
+        read_one(held, step)?;
+    }
+    Ok(())
 }
 
 /// The exit of a stage's `main`: 0, or 1 with the chain of causes on stderr.
@@ -113,5 +153,55 @@ impl Drop for ChildGuard {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn the_latest_state_before_a_seq_skips_the_seqs_never_seen() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut store = StateStore::<u32>::open(Some(dir.path())).unwrap();
+        store.keep(3, 30).unwrap();
+        store.keep(7, 70).unwrap();
+        assert_eq!(store.latest_before(8), Some((7, 70)), "lockstep: seq − 1");
+        assert_eq!(store.latest_before(12), Some((7, 70)), "8 … 11 lost");
+        assert_eq!(
+            store.latest_before(7),
+            Some((3, 30)),
+            "a repeat of 7 starts from before it"
+        );
+        assert_eq!(store.latest_before(3), None);
+        // A restarted process finds the same on disk.
+        let again = StateStore::<u32>::open(Some(dir.path())).unwrap();
+        assert_eq!(again.latest_before(12), Some((7, 70)));
+    }
+
+    #[test]
+    fn waiting_for_a_seq_stops_when_a_later_one_shows_it_was_lost() {
+        let mut held = BTreeMap::new();
+        let mut reads = 0;
+        // Seq 5 never comes; 6 does on the second read: no need to wait out the patience.
+        wait_for_seq(&mut held, 5, Duration::from_secs(600), |h, _| {
+            reads += 1;
+            if reads == 2 {
+                h.insert(6, ());
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(reads, 2);
+        assert!(!held.contains_key(&5));
+        // The one awaited comes: found.
+        let mut held = BTreeMap::new();
+        wait_for_seq(&mut held, 9, Duration::from_secs(600), |h, _| {
+            h.insert(9, ());
+            Ok(())
+        })
+        .unwrap();
+        assert!(held.contains_key(&9));
     }
 }

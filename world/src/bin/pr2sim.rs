@@ -5,6 +5,9 @@
 //! Scan n (from 1) is drawn with `world::sim::scan_seed(seed, n − 1)`, and its hint is the
 //! user's pointer at the target for the first and, after that, the centre of the state the
 //! planner's move names: the same scans and hints as `vantage eval`'s loop in one process.
+//!
+//! With `--rate HZ` it runs free instead (`vantage soak`): a scan every 1/HZ s whatever the
+//! planner says, moving when a move comes, never ending by itself.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,6 +47,10 @@ struct Args {
     /// scan: a stage that crashed and restarted lost it. 0: never.
     #[arg(long, default_value_t = 10.0)]
     resend_after: f64,
+    /// Free-running: scan at this rate (Hz) until stopped, following moves as they come and
+    /// ignoring grasps and give-ups. 0: the closed loop (a scan per move).
+    #[arg(long, default_value_t = 0.0)]
+    rate: f64,
 }
 
 fn main() -> ExitCode {
@@ -73,6 +80,11 @@ fn run(args: Args) -> Result<()> {
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
+    if args.rate > 0.0 {
+        return free_run(
+            &args, &services, &scans, &commands, &sim, &db, &scene, robot, hint,
+        );
+    }
     let mut seq = 1u64;
     publish(&scans, &sim, robot, hint, seq, args.seed)?;
     let mut sent = Instant::now();
@@ -128,6 +140,66 @@ fn run(args: Args) -> Result<()> {
             }
         }
     }
+    Ok(())
+}
+
+/// `--rate`: a scan every period, the moves taken as they come (any seq: under load the
+/// planner answers an older scan), until a signal ends the process.
+#[allow(clippy::too_many_arguments)]
+fn free_run(
+    args: &Args,
+    services: &Services,
+    scans: &Outbox<WirePoint, ScanHeader>,
+    commands: &Inbox<u8, CommandHeader>,
+    sim: &SimWorld,
+    db: &Database,
+    scene: &Scene,
+    mut robot: RobotPose,
+    mut hint: Point,
+) -> Result<()> {
+    anyhow::ensure!(
+        args.rate.is_finite() && args.rate <= 1000.0,
+        "--rate must be a number of scans per second up to 1000, got {}",
+        args.rate
+    );
+    let period = Duration::from_secs_f64(1.0 / args.rate);
+    let mut seq = 0u64;
+    let mut next = Instant::now();
+    let (mut moves, mut others) = (0u64, 0u64);
+    while services.node.wait(Duration::ZERO).is_ok() {
+        seq += 1;
+        publish(scans, sim, robot, hint, seq, args.seed)?;
+        next += period;
+        // Behind schedule (a scan takes longer than the period): start again from now rather
+        // than burst to catch up.
+        let now = Instant::now();
+        if next < now {
+            next = now;
+        }
+        while let Some(c) = commands.next(next.saturating_duration_since(Instant::now()))? {
+            let h = *c.user_header();
+            drop(c);
+            if h.stamp.schema_version != SCHEMA_VERSION {
+                continue;
+            }
+            if h.kind == CommandKind::Move as u32 {
+                moves += 1;
+                robot = RobotPose {
+                    theta: h.theta,
+                    torso: h.torso.clamp(0.0, world::scene::TORSO_MAX),
+                };
+                if let Some(object) = db.objects.get(h.class_index as usize) {
+                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
+                }
+            } else {
+                others += 1;
+            }
+        }
+    }
+    println!(
+        "pr2sim: {seq} scans at {} Hz; {moves} moves taken, {others} other commands",
+        args.rate
+    );
     Ok(())
 }
 
