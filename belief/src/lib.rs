@@ -109,6 +109,11 @@ pub struct Probe {
 /// centimetre.
 const SAME_VIEWPOINT: f32 = 0.01;
 
+/// The hypothesis fitted the last view within `accept_error` (its weight, priors included).
+fn fits_well(h: &Hypothesis, params: &BeliefParams) -> bool {
+    h.last_weight >= weight::weight_of_error(params.accept_error, params.e_t)
+}
+
 /// Q·(1 − 1/N): the utility a belief of N first-view hypotheses stops at (see
 /// `BeliefParams::q`); what reports draw as the goal line.
 pub fn stop_utility(q: f32, initial_count: usize) -> f64 {
@@ -274,8 +279,8 @@ impl Belief {
     }
 
     /// Whether the belief may stop (Algorithm 1 line 24): f ≥ Q·(1 − 1/N) (see
-    /// `BeliefParams::q`), the most probable state holds `min_confidence` of the mass and is
-    /// not ruled out — and, for a class with a handle, some view has shown the handle where
+    /// `BeliefParams::q`), the most probable state holds `min_confidence` of the mass, fits
+    /// the last view within `accept_error` and is not ruled out — and, for a class with a handle, some view has shown the handle where
     /// that state puts it. Without that last condition the rotation is known only to lie where
     /// no view could see the handle: a sector of 45°, not a pose to grasp by its handle.
     pub fn settled(&self, models: &[ClassModel], params: &BeliefParams) -> Settled {
@@ -286,6 +291,7 @@ impl Belief {
             return Settled::No;
         };
         if !self.viable(models, params)
+            || !fits_well(best, params)
             || self.utility() < self.stop_utility(params)
             || confidence < params.min_confidence
         {
@@ -318,6 +324,16 @@ impl Belief {
         let n = self.initial_count.max(1) as f64;
         self.best(models, params)
             .is_some_and(|(_, share)| share * self.mass() >= params.ruled_out / n)
+    }
+
+    /// Whether some class fits the target: a state is not ruled out and the most probable one
+    /// fitted the last view within `accept_error`. What tells "unknown" (nothing in the
+    /// database is this object) from a search that gave up.
+    pub fn fits(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
+        self.viable(models, params)
+            && self
+                .best(models, params)
+                .is_some_and(|(best, _)| fits_well(best, params))
     }
 
     /// The most probable state — the hypothesis whose own and same-state companions' mass

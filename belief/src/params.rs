@@ -11,6 +11,12 @@ pub struct BeliefParams {
     /// view must keep such a look-alike (that is the ambiguity to resolve), while a plate
     /// against a mug (> 3 cm) or a mug against a pan (> 5 cm) fall out. 2.5 cm sits between.
     pub e_t: f32,
+    /// A grasp needs the most probable state to fit the last view this well (m; as its weight,
+    /// prior penalties included): confidence is normalised, so a lone candidate of a shape the
+    /// database lacks — a carton taken for a drinking glass, fitting at about a centimetre —
+    /// would be "certain". The true class fits within 2.4–3.8 mm over the built-in and 30
+    /// random scenes (`vantage eval --scenes random:30`); 8 mm leaves room for noise.
+    pub accept_error: f32,
     /// ε_p: the factor a violated prior puts on a weight. Small enough that one violation
     /// outweighs any difference in fit (w ranges over 0.9 … 1 for good fits), large enough
     /// that one mistaken prior does not erase a hypothesis forever.
@@ -73,6 +79,7 @@ impl Default for BeliefParams {
     fn default() -> Self {
         Self {
             e_t: 0.025,
+            accept_error: 0.008,
             epsilon_p: 0.01,
             q: 0.9,
             min_confidence: 0.8,

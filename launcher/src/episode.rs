@@ -163,15 +163,28 @@ pub fn run_episode(
     scene: &Scene,
     seed: u64,
 ) -> Result<Summary, world::WorldError> {
+    run_episode_in(stages, planner, scene, stages.db, seed)
+}
+
+/// [`run_episode`] in a world whose objects come from `world_db`, which may hold objects the
+/// stages' database does not (a target the robot has never seen: the outcome must be
+/// "unknown", not a grasp).
+pub fn run_episode_in(
+    stages: &Stages,
+    planner: &Planner,
+    scene: &Scene,
+    world_db: &Database,
+    seed: u64,
+) -> Result<Summary, world::WorldError> {
     let db = stages.db;
     let params = &stages.params;
-    let sim = SimWorld::new(scene, db, params.pr2.clone())?;
+    let sim = SimWorld::new(scene, world_db, params.pr2.clone())?;
     let rig = Rig::of(scene, &params.pr2);
     let mut robot = RobotPose {
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
-    let mut hint = scene.target_hint(db);
+    let mut hint = scene.target_hint(world_db);
     let mut history: Vec<RobotPose> = Vec::new();
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut belief: Option<Belief> = None;
@@ -350,7 +363,7 @@ pub fn run_episode(
                 );
             }
             Command::GiveUp { why } => {
-                let outcome = if !b.viable(&stages.models, &params.belief) {
+                let outcome = if !b.fits(&stages.models, &params.belief) {
                     Outcome::Unknown
                 } else {
                     Outcome::GaveUp

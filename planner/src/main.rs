@@ -186,7 +186,7 @@ fn run(args: Args) -> Result<()> {
             h.class_index = best.class_index as u32;
             h.pose = WirePose2::from(best.pose);
         }
-        if matches!(command, Command::GiveUp { .. }) && !belief.viable(&models, &params.belief) {
+        if matches!(command, Command::GiveUp { .. }) && !belief.fits(&models, &params.belief) {
             // Nothing in the database fits: the outcome is "unknown", not a failed search.
             h.kind = CommandKind::Unknown as u32;
         }
