@@ -318,7 +318,7 @@ pub fn ipc_bench(count: usize) -> Result<Vec<IpcRow>> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    let bar = indicatif::ProgressBar::new((2 * count * IPC_SIZES.len()) as u64);
+    let bar = crate::progress::counting((2 * count * IPC_SIZES.len()) as u64, "hand-offs", true);
     let clouds: Vec<Vec<Point>> = IPC_SIZES.iter().map(|&n| cloud(n, 1)).collect();
     let mut expected: Vec<(usize, f64)> = Vec::new();
     for c in &clouds {

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use indicatif::{ProgressBar, ProgressStyle};
 use planner::Policy;
 use rayon::prelude::*;
 use world::random_scene::{random_scene, RandomSceneParams};
@@ -64,15 +63,7 @@ pub fn evaluate(
     let jobs: Vec<(usize, usize)> = (0..scenes.len())
         .flat_map(|s| (0..planners.len()).map(move |p| (s, p)))
         .collect();
-    let bar = if progress {
-        ProgressBar::new(jobs.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::counting(jobs.len() as u64, "episodes", progress);
     let out = jobs
         .par_iter()
         .map(|&(s, p)| {

@@ -8,6 +8,7 @@ pub mod episode;
 pub mod eval;
 pub mod graph;
 pub mod live;
+pub mod progress;
 pub mod replay;
 pub mod report;
 pub mod soak;

@@ -672,13 +672,7 @@ fn optimal(args: OptimalArgs) -> Result<()> {
         actions: 6..=args.max_actions as usize,
         ..Default::default()
     };
-    let bar = indicatif::ProgressBar::new(args.instances);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} instances  {elapsed} (eta {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = launcher::progress::counting(args.instances, "instances", true);
     let rows: Vec<Comparison> = (0..args.instances)
         .into_par_iter()
         .map(|i| {

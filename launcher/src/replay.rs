@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use wire::log::{Log, LogMessage, LogWriter, Owned};
 use wire::messages::{
     BeliefHeader, HypothesisRecord, LabelledPoint, Registration, RegistrationsHeader, ScanHeader,
@@ -210,11 +209,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         Some(p) => Some(LogWriter::create(p, Vec::new())?),
         None => None,
     };
-    let bar = ProgressBar::new(seqs.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} observations {msg}")
-            .expect("a valid template"),
-    );
+    let bar = crate::progress::counting(seqs.len() as u64, "observations", true);
     let mut results = Vec::new();
     for &seq in &seqs {
         for service in inputs {

@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use cloud::planar::convex_hull;
 use cloud::Primitive;
-use indicatif::{ProgressBar, ProgressStyle};
 use plots::{
     BarChart, Color, Distribution, LineChart, Map, RGBAColor, RGBColor, Series, Shape, BLACK,
 };
@@ -160,15 +159,7 @@ pub fn write_report(
         written.index = scene_page(out, name, &runs, db, &mut written.images, None)?;
         return Ok(written);
     }
-    let bar = if progress {
-        ProgressBar::new(scenes.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scene pages  {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::counting(scenes.len() as u64, "scene pages", progress);
     let mut links = Vec::new();
     for (name, runs) in &scenes {
         let folder = folder_name(name);

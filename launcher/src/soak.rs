@@ -77,10 +77,12 @@ impl Soak {
             })
             .collect();
         let span = (elapsed - self.window_started).as_secs_f64().max(1e-9);
+        // The launcher too: it keeps every step it watched.
         let usage: Vec<(String, crate::supervisor::Usage)> = sup
             .nodes
             .iter()
             .filter_map(|n| Some((n.name().to_string(), n.usage()?)))
+            .chain(crate::supervisor::usage_of(std::process::id()).map(|u| ("launcher".into(), u)))
             .collect();
         let cpu_pct = usage
             .iter()

@@ -56,35 +56,38 @@ impl Node {
     /// CPU time (user + system, s) and peak resident memory (MiB) of the running process, over
     /// its life so far (startup included), from /proc.
     pub fn usage(&self) -> Option<Usage> {
-        let pid = self.pid()?;
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-        // Fields after the command name, which is in parentheses and may hold spaces.
-        let rest = &stat[stat.rfind(')')? + 2..];
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-        // SAFETY: sysconf has no preconditions.
-        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
-        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-        let kb = |key: &str| {
-            status
-                .lines()
-                .find_map(|l| l.strip_prefix(key))
-                .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
-        };
-        let (hwm_kb, rss_kb) = (kb("VmHWM:")?, kb("VmRSS:")?);
-        Some(Usage {
-            cpu_s: ticks / hz.max(1.0),
-            peak_mib: hwm_kb / 1024.0,
-            rss_mib: rss_kb / 1024.0,
-        })
+        usage_of(self.pid()?)
     }
-
     fn signal(&self, sig: i32) {
         if let Some(c) = &self.child {
             // SAFETY: kill(2) on the pid of a child this node owns and has not yet reaped.
             unsafe { libc::kill(c.id() as i32, sig) };
         }
     }
+}
+
+/// CPU time and memory of process `pid`, from /proc (None once it is gone).
+pub fn usage_of(pid: u32) -> Option<Usage> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kb = |key: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+    };
+    let (hwm_kb, rss_kb) = (kb("VmHWM:")?, kb("VmRSS:")?);
+    Some(Usage {
+        cpu_s: ticks / hz.max(1.0),
+        peak_mib: hwm_kb / 1024.0,
+        rss_mib: rss_kb / 1024.0,
+    })
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
