@@ -219,3 +219,50 @@ fn the_graph_grasps_scene4_as_the_closed_loop_does() {
     let s = run_graph("scene4", dir.path(), None);
     agrees_with_the_closed_loop("scene4", &s);
 }
+
+#[test]
+fn a_short_soak_counts_every_stage_and_keeps_memory_per_process() {
+    // pr2sim free-running: the windows see scans through to commands, per process memory.
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("soak.json");
+    let out = vantage(&[
+        "soak",
+        "--rate",
+        "5",
+        "--duration",
+        "8",
+        "--window",
+        "4",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let windows = doc["windows"].as_array().unwrap();
+    assert!(windows.len() >= 2, "{doc}");
+    let total = |service: &str| -> u64 {
+        windows
+            .iter()
+            .map(|w| w["messages"][service].as_u64().unwrap_or(0))
+            .sum()
+    };
+    let (scans, commands) = (total("scan"), total("command"));
+    assert!(scans >= 20, "about 5 scans a second for 8 s: {scans}");
+    assert!(commands >= 1 && commands <= scans, "{commands} of {scans}");
+    for process in [
+        "segmenter",
+        "registrar",
+        "belief",
+        "planner",
+        "pr2sim",
+        "launcher",
+    ] {
+        assert!(
+            windows[0]["rss_mib"][process].as_f64().unwrap() > 1.0,
+            "{process} in {}",
+            windows[0]
+        );
+    }
+    assert!(String::from_utf8_lossy(&out.stdout).contains("scans never answered"));
+}
