@@ -353,17 +353,16 @@ fn run(args: RunArgs) -> Result<()> {
                     .with_context(|| format!("creating {}", dir.display()))?;
             }
         }
-        let settings = launcher::graph::RunSettings {
-            prefix: args.prefix.clone().unwrap_or_else(|| graph.prefix.clone()),
-            scene: args.world.scene.clone(),
-            db: args.world.db.clone(),
-            class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
-            seed: args.seed,
-            rig: world::Rig::of(&scene, &params.pr2),
+        let prefix = args.prefix.clone().unwrap_or_else(|| graph.prefix.clone());
+        let settings = graph_settings(
+            prefix,
+            &args.world,
+            &db,
+            &scene,
+            args.seed,
             params,
-            record: record.clone(),
-            metadata: Vec::new(),
-        };
+            record.clone(),
+        );
         let limits = launcher::live::Limits {
             run: std::time::Duration::from_secs_f64(args.timeout),
             ..Default::default()
@@ -598,6 +597,29 @@ fn eval(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// A graph run's settings for a scene and database the user named.
+fn graph_settings(
+    prefix: String,
+    world: &WorldArgs,
+    db: &Database,
+    scene: &Scene,
+    seed: u64,
+    params: launcher::episode::StageParams,
+    record: Option<PathBuf>,
+) -> launcher::graph::RunSettings {
+    launcher::graph::RunSettings {
+        prefix,
+        scene: world.scene.clone(),
+        db: world.db.clone(),
+        class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
+        seed,
+        rig: world::Rig::of(scene, &params.pr2),
+        params,
+        record,
+        metadata: Vec::new(),
+    }
+}
+
 fn soak(args: SoakArgs) -> Result<()> {
     let secs = |name: &str, v: f64| {
         anyhow::ensure!(
@@ -626,18 +648,15 @@ fn soak(args: SoakArgs) -> Result<()> {
     let db = Database::load(&args.world.db)
         .with_context(|| format!("loading the database {}", args.world.db))?;
     let scene = Scene::resolve(&args.world.scene, &db)?;
-    let params = graph.params.clone();
-    let settings = launcher::graph::RunSettings {
-        prefix: format!("vantage-soak-{}", std::process::id()),
-        scene: args.world.scene.clone(),
-        db: args.world.db.clone(),
-        class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
-        seed: args.seed,
-        rig: world::Rig::of(&scene, &params.pr2),
-        params,
-        record: args.record.clone(),
-        metadata: Vec::new(),
-    };
+    let settings = graph_settings(
+        format!("vantage-soak-{}", std::process::id()),
+        &args.world,
+        &db,
+        &scene,
+        args.seed,
+        graph.params.clone(),
+        args.record.clone(),
+    );
     let limits = launcher::live::Limits {
         run: duration + std::time::Duration::from_secs(120),
         ..Default::default()

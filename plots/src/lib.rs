@@ -7,6 +7,7 @@ mod map;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -227,6 +228,37 @@ fn category_labels(names: &[String]) -> impl Fn(&f64) -> String + '_ {
     }
 }
 
+/// Axes for categories at x = 0, 1, …, named under each, with a numeric y axis.
+fn category_axes<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    names: &[String],
+    y_range: Range<f64>,
+) -> Result<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>> {
+    let err = |e: &dyn std::fmt::Display| PlotError::draw(path, e);
+    let n = names.len();
+    let mut ctx = ChartBuilder::on(root)
+        .caption(title, (FONT, 24))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.6..(n as f64 - 0.4), y_range)
+        .map_err(|e| err(&e))?;
+    let labels = category_labels(names);
+    ctx.configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 2 + 1)
+        .x_label_formatter(&labels)
+        .y_desc(y_label)
+        .label_style((FONT, 16))
+        .axis_desc_style((FONT, 17))
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(ctx)
+}
+
 pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<()> {
     if chart.bars.is_empty() {
         return Err(PlotError::Empty {
@@ -240,27 +272,17 @@ pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<()> {
         .filter(|v| v.is_finite())
         .fold(0.0f64, f64::max);
     let y_range = chart.y_range.clone().unwrap_or(0.0..(top * 1.15).max(1e-9));
-    let n = chart.bars.len();
     let names: Vec<String> = chart.bars.iter().map(|b| b.0.clone()).collect();
     let err = |e: &dyn std::fmt::Display| PlotError::draw(path, e);
     let root = open(path, CHART_SIZE)?;
-    let mut ctx = ChartBuilder::on(&root)
-        .caption(&chart.title, (FONT, 24))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(-0.6..(n as f64 - 0.4), y_range.clone())
-        .map_err(|e| err(&e))?;
-    let labels = category_labels(&names);
-    ctx.configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n * 2 + 1)
-        .x_label_formatter(&labels)
-        .y_desc(&chart.y_label)
-        .label_style((FONT, 16))
-        .axis_desc_style((FONT, 17))
-        .draw()
-        .map_err(|e| err(&e))?;
+    let mut ctx = category_axes(
+        &root,
+        path,
+        &chart.title,
+        &chart.y_label,
+        &names,
+        y_range.clone(),
+    )?;
     for (i, (_, value, note)) in chart.bars.iter().enumerate() {
         let x = i as f64;
         let v = if value.is_finite() { *value } else { 0.0 };
@@ -314,27 +336,10 @@ pub fn distribution(path: &Path, chart: &Distribution) -> Result<()> {
     let hi = all.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let lo = all.iter().copied().fold(f64::INFINITY, f64::min).min(0.0);
     let y_range = padded(lo, hi);
-    let n = chart.groups.len();
     let names: Vec<String> = chart.groups.iter().map(|g| g.0.clone()).collect();
     let err = |e: &dyn std::fmt::Display| PlotError::draw(path, e);
     let root = open(path, CHART_SIZE)?;
-    let mut ctx = ChartBuilder::on(&root)
-        .caption(&chart.title, (FONT, 24))
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(-0.6..(n as f64 - 0.4), y_range)
-        .map_err(|e| err(&e))?;
-    let labels = category_labels(&names);
-    ctx.configure_mesh()
-        .disable_x_mesh()
-        .x_labels(n * 2 + 1)
-        .x_label_formatter(&labels)
-        .y_desc(&chart.y_label)
-        .label_style((FONT, 16))
-        .axis_desc_style((FONT, 17))
-        .draw()
-        .map_err(|e| err(&e))?;
+    let mut ctx = category_axes(&root, path, &chart.title, &chart.y_label, &names, y_range)?;
     for (i, (_, values)) in chart.groups.iter().enumerate() {
         let mut v: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
         if v.is_empty() {
