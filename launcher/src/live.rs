@@ -101,6 +101,24 @@ pub struct RunInfo {
     pub prefix: String,
 }
 
+impl RunInfo {
+    /// The `run` metadata of a log that `vantage run` recorded (`path` names it in errors).
+    pub fn of_log(log: &wire::log::Log, path: &std::path::Path) -> Result<Self> {
+        log.metadata
+            .get("run")
+            .and_then(|m| m.get("toml"))
+            .map(|t| toml::from_str(t))
+            .transpose()
+            .with_context(|| format!("{}: the `run` metadata", path.display()))?
+            .with_context(|| {
+                format!(
+                    "{}: no `run` metadata (a log that `vantage run` recorded has it)",
+                    path.display()
+                )
+            })
+    }
+}
+
 fn run_text(s: &RunSettings) -> String {
     toml::to_string(&RunInfo {
         scene: s.scene.clone(),

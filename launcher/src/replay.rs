@@ -117,19 +117,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
             opts.stage.name()
         )
     })?;
-    let info: RunInfo = log
-        .metadata
-        .get("run")
-        .and_then(|m| m.get("toml"))
-        .map(|t| toml::from_str(t))
-        .transpose()
-        .with_context(|| format!("{}: the `run` metadata", log_path.display()))?
-        .with_context(|| {
-            format!(
-                "{}: no `run` metadata (a log that `vantage run` recorded has it)",
-                log_path.display()
-            )
-        })?;
+    let info = RunInfo::of_log(log, log_path)?;
     let dir = std::env::temp_dir().join(format!("vantage-replay-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let params_file = match &opts.params {

@@ -54,16 +54,7 @@ pub fn summary_of_log(path: &Path) -> Result<Summary> {
         );
     }
     let toml_of = |key: &str| log.metadata.get(key).and_then(|m| m.get("toml"));
-    let info: RunInfo = toml_of("run")
-        .map(|t| toml::from_str(t))
-        .transpose()
-        .with_context(|| format!("{}: the `run` metadata", path.display()))?
-        .with_context(|| {
-            format!(
-                "{}: no `run` metadata (a log that `vantage run` recorded has it)",
-                path.display()
-            )
-        })?;
+    let info = RunInfo::of_log(&log, path)?;
     let belief: belief::BeliefParams = toml_of("params/belief")
         .map(|t| toml::from_str(t))
         .transpose()
