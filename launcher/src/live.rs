@@ -207,14 +207,37 @@ pub fn run_graph(
         if have.iter().zip(&want).all(|(h, (w, _))| h >= w) {
             break;
         }
+        // A node that dies while the graph starts is restarted as its policy says (its
+        // listeners then come back); one that may not be is the end of the run.
         for e in sup.poll() {
-            if let Event::Exited { node, status, .. } = e {
-                let n = &sup.nodes[node];
-                bail!(
-                    "{} ended while starting ({status}); its last words:\n{}",
-                    n.name(),
-                    n.log_tail(10)
-                );
+            match e {
+                Event::Exited {
+                    node,
+                    status,
+                    will_restart: true,
+                } => {
+                    let n = &sup.nodes[node];
+                    let _ = wire::services::remove_stale_resources();
+                    bar.suspend(|| {
+                        eprintln!(
+                            "{} ended while starting ({status}), restarting; its last words:\n{}",
+                            n.name(),
+                            n.log_tail(5)
+                        )
+                    });
+                }
+                Event::Exited { node, status, .. } => {
+                    let n = &sup.nodes[node];
+                    bail!(
+                        "{} ended while starting ({status}); its last words:\n{}",
+                        n.name(),
+                        n.log_tail(10)
+                    );
+                }
+                Event::Restarted { node, restarts } => {
+                    let name = sup.nodes[node].name().to_string();
+                    bar.suspend(|| eprintln!("{name} restarted ({restarts})"));
+                }
             }
         }
         if started.elapsed() > limits.startup {

@@ -233,3 +233,61 @@ fn a_launcher_killed_outright_takes_its_children_with_it(graph: &std::path::Path
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+#[test]
+fn a_stage_that_dies_while_the_graph_starts_is_restarted_and_the_run_still_grasps() {
+    // The belief's binary is a wrapper that fails the first time it is started, as a stage that
+    // crashes on start-up would, and is the real belief after that.
+    let dir = tempfile::tempdir().unwrap();
+    let marker = dir.path().join("crashed-once");
+    let wrapper = dir.path().join("flaky-belief.sh");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/sh\nif [ ! -e '{m}' ]; then touch '{m}'; echo 'flaky belief: dying at start' >&2; exit 3; fi\nexec '{b}' \"$@\"\n",
+            m = marker.display(),
+            b = binary("belief").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(
+        &wrapper,
+        std::os::unix::fs::PermissionsExt::from_mode(0o755),
+    )
+    .unwrap();
+    let graph = dir.path().join("graph.toml");
+    std::fs::write(
+        &graph,
+        format!(
+            "[[node]]\nrole = \"segmenter\"\nrestart = \"on-failure\"\n\
+             [[node]]\nrole = \"registrar\"\nrestart = \"on-failure\"\n\
+             [[node]]\nrole = \"belief\"\nbinary = \"{}\"\nrestart = \"on-failure\"\n\
+             [[node]]\nrole = \"planner\"\nrestart = \"on-failure\"\n\
+             [[node]]\nrole = \"pr2sim\"\nrestart = \"never\"\n",
+            wrapper.display()
+        ),
+    )
+    .unwrap();
+    let summary = dir.path().join("summary.json");
+    let prefix = format!("vantage-startup-crash-{}", std::process::id());
+    let out = Command::new(binary("vantage"))
+        .args(["run", "--no-record", "--prefix", &prefix, "--graph"])
+        .arg(&graph)
+        .arg("--summary")
+        .arg(&summary)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(marker.exists(), "the wrapper ran and failed once");
+    assert!(
+        err.contains("ended while starting") && err.contains("restarting"),
+        "{err}"
+    );
+    let s: Summary = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s.correct, Some(true), "{s:?}");
+    assert!(
+        processes_with(&prefix).is_empty(),
+        "no process of the run left"
+    );
+}
