@@ -317,7 +317,7 @@ fn partial_chunk(
 /// fitting the record, and why it ends early. The mcap crate trusts declared lengths (it
 /// overflowed an offset, and allocated 4 GiB for a string, on corrupt input found by fuzzing),
 /// so it only ever sees this prefix.
-fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
+pub(super) fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     let u64_at = |b: &[u8], at: usize| -> Option<u64> {
         Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
     };
@@ -337,6 +337,12 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
                     base + at
                 ));
             }
+            // The spec puts chunks at the top level only; the mcap crate would parse a chunk's
+            // header inside one unchecked (it asked for 4 GiB for the compression string of a
+            // nested chunk: found by the mcap fuzz target).
+            if b[at] == 0x06 {
+                return Err(format!("byte {}: a chunk inside a chunk", base + at));
+            }
             if !body_fits(b[at], &b[at + 9..at + 9 + len as usize]) {
                 return Err(format!("byte {}: a corrupt record", base + at));
             }
@@ -348,7 +354,7 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     let walk_one = |b: &[u8]| -> Option<usize> {
         let len = usize::try_from(u64_at(b, 1)?).ok()?;
         let end = 9usize.checked_add(len)?;
-        (end <= b.len() && body_fits(b[0], &b[9..end])).then_some(end)
+        (end <= b.len() && b[0] != 0x06 && body_fits(b[0], &b[9..end])).then_some(end)
     };
     let mut at = mcap::MAGIC.len();
     while at + 9 <= bytes.len() {

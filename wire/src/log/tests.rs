@@ -274,12 +274,14 @@ fn a_string_declaring_a_huge_length_inside_a_record_is_a_cut_not_an_allocation()
 #[test]
 fn every_input_the_fuzzer_broke_the_reader_with_reads_without_harm() {
     // fuzz/artifacts/mcap, each prefixed with the magic as the fuzz target does.
-    let found: [&[u8]; 4] = [
+    let found: [&[u8]; 5] = [
         include_bytes!("fuzz_found/crash-fb0465b6d8c6c3256ee41c413bbde090841789b1"),
         include_bytes!("fuzz_found/oom-029a74da2ed4f7fbadfe87861f5de4e66758f7cf"),
         include_bytes!("fuzz_found/oom-c152377ca8215281d8f38d0c2eb18d3b29509b98"),
         // A chunk cut short whose first record is longer than its records section says.
         include_bytes!("fuzz_found/crash-b2d90fc88145bc38591b654d21cb7376e4439d68"),
+        // A chunk inside a chunk, the inner one's compression string claiming 4 GiB.
+        include_bytes!("fuzz_found/oom-eff82574ef3c57bc3b6e2341094f5448e0f78bc2"),
     ];
     for f in found {
         let mut bytes = mcap::MAGIC.to_vec();
@@ -287,6 +289,17 @@ fn every_input_the_fuzzer_broke_the_reader_with_reads_without_harm() {
         let log = parse_log(&bytes, std::path::Path::new("x.mcap")).unwrap();
         assert!(log.cut_short.is_some());
     }
+    // The nested chunk is stopped by our check: of the chunk cut short that holds it, only the
+    // five empty records before it reach the mcap crate (which allocated 4 GiB for the nested
+    // one's header). It starts after the magic, the chunk's record header (9 bytes), its fixed
+    // fields (40) and those records (5 × 9).
+    let mut bytes = mcap::MAGIC.to_vec();
+    bytes.extend_from_slice(found[4]);
+    assert_eq!(
+        super::file::sane_prefix(&bytes).0,
+        mcap::MAGIC.len() + 9 + 40 + 5 * 9,
+        "the prefix ends where the nested chunk starts"
+    );
     // A chunk index whose map claims 2 bytes: its 10-byte entry is read whole, so the string
     // after it is where the mcap crate looks, and that one claims ~2.5 GiB.
     let mut body = vec![0u8; 32];
