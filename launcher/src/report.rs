@@ -596,14 +596,18 @@ fn hull_of(points: impl Iterator<Item = [f32; 2]>) -> Vec<(f64, f64)> {
 fn primitive_outline(p: &Primitive) -> Shape {
     let stroke = Some(rgba(FITTED, 1.0));
     match *p {
-        Primitive::Sphere { center, radius, .. } => Shape::Disc {
-            centre: (center[0] as f64, center[1] as f64),
-            radius: radius as f64,
-            fill: None,
-            stroke,
-        },
-        Primitive::Cylinder { center, radius, .. } => Shape::Disc {
-            centre: (center[0] as f64, center[1] as f64),
+        // From above, a sphere and a vertical cylinder are both discs.
+        Primitive::Sphere {
+            center: [x, y, _],
+            radius,
+            ..
+        }
+        | Primitive::Cylinder {
+            center: [x, y],
+            radius,
+            ..
+        } => Shape::Disc {
+            centre: (x as f64, y as f64),
             radius: radius as f64,
             fill: None,
             stroke,

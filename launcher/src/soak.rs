@@ -38,7 +38,6 @@ pub struct Soak {
     pub windows: Vec<SoakWindow>,
     started: Option<Instant>,
     window_started: Duration,
-    scans_before: usize,
     steps_before: usize,
     received_before: BTreeMap<&'static str, usize>,
     cpu_before: BTreeMap<String, f64>,
@@ -52,7 +51,6 @@ impl Soak {
             windows: Vec::new(),
             started: None,
             window_started: Duration::ZERO,
-            scans_before: 0,
             steps_before: 0,
             received_before: BTreeMap::new(),
             cpu_before: BTreeMap::new(),
@@ -101,9 +99,9 @@ impl Soak {
             .collect();
         let w = SoakWindow {
             t_s: elapsed.as_secs_f64(),
-            scans: watch.scans - self.scans_before,
+            scans: watch.scans() - self.received_before.get("scan").copied().unwrap_or(0),
             commands: new_steps.len(),
-            unanswered: watch.scans.saturating_sub(watch.steps.len()),
+            unanswered: watch.scans().saturating_sub(watch.steps.len()),
             cycle_ms: Percentiles::of(&cycles),
             messages,
             rss_mib: usage.iter().map(|(n, u)| (n.clone(), u.rss_mib)).collect(),
@@ -112,7 +110,6 @@ impl Soak {
         let line = window_line(&w);
         self.windows.push(w);
         self.window_started = elapsed;
-        self.scans_before = watch.scans;
         self.steps_before = watch.steps.len();
         self.received_before = watch.received.clone();
         self.cpu_before = usage.into_iter().map(|(n, u)| (n, u.cpu_s)).collect();

@@ -32,8 +32,6 @@ pub struct Watch {
     classes: Vec<String>,
     seen: BTreeMap<u64, Seen>,
     pub steps: Vec<StepRecord>,
-    /// Scans seen (a scan sent again counts again).
-    pub scans: usize,
     /// Messages seen per service (`scan`, `segments`, …).
     pub received: BTreeMap<&'static str, usize>,
     /// The command that ended the run (grasp, give up, unknown) and its give-up text.
@@ -57,12 +55,16 @@ impl Watch {
             classes,
             seen: BTreeMap::new(),
             steps: Vec::new(),
-            scans: 0,
             received: BTreeMap::new(),
             last: None,
             total_cost: 0.0,
             decided: Vec::new(),
         }
+    }
+
+    /// Scans seen (a scan sent again counts again).
+    pub fn scans(&self) -> usize {
+        self.received.get("scan").copied().unwrap_or(0)
     }
 
     fn class(&self, i: u32) -> String {
@@ -80,7 +82,6 @@ impl Watch {
         let seen = self.seen.entry(seq).or_default();
         match m {
             LogMessage::Scan(s) => {
-                self.scans += 1;
                 seen.robot = Some(RobotRecord {
                     theta: s.header.robot_theta,
                     torso: s.header.robot_torso,

@@ -69,6 +69,11 @@ impl<T: Clone + Serialize + DeserializeOwned> StateStore<T> {
     /// this stage did see, so that its state carries on rather than starting afresh.
     pub fn latest_before(&self, seq: u64) -> Option<(u64, T)> {
         let in_memory = self.after.range(..seq).next_back().map(|(&k, _)| k);
+        // In lockstep it is seq − 1, kept here: nothing on disk can be newer, so the folder is
+        // not listed on every message.
+        if let Some(k) = in_memory.filter(|&k| k + 1 == seq) {
+            return Some((k, self.after[&k].clone()));
+        }
         let on_disk = self.dir.as_ref().and_then(|d| {
             std::fs::read_dir(d)
                 .ok()?
