@@ -10,13 +10,13 @@ pub mod observation;
 pub mod params;
 pub mod weight;
 
-use cloud::{KdTree, Pose2};
+use cloud::Pose2;
 use rayon::prelude::*;
 use world::symmetry::REVOLVE;
 
 pub use decision::{decide, Decision};
 pub use model::{class_models, ClassModel};
-pub use observation::{Camera, Observation};
+pub use observation::{Camera, Evidence, Observation};
 pub use params::BeliefParams;
 pub use weight::{weigh, Weighing};
 
@@ -195,7 +195,7 @@ impl Belief {
             obstacle_points: &obstacles,
             ..*obs
         };
-        let tree = KdTree::new(obs.target);
+        let evidence = Evidence::new(*obs, params);
         let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
         let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
         let mut probes = self.probes.clone();
@@ -229,7 +229,7 @@ impl Belief {
                     Some(axis) => best_in_sector(&probes, model, &h.pose, &h.anchor, axis, params),
                     None => h.pose,
                 };
-                (pose, weigh(obs, &tree, model, &pose, params))
+                (pose, weigh(&evidence, model, &pose, params))
             })
             .collect();
         let best_weight = weighings
@@ -383,7 +383,7 @@ fn best_in_sector(
     let half = std::f32::consts::PI / params.rotations as f32;
     let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
     let cap = params.fitness_cap;
-    let Some((body, handle)) = &model.parts else {
+    let Some(parts) = &model.parts else {
         return *current;
     };
     // Every probe point in the anchor's object frame, with its distance to the body (the same
@@ -398,25 +398,34 @@ fn best_in_sector(
                 q
             })
         })
-        .map(|q| (q, body.nearest_within(&q, cap).map_or(cap, |(_, d)| d)))
+        .map(|q| {
+            (
+                q,
+                parts.body.nearest_within(&q, cap).map_or(cap, |(_, d)| d),
+            )
+        })
         .collect();
     if points.is_empty() {
         return *current;
     }
+    // Points that no turn brings nearer the handle than the body add the same at every angle.
+    let (fixed, turning): (Vec<_>, Vec<_>) = points
+        .iter()
+        .partition(|(q, to_body)| parts.handle_beyond_at_any_turn(q, axis, *to_body));
+    let fixed_sum: f32 = fixed.iter().map(|(_, to_body)| to_body).sum();
     // The mean distance to the model turned by `angle` about the axis (from the anchor).
     let score = |angle: f32| {
         let (s, c) = (-angle).sin_cos();
-        let sum: f32 = points
-            .iter()
-            .map(|(q, to_body)| {
-                let (x, y) = (q.x - axis[0], q.y - axis[1]);
-                let turned =
-                    cloud::Point::new(axis[0] + c * x - s * y, axis[1] + s * x + c * y, q.z);
-                handle
-                    .nearest_within(&turned, *to_body)
-                    .map_or(*to_body, |(_, d)| d.min(*to_body))
-            })
-            .sum();
+        let sum: f32 = fixed_sum
+            + turning
+                .iter()
+                .map(|(q, to_body)| {
+                    let (x, y) = (q.x - axis[0], q.y - axis[1]);
+                    let turned =
+                        cloud::Point::new(axis[0] + c * x - s * y, axis[1] + s * x + c * y, q.z);
+                    parts.handle_within(&turned, *to_body).unwrap_or(*to_body)
+                })
+                .sum::<f32>();
         sum / points.len() as f32
     };
     let at_current = cloud::pose::wrap_angle(current.yaw - anchor.yaw);

@@ -2,8 +2,10 @@
 //! hull for collisions, its mesh for self-occlusion, its footprint, axis and grasps.
 
 use cloud::planar::convex_hull;
-use cloud::{KdTree, Point};
+use cloud::{NearestGrid, Point};
 use nalgebra::{Point3, Vector3};
+use parry3d::partitioning::TraversalAction;
+use parry3d::query::{Ray, RayCast};
 use parry3d::shape::{ConvexPolyhedron, TriMesh};
 use world::grasp::Grasp;
 use world::symmetry::{ASYMMETRIC, REVOLVE};
@@ -15,16 +17,22 @@ pub struct ClassModel {
     pub points: Vec<Point>,
     /// Each point's symmetry label (`world::symmetry`).
     pub labels: Vec<u8>,
-    pub tree: KdTree,
+    /// Nearest-point lookups on `points` (a grid: the fit asks hundreds of thousands of them
+    /// per update).
+    pub surface: NearestGrid,
     /// For a class with a handle: its symmetric body's points and its handle's, apart. Turned
     /// about the axis the body stays where it is, so a rotation search measures each observed
     /// point's distance to the body once and only the handle's per rotation.
-    pub parts: Option<(KdTree, KdTree)>,
+    pub parts: Option<Parts>,
     /// The volume for the collision prior: the convex hull of the symmetric part and that of
     /// the rest (a pan's body and its handle), so that the space between a handle and its body
     /// does not count as the object's.
     pub hulls: Vec<HalfSpaces>,
     pub mesh: Option<TriMesh>,
+    /// Per surface point, the outward normals of the faces of the mesh's convex hull that it
+    /// lies on (none for a point inside the hull, such as a pan's inner wall): see
+    /// [`ClassModel::clear_towards`].
+    pub hull_faces: Vec<Vec<Vector3<f32>>>,
     /// Bounding cylinder about the object frame's z axis: radius and height (m).
     pub radius: f32,
     pub height: f32,
@@ -36,17 +44,62 @@ pub struct ClassModel {
     pub grasps: Vec<Grasp>,
 }
 
+/// How far from a model's surface its nearest-point grids reach (m): the default fitness cap,
+/// beyond which no distance counts. Past it a query goes to a KD-tree (exact, slower).
+const GRID_REACH: f32 = 0.05;
+
+/// A class's symmetric body and its asymmetric part (a handle), apart.
+pub struct Parts {
+    pub body: NearestGrid,
+    pub handle: NearestGrid,
+    /// The handle's bounds (object frame): a point farther than d from them is farther than d
+    /// from the handle, with no lookup.
+    pub handle_bounds: (Point, Point),
+    /// The handle's extent about the class's axis: radius from it and height, each [min, max].
+    /// A point turned about the axis keeps its radius and height, so one farther than d from
+    /// this band is farther than d from the handle at every rotation.
+    pub handle_band: [[f32; 2]; 2],
+}
+
+impl Parts {
+    /// Whether `q` (object frame) is at least `limit` from the handle at every rotation about
+    /// `axis` (see `handle_band`).
+    pub fn handle_beyond_at_any_turn(&self, q: &Point, axis: [f32; 2], limit: f32) -> bool {
+        let r = (q.x - axis[0]).hypot(q.y - axis[1]);
+        let [[r_lo, r_hi], [z_lo, z_hi]] = self.handle_band;
+        let gap = |v: f32, lo: f32, hi: f32| (lo - v).max(v - hi).max(0.0);
+        gap(r, r_lo, r_hi).hypot(gap(q.z, z_lo, z_hi)) >= limit
+    }
+
+    /// Distance from `q` to the handle if it is below `limit`.
+    pub fn handle_within(&self, q: &Point, limit: f32) -> Option<f32> {
+        let (lo, hi) = &self.handle_bounds;
+        let gap = |v: f32, lo: f32, hi: f32| (lo - v).max(v - hi).max(0.0);
+        let outside = gap(q.x, lo.x, hi.x).powi(2)
+            + gap(q.y, lo.y, hi.y).powi(2)
+            + gap(q.z, lo.z, hi.z).powi(2);
+        if outside >= limit * limit {
+            return None;
+        }
+        self.handle
+            .nearest_within(q, limit)
+            .map(|(_, d)| d)
+            .filter(|&d| d < limit)
+    }
+}
+
 pub fn class_models(db: &Database) -> Vec<ClassModel> {
     db.objects
         .iter()
         .map(|o| ClassModel {
             name: o.name.clone(),
-            tree: KdTree::new(&o.points),
+            surface: NearestGrid::for_surface(&o.points, GRID_REACH),
             points: o.points.clone(),
             labels: o.labels.clone(),
             parts: split_parts(o),
             hulls: part_hulls(&o.points, &o.labels),
             mesh: o.mesh.to_trimesh(),
+            hull_faces: hull_faces(&o.mesh.vertices, &o.points),
             radius: o.footprint_radius(),
             height: o.height(),
             footprint: convex_hull(
@@ -81,6 +134,41 @@ impl ClassModel {
             .collect()
     }
 
+    /// Whether nothing of the class can stand between surface point `i` and a point `margin` or
+    /// more along `dir` (a unit vector, object frame) from it, and beyond: the point lies on a
+    /// face of the convex hull whose outward normal has `dir` leaving it. A ray leaving a convex
+    /// body's face never enters the body again, and the mesh is inside its hull; so this is an
+    /// exact shortcut past the ray cast, not an approximation. False when it cannot tell.
+    pub fn clear_towards(&self, i: usize, dir: &Vector3<f32>, margin: f32) -> bool {
+        self.hull_faces
+            .get(i)
+            .is_some_and(|faces| faces.iter().any(|n| n.dot(dir) * margin > 2.0 * ON_HULL))
+    }
+
+    /// Whether the ray (object frame) meets the class's mesh within `max_toi`; false without a
+    /// mesh. The first triangle hit ends the search: an occlusion test needs no nearest hit,
+    /// which is what parry's ray cast looks for (best first, with a heap).
+    pub fn blocks(&self, ray: &Ray, max_toi: f32) -> bool {
+        let Some(mesh) = &self.mesh else {
+            return false;
+        };
+        let inv_dir = ray.dir.map(|d| 1.0 / d);
+        let mut hit = false;
+        mesh.bvh().traverse(|node| {
+            if !slab_hit(&node.mins(), &node.maxs(), ray, &inv_dir, max_toi) {
+                return TraversalAction::Prune;
+            }
+            match node.leaf_data() {
+                Some(i) if mesh.triangle(i).intersects_local_ray(ray, max_toi) => {
+                    hit = true;
+                    TraversalAction::EarlyExit
+                }
+                _ => TraversalAction::Continue,
+            }
+        });
+        hit
+    }
+
     /// Whether the class is told apart from its own rotations by an asymmetric part (a
     /// handle): it has a revolve axis but is not symmetric as a whole.
     pub fn has_handle(&self) -> bool {
@@ -88,7 +176,7 @@ impl ClassModel {
     }
 }
 
-fn split_parts(o: &world::ObjectModel) -> Option<(KdTree, KdTree)> {
+fn split_parts(o: &world::ObjectModel) -> Option<Parts> {
     if o.axis.is_none() || o.symmetric_whole() {
         return None;
     }
@@ -101,7 +189,26 @@ fn split_parts(o: &world::ObjectModel) -> Option<(KdTree, KdTree)> {
             .collect()
     };
     let (body, handle) = (of(REVOLVE), of(ASYMMETRIC));
-    (!body.is_empty() && !handle.is_empty()).then(|| (KdTree::new(&body), KdTree::new(&handle)))
+    let handle_bounds = cloud::bounds(&handle)?;
+    let axis = o.axis?;
+    let span = |f: &dyn Fn(&Point) -> f32| {
+        handle
+            .iter()
+            .map(f)
+            .fold([f32::INFINITY, f32::NEG_INFINITY], |[lo, hi], v| {
+                [lo.min(v), hi.max(v)]
+            })
+    };
+    let handle_band = [
+        span(&|p| (p.x - axis[0]).hypot(p.y - axis[1])),
+        span(&|p| p.z),
+    ];
+    (!body.is_empty()).then(|| Parts {
+        handle_band,
+        body: NearestGrid::for_surface(&body, GRID_REACH),
+        handle: NearestGrid::for_surface(&handle, GRID_REACH),
+        handle_bounds,
+    })
 }
 
 /// A convex volume as the intersection of half-spaces n·q ≤ d: the depth of an inside point
@@ -124,13 +231,56 @@ impl HalfSpaces {
         Self { planes }
     }
 
-    /// Distance inside the volume (negative outside).
-    pub fn depth(&self, q: &Point3<f32>) -> f32 {
+    /// Whether `q` is at least `depth` inside: the first plane it is not that deep behind ends
+    /// the test (most points are outside, and a hull has hundreds of planes).
+    pub fn deeper_than(&self, q: &Point3<f32>, depth: f32) -> bool {
         self.planes
             .iter()
-            .map(|(n, d)| d - n.dot(&q.coords))
-            .fold(f32::INFINITY, f32::min)
+            .all(|(n, d)| d - n.dot(&q.coords) >= depth)
     }
+}
+
+/// Whether the ray meets the box within `max_toi` (the slab test, with the direction's
+/// inverse computed once per ray: the BVH asks it of every node it passes).
+fn slab_hit(
+    mins: &Point3<f32>,
+    maxs: &Point3<f32>,
+    ray: &Ray,
+    inv_dir: &Vector3<f32>,
+    max_toi: f32,
+) -> bool {
+    let (mut enter, mut leave) = (0.0f32, max_toi);
+    for axis in 0..3 {
+        let a = (mins[axis] - ray.origin[axis]) * inv_dir[axis];
+        let b = (maxs[axis] - ray.origin[axis]) * inv_dir[axis];
+        // `max`/`min` pass over the NaN of a ray lying in a slab's plane (0 · ∞).
+        enter = enter.max(a.min(b));
+        leave = leave.min(a.max(b));
+    }
+    enter <= leave
+}
+
+/// A point this close (m) to a face of the hull lies on it: sample points lie on the mesh's
+/// triangles, those of a hull face within rounding.
+const ON_HULL: f32 = 5e-4;
+
+/// Per point, the outward normals of the hull faces (the hull of `vertices`) it lies on.
+fn hull_faces(vertices: &[Point3<f32>], points: &[Point]) -> Vec<Vec<Vector3<f32>>> {
+    let Some(hull) = ConvexPolyhedron::from_convex_hull(vertices) else {
+        return vec![Vec::new(); points.len()];
+    };
+    let planes = HalfSpaces::of(&hull).planes;
+    points
+        .iter()
+        .map(|p| {
+            let q = p.to_point3();
+            planes
+                .iter()
+                .filter(|(n, d)| n.norm() > 0.5 && (d - n.dot(&q.coords)).abs() <= ON_HULL)
+                .map(|(n, _)| *n)
+                .collect()
+        })
+        .collect()
 }
 
 /// One convex hull per symmetry label present (see `ClassModel::hulls`).

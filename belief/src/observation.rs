@@ -1,6 +1,8 @@
 //! One observation as the belief sees it: the segments of a scan and where the camera was.
 
-use cloud::{Point, Primitive};
+use cloud::{KdTree, Point, Primitive};
+
+use crate::BeliefParams;
 use nalgebra::Isometry3;
 
 /// The camera's field of view, for "should this point be visible".
@@ -61,6 +63,28 @@ pub struct Observation<'a> {
     /// Height of the table top under the target.
     pub table_z: f32,
     pub camera: Camera,
+}
+
+/// An observation with what every hypothesis's weighing looks up in it, made once per update:
+/// a KD-tree over the target and the observed obstacles' depth image.
+pub struct Evidence<'a> {
+    pub obs: Observation<'a>,
+    pub target_tree: KdTree,
+    pub obstacle_depth: ObservedDepth,
+}
+
+impl<'a> Evidence<'a> {
+    pub fn new(obs: Observation<'a>, params: &BeliefParams) -> Self {
+        Self {
+            target_tree: KdTree::new(obs.target),
+            obstacle_depth: ObservedDepth::new(
+                obs.camera,
+                obs.obstacle_points,
+                params.visibility.depth_cells,
+            ),
+            obs,
+        }
+    }
 }
 
 /// What the observed obstacles hide from the camera: a coarse depth image of their points

@@ -1,12 +1,12 @@
 //! The weight of an observation (eq. 13) and the priors (eq. 14), as pure functions: the
 //! planner calls them on predicted observations.
 
-use cloud::{KdTree, Point, Pose2};
+use cloud::{Point, Pose2};
 use nalgebra::Point3;
-use parry3d::query::{Ray, RayCast};
+use parry3d::query::Ray;
 
 use crate::model::ClassModel;
-use crate::observation::{Observation, ObservedDepth};
+use crate::observation::{Evidence, Observation};
 use crate::params::{BeliefParams, UnexplainedParams, VisibilityParams};
 use world::symmetry::ASYMMETRIC;
 
@@ -57,7 +57,7 @@ fn fit(
         .iter()
         .map(|p| {
             model
-                .tree
+                .surface
                 .nearest_within(&to_object(&inv, p, table_z), cap)
                 .map_or(cap, |(_, d)| d)
         })
@@ -102,22 +102,24 @@ pub fn collides(
             model
                 .hulls
                 .iter()
-                .any(|hull| hull.depth(&q) >= params.collision.depth)
+                .any(|hull| hull.deeper_than(&q, params.collision.depth))
         })
         .count();
     deep >= params.collision.min_points
 }
 
-/// The hypothesis's model points (world frame) that the camera should see — in view, not
-/// hidden by the object itself, not behind an obstacle primitive — among the model points
-/// `indices`.
+/// The hypothesis's model points (world frame) that the camera should see among the model
+/// points `indices`: in view, neither behind an obstacle primitive nor behind observed
+/// obstacle points, and not hidden by the object itself (tested last: a ray cast each).
 pub fn expected_visible(
-    obs: &Observation,
+    evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     indices: &[usize],
-    margin: f32,
+    v: &VisibilityParams,
 ) -> Vec<Point> {
+    let obs = &evidence.obs;
+    let margin = v.self_margin;
     let sensor = obs.camera.position();
     let sensor_obj = to_object(&pose.inverse(), &sensor, obs.table_z);
     indices
@@ -125,30 +127,23 @@ pub fn expected_visible(
         .filter_map(|&i| {
             let m = &model.points[i];
             let w = to_world(pose, m, obs.table_z);
-            if !obs.camera.in_view(&w) {
-                return None;
-            }
-            // Self-occlusion: a ray from just off the point toward the sensor, object frame.
-            if let Some(mesh) = &model.mesh {
-                let d = sensor_obj.to_vector() - m.to_vector();
-                let len = d.norm();
-                let dir = d / len.max(1e-9);
-                let start = Point3::from(m.to_vector() + dir * margin);
-                if mesh
-                    .cast_local_ray(&Ray::new(start, dir), len - margin, true)
-                    .is_some()
-                {
-                    return None;
-                }
-            }
-            if obs
-                .primitives
-                .iter()
-                .any(|pr| pr.occludes(&w, &sensor, margin))
+            if !obs.camera.in_view(&w)
+                || obs
+                    .primitives
+                    .iter()
+                    .any(|pr| pr.occludes(&w, &sensor, margin))
+                || evidence.obstacle_depth.hides(&w, v.depth_margin)
             {
                 return None;
             }
-            Some(w)
+            // Self-occlusion: a ray from just off the point toward the sensor, object frame.
+            let d = sensor_obj.to_vector() - m.to_vector();
+            let len = d.norm();
+            let dir = d / len.max(1e-9);
+            let start = Point3::from(m.to_vector() + dir * margin);
+            let hidden = !model.clear_towards(i, &dir, margin)
+                && model.blocks(&Ray::new(start, dir), len - margin);
+            (!hidden).then_some(w)
         })
         .collect()
 }
@@ -175,34 +170,33 @@ pub struct Visibility {
 /// handle is a twentieth of its surface: a rotation that puts the handle where none was seen
 /// must fail although the body, the same for every rotation, is seen in full.
 pub fn unseen_violation(
-    obs: &Observation,
-    observed_tree: &KdTree,
+    evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
-    visibility(obs, observed_tree, model, pose, params).violated
+    visibility(evidence, model, pose, params).violated
 }
 
 /// The visibility prior and whether it saw the asymmetric part (see [`Visibility`]).
 pub fn visibility(
-    obs: &Observation,
-    observed_tree: &KdTree,
+    evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> Visibility {
     let v = &params.visibility;
-    let observed_depth = ObservedDepth::new(obs.camera, obs.obstacle_points, v.depth_cells);
     let mut out = Visibility::default();
     for (label, part) in model.part_samples(v.samples) {
-        let expected: Vec<Point> = expected_visible(obs, model, pose, &part, v.self_margin)
-            .into_iter()
-            .filter(|p| !observed_depth.hides(p, v.depth_margin))
-            .collect();
+        let expected = expected_visible(evidence, model, pose, &part, v);
         let unseen = expected
             .iter()
-            .filter(|p| observed_tree.nearest_within(p, v.seen_radius).is_none())
+            .filter(|p| {
+                evidence
+                    .target_tree
+                    .nearest_within(p, v.seen_radius)
+                    .is_none()
+            })
             .count();
         let violated = too_many_unseen(unseen, expected.len(), v);
         out.violated |= violated;
@@ -230,16 +224,22 @@ pub fn hides_seen_table(
         .table_points
         .iter()
         .filter(|p| {
+            // Outside the bounding circle nothing is hidden: skip the footprint test.
+            if (p.x - pose.x).powi(2) + (p.y - pose.y).powi(2) > model.radius * model.radius {
+                return false;
+            }
             let q = to_object(&inv, p, obs.table_z);
             if !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth) {
                 return false;
             }
             // A "table" point on the object's own surface (a pan's 4 mm bottom, read as table
             // through the noise) or just under it (a plate's rim) says nothing.
-            if model.tree.nearest_within(&q, d_surface).is_some() {
+            if model.surface.nearest_within(&q, d_surface).is_some() {
                 return false;
             }
-            let Some(mesh) = &model.mesh else { return true };
+            if model.mesh.is_none() {
+                return true;
+            }
             // Hidden with a margin: the rays from points `depth` around it must all hit too,
             // so that a table cell at the edge of the object's shadow does not count.
             let d = params.table.depth;
@@ -252,8 +252,7 @@ pub fn hides_seen_table(
                     let dir = dv / len.max(1e-9);
                     let start =
                         Point3::from(from.to_vector() + dir * params.visibility.self_margin);
-                    mesh.cast_local_ray(&Ray::new(start, dir), len, true)
-                        .is_some()
+                    model.blocks(&Ray::new(start, dir), len)
                 })
         })
         .count();
@@ -271,15 +270,15 @@ pub struct Weighing {
     pub asymmetric_seen: bool,
 }
 
-/// Eq. 13 and 14: the weight of `obs` for the hypothesis (model at pose), with every prior.
-/// `observed_tree` is a KD-tree over `obs.target`.
+/// Eq. 13 and 14: the weight of the observation for the hypothesis (model at pose), with
+/// every prior.
 pub fn weigh(
-    obs: &Observation,
-    observed_tree: &KdTree,
+    evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> Weighing {
+    let obs = &evidence.obs;
     let u = &params.unexplained;
     let (error, far) = fit(
         obs.target,
@@ -296,7 +295,7 @@ pub fn weigh(
     if collides(obs, model, pose, params) {
         flags |= PRIOR_COLLISION;
     }
-    let seen = visibility(obs, observed_tree, model, pose, params);
+    let seen = visibility(evidence, model, pose, params);
     if seen.violated {
         flags |= PRIOR_VISIBILITY;
     }

@@ -1,4 +1,4 @@
-//! Point-cloud kernel: points, KD-tree, voxel grid, normals, table-frame poses, planar
+//! Point-cloud kernel: points, KD-tree, nearest-point grid, voxel grid, normals, table-frame poses, planar
 //! footprints, obstacle primitives with exact ray intersection, and PCD/PLY I/O.
 //!
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
@@ -6,6 +6,7 @@
 
 pub mod io;
 pub mod kdtree;
+pub mod nearest_grid;
 pub mod normals;
 pub mod planar;
 pub mod point;
@@ -14,6 +15,7 @@ pub mod primitives;
 pub mod voxel;
 
 pub use kdtree::KdTree;
+pub use nearest_grid::NearestGrid;
 pub use normals::estimate_normals;
 pub use point::{bounds, centroid, Point};
 pub use pose::Pose2;

@@ -77,12 +77,7 @@ pub fn expected_gains(pred: &Prediction, cameras: &[Camera], params: &BeliefPara
                 .collect()
         })
         .collect();
-    let dist = distances(
-        pred,
-        &needed,
-        params.visibility.seen_radius,
-        params.fitness_cap,
-    );
+    let dist = distances(pred, &needed, params.fitness_cap);
     visible
         .par_iter()
         .map(|vis| {
@@ -196,7 +191,7 @@ fn predicted_weight(
     weight_of_error(e, params.e_t) * params.epsilon_p.powi(violations)
 }
 
-fn distances(pred: &Prediction, needed: &[Vec<bool>], near: f32, cap: f32) -> Distances {
+fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {
     let n = pred.placed.len();
     let table = (0..n * n)
         .into_par_iter()
@@ -215,11 +210,9 @@ fn distances(pred: &Prediction, needed: &[Vec<bool>], near: f32, cap: f32) -> Di
                     }
                     let mut q = inv.transform_point(&hx.world(i));
                     q.z -= hy.table_z;
-                    // Most samples lie on both surfaces (rotations of one body): a short search
-                    // first, the full one only when it finds nothing.
-                    let tree = &hy.model.tree;
-                    tree.nearest_within(&q, near)
-                        .or_else(|| tree.nearest_within(&q, cap))
+                    hy.model
+                        .surface
+                        .nearest_within(&q, cap)
                         .map_or(cap, |(_, d)| d)
                 })
                 .collect()

@@ -20,7 +20,7 @@ const HIDDEN: u8 = 2;
 use belief::{Camera, ClassModel};
 use cloud::{Point, Pose2, Primitive};
 use nalgebra::{Point3, Vector3};
-use parry3d::query::{Ray, RayCast};
+use parry3d::query::Ray;
 
 /// A class as the planner samples it, with its self-occlusion table.
 pub struct ClassView {
@@ -94,16 +94,16 @@ impl ClassView {
             SEEN => return false,
             _ => {}
         }
-        let Some(mesh) = &model.mesh else {
+        if model.mesh.is_none() {
             return false;
-        };
+        }
         let (e, a) = (bin / self.az_bins, bin % self.az_bins);
         let [x, y] = from_pseudo_angle((a as f32 + 0.5) / self.az_bins as f32 * 4.0);
         let z = (e as f32 + 0.5) / self.el_bins as f32 * 2.0 - 1.0;
         let dir = Vector3::new(x, y, 0.0).normalize() * (1.0 - z * z).max(0.0).sqrt()
             + Vector3::new(0.0, 0.0, z);
         let start = Point3::from(self.samples[i].to_vector() + dir * margin);
-        let hidden = mesh.intersects_local_ray(&Ray::new(start, dir), f32::MAX);
+        let hidden = model.blocks(&Ray::new(start, dir), f32::MAX);
         states[i].store(if hidden { HIDDEN } else { SEEN }, Ordering::Relaxed);
         hidden
     }

@@ -14,7 +14,13 @@ use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
 
 fn bench(c: &mut Criterion) {
     let db = Database::builtin();
+    // The models' nearest-point grids move work from every update to start-up: show its cost.
+    let built = std::time::Instant::now();
     let models = class_models(&db);
+    println!(
+        "class models built in {:.0} ms",
+        built.elapsed().as_secs_f64() * 1e3
+    );
     let params = BeliefParams::default();
     let reg = Registrar::new(&db, RegistrarParams::default());
     let scene = builtin_scene("scene1").unwrap();

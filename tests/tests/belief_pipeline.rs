@@ -4,8 +4,8 @@
 mod common;
 
 use belief::weight::weigh;
-use belief::{class_models, Belief, BeliefParams, Candidate};
-use cloud::{KdTree, Point};
+use belief::{class_models, Belief, BeliefParams, Candidate, Evidence};
+use cloud::Point;
 use registrar::{Registrar, RegistrarParams};
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
@@ -158,10 +158,10 @@ fn the_true_hypothesis_takes_no_prior_penalty_in_50_random_scenes() {
             continue;
         }
         let obs = v.observation();
-        let tree = KdTree::new(obs.target);
+        let evidence = Evidence::new(obs, &params);
         let t = scene.target();
         let class = db.index_of(&t.name).unwrap();
-        let w = weigh(&obs, &tree, &models[class], &t.pose(), &params);
+        let w = weigh(&evidence, &models[class], &t.pose(), &params);
         assert_eq!(
             w.prior_flags, 0,
             "seed {seed}: the truth ({}) violates priors {:b} (e {:.4})",
@@ -203,11 +203,11 @@ fn each_prior_fires_on_a_violating_hypothesis_and_not_on_the_truth() {
     )
     .unwrap();
     let obs = v.observation();
-    let tree = KdTree::new(obs.target);
+    let evidence = Evidence::new(obs, &params);
     let pan = &models[db.index_of("frying_pan").unwrap()];
     let truth = scene.target().pose();
     assert!(!collides(&obs, pan, &truth, &params));
-    assert!(!unseen_violation(&obs, &tree, pan, &truth, &params));
+    assert!(!unseen_violation(&evidence, pan, &truth, &params));
     assert!(!hides_seen_table(&obs, pan, &truth, &params));
     // Standing where the box is: it collides with the box's points.
     let box_pose = scene.obstacles[0].pose();
@@ -220,7 +220,7 @@ fn each_prior_fires_on_a_violating_hypothesis_and_not_on_the_truth() {
     // Moved onto open table toward the robot: it would be in plain view, yet nothing was seen
     // there, and it would hide table that was seen.
     let moved = cloud::Pose2::new(0.35, -0.12, truth.yaw);
-    assert!(unseen_violation(&obs, &tree, pan, &moved, &params));
+    assert!(unseen_violation(&evidence, pan, &moved, &params));
     assert!(hides_seen_table(&obs, pan, &moved, &params));
 }
 
