@@ -183,12 +183,15 @@ impl Belief {
     ) -> UpdateOutcome {
         // The fit is judged on the target reduced to `fit_voxel`: a near view returns tens of
         // thousands of points, and e barely changes.
-        let (reduced, _) =
-            cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid);
-        let (obstacles, _) = cloud::voxel_downsample(
-            obs.obstacle_points,
-            params.obstacle_voxel,
-            cloud::VoxelMode::Centroid,
+        let ((reduced, _), (obstacles, _)) = rayon::join(
+            || cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid),
+            || {
+                cloud::voxel_downsample(
+                    obs.obstacle_points,
+                    params.obstacle_voxel,
+                    cloud::VoxelMode::Centroid,
+                )
+            },
         );
         let obs = &Observation {
             target: &reduced,
@@ -392,11 +395,8 @@ fn best_in_sector(
     let points: Vec<(cloud::Point, f32)> = probes
         .iter()
         .flat_map(|probe| {
-            probe.points.iter().map(move |p| {
-                let mut q = inv.transform_point(p);
-                q.z -= probe.table_z;
-                q
-            })
+            let to_anchor = inv.lifted(-probe.table_z);
+            probe.points.iter().map(move |p| to_anchor.apply(p))
         })
         .map(|q| {
             (

@@ -1,6 +1,7 @@
 //! The weight of an observation (eq. 13) and the priors (eq. 14), as pure functions: the
 //! planner calls them on predicted observations.
 
+use cloud::pose::Lifted;
 use cloud::{Point, Pose2};
 use nalgebra::Point3;
 use parry3d::query::Ray;
@@ -16,16 +17,14 @@ pub const PRIOR_VISIBILITY: u32 = 2;
 pub const PRIOR_TABLE: u32 = 4;
 pub const PRIOR_UNEXPLAINED: u32 = 8;
 
-fn to_object(pose_inv: &Pose2, p: &Point, table_z: f32) -> Point {
-    let mut q = pose_inv.transform_point(p);
-    q.z -= table_z;
-    q
+/// World frame to the hypothesis's object frame (z from the table top).
+fn object_frame(pose: &Pose2, table_z: f32) -> Lifted {
+    pose.inverse().lifted(-table_z)
 }
 
-fn to_world(pose: &Pose2, p: &Point, table_z: f32) -> Point {
-    let mut q = pose.transform_point(p);
-    q.z += table_z;
-    q
+/// The hypothesis's object frame to the world frame.
+fn world_frame(pose: &Pose2, table_z: f32) -> Lifted {
+    pose.lifted(table_z)
 }
 
 /// e(o, o_φ): mean distance from each observed target point to the hypothesis's surface, each
@@ -52,13 +51,13 @@ fn fit(
     if observed.is_empty() {
         return (f32::INFINITY, 0);
     }
-    let inv = pose.inverse();
+    let to_object = object_frame(pose, table_z);
     let (sum, n_far) = observed
         .iter()
         .map(|p| {
             model
                 .surface
-                .nearest_within(&to_object(&inv, p, table_z), cap)
+                .nearest_within(&to_object.apply(p), cap)
                 .map_or(cap, |(_, d)| d)
         })
         .fold((0.0f64, 0usize), |(s, n), d| {
@@ -88,7 +87,7 @@ pub fn collides(
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
-    let inv = pose.inverse();
+    let to_object = object_frame(pose, obs.table_z);
     let deep = obs
         .obstacle_points
         .iter()
@@ -98,7 +97,7 @@ pub fn collides(
             if r2 > model.radius * model.radius || p.z > obs.table_z + model.height {
                 return false;
             }
-            let q = to_object(&inv, p, obs.table_z).to_point3();
+            let q = to_object.apply(p).to_point3();
             model
                 .hulls
                 .iter()
@@ -121,12 +120,13 @@ pub fn expected_visible(
     let obs = &evidence.obs;
     let margin = v.self_margin;
     let sensor = obs.camera.position();
-    let sensor_obj = to_object(&pose.inverse(), &sensor, obs.table_z);
+    let sensor_obj = object_frame(pose, obs.table_z).apply(&sensor);
+    let to_world = world_frame(pose, obs.table_z);
     indices
         .iter()
         .filter_map(|&i| {
             let m = &model.points[i];
-            let w = to_world(pose, m, obs.table_z);
+            let w = to_world.apply(m);
             if !obs.camera.in_view(&w)
                 || obs
                     .primitives
@@ -217,8 +217,8 @@ pub fn hides_seen_table(
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
-    let inv = pose.inverse();
-    let sensor = to_object(&inv, &obs.camera.position(), obs.table_z);
+    let to_object = object_frame(pose, obs.table_z);
+    let sensor = to_object.apply(&obs.camera.position());
     let d_surface = params.table.depth;
     let n = obs
         .table_points
@@ -228,7 +228,7 @@ pub fn hides_seen_table(
             if (p.x - pose.x).powi(2) + (p.y - pose.y).powi(2) > model.radius * model.radius {
                 return false;
             }
-            let q = to_object(&inv, p, obs.table_z);
+            let q = to_object.apply(p);
             if !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth) {
                 return false;
             }

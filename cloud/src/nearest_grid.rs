@@ -50,6 +50,7 @@ enum Fill {
 struct Level {
     origin: [f32; 3],
     cell: f32,
+    inv_cell: f32,
     /// Nodes per axis, each at least 2.
     dims: [usize; 3],
     /// Per node (x fastest), its nearest point, or `NONE`.
@@ -175,6 +176,7 @@ impl Level {
         let mut level = Self {
             origin: [lo.x - margin, lo.y - margin, lo.z - margin],
             cell,
+            inv_cell: 1.0 / cell,
             dims: count(cell),
             nodes: Vec::new(),
         };
@@ -346,7 +348,7 @@ impl Level {
         let mut index = 0;
         let mut stride = 1;
         for (axis, v) in [q.x, q.y, q.z].into_iter().enumerate() {
-            let f = (v - self.origin[axis]) / self.cell;
+            let f = (v - self.origin[axis]) * self.inv_cell;
             // Also false for NaN.
             if !(f >= 0.0 && f < (self.dims[axis] - 1) as f32) {
                 return None;

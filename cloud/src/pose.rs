@@ -24,6 +24,26 @@ pub fn wrap_angle(a: f32) -> f32 {
     w
 }
 
+/// A [`Pose2`] transform and a lift, ready to apply (see [`Pose2::lifted`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lifted {
+    cos: f32,
+    sin: f32,
+    x: f32,
+    y: f32,
+    z: f32,
+}
+
+impl Lifted {
+    pub fn apply(&self, p: &Point) -> Point {
+        Point::new(
+            self.x + self.cos * p.x - self.sin * p.y,
+            self.y + self.sin * p.x + self.cos * p.y,
+            p.z + self.z,
+        )
+    }
+}
+
 impl Pose2 {
     pub const IDENTITY: Pose2 = Pose2 {
         x: 0.0,
@@ -58,6 +78,19 @@ impl Pose2 {
     pub fn transform_point(&self, p: &Point) -> Point {
         let (s, c) = self.yaw.sin_cos();
         Point::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y, p.z)
+    }
+
+    /// This transform followed by a lift of `z`, its sine and cosine worked out once: for
+    /// transforming many points by one pose.
+    pub fn lifted(&self, z: f32) -> Lifted {
+        let (sin, cos) = self.yaw.sin_cos();
+        Lifted {
+            cos,
+            sin,
+            x: self.x,
+            y: self.y,
+            z,
+        }
     }
 
     pub fn transform_points(&self, points: &[Point]) -> Vec<Point> {
