@@ -73,7 +73,7 @@ pub fn decide(
         .filter(|p| {
             let [x, y] = p.footprint_center();
             let q = inverse.transform_point(&Point::new(x, y, 0.0));
-            !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], 0.0)
+            !model.footprint.contains([q.x, q.y], 0.0)
         })
         .copied()
         .collect();

@@ -1,7 +1,7 @@
 //! What the belief needs of each database class: its surface points for the fit, its convex
 //! hull for collisions, its mesh for self-occlusion, its footprint, axis and grasps.
 
-use cloud::planar::convex_hull;
+use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::{NearestGrid, Point};
 use nalgebra::{Point3, Vector3};
 use parry3d::partitioning::TraversalAction;
@@ -37,7 +37,7 @@ pub struct ClassModel {
     pub radius: f32,
     pub height: f32,
     /// Footprint (object frame), counter-clockwise.
-    pub footprint: Vec<[f32; 2]>,
+    pub footprint: ConvexPolygon,
     /// Revolve axis, if any, and whether every surface point is symmetric about it.
     pub axis: Option<[f32; 2]>,
     pub symmetric_whole: bool,
@@ -102,13 +102,13 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             hull_faces: hull_faces(&o.mesh.vertices, &o.points),
             radius: o.footprint_radius(),
             height: o.height(),
-            footprint: convex_hull(
+            footprint: ConvexPolygon::new(&convex_hull(
                 &o.mesh
                     .vertices
                     .iter()
                     .map(|v| [v.x, v.y])
                     .collect::<Vec<_>>(),
-            ),
+            )),
             axis: o.axis,
             symmetric_whole: o.symmetric_whole(),
             grasps: o.grasps.clone(),

@@ -229,7 +229,7 @@ pub fn hides_seen_table(
                 return false;
             }
             let q = to_object.apply(p);
-            if !cloud::planar::inside_convex(&model.footprint, [q.x, q.y], -params.table.depth) {
+            if !model.footprint.contains([q.x, q.y], -params.table.depth) {
                 return false;
             }
             // A "table" point on the object's own surface (a pan's 4 mm bottom, read as table

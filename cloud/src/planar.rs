@@ -39,20 +39,49 @@ pub fn convex_hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
 }
 
 /// Whether `q` lies inside the counter-clockwise convex polygon, or within `margin` outside
-/// any of its edges' lines.
+/// any of its edges' lines. For many points against one polygon, make a [`ConvexPolygon`].
 pub fn inside_convex(poly: &[[f32; 2]], q: [f32; 2], margin: f32) -> bool {
-    if poly.len() < 3 {
-        return false;
+    ConvexPolygon::new(poly).contains(q, margin)
+}
+
+/// A counter-clockwise convex polygon with each edge's inward unit normal worked out once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConvexPolygon {
+    vertices: Vec<[f32; 2]>,
+    /// Per edge of non-zero length: its first vertex and its inward unit normal.
+    edges: Vec<([f32; 2], [f32; 2])>,
+}
+
+impl ConvexPolygon {
+    pub fn new(ccw: &[[f32; 2]]) -> Self {
+        let n = ccw.len();
+        let edges = (0..n)
+            .filter_map(|i| {
+                let (a, b) = (ccw[i], ccw[(i + 1) % n]);
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let len = (ex * ex + ey * ey).sqrt();
+                (len > 1e-12).then(|| (a, [-ey / len, ex / len]))
+            })
+            .collect();
+        Self {
+            vertices: ccw.to_vec(),
+            edges,
+        }
     }
-    (0..poly.len()).all(|i| {
-        let a = poly[i];
-        let b = poly[(i + 1) % poly.len()];
-        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-        let len = (ex * ex + ey * ey).sqrt();
-        // Signed distance to the left of the edge (inside for a CCW polygon).
-        let d = (ex * (q[1] - a[1]) - ey * (q[0] - a[0])) / len.max(1e-12);
-        d >= -margin
-    })
+
+    pub fn vertices(&self) -> &[[f32; 2]] {
+        &self.vertices
+    }
+
+    /// Whether `q` lies inside, or within `margin` outside every edge's line (a negative
+    /// margin shrinks the polygon). A polygon of fewer than three edges holds nothing.
+    pub fn contains(&self, q: [f32; 2], margin: f32) -> bool {
+        self.edges.len() >= 3
+            && self
+                .edges
+                .iter()
+                .all(|(a, n)| n[0] * (q[0] - a[0]) + n[1] * (q[1] - a[1]) >= -margin)
+    }
 }
 
 /// Area of a simple polygon (positive when counter-clockwise).

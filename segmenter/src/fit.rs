@@ -11,11 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use crate::params::PrimitiveParams;
 use crate::table::TablePlane;
 
-/// The primitive for an obstacle's points (with their normals), and the share of inliers of the
-/// shape that was kept (1 for a box, which encloses every point).
+/// The primitive for an obstacle's points (`normals` gives theirs, asked for only when a
+/// cylinder is tried), and the share of inliers of the shape that was kept (1 for a box, which
+/// encloses every point).
 pub fn fit_primitive(
     points: &[Point],
-    normals: &[Vector3<f32>],
+    normals: impl FnOnce() -> Vec<Vector3<f32>>,
     table: &TablePlane,
     params: &PrimitiveParams,
     seed: u64,
@@ -36,7 +37,7 @@ pub fn fit_primitive(
             );
         }
     }
-    if let Some((center, radius, share)) = fit_cylinder(points, normals, params, &mut rng) {
+    if let Some((center, radius, share)) = fit_cylinder(points, &normals(), params, &mut rng) {
         if share >= params.min_inlier_share {
             let z_min = table.z_at(center[0], center[1]);
             return (
@@ -96,6 +97,19 @@ fn robust_footprint(points: &[Point]) -> cloud::planar::Rect {
     }
 }
 
+/// How many of `0..n` pass `test`, or `None` as soon as fewer than `needed` can: a RANSAC
+/// draw that cannot beat the best so far stops being scored (the same best is found).
+fn count_reaching(n: usize, needed: usize, test: impl Fn(usize) -> bool) -> Option<usize> {
+    let mut count = 0;
+    for i in 0..n {
+        if count + (n - i) < needed {
+            return None;
+        }
+        count += test(i) as usize;
+    }
+    (count >= needed).then_some(count)
+}
+
 fn sphere_through(p: [&Point; 4]) -> Option<(Vector3<f32>, f32)> {
     let v: Vec<Vector3<f64>> = p
         .iter()
@@ -141,10 +155,11 @@ fn fit_sphere(
         return None;
     }
     let plausible = |r: f32| r >= params.min_radius && r <= params.max_radius;
+    let inlier = |i: usize, c: &Vector3<f32>, r: f32| {
+        ((points[i].to_vector() - c).norm() - r).abs() <= params.inlier_distance
+    };
     let inliers_of = |c: &Vector3<f32>, r: f32| -> Vec<usize> {
-        (0..points.len())
-            .filter(|&i| ((points[i].to_vector() - c).norm() - r).abs() <= params.inlier_distance)
-            .collect()
+        (0..points.len()).filter(|&i| inlier(i, c, r)).collect()
     };
     let mut best: Option<(Vector3<f32>, f32, usize)> = None;
     for _ in 0..params.iterations {
@@ -155,7 +170,10 @@ fn fit_sphere(
         if !plausible(r) {
             continue;
         }
-        let n = inliers_of(&c, r).len();
+        let to_beat = best.map_or(0, |b| b.2 + 1);
+        let Some(n) = count_reaching(points.len(), to_beat, |i| inlier(i, &c, r)) else {
+            continue;
+        };
         if best.is_none_or(|b| n > b.2) {
             best = Some((c, r, n));
             if n as f32 >= params.good_enough_share * points.len() as f32 {
@@ -204,20 +222,18 @@ fn fit_cylinder(
     let min_axis_z = params.cylinder_max_tilt_deg.to_radians().cos();
     let min_normal_cos = params.normal_tolerance_deg.to_radians().cos();
     let plausible = |r: f32| r >= params.min_radius && r <= params.max_radius;
+    let inlier = |i: usize, c: [f32; 2], r: f32| {
+        let p = points[i];
+        let radial = Vector2::new(p.x - c[0], p.y - c[1]);
+        let d = radial.norm();
+        let n = Vector2::new(normals[i].x, normals[i].y);
+        let aligned = n.norm() > 1e-6
+            && d > 1e-6
+            && (n.dot(&radial) / (n.norm() * d)).abs() >= min_normal_cos;
+        (d - r).abs() <= params.inlier_distance && aligned
+    };
     let inliers_of = |c: [f32; 2], r: f32| -> Vec<usize> {
-        side.iter()
-            .copied()
-            .filter(|&i| {
-                let p = points[i];
-                let radial = Vector2::new(p.x - c[0], p.y - c[1]);
-                let d = radial.norm();
-                let n = Vector2::new(normals[i].x, normals[i].y);
-                let aligned = n.norm() > 1e-6
-                    && d > 1e-6
-                    && (n.dot(&radial) / (n.norm() * d)).abs() >= min_normal_cos;
-                (d - r).abs() <= params.inlier_distance && aligned
-            })
-            .collect()
+        side.iter().copied().filter(|&i| inlier(i, c, r)).collect()
     };
     let mut best: Option<([f32; 2], f32, usize)> = None;
     for _ in 0..params.iterations {
@@ -242,7 +258,10 @@ fn fit_cylinder(
         if !plausible(r) {
             continue;
         }
-        let n = inliers_of(c, r).len();
+        let to_beat = best.map_or(0, |b| b.2 + 1);
+        let Some(n) = count_reaching(side.len(), to_beat, |k| inlier(side[k], c, r)) else {
+            continue;
+        };
         if best.is_none_or(|b| n > b.2) {
             best = Some((c, r, n));
             if n as f32 >= params.good_enough_share * side.len() as f32 {

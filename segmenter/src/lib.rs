@@ -11,7 +11,7 @@ pub mod fit;
 pub mod params;
 pub mod table;
 
-use cloud::planar::{convex_hull, inside_convex};
+use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
@@ -101,13 +101,13 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             samples: samples.len(),
         });
     }
-    let table_hull = convex_hull(
+    let table_hull = ConvexPolygon::new(&convex_hull(
         &samples
             .iter()
             .filter(|p| plane.height_of(p).abs() <= params.plane_threshold)
             .map(|p| [p.x, p.y])
             .collect::<Vec<_>>(),
-    );
+    ));
 
     // Each point's class, in one parallel pass: above the table and within its extent; in the
     // table band, low or high (only high ones can be an object's bottom); or neither.
@@ -129,7 +129,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                 }
             } else if h > 0.0
                 && h <= params.max_object_height
-                && inside_convex(&table_hull, [p.x, p.y], params.table_margin)
+                && table_hull.contains([p.x, p.y], params.table_margin)
             {
                 ABOVE
             } else {
@@ -165,7 +165,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
 
     // Band points within an object's footprint and a little above the plane belong to the
     // object; the rest is table.
-    let footprints: Vec<(Vec<[f32; 2]>, [f32; 4])> = clusters
+    let footprints: Vec<(ConvexPolygon, [f32; 4])> = clusters
         .iter()
         .map(|c| {
             let xy: Vec<[f32; 2]> = c
@@ -189,7 +189,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                     ]
                 },
             );
-            (hull, bb)
+            (ConvexPolygon::new(&hull), bb)
         })
         .collect();
     let band_high = of_class(BAND_HIGH);
@@ -202,7 +202,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                     && q[0] <= bb[2]
                     && q[1] >= bb[1]
                     && q[1] <= bb[3]
-                    && inside_convex(hull, q, 0.001)
+                    && hull.contains(q, 0.001)
             })
         })
         .collect();
@@ -218,7 +218,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     }
     // A quarter of the table's points still puts several in every 1 cm cell at table range.
     let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
-    let table_points = cell_centroids(pts, &table_sample, params.table_cell, &table_hull);
+    let table_points = cell_centroids(pts, &table_sample, params.table_cell, table_hull.vertices());
 
     // The target: the cluster whose footprint holds the hint (below its top), else the one
     // with the point nearest the hint.
@@ -228,7 +228,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .map(|&i| pts[i].z)
             .fold(f32::NEG_INFINITY, f32::max);
         let (hull, _) = &footprints[k];
-        if inside_convex(hull, [input.hint.x, input.hint.y], 0.0)
+        if hull.contains([input.hint.x, input.hint.y], 0.0)
             && input.hint.z <= top + params.max_hint_distance
         {
             return 0.0;
@@ -270,11 +270,14 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         .par_iter()
         .map(|&k| {
             let cpts = fit_points(k);
-            let tree = KdTree::new(&cpts);
-            let normals = estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor);
+            // Only the cylinder needs normals: a sphere is tried first, without them.
+            let normals = || {
+                let tree = KdTree::new(&cpts);
+                estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor)
+            };
             let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
             let (primitive, fit_share) =
-                fit::fit_primitive(&cpts, &normals, &plane, &params.primitives, seed);
+                fit::fit_primitive(&cpts, normals, &plane, &params.primitives, seed);
             (k, primitive, fit_share)
         })
         .collect();
