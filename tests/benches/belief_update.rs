@@ -46,6 +46,7 @@ fn bench(c: &mut Criterion) {
         obs.obstacle_points.len(),
         obs.table_points.len()
     );
+    print_breakdown(&belief, &obs, &models, &params);
     c.bench_function("belief_update_scene1_first_view", |b| {
         b.iter(|| {
             let mut bl = belief.clone();
@@ -53,6 +54,90 @@ fn bench(c: &mut Criterion) {
             bl
         })
     });
+}
+
+/// Where an update's time goes: each part of the weighing, one thread, summed over the
+/// hypotheses at their current poses (the update also turns them within their sectors first).
+fn print_breakdown(
+    belief: &Belief,
+    obs: &belief::Observation,
+    models: &[belief::ClassModel],
+    params: &BeliefParams,
+) {
+    use belief::weight::{collides, fitness_error, hides_seen_table, visibility};
+    use std::time::Instant;
+    const REPEATS: u32 = 20;
+    let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3 / REPEATS as f64;
+    let t = Instant::now();
+    let mut reduced = (Vec::new(), Vec::new());
+    for _ in 0..REPEATS {
+        reduced = (
+            cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid).0,
+            cloud::voxel_downsample(
+                obs.obstacle_points,
+                params.obstacle_voxel,
+                cloud::VoxelMode::Centroid,
+            )
+            .0,
+        );
+    }
+    let downsample = ms(t);
+    let full = *obs;
+    let obs = belief::Observation {
+        target: &reduced.0,
+        obstacle_points: &reduced.1,
+        ..*obs
+    };
+    let t = Instant::now();
+    for _ in 0..REPEATS {
+        std::hint::black_box(belief::Evidence::new(obs, params));
+    }
+    let evidence_ms = ms(t);
+    let evidence = belief::Evidence::new(obs, params);
+    let each = |part: &dyn Fn(&belief::ClassModel, &cloud::Pose2)| {
+        let t = Instant::now();
+        for _ in 0..REPEATS {
+            for h in &belief.hypotheses {
+                part(&models[h.class_index], &h.pose);
+            }
+        }
+        ms(t)
+    };
+    let fit = each(&|m, p| {
+        std::hint::black_box(fitness_error(
+            obs.target,
+            m,
+            p,
+            obs.table_z,
+            params.fitness_cap,
+        ));
+    });
+    let collision = each(&|m, p| {
+        std::hint::black_box(collides(&obs, m, p, params));
+    });
+    let seen = each(&|m, p| {
+        std::hint::black_box(visibility(&evidence, m, p, params));
+    });
+    let table = each(&|m, p| {
+        std::hint::black_box(hides_seen_table(&obs, m, p, params));
+    });
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    let t = Instant::now();
+    for _ in 0..REPEATS {
+        let mut b = belief.clone();
+        one_thread.install(|| b.update(&full, models, params));
+    }
+    let whole = ms(t);
+    println!(
+        "one thread, ms: the whole update {whole:.2}; downsampling {downsample:.2}, evidence {evidence_ms:.2}; over the \
+         hypotheses: fit {fit:.2}, collision {collision:.2}, visibility {seen:.2}, table {table:.2} \
+         ({} target, {} obstacle points after downsampling)",
+        reduced.0.len(),
+        reduced.1.len()
+    );
 }
 
 criterion_group!(benches, bench);
