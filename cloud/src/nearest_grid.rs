@@ -65,6 +65,14 @@ impl NearestGrid {
     /// exact whatever the sampling density; the coarse one is there for the far queries a wrong
     /// hypothesis asks, which would cost a KD-tree search each.
     pub fn for_surface(points: &[Point], reach: f32) -> Self {
+        Self::for_surface_scaled(points, reach, 1.0)
+    }
+
+    /// [`NearestGrid::for_surface`] with the fine grid's nodes `scale` times farther apart:
+    /// for densely sampled surfaces, whose fine grid would otherwise take tens of MiB. Memory
+    /// falls with the cube of `scale`; a query's answer is then a little more often a point
+    /// slightly farther than the nearest (measured in the tests).
+    pub fn for_surface_scaled(points: &[Point], reach: f32, scale: f32) -> Self {
         let tree = KdTree::new(points);
         let stride = (points.len() / 500).max(1);
         let mut gaps: Vec<f32> = points
@@ -74,7 +82,7 @@ impl NearestGrid {
             .filter(|d| *d > 0.0)
             .collect();
         gaps.sort_by(f32::total_cmp);
-        let Some(&fine) = gaps.get(gaps.len() / 2) else {
+        let Some(fine) = gaps.get(gaps.len() / 2).map(|g| g * scale.max(1e-3)) else {
             return Self::with_tree(points, tree, &[(Fill::Propagate, reach, 1e-3)]);
         };
         let fine_band = (FINE_BAND_CELLS * fine).min(reach);
@@ -124,6 +132,11 @@ impl NearestGrid {
 
     pub fn points(&self) -> &[Point] {
         &self.points
+    }
+
+    /// Grid nodes over all levels (4 bytes each): what the grids cost in memory.
+    pub fn node_count(&self) -> usize {
+        self.levels.iter().map(|l| l.nodes.len()).sum()
     }
 
     /// Index of and distance to the nearest point (see the module's note on "nearest").
@@ -393,15 +406,15 @@ mod tests {
         v
     }
 
-    #[test]
-    fn agrees_with_the_tree() {
+    /// Per kind of query, [near the surface (where a good fit's points are), out to the
+    /// reach and beyond]: (queries, exact, worst excess, mean excess) of the grid built with
+    /// `scale` against the KD-tree, over 20 000 random queries.
+    fn agreement(scale: f32) -> [(usize, usize, f32, f64); 2] {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let points = surface(&mut rng);
         let tree = KdTree::new(&points);
-        let grid = NearestGrid::for_surface(&points, 0.05);
+        let grid = NearestGrid::for_surface_scaled(&points, 0.05, scale);
         let fine_band = FINE_BAND_CELLS * grid.levels[0].cell;
-        // [near the surface (where a good fit's points are), out to the reach and beyond]:
-        // (queries, exact, worst excess, sum of excess).
         let mut stats = [(0usize, 0usize, 0.0f32, 0.0f64); 2];
         for _ in 0..20_000 {
             let p = points[rng.random_range(0..points.len())];
@@ -424,37 +437,45 @@ mod tests {
             st.2 = st.2.max(gd - td);
             st.3 += (gd - td) as f64;
         }
-        for (name, (n, exact, worst, sum)) in ["near", "far"].iter().zip(stats) {
+        for (name, st) in ["near", "far"].iter().zip(&mut stats) {
+            st.3 /= st.0.max(1) as f64;
             println!(
-                "{name}: exact {exact}/{n}, mean excess {:.4} mm, worst {:.3} mm",
-                sum / n as f64 * 1e3,
-                worst * 1e3
+                "scale {scale}, {name}: exact {}/{}, mean excess {:.4} mm, worst {:.3} mm",
+                st.1,
+                st.0,
+                st.3 * 1e3,
+                st.2 * 1e3
             );
         }
+        stats
+    }
+
+    /// Checks one kind of query's agreement: the share exact, the mean and worst excess (m).
+    fn check(name: &str, (n, exact, worst, mean): (usize, usize, f32, f64), bars: (f64, f64, f32)) {
+        assert!(
+            n > 1000 && exact as f64 >= bars.0 * n as f64,
+            "{name}: exact in {exact} of {n}"
+        );
+        assert!(mean < bars.1, "{name}: mean excess {mean}");
+        assert!(worst < bars.2, "{name}: worst excess {worst}");
+    }
+
+    #[test]
+    fn agrees_with_the_tree() {
+        let [near, far] = agreement(1.0);
         // Near: almost always exact, off by a hundredth of a millimetre on average.
-        let (n, exact, worst, sum) = stats[0];
-        assert!(
-            exact as f64 >= 0.98 * n as f64,
-            "near: exact in {exact} of {n}"
-        );
-        assert!(
-            sum / (n as f64) < 1e-5,
-            "near: mean excess {}",
-            sum / n as f64
-        );
-        assert!(worst < 0.002, "near: worst excess {worst}");
+        check("near", near, (0.98, 1e-5, 0.002));
         // Far (a wrong hypothesis's points, capped at a few cm): within a millimetre or two.
-        let (n, exact, worst, sum) = stats[1];
-        assert!(
-            n > 1000 && exact as f64 >= 0.6 * n as f64,
-            "far: exact in {exact} of {n}"
-        );
-        assert!(
-            sum / (n as f64) < 1e-4,
-            "far: mean excess {}",
-            sum / n as f64
-        );
-        assert!(worst < 0.003, "far: worst excess {worst}");
+        check("far", far, (0.6, 1e-4, 0.003));
+    }
+
+    #[test]
+    fn a_coarser_grid_still_agrees_closely() {
+        // Measured: near exact in 91 %, mean excess 0.03 mm, worst 2.3 mm; far exact in 48 %,
+        // mean excess 0.12 mm, worst 1.3 mm. Far below the sensor's noise on average.
+        let [near, far] = agreement(2.0);
+        check("near", near, (0.88, 5e-5, 0.003));
+        check("far", far, (0.4, 2e-4, 0.003));
     }
 
     #[test]

@@ -10,7 +10,18 @@ use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
 
 fn bench(c: &mut Criterion) {
     let db = Database::builtin();
+    let built = std::time::Instant::now();
     let reg = Registrar::new(&db, RegistrarParams::default());
+    let nodes: usize = reg
+        .templates
+        .iter()
+        .map(|t| t.model_surface.node_count() + t.coarse_surface.node_count())
+        .sum();
+    println!(
+        "templates built in {:.0} ms; their nearest-point grids: {:.1} MiB",
+        built.elapsed().as_secs_f64() * 1e3,
+        nodes as f64 * 4.0 / (1 << 20) as f64
+    );
     let scene = builtin_scene("scene1").unwrap();
     let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
     let scan = sim.scan(

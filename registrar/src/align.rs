@@ -62,7 +62,7 @@ fn nearest_model(
     points
         .iter()
         .map(|q| {
-            tmpl.model_tree
+            tmpl.model_surface
                 .nearest_within(&to_object(&inv, q, table_z), radius)
         })
         .collect()
@@ -82,7 +82,7 @@ pub fn truncated_score(
         .iter()
         .map(|q| {
             let nearest = tmpl
-                .coarse_tree
+                .coarse_surface
                 .nearest_within(&to_object(&inv, q, table_z), params.truncation);
             nearest.map_or(params.truncation, |(_, d)| d)
         })

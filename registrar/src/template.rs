@@ -4,7 +4,7 @@
 
 use std::num::NonZeroUsize;
 
-use cloud::{estimate_normals, voxel_downsample, KdTree, Point, VoxelMode};
+use cloud::{estimate_normals, voxel_downsample, KdTree, NearestGrid, Point, VoxelMode};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 use world::scene::{RobotStart, Scene, SceneObject, Table};
@@ -33,6 +33,11 @@ pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> D
     }
 }
 
+/// The dense model's fine grid has nodes twice as far apart as its points' median gap: 38 MiB
+/// of grids for the built-in classes instead of 127, for a mean excess distance of a few
+/// hundredths of a millimetre (`cloud::NearestGrid::for_surface_scaled`'s tests).
+const DENSE_GRID_SCALE: f32 = 2.0;
+
 pub struct Template {
     pub class_index: usize,
     /// The views' points in the object frame (z above the table top) and their features.
@@ -43,9 +48,12 @@ pub struct Template {
     /// the fitness error.
     pub model_points: Vec<Point>,
     pub model_labels: Vec<u8>,
-    pub model_tree: KdTree,
-    /// The database's sparser surface points, for the many scores of SAC-IA.
-    pub coarse_tree: KdTree,
+    /// Nearest-point lookups on `model_points` out to the fitness cap (a grid: ICP and the
+    /// fitness ask tens of thousands per registration).
+    pub model_surface: NearestGrid,
+    /// The database's sparser surface points, for the many scores of SAC-IA, out to their
+    /// truncation.
+    pub coarse_surface: NearestGrid,
     /// The class's revolve axis, when it has one but is not symmetric as a whole (a handle):
     /// its rotation about that axis is then decided by trying several.
     pub handle_axis: Option<[f32; 2]>,
@@ -109,18 +117,23 @@ impl Template {
         // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
         let model_points =
             world::sampling::sample_surface(&model.mesh, params.model_spacing, 0x5eed);
-        let coarse_tree = KdTree::new(&model.points);
+        let coarse_surface = NearestGrid::for_surface(&model.points, params.truncation);
         let model_labels = model_points
             .iter()
-            .map(|p| coarse_tree.nearest(p).map_or(0, |(i, _)| model.labels[i]))
+            .map(|p| {
+                coarse_surface
+                    .nearest(p)
+                    .map_or(0, |(i, _)| model.labels[i])
+            })
             .collect();
+        let reach = params.fitness_cap.max(params.max_correspondence_distance);
         Self {
             class_index,
             view_points,
             features,
             feature_tree,
-            model_tree: KdTree::new(&model_points),
-            coarse_tree,
+            model_surface: NearestGrid::for_surface_scaled(&model_points, reach, DENSE_GRID_SCALE),
+            coarse_surface,
             model_points,
             model_labels,
             handle_axis: model.axis.filter(|_| !model.symmetric_whole()),
