@@ -320,8 +320,12 @@ pub fn ipc_bench(count: usize) -> Result<Vec<IpcRow>> {
     }
     let bar = crate::progress::counting((2 * count * IPC_SIZES.len()) as u64, "hand-offs", true);
     let clouds: Vec<Vec<Point>> = IPC_SIZES.iter().map(|&n| cloud(n, 1)).collect();
+    // Summed before the clouds go: work on the sender's core right after a send delays the
+    // receiver's wake-up whenever the scheduler puts both on that core (measured: a 1M-point
+    // checksum there made the hand-off's p50 70 µs and its p99 1.5 ms).
+    let sums: Vec<f64> = clouds.iter().map(|c| checksum(c)).collect();
     let mut expected: Vec<(usize, f64)> = Vec::new();
-    for c in &clouds {
+    for (c, &sum) in clouds.iter().zip(&sums) {
         for _ in 0..count {
             // Written into shared memory before the send; the clock starts in `send`.
             outbox.send(
@@ -332,7 +336,7 @@ pub fn ipc_bench(count: usize) -> Result<Vec<IpcRow>> {
                 c.len(),
                 |i| WirePoint(c[i]),
             )?;
-            expected.push((c.len(), checksum(c)));
+            expected.push((c.len(), sum));
             // The receiver is idle when the next cloud comes, as in the pipeline.
             std::thread::sleep(Duration::from_millis(5));
             bar.inc(1);
