@@ -101,8 +101,8 @@ impl Registrar {
             .collect()
     }
 
-    /// ICP from `start` for up to `iterations`, after a rotation search about the handle axis
-    /// when `search_rotation`.
+    /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best
+    /// rotations about the handle axis instead, keeping the fit with the lowest e.
     fn finish(
         &self,
         tmpl: &Template,
@@ -112,7 +112,7 @@ impl Registrar {
         search_rotation: bool,
         iterations: usize,
     ) -> ClassFit {
-        let (Some(mut init), false) = (start, points.is_empty()) else {
+        let (Some(init), false) = (start, points.is_empty()) else {
             return ClassFit {
                 class_index: tmpl.class_index,
                 pose: Pose2::IDENTITY,
@@ -123,26 +123,60 @@ impl Registrar {
                 },
             };
         };
-        if let Some(axis) = tmpl.handle_axis.filter(|_| search_rotation) {
-            let step = (points.len() / self.params.score_points.max(1)).max(1);
-            let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
-            let score = |p: &Pose2| align::truncated_score(&probe, table_z, tmpl, p, &self.params);
-            let mut best = (init, score(&init));
-            for k in 1..self.params.axis_rotations {
-                let angle = std::f32::consts::TAU * k as f32 / self.params.axis_rotations as f32;
-                let turned = init.rotated_about(axis, angle);
-                let s = score(&turned);
-                if s < best.1 {
-                    best = (turned, s);
+        let starts = match tmpl.handle_axis.filter(|_| search_rotation) {
+            Some(axis) => self.best_rotations(points, table_z, tmpl, init, axis),
+            None => vec![init],
+        };
+        // The lowest e wins; among equals the better-scored start (the order is fixed).
+        starts
+            .into_iter()
+            .map(|start| {
+                let pose = align::icp(points, table_z, tmpl, start, iterations, &self.params);
+                ClassFit {
+                    class_index: tmpl.class_index,
+                    pose,
+                    fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
                 }
-            }
-            init = best.0;
-        }
-        let pose = align::icp(points, table_z, tmpl, init, iterations, &self.params);
-        ClassFit {
-            class_index: tmpl.class_index,
-            pose,
-            fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
-        }
+            })
+            .reduce(|best, fit| {
+                if fit.fitness.error < best.fitness.error {
+                    fit
+                } else {
+                    best
+                }
+            })
+            .expect("at least one start")
+    }
+
+    /// The `rotation_starts` best of `axis_rotations` turns of `init` about the handle axis,
+    /// by the truncated score on a few target points, best first (ties: the smaller turn).
+    fn best_rotations(
+        &self,
+        points: &[Point],
+        table_z: f32,
+        tmpl: &Template,
+        init: Pose2,
+        axis: [f32; 2],
+    ) -> Vec<Pose2> {
+        let step = (points.len() / self.params.score_points.max(1)).max(1);
+        let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
+        let turns = self.params.axis_rotations.max(1);
+        let mut scored: Vec<(f32, Pose2)> = (0..turns)
+            .map(|k| {
+                let turned =
+                    init.rotated_about(axis, std::f32::consts::TAU * k as f32 / turns as f32);
+                (
+                    align::truncated_score(&probe, table_z, tmpl, &turned, &self.params),
+                    turned,
+                )
+            })
+            .collect();
+        // A stable sort keeps the smaller turn first among equal scores.
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scored
+            .into_iter()
+            .take(self.params.rotation_starts.max(1))
+            .map(|(_, pose)| pose)
+            .collect()
     }
 }

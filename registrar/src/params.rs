@@ -44,6 +44,11 @@ pub struct RegistrarParams {
     /// The body fits at any rotation; only the handle decides, and SAC-IA may miss it. 72 is
     /// 5° steps: a 25 cm handle lands within 1 cm of its place at the best one.
     pub axis_rotations: usize,
+    /// ICP starts from this many of the best-scored of those rotations and the pose with the
+    /// lowest fitness error is kept. From the best alone, a view showing a sliver of handle
+    /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
+    /// step next to the best is then nearer the truth.
+    pub rotation_starts: usize,
     /// Spacing of the model surface points used for scores and ICP (m).
     pub model_spacing: f32,
     /// ICP iterates on at most this many target points (evenly drawn); the fitness uses all.
@@ -87,6 +92,7 @@ impl Default for RegistrarParams {
             score_points: 100,
             truncation: 0.02,
             axis_rotations: 72,
+            rotation_starts: 3,
             model_spacing: 0.002,
             icp_points: 400,
             max_correspondence_distance: 0.015,

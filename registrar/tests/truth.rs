@@ -98,10 +98,10 @@ fn poses_and_classes_over_200_views() {
     println!("symmetric part only: {sym_right}/{sym} poses right modulo symmetry");
     println!("misses:\n{}", misses.join("\n"));
     assert!(asym >= 40, "only {asym} views show the asymmetric part");
-    // Issue #4 asks for 99 %; this run gives 92 of 93: one mug whose visible sliver of handle
-    // fits 6.7° off as well as at the truth (e within 6 µm). See the issue note.
+    // Issue #4 asks for 99 %. With ICP from the best rotation alone this gave 92 of 93: a mug
+    // showing 22 % of its handle stopped 6.8° off (`rotation_starts`); now 93 of 93.
     assert!(
-        asym_right as f32 >= 0.98 * asym as f32,
+        asym_right as f32 >= 0.99 * asym as f32,
         "{asym_right}/{asym} poses within 1 cm and 5°"
     );
     assert!(
