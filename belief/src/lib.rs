@@ -220,19 +220,24 @@ impl Belief {
         while probes.len() > params.max_probe_views.max(2) {
             probes.remove(1);
         }
+        let (bodies, body_of) =
+            BodyDistances::shared(&self.hypotheses, models, obs, &probes, params);
         let weighings: Vec<(Pose2, Weighing)> = self
             .hypotheses
             .par_iter()
-            .map(|h| {
+            .zip(&body_of)
+            .map(|(h, body)| {
                 let model = &models[h.class_index];
-                let pose = match model
-                    .axis
-                    .filter(|_| model.parts.is_some() && params.rotations > 1)
-                {
-                    Some(axis) => best_in_sector(&probes, model, &h.pose, &h.anchor, axis, params),
-                    None => h.pose,
+                let Some((axis, body)) = model.axis.zip(body.map(|k| &bodies[k])) else {
+                    return (h.pose, weigh(&evidence, model, &h.pose, params));
                 };
-                (pose, weigh(&evidence, model, &pose, params))
+                let pose = if params.rotations > 1 {
+                    best_in_sector(&probes, &body.probes, model, h, axis, params)
+                } else {
+                    h.pose
+                };
+                let w = weight::weigh_with_body(&evidence, model, &pose, params, &body.target);
+                (pose, w)
             })
             .collect();
         let best_weight = weighings
@@ -370,22 +375,100 @@ impl Belief {
     }
 }
 
-/// The rotation of `anchor` about `axis` within ±π/rotations that fits the probe points of
-/// every view best (mean of the views' fitness errors), if it fits better than the `current`
-/// pose by `sector_min_gain`; else the current pose. Views that do not show the asymmetric
+/// A class's symmetric body about one axis in the world: every observed target point's and
+/// every probe point's distance to it, capped at the fitness cap. Turning about the axis
+/// leaves a symmetric body where it is, and the rotation hypotheses of one registration all
+/// turn about the same axis; so these are worked out once and shared by all of them (the
+/// approximation [`best_in_sector`] makes across its angles: the body's surface samples are
+/// not themselves symmetric).
+struct BodyDistances {
+    /// Per observed (reduced) target point.
+    target: Vec<f32>,
+    /// Per probe point, the probes in order.
+    probes: Vec<f32>,
+}
+
+/// Axes closer than this (m) are one: the rotations of one registration put it in the same
+/// place but for rounding.
+const SAME_AXIS: f32 = 1e-5;
+
+impl BodyDistances {
+    /// The distances for every hypothesis of a class with a body and a handle, and per
+    /// hypothesis the index of its own (none for the other classes).
+    fn shared(
+        hypotheses: &[Hypothesis],
+        models: &[ClassModel],
+        obs: &Observation,
+        probes: &[Probe],
+        params: &BeliefParams,
+    ) -> (Vec<BodyDistances>, Vec<Option<usize>>) {
+        // (class, its parts, the first member's anchor, the axis in the world), in hypothesis
+        // order.
+        let mut groups: Vec<(usize, &model::Parts, Pose2, [f32; 2])> = Vec::new();
+        let body_of: Vec<Option<usize>> = hypotheses
+            .iter()
+            .map(|h| {
+                let model = &models[h.class_index];
+                let (axis, parts) = model.axis.zip(model.parts.as_ref())?;
+                let w = h
+                    .anchor
+                    .transform_point(&cloud::Point::new(axis[0], axis[1], 0.0));
+                let found = groups.iter().position(|&(c, _, _, a)| {
+                    c == h.class_index && (a[0] - w.x).hypot(a[1] - w.y) <= SAME_AXIS
+                });
+                Some(found.unwrap_or_else(|| {
+                    groups.push((h.class_index, parts, h.anchor, [w.x, w.y]));
+                    groups.len() - 1
+                }))
+            })
+            .collect();
+        let cap = params.fitness_cap;
+        let bodies = groups
+            .par_iter()
+            .map(|&(_, parts, anchor, _)| {
+                let inv = anchor.inverse();
+                let distances = |table_z: f32, points: &[cloud::Point]| {
+                    let to_anchor = inv.lifted(-table_z);
+                    points
+                        .iter()
+                        .map(|p| {
+                            parts
+                                .body
+                                .nearest_within(&to_anchor.apply(p), cap)
+                                .map_or(cap, |(_, d)| d)
+                        })
+                        .collect::<Vec<f32>>()
+                };
+                BodyDistances {
+                    target: distances(obs.table_z, obs.target),
+                    probes: probes
+                        .iter()
+                        .flat_map(|probe| distances(probe.table_z, &probe.points))
+                        .collect(),
+                }
+            })
+            .collect();
+        (bodies, body_of)
+    }
+}
+
+/// The rotation of the hypothesis's anchor about `axis` within ±π/rotations that fits the
+/// probe points of every view best (mean of the views' fitness errors), if it fits better than
+/// its current pose by `sector_min_gain`; else the current pose. `to_body` is each probe
+/// point's distance to the body ([`BodyDistances`]). Views that do not show the asymmetric
 /// part fit every rotation alike and must not move the hypothesis: noise would walk it about
 /// its sector, away from where the views that did show the handle put it.
 fn best_in_sector(
     probes: &[Probe],
+    to_body: &[f32],
     model: &ClassModel,
-    current: &Pose2,
-    anchor: &Pose2,
+    h: &Hypothesis,
     axis: [f32; 2],
     params: &BeliefParams,
 ) -> Pose2 {
+    let (current, anchor) = (&h.pose, &h.anchor);
     let half = std::f32::consts::PI / params.rotations as f32;
     let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
-    let cap = params.fitness_cap;
     let Some(parts) = &model.parts else {
         return *current;
     };
@@ -398,12 +481,7 @@ fn best_in_sector(
             let to_anchor = inv.lifted(-probe.table_z);
             probe.points.iter().map(move |p| to_anchor.apply(p))
         })
-        .map(|q| {
-            (
-                q,
-                parts.body.nearest_within(&q, cap).map_or(cap, |(_, d)| d),
-            )
-        })
+        .zip(to_body.iter().copied())
         .collect();
     if points.is_empty() {
         return *current;

@@ -48,22 +48,58 @@ fn fit(
     cap: f32,
     far: f32,
 ) -> (f32, usize) {
-    if observed.is_empty() {
-        return (f32::INFINITY, 0);
-    }
     let to_object = object_frame(pose, table_z);
-    let (sum, n_far) = observed
-        .iter()
-        .map(|p| {
+    mean_and_far(
+        observed.iter().map(|p| {
             model
                 .surface
                 .nearest_within(&to_object.apply(p), cap)
                 .map_or(cap, |(_, d)| d)
-        })
-        .fold((0.0f64, 0usize), |(s, n), d| {
-            (s + d as f64, n + (d >= far) as usize)
-        });
-    ((sum / observed.len() as f64) as f32, n_far)
+        }),
+        far,
+    )
+}
+
+/// [`fit`] for a class with a symmetric body and a handle, given each observed point's
+/// distance to the body (capped at `cap`): only the handle is looked up. The body's distances
+/// are the same at every rotation about the axis, so they are worked out once for all the
+/// rotation hypotheses of a registration. Falls back to [`fit`] when they do not match.
+fn fit_with_body(
+    observed: &[Point],
+    model: &ClassModel,
+    pose: &Pose2,
+    table_z: f32,
+    cap: f32,
+    far: f32,
+    body: &[f32],
+) -> (f32, usize) {
+    let Some(parts) = model
+        .parts
+        .as_ref()
+        .filter(|_| body.len() == observed.len())
+    else {
+        return fit(observed, model, pose, table_z, cap, far);
+    };
+    let to_object = object_frame(pose, table_z);
+    mean_and_far(
+        observed.iter().zip(body).map(|(p, &to_body)| {
+            parts
+                .handle_within(&to_object.apply(p), to_body)
+                .unwrap_or(to_body)
+        }),
+        far,
+    )
+}
+
+/// The mean of the distances (infinite for none) and how many are `far` or farther.
+fn mean_and_far(distances: impl Iterator<Item = f32>, far: f32) -> (f32, usize) {
+    let (sum, n, n_far) = distances.fold((0.0f64, 0usize, 0usize), |(s, n, k), d| {
+        (s + d as f64, n + 1, k + (d >= far) as usize)
+    });
+    if n == 0 {
+        return (f32::INFINITY, 0);
+    }
+    ((sum / n as f64) as f32, n_far)
 }
 
 /// Unexplained-observation prior, the dual of the visibility prior: enough of the observed
@@ -279,15 +315,50 @@ pub fn weigh(
     params: &BeliefParams,
 ) -> Weighing {
     let obs = &evidence.obs;
-    let u = &params.unexplained;
-    let (error, far) = fit(
+    let fitted = fit(
         obs.target,
         model,
         pose,
         obs.table_z,
         params.fitness_cap,
-        u.distance,
+        params.unexplained.distance,
     );
+    weigh_fitted(evidence, model, pose, params, fitted)
+}
+
+/// [`weigh`] given each observed target point's distance to the class's symmetric body at
+/// this pose's axis, capped at the fitness cap (see [`fit_with_body`]); the same as `weigh`
+/// for a class without a handle.
+pub fn weigh_with_body(
+    evidence: &Evidence,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+    body: &[f32],
+) -> Weighing {
+    let obs = &evidence.obs;
+    let fitted = fit_with_body(
+        obs.target,
+        model,
+        pose,
+        obs.table_z,
+        params.fitness_cap,
+        params.unexplained.distance,
+        body,
+    );
+    weigh_fitted(evidence, model, pose, params, fitted)
+}
+
+/// The priors on top of a fit (its error and how many points lie far off the surface).
+fn weigh_fitted(
+    evidence: &Evidence,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+    (error, far): (f32, usize),
+) -> Weighing {
+    let obs = &evidence.obs;
+    let u = &params.unexplained;
     let mut flags = 0;
     if too_many_unexplained(far, obs.target.len(), u) {
         flags |= PRIOR_UNEXPLAINED;

@@ -133,7 +133,7 @@ fn print_breakdown(
     let whole = ms(t);
     println!(
         "one thread, ms: the whole update {whole:.2}; downsampling {downsample:.2}, evidence {evidence_ms:.2}; over the \
-         hypotheses: fit {fit:.2}, collision {collision:.2}, visibility {seen:.2}, table {table:.2} \
+         hypotheses, each alone: fit {fit:.2}, collision {collision:.2}, visibility {seen:.2}, table {table:.2} \
          ({} target, {} obstacle points after downsampling)",
         reduced.0.len(),
         reduced.1.len()
