@@ -236,7 +236,13 @@ impl Belief {
                 } else {
                     h.pose
                 };
-                let w = weight::weigh_with_body(&evidence, model, &pose, params, &body.target);
+                // A pose that is not a turn of its anchor (made so by hand) has its body
+                // elsewhere: weighed on its own.
+                let w = if same_axis(axis_in_world(&pose, axis), body.axis_world) {
+                    weight::weigh_with_body(&evidence, model, &pose, params, &body.target)
+                } else {
+                    weigh(&evidence, model, &pose, params)
+                };
                 (pose, w)
             })
             .collect();
@@ -382,6 +388,8 @@ impl Belief {
 /// approximation [`best_in_sector`] makes across its angles: the body's surface samples are
 /// not themselves symmetric).
 struct BodyDistances {
+    /// Where the axis is in the world (x, y).
+    axis_world: [f32; 2],
     /// Per observed (reduced) target point.
     target: Vec<f32>,
     /// Per probe point, the probes in order.
@@ -391,6 +399,15 @@ struct BodyDistances {
 /// Axes closer than this (m) are one: the rotations of one registration put it in the same
 /// place but for rounding.
 const SAME_AXIS: f32 = 1e-5;
+
+fn axis_in_world(pose: &Pose2, axis: [f32; 2]) -> [f32; 2] {
+    let w = pose.transform_point(&cloud::Point::new(axis[0], axis[1], 0.0));
+    [w.x, w.y]
+}
+
+fn same_axis(a: [f32; 2], b: [f32; 2]) -> bool {
+    (a[0] - b[0]).hypot(a[1] - b[1]) <= SAME_AXIS
+}
 
 impl BodyDistances {
     /// The distances for every hypothesis of a class with a body and a handle, and per
@@ -410,14 +427,12 @@ impl BodyDistances {
             .map(|h| {
                 let model = &models[h.class_index];
                 let (axis, parts) = model.axis.zip(model.parts.as_ref())?;
-                let w = h
-                    .anchor
-                    .transform_point(&cloud::Point::new(axis[0], axis[1], 0.0));
-                let found = groups.iter().position(|&(c, _, _, a)| {
-                    c == h.class_index && (a[0] - w.x).hypot(a[1] - w.y) <= SAME_AXIS
-                });
+                let w = axis_in_world(&h.anchor, axis);
+                let found = groups
+                    .iter()
+                    .position(|&(c, _, _, a)| c == h.class_index && same_axis(a, w));
                 Some(found.unwrap_or_else(|| {
-                    groups.push((h.class_index, parts, h.anchor, [w.x, w.y]));
+                    groups.push((h.class_index, parts, h.anchor, w));
                     groups.len() - 1
                 }))
             })
@@ -425,7 +440,7 @@ impl BodyDistances {
         let cap = params.fitness_cap;
         let bodies = groups
             .par_iter()
-            .map(|&(_, parts, anchor, _)| {
+            .map(|&(_, parts, anchor, axis_world)| {
                 let inv = anchor.inverse();
                 let distances = |table_z: f32, points: &[cloud::Point]| {
                     let to_anchor = inv.lifted(-table_z);
@@ -440,6 +455,7 @@ impl BodyDistances {
                         .collect::<Vec<f32>>()
                 };
                 BodyDistances {
+                    axis_world,
                     target: distances(obs.table_z, obs.target),
                     probes: probes
                         .iter()

@@ -297,3 +297,133 @@ fn stop_and_grasp_or_unknown() {
         Decision::Unknown { .. }
     ));
 }
+
+/// The update shares a class's body distances among its rotation hypotheses; each must still
+/// be weighed as if alone: the same priors, e within 0.2 mm + 2 % of its e alone below e_T
+/// (the same zero weight beyond), and — against the exact distance to the mesh, the truth the
+/// sampled surface stands for — an e that follows the exact error from one rotation to the
+/// next at least as closely (alone, each rotation's e also carries how the body's random
+/// samples happen to lie under its turn). Measured: 247 hypotheses, at most 0.34 mm apart;
+/// spread about the exact error 0.047 mm alone, 0.029 mm shared.
+#[test]
+fn shared_body_distances_weigh_each_rotation_as_if_alone() {
+    use parry3d::query::PointQuery;
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let mut scenes = vec![builtin_scene("scene1").unwrap()];
+    scenes.extend(
+        (0..12).map(|s| random_scene(&db, 500 + s, &RandomSceneParams::default()).unwrap()),
+    );
+    // Per (scene, view, class): (exact, alone, shared) of each rotation hypothesis.
+    let mut groups: std::collections::BTreeMap<(usize, usize, usize), Vec<[f32; 3]>> =
+        Default::default();
+    let mut worst = 0.0f32;
+    for (n, scene) in scenes.iter().enumerate() {
+        let sim = SimWorld::new(scene, &db, Pr2Params::default()).unwrap();
+        let look = |theta: f32, seed: u64| {
+            let robot = RobotPose {
+                theta,
+                torso: scene.robot.torso,
+            };
+            common::view(&sim, scene, &db, robot, seed)
+        };
+        let Some(first) = look(scene.robot.theta, 0) else {
+            continue;
+        };
+        let mut belief = Belief::spawn(&common::candidates(&reg, &first), &models, &params);
+        let views = [Some(first), look(scene.robot.theta + 0.6, 1)];
+        for (k, v) in views.into_iter().flatten().enumerate() {
+            let obs = v.observation();
+            if belief.update(&obs, &models, &params) != belief::UpdateOutcome::Applied {
+                continue;
+            }
+            // What the update weighs: the target and obstacles as it reduces them.
+            let voxel = |p: &[Point], leaf: f32| {
+                cloud::voxel_downsample(p, leaf, cloud::VoxelMode::Centroid).0
+            };
+            let (target, obstacles) = (
+                voxel(obs.target, params.fit_voxel),
+                voxel(obs.obstacle_points, params.obstacle_voxel),
+            );
+            let reduced = belief::Observation {
+                target: &target,
+                obstacle_points: &obstacles,
+                ..obs
+            };
+            let evidence = Evidence::new(reduced, &params);
+            for h in &belief.hypotheses {
+                let model = &models[h.class_index];
+                let (Some(_), Some(mesh)) = (&model.parts, &model.mesh) else {
+                    continue;
+                };
+                let alone = weigh(&evidence, model, &h.pose, &params);
+                let at = format!(
+                    "{} view {k} {} yaw {:+.2}",
+                    scene.name, model.name, h.pose.yaw
+                );
+                assert_eq!(alone.prior_flags, h.prior_flags, "{at}: priors");
+                let to_object = h.pose.inverse().lifted(-reduced.table_z);
+                let exact = target
+                    .iter()
+                    .map(|p| {
+                        let q = to_object.apply(p).to_point3();
+                        let d = (mesh.project_local_point(&q, false).point - q).norm();
+                        d.min(params.fitness_cap) as f64
+                    })
+                    .sum::<f64>()
+                    / target.len() as f64;
+                if alone.error >= params.e_t && h.last_error >= params.e_t {
+                    // Beyond e_T the weight is 0 either way (and the grids coarser).
+                    assert_eq!((alone.weight, h.last_weight), (0.0, 0.0), "{at}");
+                    continue;
+                }
+                // Sampling noise, and the coarser grids far from the surface for a poor fit.
+                let gap = (alone.error - h.last_error).abs();
+                assert!(
+                    gap < 2e-4 + 0.02 * alone.error,
+                    "{at}: e {} alone, {} shared",
+                    alone.error,
+                    h.last_error
+                );
+                worst = worst.max(gap);
+                groups.entry((n, k, h.class_index)).or_default().push([
+                    exact as f32,
+                    alone.error,
+                    h.last_error,
+                ]);
+            }
+        }
+    }
+    // How far each way's e strays from the exact one's, rotation to rotation: the spread of
+    // (e − exact) within each group, pooled.
+    let spread = |way: usize| {
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for g in groups.values().filter(|g| g.len() > 1) {
+            let offsets: Vec<f64> = g.iter().map(|r| (r[way] - r[0]) as f64).collect();
+            let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
+            sum += offsets.iter().map(|o| (o - mean).powi(2)).sum::<f64>();
+            n += offsets.len() - 1;
+        }
+        (sum / n.max(1) as f64).sqrt()
+    };
+    let checked: usize = groups.values().map(Vec::len).sum();
+    let (alone, shared) = (spread(1), spread(2));
+    println!(
+        "{checked} rotation hypotheses in {} groups; e alone against shared: at most {:.3} mm \
+         apart; spread about the exact error, rotation to rotation: alone {:.4} mm, shared {:.4} mm",
+        groups.len(),
+        worst * 1e3,
+        alone * 1e3,
+        shared * 1e3
+    );
+    assert!(
+        checked >= 40,
+        "only {checked} rotation hypotheses were weighed"
+    );
+    assert!(
+        shared <= alone,
+        "shared e strays more from the exact error ({shared}) than alone ({alone})"
+    );
+}
