@@ -200,8 +200,10 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
     let bar = crate::progress::counting(seqs.len() as u64, "observations", true);
     let mut results = Vec::new();
     for &seq in &seqs {
+        // One message per input and seq: a seq sent twice (resent after a crash) carries the
+        // same content, and the stage would only compute it again.
         for service in inputs {
-            for m in log.of(service).filter(|m| m.stamp().seq == seq) {
+            if let Some(m) = log.of(service).find(|m| m.stamp().seq == seq) {
                 feeder.send(m)?;
             }
         }
