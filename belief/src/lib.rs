@@ -457,10 +457,15 @@ impl BodyDistances {
                 BodyDistances {
                     axis_world,
                     target: distances(obs.table_z, obs.target),
-                    probes: probes
-                        .iter()
-                        .flat_map(|probe| distances(probe.table_z, &probe.points))
-                        .collect(),
+                    // The probes serve the sector search alone.
+                    probes: if params.rotations > 1 {
+                        probes
+                            .iter()
+                            .flat_map(|probe| distances(probe.table_z, &probe.points))
+                            .collect()
+                    } else {
+                        Vec::new()
+                    },
                 }
             })
             .collect();

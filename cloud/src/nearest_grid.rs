@@ -70,9 +70,15 @@ impl NearestGrid {
 
     /// [`NearestGrid::for_surface`] with the fine grid's nodes `scale` times farther apart:
     /// for densely sampled surfaces, whose fine grid would otherwise take tens of MiB. Memory
-    /// falls with the cube of `scale`; a query's answer is then a little more often a point
-    /// slightly farther than the nearest (measured in the tests).
+    /// falls with the cube of `scale` (down to a grid of a few nodes); a query's answer is then
+    /// a little more often a point slightly farther than the nearest (measured in the tests).
+    /// A `scale` that is not a positive number is taken as 1.
     pub fn for_surface_scaled(points: &[Point], reach: f32, scale: f32) -> Self {
+        let scale = if scale.is_finite() && scale > 0.0 {
+            scale
+        } else {
+            1.0
+        };
         let tree = KdTree::new(points);
         let stride = (points.len() / 500).max(1);
         let mut gaps: Vec<f32> = points
@@ -82,7 +88,7 @@ impl NearestGrid {
             .filter(|d| *d > 0.0)
             .collect();
         gaps.sort_by(f32::total_cmp);
-        let Some(fine) = gaps.get(gaps.len() / 2).map(|g| g * scale.max(1e-3)) else {
+        let Some(fine) = gaps.get(gaps.len() / 2).map(|g| g * scale) else {
             return Self::with_tree(points, tree, &[(Fill::Propagate, reach, 1e-3)]);
         };
         let fine_band = (FINE_BAND_CELLS * fine).min(reach);

@@ -38,13 +38,15 @@ pub fn convex_hull(points: &[[f32; 2]]) -> Vec<[f32; 2]> {
     hull
 }
 
-/// Whether `q` lies inside the counter-clockwise convex polygon, or within `margin` outside
-/// any of its edges' lines. For many points against one polygon, make a [`ConvexPolygon`].
+/// Whether `q` lies inside the counter-clockwise convex polygon (such as [`convex_hull`]
+/// gives), or within `margin` outside every one of its edges' lines. For many points against
+/// one polygon, make a [`ConvexPolygon`].
 pub fn inside_convex(poly: &[[f32; 2]], q: [f32; 2], margin: f32) -> bool {
     ConvexPolygon::new(poly).contains(q, margin)
 }
 
-/// A counter-clockwise convex polygon with each edge's inward unit normal worked out once.
+/// A counter-clockwise convex polygon (such as [`convex_hull`] gives) with each edge's inward
+/// unit normal worked out once. Edges of zero length (a repeated vertex) are left out.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvexPolygon {
     vertices: Vec<[f32; 2]>,

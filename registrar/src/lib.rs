@@ -163,12 +163,14 @@ impl Registrar {
         let turns = self.params.axis_rotations.max(1);
         let mut scored: Vec<(f32, Pose2)> = (0..turns)
             .map(|k| {
-                let turned =
-                    init.rotated_about(axis, std::f32::consts::TAU * k as f32 / turns as f32);
-                (
-                    align::truncated_score(&probe, table_z, tmpl, &turned, &self.params),
-                    turned,
-                )
+                // The first is SAC-IA's pose itself, not turned by 0 (which rounds).
+                let turned = match k {
+                    0 => init,
+                    _ => init.rotated_about(axis, std::f32::consts::TAU * k as f32 / turns as f32),
+                };
+                let score = align::truncated_score(&probe, table_z, tmpl, &turned, &self.params);
+                // A score that is not a number never comes first.
+                (if score.is_nan() { f32::INFINITY } else { score }, turned)
             })
             .collect();
         // A stable sort keeps the smaller turn first among equal scores.

@@ -47,7 +47,7 @@ pub struct RegistrarParams {
     /// ICP starts from this many of the best-scored of those rotations and the pose with the
     /// lowest fitness error is kept. From the best alone, a view showing a sliver of handle
     /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
-    /// step next to the best is then nearer the truth.
+    /// step next to the best is then nearer the truth. 0 is taken as 1.
     pub rotation_starts: usize,
     /// Spacing of the model surface points used for scores and ICP (m).
     pub model_spacing: f32,
