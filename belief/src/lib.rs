@@ -16,7 +16,7 @@ use world::symmetry::REVOLVE;
 
 pub use decision::{decide, Decision};
 pub use model::{class_models, ClassModel};
-pub use observation::{Camera, Evidence, Observation};
+pub use observation::{Camera, Evidence, Observation, Reduced};
 pub use params::BeliefParams;
 pub use weight::{weigh, Weighing};
 
@@ -181,23 +181,8 @@ impl Belief {
         models: &[ClassModel],
         params: &BeliefParams,
     ) -> UpdateOutcome {
-        // The fit is judged on the target reduced to `fit_voxel`: a near view returns tens of
-        // thousands of points, and e barely changes.
-        let ((reduced, _), (obstacles, _)) = rayon::join(
-            || cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid),
-            || {
-                cloud::voxel_downsample(
-                    obs.obstacle_points,
-                    params.obstacle_voxel,
-                    cloud::VoxelMode::Centroid,
-                )
-            },
-        );
-        let obs = &Observation {
-            target: &reduced,
-            obstacle_points: &obstacles,
-            ..*obs
-        };
+        let reduced = Reduced::new(obs, params);
+        let obs = &reduced.of(obs);
         let evidence = Evidence::new(*obs, params);
         let stride = (obs.target.len() / params.sector_probe.max(1)).max(1);
         let probe: Vec<cloud::Point> = obs.target.iter().step_by(stride).copied().collect();
@@ -238,12 +223,12 @@ impl Belief {
                 };
                 // A pose that is not a turn of its anchor (made so by hand) has its body
                 // elsewhere: weighed on its own.
-                let w = if same_axis(axis_in_world(&pose, axis), body.axis_world) {
-                    weight::weigh_with_body(&evidence, model, &pose, params, &body.target)
-                } else {
-                    weigh(&evidence, model, &pose, params)
-                };
-                (pose, w)
+                let shared = same_axis(axis_in_world(&pose, axis), body.axis_world)
+                    .then_some(&body.target[..]);
+                (
+                    pose,
+                    weight::weigh_with_body(&evidence, model, &pose, params, shared),
+                )
             })
             .collect();
         let best_weight = weighings
@@ -522,7 +507,7 @@ fn best_in_sector(
                     let (x, y) = (q.x - axis[0], q.y - axis[1]);
                     let turned =
                         cloud::Point::new(axis[0] + c * x - s * y, axis[1] + s * x + c * y, q.z);
-                    parts.handle_within(&turned, *to_body).unwrap_or(*to_body)
+                    parts.surface_distance(&turned, *to_body)
                 })
                 .sum::<f32>();
         sum / points.len() as f32

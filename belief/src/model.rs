@@ -67,14 +67,12 @@ impl Parts {
     pub fn handle_beyond_at_any_turn(&self, q: &Point, axis: [f32; 2], limit: f32) -> bool {
         let r = (q.x - axis[0]).hypot(q.y - axis[1]);
         let [[r_lo, r_hi], [z_lo, z_hi]] = self.handle_band;
-        let gap = |v: f32, lo: f32, hi: f32| (lo - v).max(v - hi).max(0.0);
         gap(r, r_lo, r_hi).hypot(gap(q.z, z_lo, z_hi)) >= limit
     }
 
     /// Distance from `q` to the handle if it is below `limit`.
     pub fn handle_within(&self, q: &Point, limit: f32) -> Option<f32> {
         let (lo, hi) = &self.handle_bounds;
-        let gap = |v: f32, lo: f32, hi: f32| (lo - v).max(v - hi).max(0.0);
         let outside = gap(q.x, lo.x, hi.x).powi(2)
             + gap(q.y, lo.y, hi.y).powi(2)
             + gap(q.z, lo.z, hi.z).powi(2);
@@ -86,6 +84,16 @@ impl Parts {
             .map(|(_, d)| d)
             .filter(|&d| d < limit)
     }
+
+    /// Distance from `q` to the whole surface, given its distance to the body (capped).
+    pub fn surface_distance(&self, q: &Point, to_body: f32) -> f32 {
+        self.handle_within(q, to_body).unwrap_or(to_body)
+    }
+}
+
+/// How far `v` lies outside [lo, hi] (0 inside).
+fn gap(v: f32, lo: f32, hi: f32) -> f32 {
+    (lo - v).max(v - hi).max(0.0)
 }
 
 pub fn class_models(db: &Database) -> Vec<ClassModel> {

@@ -1,6 +1,6 @@
 //! One observation as the belief sees it: the segments of a scan and where the camera was.
 
-use cloud::{KdTree, Point, Primitive};
+use cloud::{voxel_downsample, KdTree, Point, Primitive, VoxelMode};
 
 use crate::BeliefParams;
 use nalgebra::Isometry3;
@@ -63,6 +63,38 @@ pub struct Observation<'a> {
     /// Height of the table top under the target.
     pub table_z: f32,
     pub camera: Camera,
+}
+
+/// The points an update weighs: the target reduced to `fit_voxel` (a near view returns tens of
+/// thousands of points, and e barely changes) and the obstacle points to `obstacle_voxel`
+/// (centroids). Build the [`Observation`] of them with [`Reduced::of`].
+pub struct Reduced {
+    pub target: Vec<Point>,
+    pub obstacle_points: Vec<Point>,
+}
+
+impl Reduced {
+    pub fn new(obs: &Observation, params: &BeliefParams) -> Self {
+        let voxel =
+            |points: &[Point], leaf: f32| voxel_downsample(points, leaf, VoxelMode::Centroid).0;
+        let (target, obstacle_points) = rayon::join(
+            || voxel(obs.target, params.fit_voxel),
+            || voxel(obs.obstacle_points, params.obstacle_voxel),
+        );
+        Self {
+            target,
+            obstacle_points,
+        }
+    }
+
+    /// `obs` with these points in place of its own.
+    pub fn of<'a>(&'a self, obs: &Observation<'a>) -> Observation<'a> {
+        Observation {
+            target: &self.target,
+            obstacle_points: &self.obstacle_points,
+            ..*obs
+        }
+    }
 }
 
 /// An observation with what every hypothesis's weighing looks up in it, made once per update:

@@ -82,11 +82,10 @@ fn fit_with_body(
     };
     let to_object = object_frame(pose, table_z);
     mean_and_far(
-        observed.iter().zip(body).map(|(p, &to_body)| {
-            parts
-                .handle_within(&to_object.apply(p), to_body)
-                .unwrap_or(to_body)
-        }),
+        observed
+            .iter()
+            .zip(body)
+            .map(|(p, &to_body)| parts.surface_distance(&to_object.apply(p), to_body)),
         far,
     )
 }
@@ -314,51 +313,26 @@ pub fn weigh(
     pose: &Pose2,
     params: &BeliefParams,
 ) -> Weighing {
-    let obs = &evidence.obs;
-    let fitted = fit(
-        obs.target,
-        model,
-        pose,
-        obs.table_z,
-        params.fitness_cap,
-        params.unexplained.distance,
-    );
-    weigh_fitted(evidence, model, pose, params, fitted)
+    weigh_with_body(evidence, model, pose, params, None)
 }
 
-/// [`weigh`] given each observed target point's distance to the class's symmetric body at
-/// this pose's axis, capped at the fitness cap (see [`fit_with_body`]); the same as `weigh`
-/// for a class without a handle.
+/// [`weigh`], given — when `body` is some — each observed target point's distance to the
+/// class's symmetric body at this pose's axis, capped at the fitness cap (see
+/// [`fit_with_body`]).
 pub fn weigh_with_body(
     evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
-    body: &[f32],
-) -> Weighing {
-    let obs = &evidence.obs;
-    let fitted = fit_with_body(
-        obs.target,
-        model,
-        pose,
-        obs.table_z,
-        params.fitness_cap,
-        params.unexplained.distance,
-        body,
-    );
-    weigh_fitted(evidence, model, pose, params, fitted)
-}
-
-/// The priors on top of a fit (its error and how many points lie far off the surface).
-fn weigh_fitted(
-    evidence: &Evidence,
-    model: &ClassModel,
-    pose: &Pose2,
-    params: &BeliefParams,
-    (error, far): (f32, usize),
+    body: Option<&[f32]>,
 ) -> Weighing {
     let obs = &evidence.obs;
     let u = &params.unexplained;
+    let (cap, table_z) = (params.fitness_cap, obs.table_z);
+    let (error, far) = match body {
+        Some(body) => fit_with_body(obs.target, model, pose, table_z, cap, u.distance, body),
+        None => fit(obs.target, model, pose, table_z, cap, u.distance),
+    };
     let mut flags = 0;
     if too_many_unexplained(far, obs.target.len(), u) {
         flags |= PRIOR_UNEXPLAINED;

@@ -46,7 +46,11 @@ fn bench(c: &mut Criterion) {
         obs.obstacle_points.len(),
         obs.table_points.len()
     );
-    print_breakdown(&belief, &obs, &models, &params);
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool")
+        .install(|| print_breakdown(&belief, &obs, &models, &params));
     c.bench_function("belief_update_scene1_first_view", |b| {
         b.iter(|| {
             let mut bl = belief.clone();
@@ -56,8 +60,9 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-/// Where an update's time goes: each part of the weighing, one thread, summed over the
-/// hypotheses at their current poses (the update also turns them within their sectors first).
+/// Where an update's time goes (run it on a one-thread pool): each part, summed over the
+/// hypotheses at their current poses, each weighed alone (the update also turns them within
+/// their sectors first, and shares the body distances among a class's rotations).
 fn print_breakdown(
     belief: &Belief,
     obs: &belief::Observation,
@@ -69,25 +74,13 @@ fn print_breakdown(
     const REPEATS: u32 = 20;
     let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3 / REPEATS as f64;
     let t = Instant::now();
-    let mut reduced = (Vec::new(), Vec::new());
     for _ in 0..REPEATS {
-        reduced = (
-            cloud::voxel_downsample(obs.target, params.fit_voxel, cloud::VoxelMode::Centroid).0,
-            cloud::voxel_downsample(
-                obs.obstacle_points,
-                params.obstacle_voxel,
-                cloud::VoxelMode::Centroid,
-            )
-            .0,
-        );
+        std::hint::black_box(belief::Reduced::new(obs, params));
     }
     let downsample = ms(t);
     let full = *obs;
-    let obs = belief::Observation {
-        target: &reduced.0,
-        obstacle_points: &reduced.1,
-        ..*obs
-    };
+    let reduced = belief::Reduced::new(obs, params);
+    let obs = reduced.of(obs);
     let t = Instant::now();
     for _ in 0..REPEATS {
         std::hint::black_box(belief::Evidence::new(obs, params));
@@ -121,22 +114,17 @@ fn print_breakdown(
     let table = each(&|m, p| {
         std::hint::black_box(hides_seen_table(&obs, m, p, params));
     });
-    let one_thread = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("a one-thread pool");
     let t = Instant::now();
     for _ in 0..REPEATS {
-        let mut b = belief.clone();
-        one_thread.install(|| b.update(&full, models, params));
+        belief.clone().update(&full, models, params);
     }
     let whole = ms(t);
     println!(
         "one thread, ms: the whole update {whole:.2}; downsampling {downsample:.2}, evidence {evidence_ms:.2}; over the \
          hypotheses, each alone: fit {fit:.2}, collision {collision:.2}, visibility {seen:.2}, table {table:.2} \
          ({} target, {} obstacle points after downsampling)",
-        reduced.0.len(),
-        reduced.1.len()
+        reduced.target.len(),
+        reduced.obstacle_points.len()
     );
 }
 

@@ -340,18 +340,8 @@ fn shared_body_distances_weigh_each_rotation_as_if_alone() {
                 continue;
             }
             // What the update weighs: the target and obstacles as it reduces them.
-            let voxel = |p: &[Point], leaf: f32| {
-                cloud::voxel_downsample(p, leaf, cloud::VoxelMode::Centroid).0
-            };
-            let (target, obstacles) = (
-                voxel(obs.target, params.fit_voxel),
-                voxel(obs.obstacle_points, params.obstacle_voxel),
-            );
-            let reduced = belief::Observation {
-                target: &target,
-                obstacle_points: &obstacles,
-                ..obs
-            };
+            let points = belief::Reduced::new(&obs, &params);
+            let reduced = points.of(&obs);
             let evidence = Evidence::new(reduced, &params);
             for h in &belief.hypotheses {
                 let model = &models[h.class_index];
@@ -365,7 +355,8 @@ fn shared_body_distances_weigh_each_rotation_as_if_alone() {
                 );
                 assert_eq!(alone.prior_flags, h.prior_flags, "{at}: priors");
                 let to_object = h.pose.inverse().lifted(-reduced.table_z);
-                let exact = target
+                let exact = points
+                    .target
                     .iter()
                     .map(|p| {
                         let q = to_object.apply(p).to_point3();
@@ -373,7 +364,7 @@ fn shared_body_distances_weigh_each_rotation_as_if_alone() {
                         d.min(params.fitness_cap) as f64
                     })
                     .sum::<f64>()
-                    / target.len() as f64;
+                    / points.target.len() as f64;
                 if alone.error >= params.e_t && h.last_error >= params.e_t {
                     // Beyond e_T the weight is 0 either way (and the grids coarser).
                     assert_eq!((alone.weight, h.last_weight), (0.0, 0.0), "{at}");
