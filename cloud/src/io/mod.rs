@@ -1,4 +1,4 @@
-//! Point-cloud and mesh files: PCD (ascii, binary) and PLY (ascii, binary either endian).
+//! Point-cloud and mesh files: PCD (ascii, binary, binary_compressed) and PLY (ascii, binary either endian).
 //!
 //! Parsers work on bytes so that fuzzers and tests need no file; `read_*` wrap them and name
 //! the file in every error. Every error says where in the file it is (line or byte offset).
@@ -9,7 +9,10 @@ pub mod ply;
 
 use std::path::{Path, PathBuf};
 
-pub use pcd::{parse_pcd, read_pcd, write_pcd, PcdData, PcdEncoding};
+pub use pcd::{
+    encode_pcd_fields, parse_pcd, read_pcd, write_pcd, write_pcd_fields, PcdData, PcdEncoding,
+    PcdFields,
+};
 pub use ply::{parse_ply, read_ply, write_ply, PlyData, PlyEncoding};
 
 /// What is wrong inside a file's bytes; `at` says where (a line or a byte offset).

@@ -1,4 +1,5 @@
-//! PCD files as PCL writes them: header v0.7 (v0.6 accepted), `DATA ascii` or `DATA binary`.
+//! PCD files as PCL writes them: header v0.7 (v0.6 accepted), `DATA ascii`, `binary` or
+//! `binary_compressed` (LZF of the fields one after another, as real sensor files come).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -12,15 +13,50 @@ use crate::Point;
 pub enum PcdEncoding {
     Ascii,
     Binary,
+    /// LZF-compressed columns (PCL's `binary_compressed`); written as `binary` when LZF cannot
+    /// make the data smaller (PCL refuses to write such a file).
+    BinaryCompressed,
 }
 
-/// What a PCD file holds that the project uses: the points (NaN kept, as in organised clouds)
-/// and the organisation.
+/// What a PCD file holds: the points (NaN kept, as in organised clouds), the organisation
+/// (`width × height`, row after row; `height` 1 for an unorganised cloud), the colour and every
+/// other one-value field.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PcdData {
     pub points: Vec<Point>,
     pub width: usize,
     pub height: usize,
+    /// Packed colour per point, 0xAARRGGBB (alpha 0 from an `rgb` field), from `rgba` or `rgb`
+    /// whether stored as a float's bits (PCL's usual) or as an unsigned integer.
+    pub colors: Option<Vec<u32>>,
+    /// Every other field of one value per point, by name, in file order (`label`, `intensity`, …).
+    pub scalars: Vec<(String, Vec<f64>)>,
+}
+
+impl PcdData {
+    /// An unorganised cloud of just points.
+    pub fn from_points(points: Vec<Point>) -> Self {
+        Self {
+            width: points.len(),
+            height: 1,
+            points,
+            colors: None,
+            scalars: Vec::new(),
+        }
+    }
+
+    /// Whether the points are an image (`height` > 1), row after row.
+    pub fn is_organised(&self) -> bool {
+        self.height > 1
+    }
+
+    /// The values of a scalar field by name.
+    pub fn scalar(&self, name: &str) -> Option<&[f64]> {
+        self.scalars
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.as_slice())
+    }
 }
 
 struct Field {
@@ -121,21 +157,17 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
                 )?)
             }
             "DATA" => {
-                encoding =
-                    match values.first().copied() {
-                        Some("ascii") => PcdEncoding::Ascii,
-                        Some("binary") => PcdEncoding::Binary,
-                        Some("binary_compressed") => return Err(ParseError::line(
+                encoding = match values.first().copied() {
+                    Some("ascii") => PcdEncoding::Ascii,
+                    Some("binary") => PcdEncoding::Binary,
+                    Some("binary_compressed") => PcdEncoding::BinaryCompressed,
+                    other => {
+                        return Err(ParseError::line(
                             line_no,
-                            "DATA binary_compressed is not supported; re-save as ascii or binary",
-                        )),
-                        other => {
-                            return Err(ParseError::line(
-                                line_no,
-                                format!("unknown DATA encoding {other:?}"),
-                            ))
-                        }
-                    };
+                            format!("unknown DATA encoding {other:?}"),
+                        ))
+                    }
+                };
                 data_line = line_no;
                 break;
             }
@@ -195,24 +227,10 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             count: counts[i],
         });
     }
-    // Offset (in values) of x, y and z within a record.
-    let mut xyz = [usize::MAX; 3];
-    let mut offset = 0;
-    for f in &fields {
-        if let Some(k) = ["x", "y", "z"].iter().position(|n| *n == f.name) {
-            xyz[k] = offset;
-        }
-        offset = offset
-            .checked_add(f.count)
-            .ok_or_else(|| ParseError::line(data_line, "COUNT: the values per point overflow"))?;
-    }
-    let values_per_point = offset;
-    if xyz.contains(&usize::MAX) {
-        return Err(ParseError::line(
-            data_line,
-            "FIELDS must include x, y and z",
-        ));
-    }
+    let values_per_point = fields.iter().try_fold(0usize, |acc, f| {
+        acc.checked_add(f.count)
+            .ok_or_else(|| ParseError::line(data_line, "COUNT: the values per point overflow"))
+    })?;
     let width = width.ok_or_else(|| ParseError::line(data_line, "header has no WIDTH line"))?;
     let height = height.unwrap_or(1);
     let n = width
@@ -238,68 +256,245 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             ),
         ));
     }
-    let mut values = vec![0.0f64; if n == 0 { 0 } else { values_per_point }];
-    let mut points = Vec::with_capacity(n.min(r.remaining().len()));
-    match encoding {
-        PcdEncoding::Ascii => {
-            for i in 0..n {
-                let line_no = r.line;
-                let line = r.next_line()?.ok_or_else(|| {
-                    ParseError::line(line_no, format!("file ends after {i} of {n} points"))
-                })?;
-                let mut tokens = line.split_whitespace();
-                for (k, v) in values.iter_mut().enumerate() {
-                    let t = tokens.next().ok_or_else(|| {
-                        ParseError::line(
-                            line_no,
-                            format!("point {i} has {k} values, needs {values_per_point}"),
-                        )
-                    })?;
-                    *v = parse_ascii_value(t).ok_or_else(|| {
-                        ParseError::line(line_no, format!("point {i}: {t:?} is not a number"))
-                    })?;
-                }
-                points.push(Point::new(
-                    values[xyz[0]] as f32,
-                    values[xyz[1]] as f32,
-                    values[xyz[2]] as f32,
-                ));
-            }
-        }
+    // x, y and z take their field's first value; colour and scalars are one-value fields.
+    let named = |name: &str| fields.iter().position(|f| f.name == name);
+    let field_index = |name: &str| named(name).filter(|&f| fields[f].count == 1);
+    let (Some(fx), Some(fy), Some(fz)) = (named("x"), named("y"), named("z")) else {
+        return Err(ParseError::line(
+            data_line,
+            "FIELDS must include x, y and z",
+        ));
+    };
+    let record: usize = fields.iter().map(|f| f.scalar.size() * f.count).sum();
+    let body = match encoding {
+        PcdEncoding::Ascii => Body::Ascii(parse_ascii_body(&mut r, n, values_per_point)?),
         PcdEncoding::Binary => {
-            let record: usize = fields.iter().map(|f| f.scalar.size() * f.count).sum();
             let needed = record
                 .checked_mul(n)
                 .ok_or_else(|| ParseError::line(data_line, "data size overflows"))?;
-            let start = r.pos;
-            let body = r.take(
+            let bytes = r.take(
                 needed,
                 &format!("binary data of {n} points × {record} bytes"),
             )?;
-            for i in 0..n {
-                let mut at = i * record;
-                let mut k = 0;
-                for f in &fields {
-                    for _ in 0..f.count {
-                        values[k] = f.scalar.decode(&body[at..at + f.scalar.size()], true);
-                        at += f.scalar.size();
-                        k += 1;
-                    }
-                }
-                points.push(Point::new(
-                    values[xyz[0]] as f32,
-                    values[xyz[1]] as f32,
-                    values[xyz[2]] as f32,
-                ));
-            }
-            debug_assert_eq!(r.pos, start + needed);
+            Body::Interleaved(bytes.to_vec())
         }
-    }
+        PcdEncoding::BinaryCompressed => {
+            Body::Columnar(decompress_body(&mut r, n, record, data_line)?)
+        }
+    };
+    let layout = Layout::new(&fields, n, record);
+    let value = |i: usize, f: usize| -> f64 { layout.value(&body, &fields, i, f) };
+    let points = (0..n)
+        .map(|i| {
+            Point::new(
+                value(i, fx) as f32,
+                value(i, fy) as f32,
+                value(i, fz) as f32,
+            )
+        })
+        .collect();
+    let colors = ["rgba", "rgb"]
+        .iter()
+        .find_map(|name| field_index(name))
+        .map(|f| {
+            (0..n)
+                .map(|i| layout.bits32(&body, &fields, i, f))
+                .collect()
+        });
+    let scalars = (0..fields.len())
+        .filter(|&f| {
+            fields[f].count == 1
+                && ![fx, fy, fz].contains(&f)
+                && !matches!(fields[f].name.as_str(), "rgb" | "rgba" | "_")
+        })
+        .map(|f| {
+            (
+                fields[f].name.clone(),
+                (0..n).map(|i| value(i, f)).collect(),
+            )
+        })
+        .collect();
     Ok(PcdData {
         points,
         width,
         height,
+        colors,
+        scalars,
     })
+}
+
+/// The point records as the file stores them.
+enum Body {
+    /// Every value of every point, in record order.
+    Ascii(Vec<f64>),
+    /// `DATA binary`: point after point, each a record of every field.
+    Interleaved(Vec<u8>),
+    /// `DATA binary_compressed`, decompressed: field after field, each all points' values.
+    Columnar(Vec<u8>),
+}
+
+/// Where each field's first value lies, in each of the three bodies.
+struct Layout {
+    /// Index of the field's first value within an ascii record.
+    value_offset: Vec<usize>,
+    /// Byte offset within an interleaved record.
+    byte_offset: Vec<usize>,
+    /// Byte offset of the field's column in a columnar body.
+    column_offset: Vec<usize>,
+    values_per_point: usize,
+    record: usize,
+}
+
+impl Layout {
+    fn new(fields: &[Field], n: usize, record: usize) -> Self {
+        let (mut v, mut b) = (0, 0);
+        let (mut value_offset, mut byte_offset, mut column_offset) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for f in fields {
+            value_offset.push(v);
+            byte_offset.push(b);
+            // n × b cannot overflow: n × record was checked against the data's length.
+            column_offset.push(n * b);
+            v += f.count;
+            b += f.scalar.size() * f.count;
+        }
+        Self {
+            value_offset,
+            byte_offset,
+            column_offset,
+            values_per_point: v,
+            record,
+        }
+    }
+
+    /// The raw bytes of point `i`'s (first) value of field `f`.
+    fn bytes<'b>(
+        &self,
+        body: &'b [u8],
+        fields: &[Field],
+        columnar: bool,
+        i: usize,
+        f: usize,
+    ) -> &'b [u8] {
+        let size = fields[f].scalar.size();
+        let at = if columnar {
+            self.column_offset[f] + i * size * fields[f].count
+        } else {
+            i * self.record + self.byte_offset[f]
+        };
+        &body[at..at + size]
+    }
+
+    fn value(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> f64 {
+        match body {
+            Body::Ascii(v) => v[i * self.values_per_point + self.value_offset[f]],
+            Body::Interleaved(b) => fields[f]
+                .scalar
+                .decode(self.bytes(b, fields, false, i, f), true),
+            Body::Columnar(b) => fields[f]
+                .scalar
+                .decode(self.bytes(b, fields, true, i, f), true),
+        }
+    }
+
+    /// A packed colour as its 32 bits: PCL stores `rgb` as a float whose bits are 0x00RRGGBB
+    /// (or as a U4), `rgba` likewise with alpha on top.
+    fn bits32(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> u32 {
+        let scalar = fields[f].scalar;
+        let from_bytes = |b: &[u8]| match scalar {
+            Scalar::F32 | Scalar::U32 | Scalar::I32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+            other => other.decode(b, true) as u32,
+        };
+        match body {
+            Body::Ascii(v) => {
+                let x = v[i * self.values_per_point + self.value_offset[f]];
+                if scalar == Scalar::F32 {
+                    (x as f32).to_bits()
+                } else {
+                    x as u32
+                }
+            }
+            Body::Interleaved(b) => from_bytes(self.bytes(b, fields, false, i, f)),
+            Body::Columnar(b) => from_bytes(self.bytes(b, fields, true, i, f)),
+        }
+    }
+}
+
+fn parse_ascii_body(
+    r: &mut Reader,
+    n: usize,
+    values_per_point: usize,
+) -> Result<Vec<f64>, ParseError> {
+    let mut values =
+        Vec::with_capacity(n.saturating_mul(values_per_point).min(r.remaining().len()));
+    for i in 0..n {
+        let line_no = r.line;
+        let line = r.next_line()?.ok_or_else(|| {
+            ParseError::line(line_no, format!("file ends after {i} of {n} points"))
+        })?;
+        let mut tokens = line.split_whitespace();
+        for k in 0..values_per_point {
+            let t = tokens.next().ok_or_else(|| {
+                ParseError::line(
+                    line_no,
+                    format!("point {i} has {k} values, needs {values_per_point}"),
+                )
+            })?;
+            values.push(parse_ascii_value(t).ok_or_else(|| {
+                ParseError::line(line_no, format!("point {i}: {t:?} is not a number"))
+            })?);
+        }
+    }
+    Ok(values)
+}
+
+/// `DATA binary_compressed` as PCL writes it: a u32 compressed size, a u32 raw size, then the
+/// LZF-compressed columns.
+fn decompress_body(
+    r: &mut Reader,
+    n: usize,
+    record: usize,
+    data_line: usize,
+) -> Result<Vec<u8>, ParseError> {
+    let at = r.pos;
+    let sizes = r.take(8, "the sizes of the compressed data")?;
+    let compressed = u32::from_le_bytes([sizes[0], sizes[1], sizes[2], sizes[3]]) as usize;
+    let raw = u32::from_le_bytes([sizes[4], sizes[5], sizes[6], sizes[7]]) as usize;
+    let expected = record
+        .checked_mul(n)
+        .ok_or_else(|| ParseError::line(data_line, "data size overflows"))?;
+    if raw != expected {
+        return Err(ParseError::byte(
+            at + 4,
+            format!(
+                "uncompressed size {raw} differs from {n} points × {record} bytes = {expected}"
+            ),
+        ));
+    }
+    // LZF expands at most 255:1 (a back reference of 264 bytes costs 3): a larger claim is a
+    // corrupt header, not a reason to allocate gigabytes.
+    if raw > compressed.saturating_mul(256).saturating_add(16) {
+        return Err(ParseError::byte(
+            at,
+            format!("compressed size {compressed} cannot hold {raw} bytes"),
+        ));
+    }
+    let data = r.take(compressed, "the compressed data")?;
+    if raw == 0 {
+        return Ok(Vec::new());
+    }
+    let mut out = vec![0u8; raw];
+    match lzf_rust::decompress(data, &mut out) {
+        Ok(written) if written == raw => Ok(out),
+        Ok(written) => Err(ParseError::byte(
+            at + 8,
+            format!("compressed data holds {written} bytes, the header says {raw}"),
+        )),
+        Err(e) => Err(ParseError::byte(
+            at + 8,
+            format!("compressed data is corrupt: {e}"),
+        )),
+    }
 }
 
 fn parse_ascii_value(t: &str) -> Option<f64> {
@@ -315,37 +510,131 @@ pub fn write_pcd(path: &Path, points: &[Point], encoding: PcdEncoding) -> Result
 }
 
 pub fn encode_pcd(points: &[Point], encoding: PcdEncoding) -> Vec<u8> {
-    let mut header = String::new();
-    let n = points.len();
-    let enc = match encoding {
-        PcdEncoding::Ascii => "ascii",
-        PcdEncoding::Binary => "binary",
-    };
-    let _ = write!(
-        header,
-        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n\
-         COUNT 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {enc}\n"
+    encode_pcd_fields(&PcdFields::points(points), encoding)
+}
+
+/// What [`encode_pcd_fields`] writes: x y z (F4), then `rgba` (U4) if given, then each named
+/// U4 field (a `label`, say); every slice as long as `points`.
+#[derive(Clone, Copy, Debug)]
+pub struct PcdFields<'a> {
+    pub points: &'a [Point],
+    /// `width × height` must equal the number of points; height 1 for an unorganised cloud.
+    pub width: usize,
+    pub height: usize,
+    pub colors: Option<&'a [u32]>,
+    pub u32_fields: &'a [(&'a str, &'a [u32])],
+}
+
+impl<'a> PcdFields<'a> {
+    pub fn points(points: &'a [Point]) -> Self {
+        Self {
+            points,
+            width: points.len(),
+            height: 1,
+            colors: None,
+            u32_fields: &[],
+        }
+    }
+}
+
+/// Writes points with colour and integer fields, organised or not.
+pub fn write_pcd_fields(
+    path: &Path,
+    fields: &PcdFields,
+    encoding: PcdEncoding,
+) -> Result<(), FileError> {
+    write_bytes(path, &encode_pcd_fields(fields, encoding))
+}
+
+/// # Panics
+/// When a slice's length or `width × height` differs from the number of points: the caller
+/// builds every column from the same cloud.
+pub fn encode_pcd_fields(fields: &PcdFields, encoding: PcdEncoding) -> Vec<u8> {
+    let n = fields.points.len();
+    assert_eq!(
+        fields.width * fields.height,
+        n,
+        "width × height must be the point count"
     );
-    let mut out = header.into_bytes();
+    let mut u32_columns: Vec<(&str, &[u32])> = Vec::new();
+    if let Some(c) = fields.colors {
+        u32_columns.push(("rgba", c));
+    }
+    u32_columns.extend_from_slice(fields.u32_fields);
+    assert!(
+        u32_columns.iter().all(|(_, c)| c.len() == n),
+        "a column's length is not the point count"
+    );
+    let names: String = u32_columns
+        .iter()
+        .map(|(name, _)| format!(" {name}"))
+        .collect();
+    let extra = u32_columns.len();
+    let header = |enc: &str| {
+        format!(
+            "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z{names}\n\
+             SIZE 4 4 4{}\nTYPE F F F{}\nCOUNT 1 1 1{}\nWIDTH {}\nHEIGHT {}\n\
+             VIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {enc}\n",
+            " 4".repeat(extra),
+            " U".repeat(extra),
+            " 1".repeat(extra),
+            fields.width,
+            fields.height,
+        )
+    };
     match encoding {
         PcdEncoding::Ascii => {
-            let mut body = String::with_capacity(n * 30);
-            for p in points {
+            let mut out = header("ascii");
+            out.reserve(n * (30 + 11 * extra));
+            for (i, p) in fields.points.iter().enumerate() {
                 // `{}` prints the shortest text that reads back to the same f32.
-                let _ = writeln!(body, "{} {} {}", p.x, p.y, p.z);
+                let _ = write!(out, "{} {} {}", p.x, p.y, p.z);
+                for (_, c) in &u32_columns {
+                    let _ = write!(out, " {}", c[i]);
+                }
+                out.push('\n');
             }
-            out.extend_from_slice(body.as_bytes());
+            out.into_bytes()
         }
         PcdEncoding::Binary => {
-            out.reserve(n * 12);
-            for p in points {
+            let mut out = header("binary").into_bytes();
+            out.reserve(n * (12 + 4 * extra));
+            for (i, p) in fields.points.iter().enumerate() {
                 for v in [p.x, p.y, p.z] {
                     out.extend_from_slice(&v.to_le_bytes());
                 }
+                for (_, c) in &u32_columns {
+                    out.extend_from_slice(&c[i].to_le_bytes());
+                }
+            }
+            out
+        }
+        PcdEncoding::BinaryCompressed => {
+            let mut raw = Vec::with_capacity(n * (12 + 4 * extra));
+            for axis in 0..3 {
+                for p in fields.points {
+                    raw.extend_from_slice(&[p.x, p.y, p.z][axis].to_le_bytes());
+                }
+            }
+            for (_, c) in &u32_columns {
+                for v in c.iter() {
+                    raw.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            let mut packed = vec![0u8; lzf_rust::max_compressed_size(raw.len())];
+            match lzf_rust::compress(&raw, &mut packed) {
+                // The sizes are u32 in the format; larger data is written uncompressed.
+                Ok(len) if len < raw.len() && raw.len() <= u32::MAX as usize => {
+                    let mut out = header("binary_compressed").into_bytes();
+                    out.extend_from_slice(&(len as u32).to_le_bytes());
+                    out.extend_from_slice(&(raw.len() as u32).to_le_bytes());
+                    out.extend_from_slice(&packed[..len]);
+                    out
+                }
+                _ => encode_pcd_fields(fields, PcdEncoding::Binary),
             }
         }
     }
-    out
 }
 
 #[cfg(test)]
@@ -394,6 +683,152 @@ mod tests {
         assert!(d.points[0].z.is_nan());
     }
 
+    fn organised_with_fields() -> (Vec<Point>, Vec<u32>, Vec<u32>) {
+        let pts: Vec<Point> = (0..12)
+            .map(|i| {
+                if i % 5 == 3 {
+                    Point::new(f32::NAN, f32::NAN, f32::NAN)
+                } else {
+                    Point::new(i as f32 * 0.1, -(i as f32), 1.5 + i as f32 * 1e-3)
+                }
+            })
+            .collect();
+        let colors: Vec<u32> = (0..12).map(|i| 0xff00_0000 | (i * 0x010203)).collect();
+        let labels: Vec<u32> = (0..12).map(|i| i % 4).collect();
+        (pts, colors, labels)
+    }
+
+    fn same_points(a: &[Point], b: &[Point]) {
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(b) {
+            assert!(p == q || (!p.is_finite() && !q.is_finite()), "{p:?} {q:?}");
+        }
+    }
+
+    #[test]
+    fn organised_clouds_with_colour_and_labels_round_trip_in_every_encoding() {
+        let (pts, colors, labels) = organised_with_fields();
+        let fields = PcdFields {
+            points: &pts,
+            width: 4,
+            height: 3,
+            colors: Some(&colors),
+            u32_fields: &[("label", &labels)],
+        };
+        for enc in [
+            PcdEncoding::Ascii,
+            PcdEncoding::Binary,
+            PcdEncoding::BinaryCompressed,
+        ] {
+            let bytes = encode_pcd_fields(&fields, enc);
+            let d = parse_pcd(&bytes).unwrap();
+            assert_eq!((d.width, d.height), (4, 3), "{enc:?}");
+            assert!(d.is_organised());
+            same_points(&d.points, &pts);
+            assert_eq!(d.colors.as_deref(), Some(colors.as_slice()), "{enc:?}");
+            let back: Vec<u32> = d
+                .scalar("label")
+                .unwrap()
+                .iter()
+                .map(|&v| v as u32)
+                .collect();
+            assert_eq!(back, labels, "{enc:?}");
+        }
+        // Noise does not compress: written as binary, which PCL reads too.
+        let mut state = 0x9e37_79b9u32;
+        let noise: Vec<Point> = (0..50)
+            .map(|_| {
+                let mut next = || {
+                    state ^= state << 13;
+                    state ^= state >> 17;
+                    state ^= state << 5;
+                    f32::from_bits(0x3f80_0000 | (state >> 9))
+                };
+                Point::new(next(), next(), next())
+            })
+            .collect();
+        let raw = encode_pcd(&noise, PcdEncoding::BinaryCompressed);
+        assert!(String::from_utf8_lossy(&raw).contains("DATA binary\n"));
+        assert_eq!(parse_pcd(&raw).unwrap().points, noise);
+        // A large repetitive cloud does.
+        let big: Vec<Point> = (0..20_000)
+            .map(|i| Point::new((i % 7) as f32, 0.0, 1.0))
+            .collect();
+        let packed = encode_pcd(&big, PcdEncoding::BinaryCompressed);
+        assert!(String::from_utf8_lossy(&packed[..300]).contains("DATA binary_compressed"));
+        assert!(packed.len() < big.len() * 12 / 4, "{}", packed.len());
+        assert_eq!(parse_pcd(&packed).unwrap().points, big);
+    }
+
+    #[test]
+    fn reads_a_real_kinect_frame() {
+        // OSD learn20 (data/osd/README.md): PCL's binary_compressed, label x y z rgba.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd/learn20.pcd");
+        let d = read_pcd(&path).unwrap();
+        assert_eq!((d.width, d.height, d.points.len()), (640, 480, 307_200));
+        let finite: Vec<&Point> = d.points.iter().filter(|p| p.is_finite()).collect();
+        assert!(finite.len() > 100_000, "{}", finite.len());
+        // Metres, in front of the camera (z forward), within a Kinect's range.
+        assert!(finite.iter().all(|p| p.z > 0.3 && p.z < 5.0));
+        let labels = d.scalar("label").unwrap();
+        // NaN points carry label 0; the table 1–9; objects 10·k + j.
+        for (p, &l) in d.points.iter().zip(labels) {
+            if !p.z.is_finite() {
+                assert_eq!(l, 0.0);
+            }
+        }
+        assert!(labels.iter().any(|&l| (1.0..10.0).contains(&l)));
+        assert!(labels.iter().any(|&l| l >= 20.0));
+        // Colour kept: not all one value.
+        let colors = d.colors.as_ref().unwrap();
+        assert!(colors.iter().any(|&c| c & 0xffffff != colors[0] & 0xffffff));
+        // Written back compressed and read again: the same cloud.
+        let labels_u32: Vec<u32> = labels.iter().map(|&l| l as u32).collect();
+        let again = parse_pcd(&encode_pcd_fields(
+            &PcdFields {
+                points: &d.points,
+                width: d.width,
+                height: d.height,
+                colors: Some(colors),
+                u32_fields: &[("label", &labels_u32)],
+            },
+            PcdEncoding::BinaryCompressed,
+        ))
+        .unwrap();
+        same_points(&again.points, &d.points);
+        assert_eq!(again.colors.as_ref(), Some(colors));
+    }
+
+    #[test]
+    fn corrupt_compressed_data_is_an_error_not_a_panic() {
+        let big: Vec<Point> = (0..5_000)
+            .map(|i| Point::new((i % 7) as f32, 0.0, 1.0))
+            .collect();
+        let packed = encode_pcd(&big, PcdEncoding::BinaryCompressed);
+        let body = packed
+            .windows(18)
+            .position(|w| w == b"binary_compressed\n")
+            .unwrap()
+            + 18;
+        // Cut short, a raw size that lies, and flipped bytes inside the stream.
+        assert!(parse_pcd(&packed[..packed.len() - 10]).is_err());
+        let mut lie = packed.clone();
+        lie[body + 4..body + 8].copy_from_slice(&1_000u32.to_le_bytes());
+        assert!(parse_pcd(&lie)
+            .unwrap_err()
+            .what
+            .contains("uncompressed size"));
+        let mut huge = packed.clone();
+        huge[body..body + 4].copy_from_slice(&1u32.to_le_bytes());
+        assert!(parse_pcd(&huge).is_err());
+        for k in 0..40 {
+            let mut flipped = packed.clone();
+            let at = body + 8 + k * 7 % (packed.len() - body - 8);
+            flipped[at] ^= 0xa5;
+            let _ = parse_pcd(&flipped);
+        }
+    }
+
     #[test]
     fn bad_files_say_where() {
         let truncated = &encode_pcd(&sample(), PcdEncoding::Binary)[..300];
@@ -415,7 +850,7 @@ mod tests {
         let e =
             parse_pcd(b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n")
                 .unwrap_err();
-        assert!(e.what.contains("binary_compressed"));
+        assert!(e.what.contains("data"), "{e}");
 
         // Found by the pcd fuzz target: a COUNT of 5·10¹⁴ asked for a buffer of that many
         // values (and a larger one overflowed the sum).
