@@ -33,6 +33,19 @@ pub struct StageParams {
     pub tolerance: Tolerance,
 }
 
+/// `--params FILE`: every table optional, anything left out at its default.
+pub fn load_stage_params(path: Option<&std::path::Path>) -> anyhow::Result<StageParams> {
+    use anyhow::Context as _;
+    Ok(match path {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
+        }
+        None => StageParams::default(),
+    })
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerance {

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use cloud::io::{write_pcd, PcdEncoding};
-use launcher::episode::{StageParams, Stages};
+use launcher::episode::Stages;
 use launcher::summary::Outcome;
 use planner::Policy;
 use world::random_scene::{random_scene, RandomSceneParams};
@@ -61,6 +61,9 @@ enum Command {
     Soak(SoakArgs),
     /// Plots and an index.html of a run (summary JSON or MCAP log) or a batch (eval --json).
     Report(ReportArgs),
+    /// One real view (a PCD or PLY cloud, in its sensor's frame) through the stages: segments,
+    /// registrations, hypotheses and the next view, as files.
+    Perceive(launcher::perceive::PerceiveArgs),
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
@@ -148,7 +151,11 @@ struct ReplayArgs {
 }
 
 #[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
 struct BenchArgs {
+    /// A stage alone on real data instead of the graph.
+    #[command(subcommand)]
+    stage: Option<BenchStage>,
     /// The hand-off of clouds of 10k … 1M points between two processes: iceoryx2 against
     /// serialise + Unix socket, in the same run.
     #[arg(long)]
@@ -162,6 +169,13 @@ struct BenchArgs {
     /// Write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum BenchStage {
+    /// The segmenter on labelled Kinect frames (OSD): target IoU per object and time per
+    /// frame, Open3D's plane + DBSCAN beside it with --open3d.
+    Segment(launcher::osd::SegmentBenchArgs),
 }
 
 #[derive(Subcommand)]
@@ -288,17 +302,6 @@ struct ScanArgs {
     out: PathBuf,
 }
 
-fn stage_params(path: Option<&std::path::Path>) -> Result<StageParams> {
-    Ok(match path {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
-        }
-        None => StageParams::default(),
-    })
-}
-
 /// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
 /// libraries in this process — each observation printed, the summary written.
 fn run(args: RunArgs) -> Result<()> {
@@ -312,7 +315,7 @@ fn run(args: RunArgs) -> Result<()> {
             .retain(|n| n.role != launcher::graph::Role::Recorder);
     }
     let mut params = match &args.params {
-        Some(_) => stage_params(args.params.as_deref())?,
+        Some(_) => launcher::episode::load_stage_params(args.params.as_deref())?,
         None => graph.params.clone(),
     };
     if let Some(p) = &args.policy {
@@ -469,6 +472,9 @@ fn replay(args: ReplayArgs) -> Result<()> {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
+    if let Some(BenchStage::Segment(a)) = &args.stage {
+        return launcher::osd::bench_segment(a);
+    }
     let json = if args.ipc {
         eprintln!(
             "sending {} clouds of each size through iceoryx2, then through a Unix socket …",
@@ -569,7 +575,7 @@ fn eval(args: EvalArgs) -> Result<()> {
         // Before the batch, not after it: a machine without a font would lose the run.
         plots::ensure_font().context("--report")?;
     }
-    let params = stage_params(args.params.as_deref())?;
+    let params = launcher::episode::load_stage_params(args.params.as_deref())?;
     let db =
         Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
     let scenes = launcher::eval::load_scenes(&args.scenes, &db, args.seed)
@@ -841,6 +847,7 @@ fn execute(command: Command) -> Result<()> {
             show(&scene, &db, &sim, robot);
         }
         Command::Eval(args) => eval(args)?,
+        Command::Perceive(args) => launcher::perceive::perceive(&args)?,
         Command::Report(args) => report(args)?,
         Command::Optimal(args) => optimal(args)?,
         Command::Soak(args) => soak(args)?,

@@ -8,6 +8,7 @@
 
 pub mod cluster;
 pub mod fit;
+pub mod frame;
 pub mod params;
 pub mod table;
 
@@ -15,6 +16,7 @@ use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
+pub use frame::{table_frame, transform_points, FrameParams};
 pub use params::{PrimitiveParams, SegmenterParams};
 pub use table::TablePlane;
 

@@ -1,0 +1,721 @@
+//! `vantage perceive CLOUD --hint X,Y,Z --out DIR`: one real view through the stages — the
+//! frame, the segments, and unless `--only segment` the registrations, the hypotheses and the
+//! view the planner would take next — written as `segments.pcd`, `perception.json` and
+//! `overlay.png` (DESIGN §4).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use belief::{class_models, Belief, Camera, Observation};
+use cloud::io::{PcdEncoding, PcdFields};
+use cloud::{Point, Primitive};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use planner::{Command, Planner, Situation};
+use registrar::{Registrar, Target};
+use serde::Serialize;
+use world::{Database, Rig, RobotPose};
+
+use crate::episode::{candidates, StageParams};
+use crate::real_view::{
+    frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
+};
+
+#[derive(clap::Args, Debug)]
+pub struct PerceiveArgs {
+    /// A cloud: PCD (ascii, binary, binary_compressed) or PLY.
+    pub cloud: PathBuf,
+    /// A point on or near the target, in the cloud's own frame (m).
+    #[arg(long, allow_negative_numbers = true)]
+    pub hint: String,
+    /// The camera's pose in a world frame with z up (sensor → world): x,y,z,qx,qy,qz,qw.
+    /// Without it the dominant plane defines the table frame.
+    #[arg(long, allow_negative_numbers = true)]
+    pub camera_pose: Option<String>,
+    /// `builtin` or a database manifest TOML.
+    #[arg(long, default_value = "builtin")]
+    pub db: String,
+    /// `segment`: stop after the segmenter (no templates are built).
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Stage parameters (as `vantage run --params`).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Folder for segments.pcd, perception.json and overlay.png (made if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn parse_floats<const N: usize>(text: &str, flag: &str) -> Result<[f32; N]> {
+    let values: Vec<f32> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{flag} {text:?}: expected {N} comma-separated numbers"))?;
+    let arr: [f32; N] = values.try_into().map_err(|v: Vec<f32>| {
+        anyhow::anyhow!("{flag} {text:?}: {} numbers, expected {N}", v.len())
+    })?;
+    if arr.iter().any(|v| !v.is_finite()) {
+        bail!("{flag} {text:?}: every number must be finite");
+    }
+    Ok(arr)
+}
+
+/// `x,y,z,qx,qy,qz,qw` as an isometry (the quaternion normalised; a zero one is an error).
+pub fn parse_pose(text: &str) -> Result<Isometry3<f32>> {
+    let [x, y, z, qx, qy, qz, qw] = parse_floats::<7>(text, "--camera-pose")?;
+    let q = Quaternion::new(qw, qx, qy, qz);
+    if q.norm() < 1e-6 {
+        bail!("--camera-pose {text:?}: the quaternion is zero");
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_quaternion(q),
+    ))
+}
+
+/// A cloud file as points, with its organisation and colour when it has them.
+pub fn read_cloud(path: &Path) -> Result<cloud::io::PcdData> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "pcd" => Ok(cloud::io::read_pcd(path)?),
+        "ply" => Ok(cloud::io::PcdData::from_points(
+            cloud::io::read_ply(path)?.vertices,
+        )),
+        _ => bail!("{}: expected a .pcd or .ply file", path.display()),
+    }
+}
+
+#[derive(Serialize)]
+struct Report {
+    input: InputReport,
+    frame: FrameReport,
+    table: TableReport,
+    target: TargetReport,
+    obstacles: Vec<ObstacleReport>,
+    /// Absent with `--only segment`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    registrations: Option<Vec<RegistrationReport>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hypotheses: Option<Vec<HypothesisReport>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    next: Option<NextReport>,
+    timings_ms: Timings,
+}
+
+#[derive(Serialize)]
+struct InputReport {
+    file: String,
+    points: usize,
+    finite: usize,
+    width: usize,
+    height: usize,
+    organised: bool,
+    has_colour: bool,
+}
+
+#[derive(Serialize)]
+struct FrameReport {
+    /// `camera_pose` (the world frame of --camera-pose) or `table_plane`.
+    source: FrameSource,
+    /// Input frame → the frame every pose below is in (4 × 4, row-major).
+    input_to_frame: [[f32; 4]; 4],
+    /// The sensor's position in that frame.
+    sensor: [f32; 3],
+    hint_input: [f32; 3],
+    hint: [f32; 3],
+    /// Distance from the hint to the nearest point of the cloud (m).
+    hint_to_cloud: f32,
+}
+
+#[derive(Serialize)]
+struct TableReport {
+    /// n·p + d = 0, n up.
+    normal: [f32; 3],
+    d: f32,
+    points: usize,
+}
+
+#[derive(Serialize)]
+struct TargetReport {
+    points: usize,
+    centroid: [f32; 3],
+    /// Axis-aligned extent in the frame (m).
+    size: [f32; 3],
+    height_above_table: f32,
+}
+
+#[derive(Serialize)]
+struct ObstacleReport {
+    label: u32,
+    points: usize,
+    primitive: Primitive,
+    fit_share: f32,
+}
+
+#[derive(Serialize)]
+struct RegistrationReport {
+    class: String,
+    x: f32,
+    y: f32,
+    yaw: f32,
+    /// The paper's e: mean distance of the matched points (m).
+    error: f32,
+    correspondences: usize,
+}
+
+#[derive(Serialize)]
+struct HypothesisReport {
+    class: String,
+    x: f32,
+    y: f32,
+    yaw: f32,
+    /// p(φ) after this view (never renormalised), and normalised.
+    p: f64,
+    p_normalised: f64,
+    last_weight: f32,
+}
+
+#[derive(Serialize)]
+#[serde(tag = "action", rename_all = "snake_case")]
+enum NextReport {
+    /// A base angle and torso height on the circle around the table (the frame's origin).
+    Move {
+        theta: f32,
+        torso: f32,
+        expected_gain: f64,
+        cost: f32,
+    },
+    Grasp {
+        class: String,
+        x: f32,
+        y: f32,
+        yaw: f32,
+        confidence: f64,
+    },
+    GiveUp {
+        why: String,
+    },
+}
+
+#[derive(Default, Serialize)]
+struct Timings {
+    read: f64,
+    frame: f64,
+    segment: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    templates: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    register: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    belief: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    plan: Option<f64>,
+    write: f64,
+    total: f64,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+pub fn perceive(args: &PerceiveArgs) -> Result<()> {
+    let start = Instant::now();
+    let only_segment = match args.only.as_deref() {
+        None => false,
+        Some("segment") => true,
+        Some(other) => bail!("--only {other}: expected segment"),
+    };
+    let hint_input = Point::from(parse_floats::<3>(&args.hint, "--hint")?);
+    let camera_pose = args.camera_pose.as_deref().map(parse_pose).transpose()?;
+    let params: StageParams = crate::episode::load_stage_params(args.params.as_deref())?;
+    let mut timings = Timings::default();
+
+    let t = Instant::now();
+    let data = read_cloud(&args.cloud)?;
+    timings.read = ms(t);
+    let finite = data.points.iter().filter(|p| p.is_finite()).count();
+    let file = args.cloud.display().to_string();
+    if data.points.is_empty() {
+        bail!("{file}: the cloud has no points");
+    }
+    if finite == 0 {
+        bail!(
+            "{file}: none of its {} points is finite (all NaN)",
+            data.points.len()
+        );
+    }
+    let (_, hint_gap) = nearest_to(&data.points, &hint_input).expect("a finite point exists");
+    if hint_gap > HINT_REACH {
+        bail!(
+            "--hint {:.3},{:.3},{:.3} is {hint_gap:.2} m from the nearest point of {file} (at most \
+             {HINT_REACH} m): is it in the cloud's own frame and in metres?",
+            hint_input.x,
+            hint_input.y,
+            hint_input.z
+        );
+    }
+    let view = frame_view(&data.points, hint_input, camera_pose, &Default::default())
+        .with_context(|| file.clone())?;
+    timings.frame = view.frame_ms;
+    let (segments, seg_ms) = segment_view(&view, &params.segmenter).with_context(|| {
+        format!(
+            "{file}: segmenting with the hint at {:?} in the frame",
+            view.hint
+        )
+    })?;
+    timings.segment = seg_ms;
+    let labels = point_labels(
+        data.points.len(),
+        &view,
+        &segments,
+        params.segmenter.plane_threshold,
+    );
+    let target_pts: Vec<Point> = segments.target.iter().map(|&i| view.points[i]).collect();
+    let centroid = cloud::centroid(&target_pts).unwrap_or(view.hint);
+    let (lo, hi) = cloud::bounds(&target_pts).unwrap_or((centroid, centroid));
+    let table_z = segments.table.z_at(centroid.x, centroid.y);
+
+    let mut report = Report {
+        input: InputReport {
+            file: file.clone(),
+            points: data.points.len(),
+            finite,
+            width: data.width,
+            height: data.height,
+            organised: data.is_organised(),
+            has_colour: data.colors.is_some(),
+        },
+        frame: FrameReport {
+            source: view.source,
+            input_to_frame: {
+                let m = view.to_frame.to_homogeneous();
+                std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+            },
+            sensor: [view.sensor.x, view.sensor.y, view.sensor.z],
+            hint_input: [hint_input.x, hint_input.y, hint_input.z],
+            hint: [view.hint.x, view.hint.y, view.hint.z],
+            hint_to_cloud: hint_gap,
+        },
+        table: TableReport {
+            normal: segments.table.normal.into(),
+            d: segments.table.d,
+            points: labels.iter().filter(|&&l| l == 1).count(),
+        },
+        target: TargetReport {
+            points: segments.target.len(),
+            centroid: [centroid.x, centroid.y, centroid.z],
+            size: [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z],
+            height_above_table: hi.z - table_z,
+        },
+        obstacles: segments
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| ObstacleReport {
+                label: 3 + k as u32,
+                points: o.indices.len(),
+                primitive: o.primitive,
+                fit_share: o.fit_share,
+            })
+            .collect(),
+        registrations: None,
+        hypotheses: None,
+        next: None,
+        timings_ms: Timings::default(),
+    };
+    if !only_segment {
+        decide(
+            &args.db,
+            &params,
+            &view,
+            &segments,
+            &target_pts,
+            table_z,
+            &mut report,
+            &mut timings,
+        )?;
+    }
+
+    let t = Instant::now();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let pcd = args.out.join("segments.pcd");
+    cloud::io::write_pcd_fields(
+        &pcd,
+        &PcdFields {
+            points: &data.points,
+            width: data.width,
+            height: data.height,
+            colors: data.colors.as_deref(),
+            u32_fields: &[("label", &labels)],
+        },
+        PcdEncoding::BinaryCompressed,
+    )?;
+    overlay(
+        &args.out.join("overlay.png"),
+        &data,
+        &view,
+        &labels,
+        &segments,
+    )?;
+    timings.write = ms(t);
+    timings.total = ms(start);
+    report.timings_ms = timings;
+    let json = args.out.join("perception.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", json.display()))?;
+    println!(
+        "{file}: table plane found ({:?} frame), target {} points ({:.0} × {:.0} × {:.0} mm), {} obstacles; {:.0} ms",
+        view.source,
+        report.target.points,
+        report.target.size[0] * 1e3,
+        report.target.size[1] * 1e3,
+        report.target.size[2] * 1e3,
+        report.obstacles.len(),
+        report.timings_ms.total
+    );
+    if let Some(h) = report.hypotheses.as_ref() {
+        println!(
+            "{} hypotheses; next: {}",
+            h.len(),
+            serde_json::to_string(&report.next)?
+        );
+    }
+    println!(
+        "wrote {}, {} and overlay.png in {}",
+        "segments.pcd",
+        "perception.json",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Registration, hypotheses and the next view for the segmented target, with the sensor as
+/// a Kinect-like camera at its real pose and the robot's base circle through it.
+#[allow(clippy::too_many_arguments)]
+fn decide(
+    db_name: &str,
+    params: &StageParams,
+    view: &FramedView,
+    segments: &segmenter::Segments,
+    target: &[Point],
+    table_z: f32,
+    report: &mut Report,
+    timings: &mut Timings,
+) -> Result<()> {
+    let db = Database::load(db_name).with_context(|| format!("loading the database {db_name}"))?;
+    let t = Instant::now();
+    let registrar = Registrar::new(&db, params.registrar.clone());
+    let models = class_models(&db);
+    timings.templates = Some(ms(t));
+    let t = Instant::now();
+    let fits = registrar.register(&Target {
+        points: target,
+        sensor: view.sensor,
+        table_z,
+    });
+    timings.register = Some(ms(t));
+    report.registrations = Some(
+        fits.iter()
+            .map(|f| RegistrationReport {
+                class: db.objects[f.class_index].name.clone(),
+                x: f.pose.x,
+                y: f.pose.y,
+                yaw: f.pose.yaw,
+                error: f.fitness.error,
+                correspondences: f.fitness.correspondences,
+            })
+            .collect(),
+    );
+    // The robot's circle: centred on the frame's origin, through the sensor.
+    let radius = (view.sensor.x.powi(2) + view.sensor.y.powi(2)).sqrt();
+    let rig = Rig {
+        radius,
+        head_height: view.sensor.z,
+        table_height: table_z,
+    };
+    let robot = RobotPose {
+        theta: view.sensor.y.atan2(view.sensor.x),
+        torso: 0.0,
+    };
+    let t = Instant::now();
+    let mut belief = Belief::spawn(&candidates(&fits), &models, &params.belief);
+    let primitives: Vec<Primitive> = segments.obstacles.iter().map(|o| o.primitive).collect();
+    let obstacle_points: Vec<Point> = segments
+        .obstacles
+        .iter()
+        .flat_map(|o| o.indices.iter().map(|&i| view.points[i]))
+        .collect();
+    let camera_params = params.pr2.camera.clone();
+    let camera = Camera::new(view.to_frame, &camera_params);
+    let _ = belief.update(
+        &Observation {
+            target,
+            obstacle_points: &obstacle_points,
+            primitives: &primitives,
+            table_points: &segments.table_points,
+            table_z,
+            camera,
+        },
+        &models,
+        &params.belief,
+    );
+    timings.belief = Some(ms(t));
+    let mass = belief.mass().max(f64::MIN_POSITIVE);
+    report.hypotheses = Some(
+        belief
+            .hypotheses
+            .iter()
+            .map(|h| HypothesisReport {
+                class: models[h.class_index].name.clone(),
+                x: h.pose.x,
+                y: h.pose.y,
+                yaw: h.pose.yaw,
+                p: h.p,
+                p_normalised: h.p / mass,
+                last_weight: h.last_weight,
+            })
+            .collect(),
+    );
+    let t = Instant::now();
+    let planner = Planner::new(
+        &models,
+        camera_params,
+        params.planner.clone(),
+        params.belief.clone(),
+    );
+    let history = [robot];
+    let command = planner.next(&Situation {
+        belief: &belief,
+        primitives: &primitives,
+        table_z,
+        history: &history,
+        rig: &rig,
+    });
+    timings.plan = Some(ms(t));
+    report.next = Some(match command {
+        Command::Move {
+            to,
+            expected_gain,
+            cost,
+        } => NextReport::Move {
+            theta: to.theta,
+            torso: to.torso,
+            expected_gain,
+            cost,
+        },
+        Command::Grasp {
+            class_index,
+            pose,
+            confidence,
+            ..
+        } => NextReport::Grasp {
+            class: models[class_index].name.clone(),
+            x: pose.x,
+            y: pose.y,
+            yaw: pose.yaw,
+            confidence,
+        },
+        Command::GiveUp { why } => NextReport::GiveUp { why },
+    });
+    Ok(())
+}
+
+/// The label colours of the overlay: nothing grey-black, table grey, target red, obstacles from
+/// the palette.
+fn label_colour(label: u32, base: Option<u32>) -> plots::RGBColor {
+    let dim = |c: u32| {
+        plots::RGBColor(
+            ((c >> 16) & 0xff) as u8 / 3,
+            ((c >> 8) & 0xff) as u8 / 3,
+            (c & 0xff) as u8 / 3,
+        )
+    };
+    match label {
+        0 => base.map_or(plots::RGBColor(20, 20, 20), dim),
+        1 => plots::RGBColor(150, 150, 150),
+        2 => plots::RGBColor(230, 30, 30),
+        k => {
+            let c = plots::PALETTE[(k as usize - 3) % plots::PALETTE.len()];
+            if c == plots::PALETTE[3] {
+                plots::PALETTE[9]
+            } else {
+                c
+            }
+        }
+    }
+}
+
+/// An organised cloud as its image, labels coloured and each obstacle's primitive outlined
+/// (projected with a pinhole fitted to the organised points); otherwise a top view of the frame.
+fn overlay(
+    path: &Path,
+    data: &cloud::io::PcdData,
+    view: &FramedView,
+    labels: &[u32],
+    segments: &segmenter::Segments,
+) -> Result<()> {
+    let colours = data.colors.as_deref();
+    if data.is_organised() {
+        let pixels: Vec<plots::RGBColor> = labels
+            .iter()
+            .enumerate()
+            .map(|(i, &l)| label_colour(l, colours.map(|c| c[i])))
+            .collect();
+        let mut lines = Vec::new();
+        if let Some(project) = Pinhole::fit(&data.points, data.width) {
+            let to_input = view.to_frame.inverse();
+            for (k, o) in segments.obstacles.iter().enumerate() {
+                let outline: Vec<(i32, i32)> = primitive_outline(&o.primitive)
+                    .into_iter()
+                    .filter_map(|p| project.pixel(&to_input.transform_point(&p.into())))
+                    .collect();
+                if outline.len() > 1 {
+                    lines.push((outline, label_colour(3 + k as u32, None)));
+                }
+            }
+        }
+        plots::raster(path, data.width as u32, data.height as u32, &pixels, &lines)?;
+    } else {
+        // Top view: 2 mm a pixel over the points' extent, at most 1000 × 1000.
+        let finite: Vec<(usize, &Point)> = view
+            .points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_finite())
+            .collect();
+        let (lo, hi) = cloud::bounds(&finite.iter().map(|(_, p)| **p).collect::<Vec<_>>())
+            .context("no finite point to draw")?;
+        let span = (hi.x - lo.x).max(hi.y - lo.y).max(1e-3);
+        let scale = (1000.0 / span).min(500.0);
+        let (w, h) = (
+            ((hi.x - lo.x) * scale).ceil() as u32 + 1,
+            ((hi.y - lo.y) * scale).ceil() as u32 + 1,
+        );
+        let mut pixels = vec![plots::RGBColor(255, 255, 255); (w * h) as usize];
+        let mut top = vec![f32::NEG_INFINITY; (w * h) as usize];
+        for (i, p) in finite {
+            let (u, v) = (((p.x - lo.x) * scale) as u32, ((hi.y - p.y) * scale) as u32);
+            let at = (v.min(h - 1) * w + u.min(w - 1)) as usize;
+            if p.z > top[at] {
+                top[at] = p.z;
+                pixels[at] = label_colour(labels[i], colours.map(|c| c[i]));
+            }
+        }
+        let lines: Vec<_> = segments
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let pts = primitive_outline(&o.primitive)
+                    .into_iter()
+                    .map(|p| (((p.x - lo.x) * scale) as i32, ((hi.y - p.y) * scale) as i32))
+                    .collect();
+                (pts, label_colour(3 + k as u32, None))
+            })
+            .collect();
+        plots::raster(path, w, h, &pixels, &lines)?;
+    }
+    Ok(())
+}
+
+/// The outline of a primitive: its footprint at the top and bottom of its slab, joined.
+fn primitive_outline(p: &Primitive) -> Vec<nalgebra::Point3<f32>> {
+    let ring: Vec<[f32; 2]> = match *p {
+        Primitive::Sphere { center, radius, .. } => circle([center[0], center[1]], radius),
+        Primitive::Cylinder { center, radius, .. } => circle(center, radius),
+        Primitive::Box {
+            center,
+            half_extents,
+            yaw,
+            ..
+        } => {
+            let (s, c) = yaw.sin_cos();
+            [
+                (-1.0, -1.0),
+                (1.0, -1.0),
+                (1.0, 1.0),
+                (-1.0, 1.0),
+                (-1.0, -1.0),
+            ]
+            .iter()
+            .map(|(a, b)| {
+                let (x, y) = (a * half_extents[0], b * half_extents[1]);
+                [center[0] + c * x - s * y, center[1] + s * x + c * y]
+            })
+            .collect()
+        }
+    };
+    let (z_min, z_max) = match *p {
+        Primitive::Sphere { z_min, z_max, .. }
+        | Primitive::Cylinder { z_min, z_max, .. }
+        | Primitive::Box { z_min, z_max, .. } => (z_min, z_max),
+    };
+    let at = |z: f32| {
+        ring.iter()
+            .map(move |q| nalgebra::Point3::new(q[0], q[1], z))
+    };
+    at(z_max).chain(at(z_min)).collect()
+}
+
+fn circle(c: [f32; 2], r: f32) -> Vec<[f32; 2]> {
+    (0..=24)
+        .map(|i| {
+            let a = i as f32 / 24.0 * std::f32::consts::TAU;
+            [c[0] + r * a.cos(), c[1] + r * a.sin()]
+        })
+        .collect()
+}
+
+/// u = fx·x/z + cx, v = fy·y/z + cy, fitted by least squares to an organised cloud's points
+/// (each knows its pixel); `None` when the cloud is not a camera image.
+struct Pinhole {
+    fx: f64,
+    cx: f64,
+    fy: f64,
+    cy: f64,
+}
+
+impl Pinhole {
+    fn fit(points: &[Point], width: usize) -> Option<Self> {
+        let line = |pairs: &mut dyn Iterator<Item = (f64, f64)>| -> Option<(f64, f64)> {
+            let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (x, y) in pairs {
+                n += 1.0;
+                sx += x;
+                sy += y;
+                sxx += x * x;
+                sxy += x * y;
+            }
+            let det = n * sxx - sx * sx;
+            (n > 100.0 && det.abs() > 1e-12).then(|| {
+                let slope = (n * sxy - sx * sy) / det;
+                (slope, (sy - slope * sx) / n)
+            })
+        };
+        let valid = || {
+            points
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.is_finite() && p.z > 0.0)
+                .step_by(7)
+        };
+        let (fx, cx) = line(&mut valid().map(|(i, p)| ((p.x / p.z) as f64, (i % width) as f64)))?;
+        let (fy, cy) = line(&mut valid().map(|(i, p)| ((p.y / p.z) as f64, (i / width) as f64)))?;
+        Some(Self { fx, cx, fy, cy })
+    }
+
+    fn pixel(&self, p: &nalgebra::Point3<f32>) -> Option<(i32, i32)> {
+        (p.z > 0.05).then(|| {
+            (
+                (self.fx * (p.x / p.z) as f64 + self.cx) as i32,
+                (self.fy * (p.y / p.z) as f64 + self.cy) as i32,
+            )
+        })
+    }
+}

@@ -1,0 +1,145 @@
+//! One real view (a cloud from a file, in its sensor's frame) brought into the frame the stages
+//! work in, and segmented: what `vantage perceive` and `vantage bench segment --osd` share.
+//!
+//! Which frame holds where: the input cloud and the hint are in the input's frame (a camera's
+//! own, PCL's z forward and y down, or already a world frame). With a camera pose (sensor →
+//! world) the points go to that world frame, which must have z up. Without one the dominant
+//! plane defines the table frame (`segmenter::frame`: z up on the sensor's side, the table top
+//! at z = 0, the sensor on +x). The stages then run in that frame; every output says which.
+
+use std::time::Instant;
+
+use anyhow::{bail, Result};
+use cloud::Point;
+use nalgebra::{Isometry3, Point3};
+use segmenter::{FrameParams, SegmenterInput, SegmenterParams, Segments};
+use serde::Serialize;
+
+/// Where the pipeline's frame came from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameSource {
+    /// `--camera-pose`: the input was in the sensor's frame, the pipeline runs in the world's.
+    CameraPose,
+    /// The dominant plane's table frame.
+    TablePlane,
+}
+
+/// The input cloud in the pipeline's frame.
+pub struct FramedView {
+    /// Input frame → pipeline frame.
+    pub to_frame: Isometry3<f32>,
+    pub source: FrameSource,
+    /// Every input point, in input order, in the pipeline's frame (non-finite ones kept).
+    pub points: Vec<Point>,
+    /// The sensor's position in the pipeline's frame.
+    pub sensor: Point,
+    /// The hint in the pipeline's frame.
+    pub hint: Point,
+    /// Time to find the frame and move the points (ms).
+    pub frame_ms: f64,
+}
+
+/// Brings `points` (input frame) and `hint` (input frame) into the pipeline's frame: the given
+/// camera pose (sensor → world), else the table frame of the dominant plane.
+pub fn frame_view(
+    points: &[Point],
+    hint: Point,
+    camera_pose: Option<Isometry3<f32>>,
+    params: &FrameParams,
+) -> Result<FramedView> {
+    let start = Instant::now();
+    let finite = points.iter().filter(|p| p.is_finite()).count();
+    if points.is_empty() {
+        bail!("the cloud has no points");
+    }
+    if finite == 0 {
+        bail!(
+            "none of the cloud's {} points is finite (all NaN or infinite)",
+            points.len()
+        );
+    }
+    if !hint.is_finite() {
+        bail!("the hint is not a finite point");
+    }
+    let (to_frame, source) = match camera_pose {
+        Some(pose) => (pose, FrameSource::CameraPose),
+        None => {
+            let (iso, _share) = segmenter::table_frame(points, params).map_err(|e| {
+                anyhow::anyhow!("finding the table plane without a camera pose: {e}")
+            })?;
+            (iso, FrameSource::TablePlane)
+        }
+    };
+    let mut view = FramedView {
+        to_frame,
+        source,
+        points: segmenter::transform_points(points, &to_frame),
+        sensor: Point::default(),
+        hint,
+        frame_ms: 0.0,
+    };
+    view.sensor = view.at(Point::new(0.0, 0.0, 0.0));
+    view.hint = view.at(hint);
+    view.frame_ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok(view)
+}
+
+impl FramedView {
+    /// A point of the input frame in the pipeline's frame.
+    pub fn at(&self, p: Point) -> Point {
+        Point::from(
+            self.to_frame
+                .transform_point(&Point3::from(p.to_vector()))
+                .coords,
+        )
+    }
+}
+
+/// How far the hint may be from every point of the cloud before it is a user's mistake (m):
+/// a wrong frame or unit, not a target partly out of view.
+pub const HINT_REACH: f32 = 0.25;
+
+/// Nearest finite point to the hint, and its distance.
+pub fn nearest_to(points: &[Point], hint: &Point) -> Option<(usize, f32)> {
+    points
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.is_finite())
+        .map(|(i, p)| (i, p.distance(hint)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Segments a framed view; an error names what the user can change.
+pub fn segment_view(view: &FramedView, params: &SegmenterParams) -> Result<(Segments, f64)> {
+    let start = Instant::now();
+    let segments = segmenter::segment(
+        &SegmenterInput {
+            points: &view.points,
+            sensor: view.sensor,
+            hint: view.hint,
+        },
+        params,
+    )?;
+    Ok((segments, start.elapsed().as_secs_f64() * 1e3))
+}
+
+/// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing, 1 table (the plane
+/// band on the table), 2 target, 3 + k obstacle k.
+pub fn point_labels(n: usize, view: &FramedView, segments: &Segments, band: f32) -> Vec<u32> {
+    let mut labels: Vec<u32> = view
+        .points
+        .iter()
+        .map(|p| u32::from(p.is_finite() && segments.table.height_of(p).abs() <= band))
+        .collect();
+    debug_assert_eq!(labels.len(), n);
+    for (k, o) in segments.obstacles.iter().enumerate() {
+        for &i in &o.indices {
+            labels[i] = 3 + k as u32;
+        }
+    }
+    for &i in &segments.target {
+        labels[i] = 2;
+    }
+    labels
+}
