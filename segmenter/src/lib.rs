@@ -7,6 +7,7 @@
 //! a primitive ([`fit`]).
 
 pub mod cluster;
+pub mod convexity;
 pub mod fit;
 pub mod frame;
 pub mod params;
@@ -16,6 +17,7 @@ use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
+pub use convexity::ConvexityParams;
 pub use frame::{table_frame, transform_points, FrameParams};
 pub use params::{PrimitiveParams, SegmenterParams};
 pub use table::TablePlane;
@@ -151,6 +153,10 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     if clusters.is_empty() {
         return Err(SegmentError::NothingOnTable);
     }
+    // Objects that touch (a box on a box, cans side by side) are one Euclidean cluster; their
+    // concave creases part them.
+    let clusters =
+        convexity::split_clusters(&grid.centroids, clusters, &input.sensor, &params.convexity);
     let mut cluster_of_voxel = vec![u32::MAX; grid.len()];
     for (k, c) in clusters.iter().enumerate() {
         for &v in c {
@@ -240,9 +246,17 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .map(|&i| pts[i].distance(&input.hint))
             .fold(f32::INFINITY, f32::min)
     };
-    let (target_k, nearest) = (0..clusters.len())
-        .map(|k| (k, distance_to_hint(k)))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
+    // Among clusters whose footprint holds the hint (a box on a box: both do), the one with
+    // the point nearest the hint.
+    let nearest_point = |k: usize| -> f32 {
+        members[k]
+            .iter()
+            .map(|&i| pts[i].distance(&input.hint))
+            .fold(f32::INFINITY, f32::min)
+    };
+    let (target_k, nearest, _) = (0..clusters.len())
+        .map(|k| (k, distance_to_hint(k), nearest_point(k)))
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.2.total_cmp(&b.2)))
         .expect("clusters is not empty");
     if nearest > params.max_hint_distance {
         return Err(SegmentError::TargetNotFound {

@@ -53,6 +53,8 @@ pub struct SegmenterParams {
     /// Radius of the normal estimation for the cylinder fit (m), over the `fit_points`.
     pub normal_radius: f32,
     pub primitives: PrimitiveParams,
+    /// Where touching objects are parted (concave creases between voxel patches).
+    pub convexity: crate::ConvexityParams,
     /// Seed of the RANSAC draws: the same scan and seed give the same segments.
     pub seed: u64,
 }
@@ -77,6 +79,7 @@ impl Default for SegmenterParams {
             table_cell: 0.01,
             normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
+            convexity: crate::ConvexityParams::default(),
             seed: 0,
         }
     }

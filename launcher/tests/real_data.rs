@@ -1,0 +1,167 @@
+//! Real sensor files through the CLI: `vantage perceive` and `vantage bench segment` on the two
+//! OSD learn frames in data/osd (real Kinect frames, PCL's binary_compressed, labelled by hand).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn vantage() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vantage"))
+}
+
+fn frame(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/osd")
+        .join(name)
+}
+
+/// The labelled object k of a frame: its finite points and the hint the bench uses.
+fn object(name: &str, k: u32) -> (Vec<usize>, cloud::Point) {
+    let data = cloud::io::read_pcd(&frame(name)).unwrap();
+    let labels = data.scalar("label").unwrap();
+    let (_, idx, hint) = launcher::osd::labelled_objects(&data.points, labels)
+        .into_iter()
+        .find(|(j, _, _)| *j == k)
+        .unwrap();
+    (idx, hint)
+}
+
+#[test]
+fn perceive_segments_a_real_kinect_frame_and_keeps_its_organisation() {
+    let dir = tempfile::tempdir().unwrap();
+    // learn36: cans and a mug on a table; object 2 stands alone.
+    let (truth, hint) = object("learn36.pcd", 2);
+    let o = vantage()
+        .arg("perceive")
+        .arg(frame("learn36.pcd"))
+        .arg(format!("--hint={},{},{}", hint.x, hint.y, hint.z))
+        .args(["--only", "segment", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let seg = cloud::io::read_pcd(&dir.path().join("segments.pcd")).unwrap();
+    assert_eq!((seg.width, seg.height), (640, 480));
+    let labels: Vec<u32> = seg
+        .scalar("label")
+        .unwrap()
+        .iter()
+        .map(|&l| l as u32)
+        .collect();
+    // Input order kept: the points are the input's, NaN where it had NaN, labelled 0 there.
+    let input = cloud::io::read_pcd(&frame("learn36.pcd")).unwrap();
+    for (i, (p, q)) in seg.points.iter().zip(&input.points).enumerate() {
+        assert!(p == q || (!p.is_finite() && !q.is_finite()), "point {i}");
+        if !p.is_finite() {
+            assert_eq!(labels[i], 0);
+        }
+    }
+    let target: Vec<usize> = (0..labels.len()).filter(|&i| labels[i] == 2).collect();
+    let iou = launcher::osd::iou(&target, &truth);
+    assert!(iou > 0.8, "target IoU {iou:.3}");
+    // The table is found and labelled, and there are obstacles (the other objects).
+    assert!(labels.iter().filter(|&&l| l == 1).count() > 50_000);
+    assert!(labels.iter().any(|&l| l >= 3));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["frame"]["source"], "table_plane");
+    assert_eq!(json["input"]["organised"], true);
+    assert!(json["target"]["size"][2].as_f64().unwrap() > 0.03);
+    assert!(
+        json["registrations"].is_null(),
+        "--only segment registers nothing"
+    );
+    // The overlay is the organised image.
+    let png = std::fs::read(dir.path().join("overlay.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let (w, h) = (
+        u32::from_be_bytes(png[16..20].try_into().unwrap()),
+        u32::from_be_bytes(png[20..24].try_into().unwrap()),
+    );
+    assert_eq!((w, h), (640, 480));
+}
+
+#[test]
+fn perceive_gives_clear_errors_for_bad_clouds_and_hints() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |cloud: &Path, hint: &str| {
+        let o = vantage()
+            .arg("perceive")
+            .arg(cloud)
+            .arg(format!("--hint={hint}"))
+            .args(["--only", "segment", "--out"])
+            .arg(dir.path().join("out"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let no_xyz = dir.path().join("no_xyz.pcd");
+    std::fs::write(
+        &no_xyz,
+        "FIELDS a b\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n",
+    )
+    .unwrap();
+    let e = run(&no_xyz, "0,0,1");
+    assert!(e.contains("no_xyz.pcd") && e.contains("x, y and z"), "{e}");
+
+    let nan = dir.path().join("nan.pcd");
+    let pts = vec![cloud::Point::new(f32::NAN, f32::NAN, f32::NAN); 100];
+    cloud::io::write_pcd(&nan, &pts, cloud::io::PcdEncoding::Binary).unwrap();
+    let e = run(&nan, "0,0,1");
+    assert!(e.contains("none of its 100 points is finite"), "{e}");
+
+    let e = run(&frame("learn36.pcd"), "5,5,5");
+    assert!(
+        e.contains("from the nearest point") && e.contains("frame"),
+        "{e}"
+    );
+
+    // Points on a line: no plane.
+    let line = dir.path().join("line.pcd");
+    let pts: Vec<cloud::Point> = (0..2000)
+        .map(|i| cloud::Point::new(0.0, 0.0, 0.5 + i as f32 * 1e-3))
+        .collect();
+    cloud::io::write_pcd(&line, &pts, cloud::io::PcdEncoding::Binary).unwrap();
+    let e = run(&line, "0,0,1");
+    assert!(e.contains("table plane"), "{e}");
+
+    let e = run(&frame("learn36.pcd"), "1,2");
+    assert!(e.contains("--hint") && e.contains("3"), "{e}");
+}
+
+#[test]
+fn bench_segment_scores_every_labelled_object() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("osd.json");
+    let o = vantage()
+        .args(["bench", "segment", "--osd"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd"))
+        .args(["--split", "learn", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("OSD learn: 2 frames"), "{text}");
+    let runs: Vec<launcher::osd::OsdRun> =
+        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    // Every object of ≥ 200 points in both frames is scored once.
+    let expected: usize = ["learn20.pcd", "learn36.pcd"]
+        .iter()
+        .map(|f| {
+            let d = cloud::io::read_pcd(&frame(f)).unwrap();
+            launcher::osd::labelled_objects(&d.points, d.scalar("label").unwrap()).len()
+        })
+        .sum();
+    assert_eq!(runs[0].objects.len(), expected);
+    assert!(runs[0].objects.iter().all(|o| (0.0..=1.0).contains(&o.iou)));
+    // learn36's can standing alone is found (its touching cans and learn20's stacked boxes
+    // are the known weak cases: merged with their neighbour).
+    let lone = runs[0]
+        .objects
+        .iter()
+        .find(|o| o.frame == "learn36" && o.object == 2)
+        .unwrap();
+    assert!(lone.iou >= 0.8, "{lone:?}");
+}

@@ -1,0 +1,341 @@
+//! Splitting a Euclidean cluster where two objects touch: at concave creases between voxel
+//! patches (in the manner of LCCP, Stein et al. 2014), keeping small parts with their neighbour.
+//!
+//! Objects are mostly convex seen from outside; where one touches another — a box on a box,
+//! two cans side by side — the surfaces meet in a concave crease. Two neighbouring voxel
+//! centroids a, b with normals nₐ, n_b (towards the sensor) form a convex or flat link when
+//! (nₐ − n_b)·(a − b) ≥ 0 or the normals are within `concave_deg`; a sharper concave link is cut.
+//! The components of the remaining links are the parts; one smaller than `min_part_voxels` (a
+//! mug's handle, whose junction with the body is concave too; noise at an edge) joins the
+//! neighbouring part it shares most links with, so only large concave boundaries split.
+
+use cloud::planar::{convex_hull, ConvexPolygon};
+use cloud::{estimate_normals, KdTree, Point};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ConvexityParams {
+    /// Split clusters at concave creases at all. Off by default: on OSD's learn frames it
+    /// raises the mean target IoU from 0.827 to 0.837 (stacked boxes 0.49 → 0.62, cans 0.85 →
+    /// 0.83), but it splits simulated pans and mugs that the container rule below does not
+    /// rejoin (the segmenter's truth test: 10 views of 69 below IoU 0.95 instead of 5).
+    pub enabled: bool,
+    /// Least angle between neighbouring normals for a concave link to be cut (degrees). Normals
+    /// over `normal_radius` of a flat Kinect surface at 1 m scatter by a few degrees; the crease
+    /// between a box's top and the side of a box on it is 90°, smoothed over about two voxels.
+    pub concave_deg: f32,
+    /// Neighbouring voxel centroids are linked within this distance (m): 1.5 voxels reaches the
+    /// diagonal neighbours of a 1 cm grid (1.41 cm).
+    pub link_distance: f32,
+    /// Radius of the voxel normals (m): two voxels, enough neighbours for a stable plane.
+    pub normal_radius: f32,
+    /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
+    /// than what a box or a can shows at arm's length, more than a mug's handle.
+    pub min_part_voxels: usize,
+}
+
+impl Default for ConvexityParams {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            concave_deg: 25.0,
+            link_distance: 0.015,
+            normal_radius: 0.016,
+            min_part_voxels: 40,
+        }
+    }
+}
+
+/// Splits each cluster (indices into `centroids`) into its convex parts; parts keep the
+/// clusters' order and are each sorted, so the result does not depend on threads.
+pub fn split_clusters(
+    centroids: &[Point],
+    clusters: Vec<Vec<u32>>,
+    sensor: &Point,
+    params: &ConvexityParams,
+) -> Vec<Vec<u32>> {
+    if !params.enabled {
+        return clusters;
+    }
+    clusters
+        .into_par_iter()
+        .map(|c| split_one(centroids, &c, sensor, params))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+fn split_one(
+    centroids: &[Point],
+    cluster: &[u32],
+    sensor: &Point,
+    params: &ConvexityParams,
+) -> Vec<Vec<u32>> {
+    if cluster.len() < 2 * params.min_part_voxels {
+        return vec![cluster.to_vec()];
+    }
+    let pts: Vec<Point> = cluster.iter().map(|&v| centroids[v as usize]).collect();
+    let tree = KdTree::new(&pts);
+    let normals = estimate_normals(&pts, &tree, params.normal_radius, sensor);
+    let cos_concave = params.concave_deg.to_radians().cos();
+    // Links (i < j) and whether each is kept.
+    let links: Vec<(u32, u32, bool)> = (0..pts.len())
+        .flat_map(|i| {
+            let tree = &tree;
+            let pts = &pts;
+            let normals = &normals;
+            tree.within(&pts[i], params.link_distance)
+                .into_iter()
+                .filter(move |&j| j > i)
+                .map(move |j| {
+                    let d = pts[i].to_vector() - pts[j].to_vector();
+                    let convex = (normals[i] - normals[j]).dot(&d) >= 0.0;
+                    let flat = normals[i].dot(&normals[j]) >= cos_concave;
+                    (i as u32, j as u32, convex || flat)
+                })
+        })
+        .collect();
+    let mut dsu = Dsu::new(pts.len());
+    for &(i, j, kept) in &links {
+        if kept {
+            dsu.union(i, j);
+        }
+    }
+    // Small parts join the neighbour they share most links with, smallest first, until none is
+    // left small (or a small part has no neighbour: then it stays, as its own cluster would).
+    loop {
+        let mut size = vec![0usize; pts.len()];
+        for i in 0..pts.len() as u32 {
+            size[dsu.root(i) as usize] += 1;
+        }
+        let small: Vec<u32> = (0..pts.len() as u32)
+            .filter(|&r| dsu.root(r) == r && size[r as usize] < params.min_part_voxels)
+            .collect();
+        if small.is_empty() {
+            break;
+        }
+        // One pass over the links: for each small part, the links it shares with each other part.
+        let is_small: Vec<bool> = {
+            let mut v = vec![false; pts.len()];
+            for &r in &small {
+                v[r as usize] = true;
+            }
+            v
+        };
+        let mut shared: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+        for &(i, j, _) in &links {
+            let (a, b) = (dsu.root(i), dsu.root(j));
+            if a == b {
+                continue;
+            }
+            if is_small[a as usize] {
+                *shared.entry((a, b)).or_default() += 1;
+            }
+            if is_small[b as usize] {
+                *shared.entry((b, a)).or_default() += 1;
+            }
+        }
+        let mut best: std::collections::BTreeMap<u32, (usize, u32)> = Default::default();
+        for (&(r, other), &n) in &shared {
+            let e = best.entry(r).or_insert((n, other));
+            if n > e.0 {
+                *e = (n, other);
+            }
+        }
+        let merged = !best.is_empty();
+        for (r, (_, other)) in best {
+            dsu.union(r, other);
+        }
+        if !merged {
+            break;
+        }
+    }
+    merge_containers(&pts, &links, &mut dsu, params);
+    let mut parts: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+    for (i, &v) in cluster.iter().enumerate() {
+        parts.entry(dsu.root(i as u32)).or_default().push(v);
+    }
+    let mut out: Vec<Vec<u32>> = parts.into_values().collect();
+    for p in &mut out {
+        p.sort_unstable();
+    }
+    out.sort_by_key(|p| p[0]);
+    out
+}
+
+/// A container's inside is concave too: a pan's bottom meets its wall, a mug's inside its rim,
+/// at a sharp concave crease. Two parts that a cut parted join again when one lies (nearly all
+/// of its voxels) within the footprint of the other and the other rises above it — a bottom
+/// inside its wall. A box on a box is the other way round: the higher one stands inside the
+/// lower one's footprint, or beside what is seen of it.
+fn merge_containers(
+    pts: &[Point],
+    links: &[(u32, u32, bool)],
+    dsu: &mut Dsu,
+    params: &ConvexityParams,
+) {
+    loop {
+        let mut parts: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+        for i in 0..pts.len() {
+            parts.entry(dsu.root(i as u32)).or_default().push(i);
+        }
+        if parts.len() < 2 {
+            return;
+        }
+        let hulls: std::collections::BTreeMap<u32, (ConvexPolygon, f32)> = parts
+            .iter()
+            .map(|(&r, idx)| {
+                let xy: Vec<[f32; 2]> = idx.iter().map(|&i| [pts[i].x, pts[i].y]).collect();
+                let top = idx
+                    .iter()
+                    .map(|&i| pts[i].z)
+                    .fold(f32::NEG_INFINITY, f32::max);
+                (r, (ConvexPolygon::new(&convex_hull(&xy)), top))
+            })
+            .collect();
+        let mut adjacent: std::collections::BTreeSet<(u32, u32)> = Default::default();
+        for &(i, j, _) in links {
+            let (a, b) = (dsu.root(i), dsu.root(j));
+            if a != b {
+                adjacent.insert((a.min(b), a.max(b)));
+            }
+        }
+        let inside = |inner: u32, outer: u32| -> bool {
+            let (hull, top) = &hulls[&outer];
+            let idx = &parts[&inner];
+            let within = idx
+                .iter()
+                .filter(|&&i| hull.contains([pts[i].x, pts[i].y], params.link_distance))
+                .count();
+            let inner_top = hulls[&inner].1;
+            *top > inner_top + params.link_distance && within as f32 >= 0.9 * idx.len() as f32
+        };
+        let joins: Vec<(u32, u32)> = adjacent
+            .into_iter()
+            .filter(|&(a, b)| inside(a, b) || inside(b, a))
+            .collect();
+        if joins.is_empty() {
+            return;
+        }
+        for (a, b) in joins {
+            dsu.union(a, b);
+        }
+    }
+}
+
+/// Union–find with the smaller index as root, so that components are named by their first
+/// member whatever the order of unions.
+struct Dsu(Vec<u32>);
+
+impl Dsu {
+    fn new(n: usize) -> Self {
+        Self((0..n as u32).collect())
+    }
+
+    fn root(&mut self, mut i: u32) -> u32 {
+        while self.0[i as usize] != i {
+            self.0[i as usize] = self.0[self.0[i as usize] as usize];
+            i = self.0[i as usize];
+        }
+        i
+    }
+
+    fn union(&mut self, a: u32, b: u32) {
+        let (a, b) = (self.root(a), self.root(b));
+        if a != b {
+            let (lo, hi) = (a.min(b), a.max(b));
+            self.0[hi as usize] = lo;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn on() -> ConvexityParams {
+        ConvexityParams {
+            enabled: true,
+            ..Default::default()
+        }
+    }
+
+    /// Voxel centroids of the top and front (+x) faces of an axis-aligned box, as a sensor on
+    /// +x above sees them; `hidden`: a footprint on the top covered by another box.
+    fn box_faces(lo: [f32; 3], hi: [f32; 3], out: &mut Vec<Point>) {
+        box_faces_under(lo, hi, None, out)
+    }
+
+    fn box_faces_under(lo: [f32; 3], hi: [f32; 3], hidden: Option<[f32; 4]>, out: &mut Vec<Point>) {
+        let step = 0.01;
+        let range = |a: f32, b: f32| {
+            let n = ((b - a) / step).round() as usize;
+            (0..=n).map(move |k| a + k as f32 * step)
+        };
+        // Top (z = hi) and front (x = hi, facing +x).
+        for x in range(lo[0], hi[0]) {
+            for y in range(lo[1], hi[1]) {
+                let covered =
+                    hidden.is_some_and(|h| x >= h[0] && x <= h[1] && y >= h[2] && y <= h[3]);
+                if !covered {
+                    out.push(Point::new(x, y, hi[2]));
+                }
+            }
+        }
+        for y in range(lo[1], hi[1]) {
+            for z in range(lo[2], hi[2] - step) {
+                out.push(Point::new(hi[0], y, z));
+            }
+        }
+    }
+
+    #[test]
+    fn a_box_on_a_box_splits_and_one_box_does_not() {
+        let sensor = Point::new(1.5, 0.0, 1.0);
+        let mut pts = Vec::new();
+        box_faces_under(
+            [0.0, -0.15, 0.0],
+            [0.2, 0.15, 0.1],
+            Some([0.015, 0.125, -0.085, 0.085]),
+            &mut pts,
+        );
+        let lower = pts.len();
+        // A smaller box on top, set back from the lower one's front edge.
+        box_faces([0.02, -0.08, 0.11], [0.12, 0.08, 0.25], &mut pts);
+        let all: Vec<u32> = (0..pts.len() as u32).collect();
+        let parts = split_clusters(&pts, vec![all], &sensor, &on());
+        assert_eq!(
+            parts.len(),
+            2,
+            "{:?}",
+            parts.iter().map(Vec::len).collect::<Vec<_>>()
+        );
+        let upper_part = parts.iter().find(|p| p.contains(&(lower as u32))).unwrap();
+        let wrong = upper_part.iter().filter(|&&v| (v as usize) < lower).count();
+        assert!(
+            wrong * 20 < upper_part.len(),
+            "{wrong} of {}",
+            upper_part.len()
+        );
+
+        // One box alone: its convex edge between top and front is no cut.
+        let mut one = Vec::new();
+        box_faces([0.0, -0.15, 0.0], [0.2, 0.15, 0.1], &mut one);
+        let all: Vec<u32> = (0..one.len() as u32).collect();
+        assert_eq!(split_clusters(&one, vec![all], &sensor, &on()).len(), 1);
+    }
+
+    #[test]
+    fn a_small_concave_part_stays_with_its_body() {
+        // A box with a small tab (a handle-sized 3 × 3 cm plate) standing on its top.
+        let sensor = Point::new(1.5, 0.0, 1.0);
+        let mut pts = Vec::new();
+        box_faces([0.0, -0.15, 0.0], [0.2, 0.15, 0.1], &mut pts);
+        box_faces([0.05, -0.01, 0.11], [0.07, 0.02, 0.14], &mut pts);
+        let all: Vec<u32> = (0..pts.len() as u32).collect();
+        assert_eq!(split_clusters(&pts, vec![all], &sensor, &on()).len(), 1);
+    }
+}
