@@ -387,9 +387,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
         );
     }
     println!(
-        "wrote {}, {} and overlay.png in {}",
-        "segments.pcd",
-        "perception.json",
+        "wrote segments.pcd, perception.json and overlay.png in {}",
         args.out.display()
     );
     Ok(())
@@ -573,7 +571,7 @@ fn overlay(
             for (k, o) in segments.obstacles.iter().enumerate() {
                 let outline: Vec<(i32, i32)> = primitive_outline(&o.primitive)
                     .into_iter()
-                    .filter_map(|p| project.pixel(&to_input.transform_point(&p.into())))
+                    .filter_map(|p| project.pixel(&to_input.transform_point(&p)))
                     .collect();
                 if outline.len() > 1 {
                     lines.push((outline, label_colour(3 + k as u32, None)));

@@ -370,6 +370,33 @@ pub fn distribution(path: &Path, chart: &Distribution) -> Result<()> {
     root.present().map_err(|e| err(&e))
 }
 
+/// An image of `width × height` pixels, row after row, with polylines drawn over it (pixel
+/// coordinates): a labelled depth image with outlines. No text, so no font is needed.
+pub fn raster(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[RGBColor],
+    lines: &[(Vec<(i32, i32)>, RGBColor)],
+) -> Result<()> {
+    if width == 0 || height == 0 || pixels.len() != (width as usize) * (height as usize) {
+        return Err(PlotError::Empty {
+            what: format!("a {width} × {height} image of {} pixels", pixels.len()),
+        });
+    }
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    for (i, c) in pixels.iter().enumerate() {
+        let (x, y) = ((i % width as usize) as i32, (i / width as usize) as i32);
+        root.draw_pixel((x, y), c)
+            .map_err(|e| PlotError::draw(path, e))?;
+    }
+    for (points, colour) in lines {
+        root.draw(&PathElement::new(points.clone(), colour.stroke_width(2)))
+            .map_err(|e| PlotError::draw(path, e))?;
+    }
+    root.present().map_err(|e| PlotError::draw(path, e))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,31 +493,4 @@ mod tests {
             Err(PlotError::Empty { .. })
         ));
     }
-}
-
-/// An image of `width × height` pixels, row after row, with polylines drawn over it (pixel
-/// coordinates): a labelled depth image with outlines. No text, so no font is needed.
-pub fn raster(
-    path: &Path,
-    width: u32,
-    height: u32,
-    pixels: &[RGBColor],
-    lines: &[(Vec<(i32, i32)>, RGBColor)],
-) -> Result<()> {
-    if width == 0 || height == 0 || pixels.len() != (width as usize) * (height as usize) {
-        return Err(PlotError::Empty {
-            what: format!("a {width} × {height} image of {} pixels", pixels.len()),
-        });
-    }
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    for (i, c) in pixels.iter().enumerate() {
-        let (x, y) = ((i % width as usize) as i32, (i / width as usize) as i32);
-        root.draw_pixel((x, y), c)
-            .map_err(|e| PlotError::draw(path, e))?;
-    }
-    for (points, colour) in lines {
-        root.draw(&PathElement::new(points.clone(), colour.stroke_width(2)))
-            .map_err(|e| PlotError::draw(path, e))?;
-    }
-    root.present().map_err(|e| PlotError::draw(path, e))
 }
