@@ -68,6 +68,15 @@ impl Primitive {
     }
 
     /// The centre of its footprint on the table.
+    /// The corners of a box footprint (counter-clockwise), from its centre, half extents and yaw.
+    pub fn box_corners(center: [f32; 2], half_extents: [f32; 2], yaw: f32) -> [[f32; 2]; 4] {
+        let (s, c) = yaw.sin_cos();
+        [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(u, v)| {
+            let (dx, dy) = (u * half_extents[0], v * half_extents[1]);
+            [center[0] + c * dx - s * dy, center[1] + s * dx + c * dy]
+        })
+    }
+
     pub fn footprint_center(&self) -> [f32; 2] {
         match *self {
             Primitive::Sphere { center, .. } => [center[0], center[1]],

@@ -633,20 +633,8 @@ fn primitive_outline(p: &Primitive) -> Vec<nalgebra::Point3<f32>> {
             yaw,
             ..
         } => {
-            let (s, c) = yaw.sin_cos();
-            [
-                (-1.0, -1.0),
-                (1.0, -1.0),
-                (1.0, 1.0),
-                (-1.0, 1.0),
-                (-1.0, -1.0),
-            ]
-            .iter()
-            .map(|(a, b)| {
-                let (x, y) = (a * half_extents[0], b * half_extents[1]);
-                [center[0] + c * x - s * y, center[1] + s * x + c * y]
-            })
-            .collect()
+            let corners = Primitive::box_corners(center, half_extents, yaw);
+            corners.iter().chain(&corners[..1]).copied().collect()
         }
     };
     let (z_min, z_max) = match *p {

@@ -618,16 +618,9 @@ fn primitive_outline(p: &Primitive) -> Shape {
             yaw,
             ..
         } => {
-            let (s, c) = yaw.sin_cos();
-            let points = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            let points = Primitive::box_corners(center, half_extents, yaw)
                 .iter()
-                .map(|(u, v)| {
-                    let (dx, dy) = (u * half_extents[0], v * half_extents[1]);
-                    (
-                        (center[0] + c * dx - s * dy) as f64,
-                        (center[1] + s * dx + c * dy) as f64,
-                    )
-                })
+                .map(|q| (q[0] as f64, q[1] as f64))
                 .collect();
             Shape::Polygon {
                 points,

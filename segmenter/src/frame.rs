@@ -56,13 +56,7 @@ pub fn table_frame(
     if finite == 0 {
         return Err(SegmentError::NoFinitePoints(points.len()));
     }
-    let stride = (finite / params.samples.max(1)).max(1);
-    let samples: Vec<Point> = points
-        .iter()
-        .filter(|p| p.is_finite())
-        .step_by(stride)
-        .copied()
-        .collect();
+    let samples = crate::finite_samples(points, finite, params.samples);
     let no_plane = |inliers: usize| SegmentError::NoTable {
         inliers,
         samples: samples.len(),

@@ -87,13 +87,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         return Err(SegmentError::NoFinitePoints(pts.len()));
     }
 
-    let stride = ((pts.len() - non_finite) / params.plane_samples.max(1)).max(1);
-    let samples: Vec<Point> = pts
-        .iter()
-        .filter(|p| p.is_finite())
-        .step_by(stride)
-        .copied()
-        .collect();
+    let samples = finite_samples(pts, pts.len() - non_finite, params.plane_samples);
     let (plane, inliers) =
         table::find_table(&samples, &input.hint, params).ok_or(SegmentError::NoTable {
             inliers: 0,
@@ -338,6 +332,18 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         table_points,
         non_finite,
     })
+}
+
+/// About `wanted` of the `finite` finite points, drawn evenly through the cloud (for the plane
+/// searches: the same draw whatever the thread count).
+pub(crate) fn finite_samples(points: &[Point], finite: usize, wanted: usize) -> Vec<Point> {
+    let stride = (finite / wanted.max(1)).max(1);
+    points
+        .iter()
+        .filter(|p| p.is_finite())
+        .step_by(stride)
+        .copied()
+        .collect()
 }
 
 /// Whether `piece` is part of the target seen around an occluder: the straight gap between
