@@ -1,4 +1,4 @@
-//! Real sensor files through the CLI: `vantage perceive` and `vantage bench segment` on the two
+//! Real sensor files through the CLI: `vantage perceive` and `vantage bench segment` on the three
 //! OSD learn frames in data/osd (real Kinect frames, PCL's binary_compressed, labelled by hand).
 
 use std::path::{Path, PathBuf};
@@ -65,6 +65,7 @@ fn perceive_segments_a_real_kinect_frame_and_keeps_its_organisation() {
         serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
             .unwrap();
     assert_eq!(json["frame"]["source"], "table_plane");
+    assert!(json["obstacles"].as_array().unwrap().len() >= 2);
     assert_eq!(json["input"]["organised"], true);
     assert!(json["target"]["size"][2].as_f64().unwrap() > 0.03);
     assert!(
@@ -143,11 +144,11 @@ fn bench_segment_scores_every_labelled_object() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("OSD learn: 2 frames"), "{text}");
+    assert!(text.contains("OSD learn: 3 frames"), "{text}");
     let runs: Vec<launcher::osd::OsdRun> =
         serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    // Every object of ≥ 200 points in both frames is scored once.
-    let expected: usize = ["learn20.pcd", "learn36.pcd"]
+    // Every object of ≥ 200 points in every frame is scored once.
+    let expected: usize = ["learn20.pcd", "learn21.pcd", "learn36.pcd"]
         .iter()
         .map(|f| {
             let d = cloud::io::read_pcd(&frame(f)).unwrap();
@@ -156,7 +157,7 @@ fn bench_segment_scores_every_labelled_object() {
         .sum();
     assert_eq!(runs[0].objects.len(), expected);
     assert!(runs[0].objects.iter().all(|o| (0.0..=1.0).contains(&o.iou)));
-    // learn36's can standing alone is found (its touching cans and learn20's stacked boxes
+    // learn36's object standing alone is found (its touching cans and learn20's stacked boxes
     // are the known weak cases: merged with their neighbour).
     let lone = runs[0]
         .objects
@@ -164,4 +165,14 @@ fn bench_segment_scores_every_labelled_object() {
         .find(|o| o.frame == "learn36" && o.object == 2)
         .unwrap();
     assert!(lone.iou >= 0.8, "{lone:?}");
+    // learn21's three stacked boxes are parted at their concave creases (merged, the top two
+    // scored 0.24 and 0.28).
+    for k in [2, 3] {
+        let stacked = runs[0]
+            .objects
+            .iter()
+            .find(|o| o.frame == "learn21" && o.object == k)
+            .unwrap();
+        assert!(stacked.iou >= 0.85, "{stacked:?}");
+    }
 }

@@ -1,6 +1,7 @@
 //! Euclidean clustering of voxel centroids over a KD-tree: connected components of the graph
 //! that links centroids closer than the tolerance.
 
+use cloud::planar::min_area_rect;
 use cloud::{KdTree, Point};
 use rayon::prelude::*;
 
@@ -41,6 +42,114 @@ pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> 
         .collect()
 }
 
+/// Parts each cluster where it holds two or more large pieces that a tighter tolerance keeps
+/// apart: objects standing a centimetre apart are one cluster at the usual 2 cm, two at 1.5.
+/// Pieces smaller than `min_part` (a handle seen past its body, an edge's noise) join the large
+/// piece nearest them, as the wide tolerance joined them; a cluster with at most one large
+/// piece stays whole. A piece is no object of its own, however many voxels it has, when it is
+/// thin both across its footprint and in height (a saucepan's long handle) or does not come
+/// down to the table (a handle again, or a pot's far inside seen over its near rim, which only
+/// the rim's sides link to the near wall). Parts are sorted, in the clusters' order, and each large piece's smallest
+/// member names it, so the result does not depend on threads.
+pub fn split_at_gaps(
+    points: &[Point],
+    clusters: Vec<Vec<u32>>,
+    rule: &GapRule,
+    height: impl Fn(&Point) -> f32 + Sync,
+) -> Vec<Vec<u32>> {
+    clusters
+        .into_par_iter()
+        .map(|c| split_one(points, c, rule, &height))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// When a piece of a cluster stands as an object of its own ([`split_at_gaps`]).
+#[derive(Clone, Copy, Debug)]
+pub struct GapRule {
+    /// The tighter linking distance (m).
+    pub tolerance: f32,
+    /// Least voxels of a piece.
+    pub min_voxels: usize,
+    /// Least thickness across its footprint or in height (m).
+    pub min_thickness: f32,
+    /// Its lowest point at most this high above the table (m): it stands on the table.
+    pub max_lift: f32,
+}
+
+fn split_one(
+    points: &[Point],
+    cluster: Vec<u32>,
+    rule: &GapRule,
+    height: &(impl Fn(&Point) -> f32 + Sync),
+) -> Vec<Vec<u32>> {
+    if cluster.len() < 2 * rule.min_voxels.max(1) {
+        return vec![cluster];
+    }
+    let pts: Vec<Point> = cluster.iter().map(|&v| points[v as usize]).collect();
+    let pieces = euclidean_clusters(&pts, rule.tolerance, 1);
+    let stands_alone = |piece: &Vec<u32>| {
+        let xy: Vec<[f32; 2]> = piece
+            .iter()
+            .map(|&i| [pts[i as usize].x, pts[i as usize].y])
+            .collect();
+        let narrow =
+            min_area_rect(&xy).map_or(0.0, |r| 2.0 * r.half_extents[0].min(r.half_extents[1]));
+        let (lo, hi) = piece
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
+                (lo.min(pts[i as usize].z), hi.max(pts[i as usize].z))
+            });
+        let lift = piece
+            .iter()
+            .map(|&i| height(&pts[i as usize]))
+            .fold(f32::INFINITY, f32::min);
+        piece.len() >= rule.min_voxels
+            && narrow.max(hi - lo) >= rule.min_thickness
+            && lift <= rule.max_lift
+    };
+    let (large, small): (Vec<Vec<u32>>, Vec<Vec<u32>>) = pieces.into_iter().partition(stands_alone);
+    if large.len() < 2 {
+        return vec![cluster];
+    }
+    // Each small piece joins the large piece with the point nearest any of its points.
+    let mut owner = vec![u32::MAX; pts.len()];
+    let mut large_pts = Vec::new();
+    let mut large_of = Vec::new();
+    for (k, piece) in large.iter().enumerate() {
+        for &i in piece {
+            owner[i as usize] = k as u32;
+            large_pts.push(pts[i as usize]);
+            large_of.push(k as u32);
+        }
+    }
+    let tree = KdTree::new(&large_pts);
+    for piece in &small {
+        let nearest = piece
+            .iter()
+            .filter_map(|&i| tree.nearest(&pts[i as usize]))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        if let Some((j, _)) = nearest {
+            for &i in piece {
+                owner[i as usize] = large_of[j];
+            }
+        }
+    }
+    let mut parts: Vec<Vec<u32>> = vec![Vec::new(); large.len()];
+    for (i, &o) in owner.iter().enumerate() {
+        if o != u32::MAX {
+            parts[o as usize].push(cluster[i]);
+        }
+    }
+    for p in &mut parts {
+        p.sort_unstable();
+    }
+    parts.sort_by_key(|p| p[0]);
+    parts
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -58,5 +167,46 @@ mod tests {
         assert!(c.iter().all(|m| m.len() == 30));
         assert_eq!(c[0][0], 0);
         assert!(c[0].iter().all(|&i| pts[i as usize].x < 0.5));
+    }
+
+    #[test]
+    fn two_objects_under_two_centimetres_apart_part_and_a_handle_stays() {
+        // Two 10 × 10 cm plates of 1 cm voxels, 1.7 cm apart; a 3-voxel "handle" 1.8 cm off
+        // the first.
+        let mut pts = Vec::new();
+        for i in 0..10 {
+            for j in 0..10 {
+                pts.push(Point::new(i as f32 * 0.01, j as f32 * 0.01, 0.0));
+                pts.push(Point::new(0.107 + i as f32 * 0.01, j as f32 * 0.01, 0.0));
+            }
+        }
+        for k in 0..3 {
+            pts.push(Point::new(-0.018, 0.03 + k as f32 * 0.01, 0.0));
+        }
+        let coarse = euclidean_clusters(&pts, 0.02, 5);
+        assert_eq!(coarse.len(), 1);
+        let rule = GapRule {
+            tolerance: 0.015,
+            min_voxels: 40,
+            min_thickness: 0.04,
+            max_lift: 0.02,
+        };
+        let parts = split_at_gaps(&pts, coarse, &rule, |p| p.z);
+        assert_eq!(parts.len(), 2, "{parts:?}");
+        let first = parts.iter().find(|p| p.contains(&0)).unwrap();
+        assert_eq!(first.len(), 103, "the handle stays with the first plate");
+        // One plate with its handle is not split.
+        let one: Vec<Point> = pts.iter().filter(|p| p.x < 0.1).copied().collect();
+        let coarse = euclidean_clusters(&one, 0.02, 5);
+        assert_eq!(split_at_gaps(&one, coarse, &rule, |p| p.z).len(), 1);
+        // Lifted off the table, the second plate is no object of its own.
+        let lifted = split_at_gaps(&pts, euclidean_clusters(&pts, 0.02, 5), &rule, |p| {
+            if p.x > 0.1 {
+                0.05
+            } else {
+                0.0
+            }
+        });
+        assert_eq!(lifted.len(), 1);
     }
 }

@@ -17,19 +17,23 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ConvexityParams {
-    /// Split clusters at concave creases at all. Off by default: on OSD's learn frames it
-    /// raises the mean target IoU from 0.827 to 0.837 (stacked boxes 0.49 → 0.62, cans 0.85 →
-    /// 0.83), but it splits simulated pans and mugs that the container rule below does not
-    /// rejoin (the segmenter's truth test: 10 views of 69 below IoU 0.95 instead of 5).
+    /// Split clusters at concave creases at all. On OSD's learn frames it raises the mean target
+    /// IoU from 0.827 to 0.841 (stacked boxes 0.49 → 0.57); the simulator's truth test is
+    /// unchanged (the same 5 of 69 views below IoU 0.95, the same IoUs).
     pub enabled: bool,
     /// Least angle between neighbouring normals for a concave link to be cut (degrees). Normals
     /// over `normal_radius` of a flat Kinect surface at 1 m scatter by a few degrees; the crease
     /// between a box's top and the side of a box on it is 90°, smoothed over about two voxels.
+    /// Tuned on OSD's learn frames (10–30° tried: 20–25 best; 10 cut a simulated pan).
     pub concave_deg: f32,
-    /// Neighbouring voxel centroids are linked within this distance (m): 1.5 voxels reaches the
-    /// diagonal neighbours of a 1 cm grid (1.41 cm).
+    /// Neighbouring voxel centroids are linked within this distance (m): the clustering's own
+    /// 2 cm, so that a split comes from a crease, never from a gap the clustering bridged (at
+    /// 1.5 cm a pot's far inside, linked to its near wall only by the rim's sparse sides, fell
+    /// off as an object).
     pub link_distance: f32,
-    /// Radius of the voxel normals (m): two voxels, enough neighbours for a stable plane.
+    /// Radius of the voxel normals (m): the nearest ring of a 1 cm grid and a little more;
+    /// at 2 cm a crease is smoothed over too many voxels to be cut, at 1.2 cm the simulated
+    /// pans' normals are noisy enough to be cut (both tried on OSD learn and the simulator).
     pub normal_radius: f32,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
@@ -39,9 +43,9 @@ pub struct ConvexityParams {
 impl Default for ConvexityParams {
     fn default() -> Self {
         Self {
-            enabled: false,
+            enabled: true,
             concave_deg: 25.0,
-            link_distance: 0.015,
+            link_distance: 0.02,
             normal_radius: 0.016,
             min_part_voxels: 40,
         }
@@ -306,7 +310,15 @@ mod tests {
         // A smaller box on top, set back from the lower one's front edge.
         box_faces([0.02, -0.08, 0.11], [0.12, 0.08, 0.25], &mut pts);
         let all: Vec<u32> = (0..pts.len() as u32).collect();
-        let parts = split_clusters(&pts, vec![all], &sensor, &on());
+        // Ideal points blend the two sides' normals over the default 2 cm links (a real
+        // Kinect's mixed pixels at a crease do not: tests/real_data.rs checks the default on
+        // OSD's learn21); a tighter link shows the cut itself.
+        let tight = ConvexityParams {
+            link_distance: 0.015,
+            normal_radius: 0.012,
+            ..on()
+        };
+        let parts = split_clusters(&pts, vec![all], &sensor, &tight);
         assert_eq!(
             parts.len(),
             2,
@@ -325,6 +337,10 @@ mod tests {
         let mut one = Vec::new();
         box_faces([0.0, -0.15, 0.0], [0.2, 0.15, 0.1], &mut one);
         let all: Vec<u32> = (0..one.len() as u32).collect();
+        assert_eq!(
+            split_clusters(&one, vec![all.clone()], &sensor, &tight).len(),
+            1
+        );
         assert_eq!(split_clusters(&one, vec![all], &sensor, &on()).len(), 1);
     }
 

@@ -147,6 +147,15 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     if clusters.is_empty() {
         return Err(SegmentError::NothingOnTable);
     }
+    // Objects a centimetre apart are one cluster at the wide tolerance; a tighter one parts
+    // them where each piece is large.
+    let rule = cluster::GapRule {
+        tolerance: params.gap_tolerance,
+        min_voxels: params.min_split_voxels,
+        min_thickness: params.min_split_thickness,
+        max_lift: params.max_split_lift,
+    };
+    let clusters = cluster::split_at_gaps(&grid.centroids, clusters, &rule, |p| plane.height_of(p));
     // Objects that touch (a box on a box, cans side by side) are one Euclidean cluster; their
     // concave creases part them.
     let clusters =
@@ -222,36 +231,40 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
     let table_points = cell_centroids(pts, &table_sample, params.table_cell, table_hull.vertices());
 
-    // The target: the cluster whose footprint holds the hint (below its top), else the one
-    // with the point nearest the hint.
-    let distance_to_hint = |k: usize| -> f32 {
+    // The target: the cluster the hint lies on (a point within `hint_on_surface`: a user
+    // clicks the object's surface), nearest first; else the cluster whose footprint holds the
+    // hint below its top (the hint inside the object, as a previous estimate's centre is); else
+    // the one with the point nearest the hint. A footprint is the hull of what is seen, so a
+    // neighbour's can reach over the object the user clicked.
+    let nearest_point: Vec<f32> = (0..clusters.len())
+        .map(|k| {
+            members[k]
+                .iter()
+                .map(|&i| pts[i].distance(&input.hint))
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect();
+    let holds_hint = |k: usize| -> bool {
         let top = members[k]
             .iter()
             .map(|&i| pts[i].z)
             .fold(f32::NEG_INFINITY, f32::max);
-        let (hull, _) = &footprints[k];
-        if hull.contains([input.hint.x, input.hint.y], 0.0)
+        footprints[k].0.contains([input.hint.x, input.hint.y], 0.0)
             && input.hint.z <= top + params.max_hint_distance
-        {
-            return 0.0;
-        }
-        members[k]
-            .iter()
-            .map(|&i| pts[i].distance(&input.hint))
-            .fold(f32::INFINITY, f32::min)
     };
-    // Among clusters whose footprint holds the hint (a box on a box: both do), the one with
-    // the point nearest the hint.
-    let nearest_point = |k: usize| -> f32 {
-        members[k]
-            .iter()
-            .map(|&i| pts[i].distance(&input.hint))
-            .fold(f32::INFINITY, f32::min)
+    let closest = |ks: &mut dyn Iterator<Item = usize>| {
+        ks.min_by(|&a, &b| nearest_point[a].total_cmp(&nearest_point[b]))
     };
-    let (target_k, nearest, _) = (0..clusters.len())
-        .map(|k| (k, distance_to_hint(k), nearest_point(k)))
-        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.2.total_cmp(&b.2)))
-        .expect("clusters is not empty");
+    let target_k =
+        closest(&mut (0..clusters.len()).filter(|&k| nearest_point[k] <= params.hint_on_surface))
+            .or_else(|| closest(&mut (0..clusters.len()).filter(|&k| holds_hint(k))))
+            .or_else(|| closest(&mut (0..clusters.len())))
+            .expect("clusters is not empty");
+    let nearest = if holds_hint(target_k) {
+        0.0
+    } else {
+        nearest_point[target_k]
+    };
     if nearest > params.max_hint_distance {
         return Err(SegmentError::TargetNotFound {
             nearest,

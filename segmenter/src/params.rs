@@ -35,6 +35,19 @@ pub struct SegmenterParams {
     /// often more than 1 cm from the body's visible points (the junction is hidden behind the
     /// body), so less splits objects; objects standing closer than this merge into one cluster.
     pub cluster_tolerance: f32,
+    /// A cluster is parted where this tighter tolerance (m) leaves two or more pieces of at
+    /// least `min_split_voxels` each: two objects 1–2 cm apart. 1.5 cm still links a 1 cm grid's
+    /// diagonal neighbours (1.41 cm), so one surface does not fall apart.
+    pub gap_tolerance: f32,
+    /// Least size of a piece that stands as its own cluster when parted (voxels): at 1 cm, 40 is
+    /// a 6 × 6 cm face; a handle seen past its body is smaller and stays with it.
+    pub min_split_voxels: usize,
+    /// ... and that is at least this thick (m) across its footprint or in height: a saucepan's
+    /// handle seen apart from its body is 2–3 cm both ways; a box's face is tall, a plate wide.
+    pub min_split_thickness: f32,
+    /// ... and whose lowest point is at most this high above the table (m): it stands there.
+    /// 2 cm: a Kinect at 1 m loses the lowest centimetre or so of an object to the table band.
+    pub max_split_lift: f32,
     /// Smallest cluster kept, in (1 cm) voxels: smaller ones are noise or slivers.
     pub min_cluster_voxels: usize,
     /// Clusters split by an occluder are joined to the target when the gap between them, up to
@@ -46,6 +59,9 @@ pub struct SegmenterParams {
     /// of rim); a piece larger than what is at the hint is far more often another object whose
     /// near edge happens to lie in the same shadow (a plate behind the box that hides a pan).
     pub max_piece_ratio: f32,
+    /// A hint this close to a cluster's point lies on it (m): the cluster is the target whatever
+    /// footprints hold the hint. About the depth noise of a Kinect at 1.5 m.
+    pub hint_on_surface: f32,
     /// The target is the cluster nearest the hint, if within this distance (m).
     pub max_hint_distance: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
@@ -72,9 +88,14 @@ impl Default for SegmenterParams {
             voxel: 0.01,
             fit_points: 1000,
             cluster_tolerance: 0.02,
+            gap_tolerance: 0.015,
+            min_split_voxels: 40,
+            min_split_thickness: 0.04,
+            max_split_lift: 0.02,
             min_cluster_voxels: 5,
             max_occluded_gap: 0.25,
             max_piece_ratio: 1.0,
+            hint_on_surface: 0.01,
             max_hint_distance: 0.1,
             table_cell: 0.01,
             normal_radius: 0.02,

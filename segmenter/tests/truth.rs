@@ -103,7 +103,12 @@ fn cases(db: &Database) -> Vec<Case> {
             1,
         );
     }
-    for seed in 0..60u64 {
+    // TRUTH_SEED=N runs one random scene alone, to look into it.
+    let seeds: Vec<u64> = match std::env::var("TRUTH_SEED") {
+        Ok(s) => vec![s.parse().unwrap()],
+        Err(_) => (0..60).collect(),
+    };
+    for seed in seeds {
         let scene = random_scene(db, seed, &RandomSceneParams::default()).unwrap();
         let robot = RobotPose {
             theta: scene.robot.theta,
