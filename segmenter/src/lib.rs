@@ -232,10 +232,10 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let table_points = cell_centroids(pts, &table_sample, params.table_cell, table_hull.vertices());
 
     // The target: the cluster the hint lies on (a point within `hint_on_surface`: a user
-    // clicks the object's surface), nearest first; else the cluster whose footprint holds the
-    // hint below its top (the hint inside the object, as a previous estimate's centre is); else
-    // the one with the point nearest the hint. A footprint is the hull of what is seen, so a
-    // neighbour's can reach over the object the user clicked.
+    // clicks a point of the cloud), nearest first; else the first cluster whose footprint holds
+    // the hint below its top (the hint inside the object, as a previous estimate's centre is);
+    // else the one with the point nearest the hint. A footprint is the hull of what is seen, so
+    // a neighbour's (a box under a box) can reach over the object the user clicked.
     let nearest_point: Vec<f32> = (0..clusters.len())
         .map(|k| {
             members[k]
@@ -257,7 +257,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     };
     let target_k =
         closest(&mut (0..clusters.len()).filter(|&k| nearest_point[k] <= params.hint_on_surface))
-            .or_else(|| closest(&mut (0..clusters.len()).filter(|&k| holds_hint(k))))
+            .or_else(|| (0..clusters.len()).find(|&k| holds_hint(k)))
             .or_else(|| closest(&mut (0..clusters.len())))
             .expect("clusters is not empty");
     let nearest = if holds_hint(target_k) {

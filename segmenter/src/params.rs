@@ -60,7 +60,9 @@ pub struct SegmenterParams {
     /// near edge happens to lie in the same shadow (a plate behind the box that hides a pan).
     pub max_piece_ratio: f32,
     /// A hint this close to a cluster's point lies on it (m): the cluster is the target whatever
-    /// footprints hold the hint. About the depth noise of a Kinect at 1.5 m.
+    /// footprints hold the hint. A hint clicked on the cloud is one of its points; 3 mm leaves
+    /// room for rounding, and keeps a hint at an object's centre (the simulator's, a previous
+    /// estimate's) off a thin object's own surface (a plate's is 1 cm away).
     pub hint_on_surface: f32,
     /// The target is the cluster nearest the hint, if within this distance (m).
     pub max_hint_distance: f32,
@@ -95,7 +97,7 @@ impl Default for SegmenterParams {
             min_cluster_voxels: 5,
             max_occluded_gap: 0.25,
             max_piece_ratio: 1.0,
-            hint_on_surface: 0.01,
+            hint_on_surface: 0.003,
             max_hint_distance: 0.1,
             table_cell: 0.01,
             normal_radius: 0.02,
