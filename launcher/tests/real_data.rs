@@ -165,14 +165,36 @@ fn bench_segment_scores_every_labelled_object() {
         .find(|o| o.frame == "learn36" && o.object == 2)
         .unwrap();
     assert!(lone.iou >= 0.8, "{lone:?}");
-    // learn21's three stacked boxes are parted at their concave creases (merged, the top two
-    // scored 0.24 and 0.28).
-    for k in [2, 3] {
-        let stacked = runs[0]
+    // learn21's three stacked boxes are one segment by default, and parted at their concave
+    // creases with the convexity split on.
+    let stacked = |runs: &[launcher::osd::OsdRun], k: u32| {
+        runs[0]
             .objects
             .iter()
             .find(|o| o.frame == "learn21" && o.object == k)
-            .unwrap();
-        assert!(stacked.iou >= 0.85, "{stacked:?}");
+            .unwrap()
+            .iou
+    };
+    assert!(stacked(&runs, 2) < 0.5 && stacked(&runs, 3) < 0.5);
+    let params = dir.path().join("convexity.toml");
+    std::fs::write(&params, "[segmenter.convexity]\nenabled = true\n").unwrap();
+    let o = vantage()
+        .args(["bench", "segment", "--osd"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd"))
+        .arg("--params")
+        .arg(&params)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let runs: Vec<launcher::osd::OsdRun> =
+        serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for k in [2, 3] {
+        assert!(
+            stacked(&runs, k) >= 0.85,
+            "learn21 object {k}: {}",
+            stacked(&runs, k)
+        );
     }
 }

@@ -1,45 +1,132 @@
 //! Euclidean clustering of voxel centroids over a KD-tree: connected components of the graph
-//! that links centroids closer than the tolerance.
+//! that links centroids closer than the tolerance, and the parting of a cluster at gaps.
 
 use cloud::planar::min_area_rect;
 use cloud::{KdTree, Point};
 use rayon::prelude::*;
 
-/// Components of at least `min_size` members, each a sorted list of indices into `points`.
-/// Components are ordered by their smallest member, so the result does not depend on threads.
-pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> Vec<Vec<u32>> {
-    let tree = KdTree::new(points);
-    let neighbours: Vec<Vec<usize>> = points
-        .par_iter()
-        .map(|p| tree.within(p, tolerance))
-        .collect();
-    let mut parent: Vec<u32> = (0..points.len() as u32).collect();
-    fn root(parent: &mut [u32], mut i: u32) -> u32 {
-        while parent[i as usize] != i {
-            parent[i as usize] = parent[parent[i as usize] as usize];
-            i = parent[i as usize];
+/// Each point's neighbours within `radius` (itself included), found once and shared by the
+/// clustering, the gap split and the convexity split, each of which links at most this far.
+pub struct Neighbours {
+    pub radius: f32,
+    lists: Vec<Vec<u32>>,
+}
+
+impl Neighbours {
+    pub fn new(points: &[Point], radius: f32) -> Self {
+        let tree = KdTree::new(points);
+        let lists = points
+            .par_iter()
+            .map(|p| {
+                tree.within(p, radius)
+                    .into_iter()
+                    .map(|j| j as u32)
+                    .collect()
+            })
+            .collect();
+        Self { radius, lists }
+    }
+
+    /// The neighbours of point `i` within `r` (at most `self.radius`).
+    pub fn of<'a>(
+        &'a self,
+        points: &'a [Point],
+        i: usize,
+        r: f32,
+    ) -> impl Iterator<Item = u32> + 'a {
+        let p = points[i];
+        let all = r >= self.radius;
+        self.lists[i]
+            .iter()
+            .copied()
+            .filter(move |&j| all || points[j as usize].distance(&p) <= r)
+    }
+}
+
+/// Union–find with the smaller index as root, so that components are named by their first
+/// member whatever the order of unions.
+pub(crate) struct Dsu(Vec<u32>);
+
+impl Dsu {
+    pub(crate) fn new(n: usize) -> Self {
+        Self((0..n as u32).collect())
+    }
+
+    pub(crate) fn root(&mut self, mut i: u32) -> u32 {
+        while self.0[i as usize] != i {
+            self.0[i as usize] = self.0[self.0[i as usize] as usize];
+            i = self.0[i as usize];
         }
         i
     }
-    for (i, ns) in neighbours.iter().enumerate() {
-        for &j in ns {
-            let (a, b) = (root(&mut parent, i as u32), root(&mut parent, j as u32));
-            if a != b {
-                // The smaller index becomes the root: components are named by their first member.
-                let (lo, hi) = (a.min(b), a.max(b));
-                parent[hi as usize] = lo;
-            }
+
+    pub(crate) fn union(&mut self, a: u32, b: u32) {
+        let (a, b) = (self.root(a), self.root(b));
+        if a != b {
+            let (lo, hi) = (a.min(b), a.max(b));
+            self.0[hi as usize] = lo;
+        }
+    }
+}
+
+/// Components of at least `min_size` members, each a sorted list of indices into `points`.
+/// Components are ordered by their smallest member, so the result does not depend on threads.
+pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> Vec<Vec<u32>> {
+    clusters_of(
+        points,
+        &Neighbours::new(points, tolerance),
+        tolerance,
+        min_size,
+    )
+}
+
+/// [`euclidean_clusters`] over neighbours found already (`tolerance` ≤ their radius).
+pub fn clusters_of(
+    points: &[Point],
+    neighbours: &Neighbours,
+    tolerance: f32,
+    min_size: usize,
+) -> Vec<Vec<u32>> {
+    let mut dsu = Dsu::new(points.len());
+    for i in 0..points.len() {
+        for j in neighbours.of(points, i, tolerance) {
+            dsu.union(i as u32, j);
         }
     }
     let mut members: Vec<Vec<u32>> = vec![Vec::new(); points.len()];
     for i in 0..points.len() as u32 {
-        let r = root(&mut parent, i);
+        let r = dsu.root(i);
         members[r as usize].push(i);
     }
     members
         .into_iter()
         .filter(|m| m.len() >= min_size.max(1))
         .collect()
+}
+
+/// Components of a cluster (sorted indices into `points`) linked within `tolerance`, as
+/// positions into `members`, sorted, ordered by their first.
+pub(crate) fn pieces_of(
+    points: &[Point],
+    neighbours: &Neighbours,
+    members: &[u32],
+    tolerance: f32,
+) -> Vec<Vec<u32>> {
+    let mut dsu = Dsu::new(members.len());
+    for (a, &i) in members.iter().enumerate() {
+        for j in neighbours.of(points, i as usize, tolerance) {
+            if let Ok(b) = members.binary_search(&j) {
+                dsu.union(a as u32, b as u32);
+            }
+        }
+    }
+    let mut out: Vec<Vec<u32>> = vec![Vec::new(); members.len()];
+    for a in 0..members.len() as u32 {
+        let r = dsu.root(a);
+        out[r as usize].push(a);
+    }
+    out.retain(|p| !p.is_empty());
+    out
 }
 
 /// Parts each cluster where it holds two or more large pieces that a tighter tolerance keeps
@@ -53,13 +140,14 @@ pub fn euclidean_clusters(points: &[Point], tolerance: f32, min_size: usize) -> 
 /// member names it, so the result does not depend on threads.
 pub fn split_at_gaps(
     points: &[Point],
+    neighbours: &Neighbours,
     clusters: Vec<Vec<u32>>,
     rule: &GapRule,
     height: impl Fn(&Point) -> f32 + Sync,
 ) -> Vec<Vec<u32>> {
     clusters
         .into_par_iter()
-        .map(|c| split_one(points, c, rule, &height))
+        .map(|c| split_one(points, neighbours, c, rule, &height))
         .collect::<Vec<_>>()
         .into_iter()
         .flatten()
@@ -81,6 +169,7 @@ pub struct GapRule {
 
 fn split_one(
     points: &[Point],
+    neighbours: &Neighbours,
     cluster: Vec<u32>,
     rule: &GapRule,
     height: &(impl Fn(&Point) -> f32 + Sync),
@@ -89,7 +178,7 @@ fn split_one(
         return vec![cluster];
     }
     let pts: Vec<Point> = cluster.iter().map(|&v| points[v as usize]).collect();
-    let pieces = euclidean_clusters(&pts, rule.tolerance, 1);
+    let pieces = pieces_of(points, neighbours, &cluster, rule.tolerance);
     let stands_alone = |piece: &Vec<u32>| {
         let xy: Vec<[f32; 2]> = piece
             .iter()
@@ -191,16 +280,21 @@ mod tests {
             min_thickness: 0.04,
             max_lift: 0.02,
         };
-        let parts = split_at_gaps(&pts, coarse, &rule, |p| p.z);
+        let near = Neighbours::new(&pts, 0.02);
+        let parts = split_at_gaps(&pts, &near, coarse, &rule, |p| p.z);
         assert_eq!(parts.len(), 2, "{parts:?}");
         let first = parts.iter().find(|p| p.contains(&0)).unwrap();
         assert_eq!(first.len(), 103, "the handle stays with the first plate");
         // One plate with its handle is not split.
         let one: Vec<Point> = pts.iter().filter(|p| p.x < 0.1).copied().collect();
         let coarse = euclidean_clusters(&one, 0.02, 5);
-        assert_eq!(split_at_gaps(&one, coarse, &rule, |p| p.z).len(), 1);
+        let near_one = Neighbours::new(&one, 0.02);
+        assert_eq!(
+            split_at_gaps(&one, &near_one, coarse, &rule, |p| p.z).len(),
+            1
+        );
         // Lifted off the table, the second plate is no object of its own.
-        let lifted = split_at_gaps(&pts, euclidean_clusters(&pts, 0.02, 5), &rule, |p| {
+        let lifted = split_at_gaps(&pts, &near, euclidean_clusters(&pts, 0.02, 5), &rule, |p| {
             if p.x > 0.1 {
                 0.05
             } else {

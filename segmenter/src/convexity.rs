@@ -9,17 +9,24 @@
 //! mug's handle, whose junction with the body is concave too; noise at an edge) joins the
 //! neighbouring part it shares most links with, so only large concave boundaries split.
 
+use cloud::normals::plane_normal;
 use cloud::planar::{convex_hull, ConvexPolygon};
-use cloud::{estimate_normals, KdTree, Point};
+use cloud::Point;
+
+use crate::cluster::{Dsu, Neighbours};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ConvexityParams {
-    /// Split clusters at concave creases at all. On OSD's learn frames it raises the mean target
-    /// IoU from 0.827 to 0.841 (stacked boxes 0.49 → 0.57); the simulator's truth test is
-    /// unchanged (the same 5 of 69 views below IoU 0.95, the same IoUs).
+    /// Split clusters at concave creases at all. Off by default: on OSD's learn frames it raises
+    /// the mean target IoU from 0.827 to 0.841, all of it one frame of three stacked boxes
+    /// (learn21: 0.24, 0.28, 0.46 → 0.97, 0.92, 0.65); the simulator's truth test is unchanged
+    /// (the same 5 of 69 views below IoU 0.95, the same IoUs) and the closed loop nearly so
+    /// (`eval --scenes random:100`: one scene takes one more view), but it costs about 4 ms of a
+    /// 640 × 480 scan's segmentation (`cargo bench -p segmenter --bench segment`).
     pub enabled: bool,
     /// Least angle between neighbouring normals for a concave link to be cut (degrees). Normals
     /// over `normal_radius` of a flat Kinect surface at 1 m scatter by a few degrees; the crease
@@ -43,7 +50,7 @@ pub struct ConvexityParams {
 impl Default for ConvexityParams {
     fn default() -> Self {
         Self {
-            enabled: true,
+            enabled: false,
             concave_deg: 25.0,
             link_distance: 0.02,
             normal_radius: 0.016,
@@ -54,8 +61,12 @@ impl Default for ConvexityParams {
 
 /// Splits each cluster (indices into `centroids`) into its convex parts; parts keep the
 /// clusters' order and are each sorted, so the result does not depend on threads.
+///
+/// `neighbours` must reach `link_distance` and `normal_radius`; the links and normals use only
+/// neighbours within the same cluster.
 pub fn split_clusters(
     centroids: &[Point],
+    neighbours: &Neighbours,
     clusters: Vec<Vec<u32>>,
     sensor: &Point,
     params: &ConvexityParams,
@@ -65,7 +76,7 @@ pub fn split_clusters(
     }
     clusters
         .into_par_iter()
-        .map(|c| split_one(centroids, &c, sensor, params))
+        .map(|c| split_one(centroids, neighbours, &c, sensor, params))
         .collect::<Vec<_>>()
         .into_iter()
         .flatten()
@@ -74,6 +85,7 @@ pub fn split_clusters(
 
 fn split_one(
     centroids: &[Point],
+    all_neighbours: &Neighbours,
     cluster: &[u32],
     sensor: &Point,
     params: &ConvexityParams,
@@ -82,18 +94,46 @@ fn split_one(
         return vec![cluster.to_vec()];
     }
     let pts: Vec<Point> = cluster.iter().map(|&v| centroids[v as usize]).collect();
-    let tree = KdTree::new(&pts);
-    let normals = estimate_normals(&pts, &tree, params.normal_radius, sensor);
+    // Each voxel's neighbours in this cluster, as positions in it (the cluster is sorted).
+    let reach = params.link_distance.max(params.normal_radius);
+    let neighbours: Vec<Vec<usize>> = cluster
+        .par_iter()
+        .map(|&v| {
+            all_neighbours
+                .of(centroids, v as usize, reach)
+                .filter_map(|j| cluster.binary_search(&j).ok())
+                .collect()
+        })
+        .collect();
+    let normals: Vec<Vector3<f32>> = pts
+        .par_iter()
+        .zip(&neighbours)
+        .map(|(p, near)| {
+            let close: Vec<usize> = near
+                .iter()
+                .copied()
+                .filter(|&j| pts[j].distance(p) <= params.normal_radius)
+                .collect();
+            let to_sensor = (sensor.to_vector() - p.to_vector())
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vector3::z);
+            match plane_normal(&pts, &close) {
+                Some(n) if n.dot(&to_sensor) < 0.0 => -n,
+                Some(n) => n,
+                None => to_sensor,
+            }
+        })
+        .collect();
     let cos_concave = params.concave_deg.to_radians().cos();
     // Links (i < j) and whether each is kept.
-    let links: Vec<(u32, u32, bool)> = (0..pts.len())
-        .flat_map(|i| {
-            let tree = &tree;
-            let pts = &pts;
-            let normals = &normals;
-            tree.within(&pts[i], params.link_distance)
-                .into_iter()
-                .filter(move |&j| j > i)
+    let links: Vec<(u32, u32, bool)> = neighbours
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(i, near)| {
+            let (pts, normals) = (&pts, &normals);
+            near.iter()
+                .copied()
+                .filter(move |&j| j > i && pts[j].distance(&pts[i]) <= params.link_distance)
                 .map(move |j| {
                     let d = pts[i].to_vector() - pts[j].to_vector();
                     let convex = (normals[i] - normals[j]).dot(&d) >= 0.0;
@@ -102,11 +142,20 @@ fn split_one(
                 })
         })
         .collect();
+    if links.iter().all(|l| l.2) {
+        return vec![cluster.to_vec()];
+    }
     let mut dsu = Dsu::new(pts.len());
     for &(i, j, kept) in &links {
         if kept {
             dsu.union(i, j);
         }
+    }
+    let roots = (0..pts.len() as u32).filter(|&i| dsu.root(i) == i).count();
+    let isolated = (0..pts.len()).filter(|&i| neighbours[i].len() <= 1).count();
+    if roots <= 1 + isolated {
+        // Nothing the cuts parted beyond voxels that had no neighbour anyway.
+        return vec![cluster.to_vec()];
     }
     // Small parts join the neighbour they share most links with, smallest first, until none is
     // left small (or a small part has no neighbour: then it stays, as its own cluster would).
@@ -230,32 +279,6 @@ fn merge_containers(
     }
 }
 
-/// Union–find with the smaller index as root, so that components are named by their first
-/// member whatever the order of unions.
-struct Dsu(Vec<u32>);
-
-impl Dsu {
-    fn new(n: usize) -> Self {
-        Self((0..n as u32).collect())
-    }
-
-    fn root(&mut self, mut i: u32) -> u32 {
-        while self.0[i as usize] != i {
-            self.0[i as usize] = self.0[self.0[i as usize] as usize];
-            i = self.0[i as usize];
-        }
-        i
-    }
-
-    fn union(&mut self, a: u32, b: u32) {
-        let (a, b) = (self.root(a), self.root(b));
-        if a != b {
-            let (lo, hi) = (a.min(b), a.max(b));
-            self.0[hi as usize] = lo;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -318,7 +341,13 @@ mod tests {
             normal_radius: 0.012,
             ..on()
         };
-        let parts = split_clusters(&pts, vec![all], &sensor, &tight);
+        let parts = split_clusters(
+            &pts,
+            &Neighbours::new(&pts, 0.02),
+            vec![all],
+            &sensor,
+            &tight,
+        );
         assert_eq!(
             parts.len(),
             2,
@@ -338,10 +367,27 @@ mod tests {
         box_faces([0.0, -0.15, 0.0], [0.2, 0.15, 0.1], &mut one);
         let all: Vec<u32> = (0..one.len() as u32).collect();
         assert_eq!(
-            split_clusters(&one, vec![all.clone()], &sensor, &tight).len(),
+            split_clusters(
+                &one,
+                &Neighbours::new(&one, 0.02),
+                vec![all.clone()],
+                &sensor,
+                &tight
+            )
+            .len(),
             1
         );
-        assert_eq!(split_clusters(&one, vec![all], &sensor, &on()).len(), 1);
+        assert_eq!(
+            split_clusters(
+                &one,
+                &Neighbours::new(&one, 0.02),
+                vec![all],
+                &sensor,
+                &on()
+            )
+            .len(),
+            1
+        );
     }
 
     #[test]
@@ -352,6 +398,16 @@ mod tests {
         box_faces([0.0, -0.15, 0.0], [0.2, 0.15, 0.1], &mut pts);
         box_faces([0.05, -0.01, 0.11], [0.07, 0.02, 0.14], &mut pts);
         let all: Vec<u32> = (0..pts.len() as u32).collect();
-        assert_eq!(split_clusters(&pts, vec![all], &sensor, &on()).len(), 1);
+        assert_eq!(
+            split_clusters(
+                &pts,
+                &Neighbours::new(&pts, 0.02),
+                vec![all],
+                &sensor,
+                &on()
+            )
+            .len(),
+            1
+        );
     }
 }

@@ -139,8 +139,18 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let above = of_class(ABOVE);
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
-    let clusters = cluster::euclidean_clusters(
+    // One neighbour search serves the clustering and both splits.
+    let neighbours = cluster::Neighbours::new(
         &grid.centroids,
+        params
+            .cluster_tolerance
+            .max(params.gap_tolerance)
+            .max(params.convexity.link_distance)
+            .max(params.convexity.normal_radius),
+    );
+    let clusters = cluster::clusters_of(
+        &grid.centroids,
+        &neighbours,
         params.cluster_tolerance,
         params.min_cluster_voxels,
     );
@@ -155,11 +165,18 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         min_thickness: params.min_split_thickness,
         max_lift: params.max_split_lift,
     };
-    let clusters = cluster::split_at_gaps(&grid.centroids, clusters, &rule, |p| plane.height_of(p));
+    let clusters = cluster::split_at_gaps(&grid.centroids, &neighbours, clusters, &rule, |p| {
+        plane.height_of(p)
+    });
     // Objects that touch (a box on a box, cans side by side) are one Euclidean cluster; their
     // concave creases part them.
-    let clusters =
-        convexity::split_clusters(&grid.centroids, clusters, &input.sensor, &params.convexity);
+    let clusters = convexity::split_clusters(
+        &grid.centroids,
+        &neighbours,
+        clusters,
+        &input.sensor,
+        &params.convexity,
+    );
     let mut cluster_of_voxel = vec![u32::MAX; grid.len()];
     for (k, c) in clusters.iter().enumerate() {
         for &v in c {
