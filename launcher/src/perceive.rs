@@ -269,12 +269,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
         )
     })?;
     timings.segment = seg_ms;
-    let labels = point_labels(
-        data.points.len(),
-        &view,
-        &segments,
-        params.segmenter.plane_threshold,
-    );
+    let labels = point_labels(data.points.len(), &view, &segments, &params.segmenter);
     let target_pts: Vec<Point> = segments.target.iter().map(|&i| view.points[i]).collect();
     let centroid = cloud::centroid(&target_pts).unwrap_or(view.hint);
     let (lo, hi) = cloud::bounds(&target_pts).unwrap_or((centroid, centroid));

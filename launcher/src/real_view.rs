@@ -124,13 +124,26 @@ pub fn segment_view(view: &FramedView, params: &SegmenterParams) -> Result<(Segm
     Ok((segments, start.elapsed().as_secs_f64() * 1e3))
 }
 
-/// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing, 1 table (the plane
-/// band on the table), 2 target, 3 + k obstacle k.
-pub fn point_labels(n: usize, view: &FramedView, segments: &Segments, band: f32) -> Vec<u32> {
+/// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing (NaN, off the
+/// table), 1 table (the plane's band within its extent), 2 target, 3 + k obstacle k.
+pub fn point_labels(
+    n: usize,
+    view: &FramedView,
+    segments: &Segments,
+    params: &SegmenterParams,
+) -> Vec<u32> {
     let mut labels: Vec<u32> = view
         .points
         .iter()
-        .map(|p| u32::from(p.is_finite() && segments.table.height_of(p).abs() <= band))
+        .map(|p| {
+            u32::from(
+                p.is_finite()
+                    && segments.table.height_of(p).abs() <= params.plane_threshold
+                    && segments
+                        .table_hull
+                        .contains([p.x, p.y], params.table_margin),
+            )
+        })
         .collect();
     debug_assert_eq!(labels.len(), n);
     for (k, o) in segments.obstacles.iter().enumerate() {

@@ -198,3 +198,89 @@ fn bench_segment_scores_every_labelled_object() {
         );
     }
 }
+
+/// `perceive`'s labels of a run, from its segments.pcd.
+fn labels_of(dir: &Path) -> Vec<u32> {
+    cloud::io::read_pcd(&dir.join("segments.pcd"))
+        .unwrap()
+        .scalar("label")
+        .unwrap()
+        .iter()
+        .map(|&l| l as u32)
+        .collect()
+}
+
+fn perceive(cloud: &Path, hint: cloud::Point, extra: &[String], out: &Path) {
+    let o = vantage()
+        .arg("perceive")
+        .arg(cloud)
+        .arg(format!("--hint={},{},{}", hint.x, hint.y, hint.z))
+        .args(extra)
+        .args(["--only", "segment", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_camera_pose_gives_the_world_frame_and_the_same_segments() {
+    // The table frame perceive finds by itself, handed to it as a camera pose: the same labels,
+    // and the frame reported as the camera pose's.
+    let dir = tempfile::tempdir().unwrap();
+    let (_, hint) = object("learn36.pcd", 2);
+    perceive(&frame("learn36.pcd"), hint, &[], &dir.path().join("a"));
+    let data = cloud::io::read_pcd(&frame("learn36.pcd")).unwrap();
+    let (iso, _) = segmenter::table_frame(&data.points, &Default::default()).unwrap();
+    let (t, q) = (iso.translation.vector, iso.rotation.quaternion());
+    let pose = format!(
+        "--camera-pose={},{},{},{},{},{},{}",
+        t.x, t.y, t.z, q.i, q.j, q.k, q.w
+    );
+    perceive(&frame("learn36.pcd"), hint, &[pose], &dir.path().join("b"));
+    let (a, b) = (
+        labels_of(&dir.path().join("a")),
+        labels_of(&dir.path().join("b")),
+    );
+    let same = a.iter().zip(&b).filter(|(x, y)| x == y).count();
+    assert!(
+        same as f64 >= 0.999 * a.len() as f64,
+        "{same} of {}",
+        a.len()
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("b/perception.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["frame"]["source"], "camera_pose");
+}
+
+#[test]
+fn an_unorganised_ply_cloud_is_perceived_with_a_top_view() {
+    // learn36's finite points as a PLY (no organisation, no NaN): the same target, and the
+    // overlay is a top view rather than a 640 × 480 image.
+    let dir = tempfile::tempdir().unwrap();
+    let data = cloud::io::read_pcd(&frame("learn36.pcd")).unwrap();
+    let finite: Vec<usize> = (0..data.points.len())
+        .filter(|&i| data.points[i].is_finite())
+        .collect();
+    let pts: Vec<cloud::Point> = finite.iter().map(|&i| data.points[i]).collect();
+    let ply = dir.path().join("learn36.ply");
+    let mesh = cloud::io::PlyData {
+        vertices: pts.clone(),
+        faces: Vec::new(),
+    };
+    cloud::io::write_ply(&ply, &mesh, cloud::io::PlyEncoding::BinaryLittleEndian).unwrap();
+    let (truth, hint) = object("learn36.pcd", 2);
+    perceive(&ply, hint, &[], &dir.path().join("out"));
+    let labels = labels_of(&dir.path().join("out"));
+    assert_eq!(labels.len(), pts.len());
+    let target: Vec<usize> = (0..labels.len())
+        .filter(|&k| labels[k] == 2)
+        .map(|k| finite[k])
+        .collect();
+    let iou = launcher::osd::iou(&target, &truth);
+    assert!(iou > 0.8, "target IoU {iou:.3}");
+    let png = std::fs::read(dir.path().join("out/overlay.png")).unwrap();
+    let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+    assert_ne!(w, 640, "a top view, not the camera image");
+}

@@ -49,6 +49,9 @@ pub struct Segments {
     pub obstacles: Vec<Obstacle>,
     /// Table points, one per `table_cell` cell (cell centroids).
     pub table_points: Vec<Point>,
+    /// The table's extent: the convex hull (counter-clockwise, in x, y) of the plane's sampled
+    /// inliers. A point in the plane's band outside it (by `table_margin`) is not the table.
+    pub table_hull: ConvexPolygon,
     /// Input points that were NaN or infinite.
     pub non_finite: usize,
 }
@@ -356,6 +359,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     }
     target.sort_unstable();
     Ok(Segments {
+        table_hull,
         table: plane,
         target,
         obstacles,
