@@ -105,18 +105,22 @@ pub fn clusters_of(
 }
 
 /// Components of a cluster (sorted indices into `points`) linked within `tolerance`, as
-/// positions into `members`, sorted, ordered by their first.
+/// positions into `members`, sorted, ordered by their first. `position[v]` is v's position in
+/// its own cluster (`u32::MAX` for none): every point of a cluster is in `members`.
 pub(crate) fn pieces_of(
     points: &[Point],
     neighbours: &Neighbours,
     members: &[u32],
+    position: &[u32],
     tolerance: f32,
 ) -> Vec<Vec<u32>> {
     let mut dsu = Dsu::new(members.len());
     for (a, &i) in members.iter().enumerate() {
         for j in neighbours.of(points, i as usize, tolerance) {
-            if let Ok(b) = members.binary_search(&j) {
-                dsu.union(a as u32, b as u32);
+            let b = position[j as usize];
+            // A neighbour within the clustering's tolerance is in the same cluster.
+            if (b as usize) < members.len() && members[b as usize] == j {
+                dsu.union(a as u32, b);
             }
         }
     }
@@ -127,6 +131,17 @@ pub(crate) fn pieces_of(
     }
     out.retain(|p| !p.is_empty());
     out
+}
+
+/// Each point's position in its cluster, `u32::MAX` for a point in none.
+pub(crate) fn positions(n: usize, clusters: &[Vec<u32>]) -> Vec<u32> {
+    let mut position = vec![u32::MAX; n];
+    for c in clusters {
+        for (k, &v) in c.iter().enumerate() {
+            position[v as usize] = k as u32;
+        }
+    }
+    position
 }
 
 /// Parts each cluster where it holds two or more large pieces that a tighter tolerance keeps
@@ -145,9 +160,10 @@ pub fn split_at_gaps(
     rule: &GapRule,
     height: impl Fn(&Point) -> f32 + Sync,
 ) -> Vec<Vec<u32>> {
+    let position = positions(points.len(), &clusters);
     clusters
         .into_par_iter()
-        .map(|c| split_one(points, neighbours, c, rule, &height))
+        .map(|c| split_one(points, neighbours, &position, c, rule, &height))
         .collect::<Vec<_>>()
         .into_iter()
         .flatten()
@@ -170,6 +186,7 @@ pub struct GapRule {
 fn split_one(
     points: &[Point],
     neighbours: &Neighbours,
+    position: &[u32],
     cluster: Vec<u32>,
     rule: &GapRule,
     height: &(impl Fn(&Point) -> f32 + Sync),
@@ -178,7 +195,7 @@ fn split_one(
         return vec![cluster];
     }
     let pts: Vec<Point> = cluster.iter().map(|&v| points[v as usize]).collect();
-    let pieces = pieces_of(points, neighbours, &cluster, rule.tolerance);
+    let pieces = pieces_of(points, neighbours, &cluster, position, rule.tolerance);
     let stands_alone = |piece: &Vec<u32>| {
         let xy: Vec<[f32; 2]> = piece
             .iter()

@@ -74,9 +74,10 @@ pub fn split_clusters(
     if !params.enabled {
         return clusters;
     }
+    let position = crate::cluster::positions(centroids.len(), &clusters);
     clusters
         .into_par_iter()
-        .map(|c| split_one(centroids, neighbours, &c, sensor, params))
+        .map(|c| split_one(centroids, neighbours, &position, &c, sensor, params))
         .collect::<Vec<_>>()
         .into_iter()
         .flatten()
@@ -86,6 +87,7 @@ pub fn split_clusters(
 fn split_one(
     centroids: &[Point],
     all_neighbours: &Neighbours,
+    position: &[u32],
     cluster: &[u32],
     sensor: &Point,
     params: &ConvexityParams,
@@ -101,7 +103,10 @@ fn split_one(
         .map(|&v| {
             all_neighbours
                 .of(centroids, v as usize, reach)
-                .filter_map(|j| cluster.binary_search(&j).ok())
+                .filter_map(|j| {
+                    let b = position[j as usize] as usize;
+                    (b < cluster.len() && cluster[b] == j).then_some(b)
+                })
                 .collect()
         })
         .collect();
