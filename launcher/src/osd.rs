@@ -190,8 +190,31 @@ pub fn run_ours(
             .with_context(|| format!("{}: no label field", path.display()))?;
         let targets = labelled_objects(&data.points, labels);
         let first_hint = targets.first().map_or(Point::new(0.0, 0.0, 1.0), |t| t.2);
-        let mut view = frame_view(&data.points, first_hint, None, frame_params)
-            .with_context(|| format!("{}", path.display()))?;
+        let mut view = match frame_view(&data.points, first_hint, None, frame_params) {
+            Ok(v) => v,
+            Err(e) => {
+                // No table frame: every object of the frame scores 0, with the reason.
+                let why = format!("{e:#}");
+                eprintln!("{}: {why}", path.display());
+                for (k, truth, hint) in &targets {
+                    objects.push(ObjectScore {
+                        frame: name.clone(),
+                        object: *k,
+                        points: truth.len(),
+                        hint: [hint.x, hint.y, hint.z],
+                        iou: 0.0,
+                        error: Some(why.clone()),
+                    });
+                }
+                times.push(FrameTime {
+                    frame: name,
+                    frame_ms: f64::NAN,
+                    segment_ms: f64::NAN,
+                });
+                progress.inc(1);
+                continue;
+            }
+        };
         let mut seg_ms = Vec::new();
         for (k, truth, hint) in &targets {
             view.hint = view.at(*hint);
