@@ -800,6 +800,38 @@ mod tests {
     }
 
     #[test]
+    fn hand_made_lzf_streams_decode_as_liblzf_defines_them() {
+        // Not our encoder's output: a literal run (control byte n < 32: n + 1 bytes follow) and
+        // a back reference (control 0b111_ooooo, an extra length byte, the offset's low byte:
+        // copy 7 + extra + 2 bytes from offset + 1 back), the two token kinds of liblzf.
+        let xs = [0.1f32, 0.2, 0.3, 0.1, 0.2, 0.3];
+        let mut raw = Vec::new();
+        for v in xs {
+            raw.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in [1.0f32; 6].iter().chain(&[0.5, 0.6, 0.7, 0.5, 0.6, 0.7]) {
+            raw.extend_from_slice(&v.to_le_bytes());
+        }
+        // x's second half repeats its first: 12 literal bytes, then 12 copied from 12 back.
+        let mut stream = vec![11u8];
+        stream.extend_from_slice(&raw[..12]);
+        stream.extend_from_slice(&[0xE0, 3, 11]);
+        for chunk in raw[24..].chunks(32) {
+            stream.push(chunk.len() as u8 - 1);
+            stream.extend_from_slice(chunk);
+        }
+        let mut file = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 6\nHEIGHT 1\nPOINTS 6\nDATA binary_compressed\n".to_vec();
+        file.extend_from_slice(&(stream.len() as u32).to_le_bytes());
+        file.extend_from_slice(&(raw.len() as u32).to_le_bytes());
+        file.extend_from_slice(&stream);
+        let d = parse_pcd(&file).unwrap();
+        let zs = [0.5f32, 0.6, 0.7, 0.5, 0.6, 0.7];
+        for (i, p) in d.points.iter().enumerate() {
+            assert_eq!(*p, Point::new(xs[i], 1.0, zs[i]), "point {i}");
+        }
+    }
+
+    #[test]
     fn corrupt_compressed_data_is_an_error_not_a_panic() {
         let big: Vec<Point> = (0..5_000)
             .map(|i| Point::new((i % 7) as f32, 0.0, 1.0))
