@@ -28,6 +28,8 @@ def main():
     job = json.load(open(sys.argv[1]))
     out = sys.argv[2]
     os.makedirs(out, exist_ok=True)
+    # segment_plane's RANSAC draws from Open3D's global generator: seeded, so that a run repeats.
+    o3d.utility.random.seed(0)
     times = []
     for frame in job["frames"]:
         pcd = o3d.io.read_point_cloud(
@@ -58,7 +60,7 @@ def main():
                 label = labels[int(np.argmin(d))]
                 members = [] if label < 0 else rest_index[labels == label].tolist()
                 f.write(json.dumps(sorted(members)) + "\n")
-        print(f"{frame['name']}: {elapsed:.0f} ms", file=sys.stderr)
+
     json.dump(times, open(os.path.join(out, "times.json"), "w"))
 
 

@@ -67,7 +67,6 @@ impl Primitive {
         }
     }
 
-    /// The centre of its footprint on the table.
     /// The corners of a box footprint (counter-clockwise), from its centre, half extents and yaw.
     pub fn box_corners(center: [f32; 2], half_extents: [f32; 2], yaw: f32) -> [[f32; 2]; 4] {
         let (s, c) = yaw.sin_cos();
@@ -77,6 +76,7 @@ impl Primitive {
         })
     }
 
+    /// The centre of its footprint on the table.
     pub fn footprint_center(&self) -> [f32; 2] {
         match *self {
             Primitive::Sphere { center, .. } => [center[0], center[1]],

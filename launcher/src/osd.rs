@@ -336,7 +336,8 @@ fn run_open3d(python: &Path, frames: &[PathBuf], ours: &OsdRun) -> Result<OsdRun
         .arg(&script)
         .arg(&job_path)
         .arg(&dir)
-        .stderr(std::process::Stdio::null())
+        .stderr(std::process::Stdio::inherit())
+        .stdout(std::process::Stdio::null())
         .status()
         .with_context(|| format!("starting {} {}", python.display(), script.display()))?;
     if !status.success() {
@@ -361,7 +362,15 @@ fn run_open3d(python: &Path, frames: &[PathBuf], ours: &OsdRun) -> Result<OsdRun
         let truth = labelled_objects(&data.points, labels);
         let text = std::fs::read_to_string(dir.join(format!("{name}.targets")))
             .with_context(|| format!("Open3D's targets of {name}"))?;
-        for ((k, idx, hint), line) in truth.iter().zip(text.lines()) {
+        let lines: Vec<&str> = text.lines().collect();
+        if lines.len() != truth.len() {
+            bail!(
+                "Open3D's targets of {name}: {} lines for {} hints",
+                lines.len(),
+                truth.len()
+            );
+        }
+        for ((k, idx, hint), line) in truth.iter().zip(lines) {
             let target: Vec<usize> =
                 serde_json::from_str(line).with_context(|| format!("Open3D's target in {name}"))?;
             objects.push(ObjectScore {

@@ -59,6 +59,10 @@ impl PcdData {
     }
 }
 
+/// The most points a file may declare: 200 million, two orders of magnitude above a dense lidar
+/// map, far below what would exhaust memory (a point costs 12 bytes here, more with fields).
+pub const MAX_POINTS: usize = 200_000_000;
+
 struct Field {
     name: String,
     scalar: Scalar,
@@ -265,7 +269,21 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
             "FIELDS must include x, y and z",
         ));
     };
-    let record: usize = fields.iter().map(|f| f.scalar.size() * f.count).sum();
+    // Bytes per point; checked, since an empty cloud (WIDTH 0) bounds no COUNT by the data.
+    let record = fields
+        .iter()
+        .try_fold(0usize, |acc, f| {
+            f.count
+                .checked_mul(f.scalar.size())
+                .and_then(|b| acc.checked_add(b))
+        })
+        .ok_or_else(|| ParseError::line(data_line, "COUNT × SIZE: the bytes per point overflow"))?;
+    if n > MAX_POINTS {
+        return Err(ParseError::line(
+            data_line,
+            format!("{n} points: more than the {MAX_POINTS} this reader takes"),
+        ));
+    }
     let body = match encoding {
         PcdEncoding::Ascii => Body::Ascii(parse_ascii_body(&mut r, n, values_per_point)?),
         PcdEncoding::Binary => {
@@ -353,8 +371,8 @@ impl Layout {
         for f in fields {
             value_offset.push(v);
             byte_offset.push(b);
-            // n × b cannot overflow: n × record was checked against the data's length.
-            column_offset.push(n * b);
+            // Used only for a columnar body, whose n × record was checked against its length.
+            column_offset.push(n.saturating_mul(b));
             v += f.count;
             b += f.scalar.size() * f.count;
         }
@@ -398,7 +416,8 @@ impl Layout {
     }
 
     /// A packed colour as its 32 bits: PCL stores `rgb` as a float whose bits are 0x00RRGGBB
-    /// (or as a U4), `rgba` likewise with alpha on top.
+    /// (or as a U4), `rgba` likewise with alpha on top. In ascii PCL writes such a float as its
+    /// bits in decimal (an opaque colour's float is a NaN); a fractional value is a float's text.
     fn bits32(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> u32 {
         let scalar = fields[f].scalar;
         let from_bytes = |b: &[u8]| match scalar {
@@ -408,7 +427,8 @@ impl Layout {
         match body {
             Body::Ascii(v) => {
                 let x = v[i * self.values_per_point + self.value_offset[f]];
-                if scalar == Scalar::F32 {
+                let as_bits = x.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&x);
+                if scalar == Scalar::F32 && !as_bits {
                     (x as f32).to_bits()
                 } else {
                     x as u32
@@ -471,9 +491,9 @@ fn decompress_body(
             ),
         ));
     }
-    // LZF expands at most 255:1 (a back reference of 264 bytes costs 3): a larger claim is a
+    // LZF expands at most 88:1 (a back reference of 264 bytes costs 3): a larger claim is a
     // corrupt header, not a reason to allocate gigabytes.
-    if raw > compressed.saturating_mul(256).saturating_add(16) {
+    if raw > compressed.saturating_mul(88).saturating_add(16) {
         return Err(ParseError::byte(
             at,
             format!("compressed size {compressed} cannot hold {raw} bytes"),
@@ -797,6 +817,30 @@ mod tests {
         .unwrap();
         same_points(&again.points, &d.points);
         assert_eq!(again.colors.as_ref(), Some(colors));
+    }
+
+    #[test]
+    fn found_in_review_an_empty_cloud_with_a_huge_count_and_pcl_ascii_colour() {
+        // WIDTH 0 bounds no COUNT by the data: the bytes per point overflowed.
+        for enc in ["ascii", "binary", "binary_compressed"] {
+            let text = format!(
+                "FIELDS x y z\nSIZE 8 4 4\nTYPE F F F\nCOUNT 3000000000000000000 1 1\nWIDTH 0\nPOINTS 0\nDATA {enc}\n"
+            );
+            let e = parse_pcd(text.as_bytes()).unwrap_err();
+            assert!(e.what.contains("overflow"), "{enc}: {e}");
+        }
+        // PCL's ascii writer prints a float rgb as its bits in decimal (0xFF0000FF here).
+        let d = parse_pcd(b"FIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F F\nWIDTH 2\nDATA ascii\n0 0 1 4278190335\n0 0 1 2.5\n").unwrap();
+        assert_eq!(
+            d.colors.as_deref(),
+            Some(&[0xFF00_00FFu32, 2.5f32.to_bits()][..])
+        );
+        // More points than the reader takes.
+        let e = parse_pcd(
+            b"FIELDS x y z\nSIZE 1 1 1\nTYPE U U U\nWIDTH 1431655765\nDATA binary_compressed\n\x00\x00\x00\x00\x00\x00\x00\x00",
+        )
+        .unwrap_err();
+        assert!(e.what.contains("more than"), "{e}");
     }
 
     #[test]
