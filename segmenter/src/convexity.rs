@@ -162,8 +162,9 @@ fn split_one(
         // Nothing the cuts parted beyond voxels that had no neighbour anyway.
         return vec![cluster.to_vec()];
     }
-    // Small parts join the neighbour they share most links with, all at once each round, until none is
-    // left small (or a small part has no neighbour: then it stays, as its own cluster would).
+    // Small parts join the neighbour they share most links with, all of them each round, until
+    // none is left small (or a small part has no neighbour: then it stays, as its own cluster
+    // would).
     loop {
         let mut size = vec![0usize; pts.len()];
         for i in 0..pts.len() as u32 {
