@@ -31,6 +31,8 @@ pub struct StageParams {
     pub planner: PlannerParams,
     /// A decision is right when its pose is this close to the truth (m, deg), modulo symmetry.
     pub tolerance: Tolerance,
+    /// The table frame of a real cloud without a camera pose (`perceive`, `bench segment`).
+    pub frame: segmenter::FrameParams,
 }
 
 /// `--params FILE`: every table optional, anything left out at its default.

@@ -34,6 +34,34 @@ pub struct ObjectScore {
     pub error: Option<String>,
 }
 
+/// A labelled object of a frame: k, its finite points (sorted indices into the file's points)
+/// and its hint (camera frame).
+pub type LabelledObject = (u32, Vec<usize>, Point);
+
+/// A frame's name and its labelled objects, as both methods are scored against them.
+pub type FrameTruth = (String, Vec<LabelledObject>);
+
+impl ObjectScore {
+    fn of(frame: &str, (k, truth, hint): &LabelledObject, iou: f64, error: Option<String>) -> Self {
+        Self {
+            frame: frame.to_string(),
+            object: *k,
+            points: truth.len(),
+            hint: [hint.x, hint.y, hint.z],
+            iou,
+            error,
+        }
+    }
+}
+
+/// A frame's name: its file's stem (`learn20`).
+fn frame_name(path: &Path) -> String {
+    path.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("?")
+        .to_string()
+}
+
 /// A frame's time: finding the frame once, and segmenting (median over its hints).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FrameTime {
@@ -125,7 +153,7 @@ pub fn category(split: &str, n: u32) -> &'static str {
 }
 
 /// A frame's scorable objects: (k, finite point indices, hint).
-pub fn labelled_objects(points: &[Point], labels: &[f64]) -> Vec<(u32, Vec<usize>, Point)> {
+pub fn labelled_objects(points: &[Point], labels: &[f64]) -> Vec<LabelledObject> {
     let mut by_object: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
     for (i, (p, &l)) in points.iter().zip(labels).enumerate() {
         if p.is_finite() && l >= 10.0 && l.fract() == 0.0 && l < 1e6 {
@@ -169,84 +197,66 @@ pub fn iou(segment: &[usize], truth: &[usize]) -> f64 {
 }
 
 /// Our segmenter on every frame, one frame at a time (the segmenter uses rayon inside, and the
-/// per-frame time is one of the figures).
+/// per-frame time is one of the figures); with each frame's labelled objects, for Open3D's
+/// scoring.
 pub fn run_ours(
     frames: &[PathBuf],
     frame_params: &FrameParams,
     params: &SegmenterParams,
     progress: &indicatif::ProgressBar,
-) -> Result<OsdRun> {
+) -> Result<(OsdRun, Vec<FrameTruth>)> {
     let mut objects = Vec::new();
     let mut times = Vec::new();
+    let mut truths = Vec::new();
     for path in frames {
-        let name = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("?")
-            .to_string();
+        let name = frame_name(path);
         let data = cloud::io::read_pcd(path)?;
         let labels = data
             .scalar("label")
             .with_context(|| format!("{}: no label field", path.display()))?;
         let targets = labelled_objects(&data.points, labels);
         let first_hint = targets.first().map_or(Point::new(0.0, 0.0, 1.0), |t| t.2);
-        let mut view = match frame_view(&data.points, first_hint, None, frame_params) {
-            Ok(v) => v,
+        let (frame_ms, segment_ms) = match frame_view(&data.points, first_hint, None, frame_params)
+        {
+            Ok(mut view) => {
+                let mut seg_ms = Vec::new();
+                for target in &targets {
+                    view.hint = view.at(target.2);
+                    let (iou_value, error) = match segment_view(&view, params) {
+                        Ok((s, ms)) => {
+                            seg_ms.push(ms);
+                            (iou(&s.target, &target.1), None)
+                        }
+                        Err(e) => (0.0, Some(format!("{e:#}"))),
+                    };
+                    objects.push(ObjectScore::of(&name, target, iou_value, error));
+                }
+                (view.frame_ms, median(seg_ms))
+            }
             Err(e) => {
                 // No table frame: every object of the frame scores 0, with the reason.
                 let why = format!("{e:#}");
                 eprintln!("{}: {why}", path.display());
-                for (k, truth, hint) in &targets {
-                    objects.push(ObjectScore {
-                        frame: name.clone(),
-                        object: *k,
-                        points: truth.len(),
-                        hint: [hint.x, hint.y, hint.z],
-                        iou: 0.0,
-                        error: Some(why.clone()),
-                    });
+                for target in &targets {
+                    objects.push(ObjectScore::of(&name, target, 0.0, Some(why.clone())));
                 }
-                times.push(FrameTime {
-                    frame: name,
-                    frame_ms: f64::NAN,
-                    segment_ms: f64::NAN,
-                });
-                progress.inc(1);
-                continue;
+                (f64::NAN, f64::NAN)
             }
         };
-        let mut seg_ms = Vec::new();
-        for (k, truth, hint) in &targets {
-            view.hint = view.at(*hint);
-            let (iou_value, error) = match segment_view(&view, params) {
-                Ok((s, ms)) => {
-                    seg_ms.push(ms);
-                    (iou(&s.target, truth), None)
-                }
-                Err(e) => (0.0, Some(format!("{e:#}"))),
-            };
-            objects.push(ObjectScore {
-                frame: name.clone(),
-                object: *k,
-                points: truth.len(),
-                hint: [hint.x, hint.y, hint.z],
-                iou: iou_value,
-                error,
-            });
-        }
-        seg_ms.sort_by(f64::total_cmp);
         times.push(FrameTime {
-            frame: name,
-            frame_ms: view.frame_ms,
-            segment_ms: seg_ms.get(seg_ms.len() / 2).copied().unwrap_or(f64::NAN),
+            frame: name.clone(),
+            frame_ms,
+            segment_ms,
         });
+        truths.push((name, targets));
         progress.inc(1);
     }
-    Ok(OsdRun {
+    let run = OsdRun {
         method: "vantage".into(),
         objects,
         frames: times,
-    })
+    };
+    Ok((run, truths))
 }
 
 /// `vantage bench segment`'s flags.
@@ -265,7 +275,7 @@ pub struct SegmentBenchArgs {
     /// Only the first N frames of the split.
     #[arg(long)]
     pub frames: Option<usize>,
-    /// Segmenter parameters (a TOML with [segmenter] and optionally [frame]).
+    /// Stage parameters (as `vantage run --params`; [segmenter] and [frame] are used).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Every object's score and every frame's time, both methods, as JSON.
@@ -273,33 +283,18 @@ pub struct SegmentBenchArgs {
     pub json: Option<PathBuf>,
 }
 
-/// The parameters `--params` may set.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct BenchParams {
-    segmenter: SegmenterParams,
-    frame: FrameParams,
-}
-
 pub fn bench_segment(args: &SegmentBenchArgs) -> Result<()> {
     let mut frames = split_frames(&args.osd, &args.split)?;
     if let Some(n) = args.frames {
         frames.truncate(n);
     }
-    let params: BenchParams = match &args.params {
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}", p.display()))?
-        }
-        None => BenchParams::default(),
-    };
+    let params = crate::episode::load_stage_params(args.params.as_deref())?;
     let bar = crate::progress::counting(frames.len() as u64, "frames", true);
-    let ours = run_ours(&frames, &params.frame, &params.segmenter, &bar)?;
+    let (ours, truths) = run_ours(&frames, &params.frame, &params.segmenter, &bar)?;
     bar.finish_and_clear();
     let mut runs = vec![ours];
     if let Some(python) = &args.open3d {
-        runs.push(run_open3d(python, &frames, &runs[0])?);
+        runs.push(run_open3d(python, &frames, &truths)?);
     }
     print!("{}", table(&args.split, &runs));
     if let Some(path) = &args.json {
@@ -311,18 +306,12 @@ pub fn bench_segment(args: &SegmentBenchArgs) -> Result<()> {
 }
 
 /// Open3D on the same frames and hints (`bench/osd_open3d.py`), scored here with the same labels.
-fn run_open3d(python: &Path, frames: &[PathBuf], ours: &OsdRun) -> Result<OsdRun> {
+fn run_open3d(python: &Path, frames: &[PathBuf], truths: &[FrameTruth]) -> Result<OsdRun> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../bench/osd_open3d.py");
     let dir = tempfile_dir()?;
     let mut job = Vec::new();
-    for path in frames {
-        let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("?");
-        let hints: Vec<[f32; 3]> = ours
-            .objects
-            .iter()
-            .filter(|o| o.frame == name)
-            .map(|o| o.hint)
-            .collect();
+    for (path, (name, objects)) in frames.iter().zip(truths) {
+        let hints: Vec<[f32; 3]> = objects.iter().map(|o| [o.2.x, o.2.y, o.2.z]).collect();
         let abs = std::fs::canonicalize(path).with_context(|| format!("{}", path.display()))?;
         job.push(serde_json::json!({"name": name, "path": abs, "hints": hints}));
     }
@@ -355,11 +344,7 @@ fn run_open3d(python: &Path, frames: &[PathBuf], ours: &OsdRun) -> Result<OsdRun
     let times: Vec<Time> = serde_json::from_slice(&std::fs::read(dir.join("times.json"))?)
         .context("Open3D's times.json")?;
     let mut objects = Vec::new();
-    for path in frames {
-        let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("?");
-        let data = cloud::io::read_pcd(path)?;
-        let labels = data.scalar("label").context("no label field")?;
-        let truth = labelled_objects(&data.points, labels);
+    for (name, truth) in truths {
         let text = std::fs::read_to_string(dir.join(format!("{name}.targets")))
             .with_context(|| format!("Open3D's targets of {name}"))?;
         let lines: Vec<&str> = text.lines().collect();
@@ -370,17 +355,10 @@ fn run_open3d(python: &Path, frames: &[PathBuf], ours: &OsdRun) -> Result<OsdRun
                 truth.len()
             );
         }
-        for ((k, idx, hint), line) in truth.iter().zip(lines) {
+        for (object, line) in truth.iter().zip(lines) {
             let target: Vec<usize> =
                 serde_json::from_str(line).with_context(|| format!("Open3D's target in {name}"))?;
-            objects.push(ObjectScore {
-                frame: name.to_string(),
-                object: *k,
-                points: idx.len(),
-                hint: [hint.x, hint.y, hint.z],
-                iou: iou(&target, idx),
-                error: None,
-            });
+            objects.push(ObjectScore::of(name, object, iou(&target, &object.1), None));
         }
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -259,7 +259,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
             hint_input.z
         );
     }
-    let view = frame_view(&data.points, hint_input, camera_pose, &Default::default())
+    let view = frame_view(&data.points, hint_input, camera_pose, &params.frame)
         .with_context(|| file.clone())?;
     timings.frame = view.frame_ms;
     let (segments, seg_ms) = segment_view(&view, &params.segmenter).with_context(|| {

@@ -67,6 +67,17 @@ impl Dsu {
             self.0[hi as usize] = lo;
         }
     }
+
+    /// The components, each sorted, ordered by their first member (which is their root).
+    pub(crate) fn groups(&mut self) -> Vec<Vec<u32>> {
+        let mut members: Vec<Vec<u32>> = vec![Vec::new(); self.0.len()];
+        for i in 0..self.0.len() as u32 {
+            let r = self.root(i);
+            members[r as usize].push(i);
+        }
+        members.retain(|m| !m.is_empty());
+        members
+    }
 }
 
 /// Components of at least `min_size` members, each a sorted list of indices into `points`.
@@ -93,15 +104,9 @@ pub fn clusters_of(
             dsu.union(i as u32, j);
         }
     }
-    let mut members: Vec<Vec<u32>> = vec![Vec::new(); points.len()];
-    for i in 0..points.len() as u32 {
-        let r = dsu.root(i);
-        members[r as usize].push(i);
-    }
-    members
-        .into_iter()
-        .filter(|m| m.len() >= min_size.max(1))
-        .collect()
+    let mut groups = dsu.groups();
+    groups.retain(|m| m.len() >= min_size.max(1));
+    groups
 }
 
 /// Components of a cluster (sorted indices into `points`) linked within `tolerance`, as
@@ -124,13 +129,7 @@ pub(crate) fn pieces_of(
             }
         }
     }
-    let mut out: Vec<Vec<u32>> = vec![Vec::new(); members.len()];
-    for a in 0..members.len() as u32 {
-        let r = dsu.root(a);
-        out[r as usize].push(a);
-    }
-    out.retain(|p| !p.is_empty());
-    out
+    dsu.groups()
 }
 
 /// Each point's position in its cluster, `u32::MAX` for a point in none.
@@ -151,8 +150,8 @@ pub(crate) fn positions(n: usize, clusters: &[Vec<u32>]) -> Vec<u32> {
 /// piece stays whole. A piece is no object of its own, however many voxels it has, when it is
 /// thin both across its footprint and in height (a saucepan's long handle) or does not come
 /// down to the table (a handle again, or a pot's far inside seen over its near rim, which only
-/// the rim's sides link to the near wall). Parts are sorted, in the clusters' order, and each large piece's smallest
-/// member names it, so the result does not depend on threads.
+/// the rim's sides link to the near wall). Parts are sorted, in the clusters' order, and each
+/// large piece's smallest member names it, so the result does not depend on threads.
 pub fn split_at_gaps(
     points: &[Point],
     neighbours: &Neighbours,

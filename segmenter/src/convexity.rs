@@ -213,16 +213,11 @@ fn split_one(
         }
     }
     merge_containers(&pts, &links, &mut dsu, params);
-    let mut parts: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
-    for (i, &v) in cluster.iter().enumerate() {
-        parts.entry(dsu.root(i as u32)).or_default().push(v);
-    }
-    let mut out: Vec<Vec<u32>> = parts.into_values().collect();
-    for p in &mut out {
-        p.sort_unstable();
-    }
-    out.sort_by_key(|p| p[0]);
-    out
+    // Positions are in cluster order, so each group maps to a sorted part, ordered by its first.
+    dsu.groups()
+        .into_iter()
+        .map(|g| g.iter().map(|&a| cluster[a as usize]).collect())
+        .collect()
 }
 
 /// A container's inside is concave too: a pan's bottom meets its wall, a mug's inside its rim,
@@ -237,10 +232,12 @@ fn merge_containers(
     params: &ConvexityParams,
 ) {
     loop {
-        let mut parts: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
-        for i in 0..pts.len() {
-            parts.entry(dsu.root(i as u32)).or_default().push(i);
-        }
+        // Each part by its root (its first member).
+        let parts: std::collections::BTreeMap<u32, Vec<usize>> = dsu
+            .groups()
+            .into_iter()
+            .map(|g| (g[0], g.into_iter().map(|i| i as usize).collect()))
+            .collect();
         if parts.len() < 2 {
             return;
         }

@@ -143,14 +143,13 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
     // One neighbour search serves the clustering and both splits.
-    let neighbours = cluster::Neighbours::new(
-        &grid.centroids,
-        params
-            .cluster_tolerance
-            .max(params.gap_tolerance)
+    let mut reach = params.cluster_tolerance.max(params.gap_tolerance);
+    if params.convexity.enabled {
+        reach = reach
             .max(params.convexity.link_distance)
-            .max(params.convexity.normal_radius),
-    );
+            .max(params.convexity.normal_radius);
+    }
+    let neighbours = cluster::Neighbours::new(&grid.centroids, reach);
     let clusters = cluster::clusters_of(
         &grid.centroids,
         &neighbours,
