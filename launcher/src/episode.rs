@@ -2,114 +2,52 @@
 //! libraries segment, register, update the belief and plan, the robot moves, until the
 //! planner grasps or gives up. No IPC; the same calls the stage binaries make.
 
-use std::time::Instant;
+use std::borrow::Cow;
 
-use belief::{
-    class_models, Belief, BeliefParams, Candidate, ClassModel, Observation, UpdateOutcome,
-};
-use cloud::{Point, Primitive};
-use planner::{Command, Planner, PlannerParams, Policy, Situation};
-use registrar::{ClassFit, Registrar, RegistrarParams, Target};
-use segmenter::{segment, SegmenterInput, SegmenterParams};
-use serde::{Deserialize, Serialize};
+use belief::{class_models, ClassModel};
+use pipeline::{BeliefStage, CycleStates, Pipeline, PlanStage, RegisterStage, Scan, SegmentStage};
+use planner::{Command, Planner, Policy};
 use world::truth::pose_error;
-use world::{Database, Pr2Params, Rig, RobotPose, Scene, SimWorld};
+use world::{Database, Rig, RobotPose, Scene, SimWorld};
+
+pub use pipeline::{load_stage_params, StageParams, Tolerance};
 
 use crate::summary::{
     ActionRecord, DecisionRecord, HypothesisRecord, Latency, ObjectPose, Outcome, RobotRecord,
     StepRecord, Summary,
 };
 
-/// Every stage's parameters: what a graph file or `--params` sets.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct StageParams {
-    pub pr2: Pr2Params,
-    pub segmenter: SegmenterParams,
-    pub registrar: RegistrarParams,
-    pub belief: BeliefParams,
-    pub planner: PlannerParams,
-    /// A decision is right when its pose is this close to the truth (m, deg), modulo symmetry.
-    pub tolerance: Tolerance,
-    /// The table frame of a real cloud without a camera pose (`perceive`, `bench segment`).
-    pub frame: segmenter::FrameParams,
-}
-
-/// `--params FILE`: every table optional, anything left out at its default.
-pub fn load_stage_params(path: Option<&std::path::Path>) -> anyhow::Result<StageParams> {
-    use anyhow::Context as _;
-    Ok(match path {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}", path.display()))?
-        }
-        None => StageParams::default(),
-    })
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Tolerance {
-    pub distance: f32,
-    pub yaw_deg: f32,
-}
-
-impl Default for Tolerance {
-    fn default() -> Self {
-        Self {
-            distance: 0.02,
-            yaw_deg: 10.0,
-        }
-    }
-}
-
 /// The stages, built once and shared by every episode (templates and self-occlusion tables
 /// are the costly parts).
 pub struct Stages<'d> {
     pub db: &'d Database,
     pub params: StageParams,
-    pub registrar: Registrar,
+    pub segment: SegmentStage,
+    pub register: RegisterStage,
     pub models: Vec<ClassModel>,
 }
 
 impl<'d> Stages<'d> {
     pub fn new(db: &'d Database, params: StageParams) -> Self {
         Self {
-            registrar: Registrar::new(db, params.registrar.clone()),
+            segment: SegmentStage {
+                params: params.segmenter.clone(),
+            },
+            register: RegisterStage::new(db, &params),
             models: class_models(db),
             db,
             params,
         }
     }
 
+    /// The planner of the parameters with `policy`.
     pub fn planner(&self, policy: Policy) -> Planner<'_> {
-        Planner::new(
-            &self.models,
-            self.params.pr2.camera.clone(),
-            PlannerParams {
-                policy,
-                ..self.params.planner.clone()
-            },
-            self.params.belief.clone(),
-        )
+        pipeline::planner(&self.models, &self.params, Some(policy))
     }
-}
 
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
-
-/// The registrar's fits as the belief takes them.
-pub fn candidates(fits: &[ClassFit]) -> Vec<Candidate> {
-    fits.iter()
-        .map(|f| Candidate {
-            class_index: f.class_index,
-            pose: f.pose,
-            error: f.fitness.error,
-            symmetry_labels: f.fitness.symmetry_labels,
-        })
-        .collect()
+    pub fn belief(&self) -> BeliefStage<'_> {
+        BeliefStage::new(&self.models, &self.params)
+    }
 }
 
 /// One observation as `vantage run` prints it.
@@ -183,7 +121,9 @@ pub fn run_episode(
 
 /// [`run_episode`] in a world whose objects come from `world_db`, which may hold objects the
 /// stages' database does not (a target the robot has never seen: the outcome must be
-/// "unknown", not a grasp).
+/// "unknown", not a grasp). Every scan goes through the same stage `step`s, in the same order
+/// and from the same states, as in the graph of processes; the robot follows each move as
+/// `pr2sim` does.
 pub fn run_episode_in(
     stages: &Stages,
     planner: &Planner,
@@ -194,110 +134,45 @@ pub fn run_episode_in(
     let db = stages.db;
     let params = &stages.params;
     let sim = SimWorld::new(scene, world_db, params.pr2.clone())?;
-    let rig = Rig::of(scene, &params.pr2);
+    let belief_stage = stages.belief();
+    let plan = PlanStage {
+        // The scene's rig, as the launcher gives the planner process.
+        rig: Some(params.rig.unwrap_or_else(|| Rig::of(scene, &params.pr2))),
+        ..PlanStage::new(planner, params)
+    };
+    let pipeline = Pipeline {
+        segment: &stages.segment,
+        register: &stages.register,
+        belief: &belief_stage,
+        plan: &plan,
+    };
+    let mut states = CycleStates::default();
     let mut robot = RobotPose {
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
     let mut hint = scene.target_hint(world_db);
-    let mut history: Vec<RobotPose> = Vec::new();
     let mut steps: Vec<StepRecord> = Vec::new();
-    let mut belief: Option<Belief> = None;
-    let mut fits: Vec<ClassFit> = Vec::new();
-    let mut primitives: Vec<Primitive> = Vec::new();
-    let mut table_z = scene.table.height;
     let mut total_cost = 0.0;
+    let mut observations = 0;
     let (outcome, why, decision) = loop {
-        let mut latency = Latency::default();
-        let mut note = None;
-        let t = Instant::now();
-        let scan = sim.scan(robot, world::sim::scan_seed(seed, history.len()));
-        latency.scan_ms = ms(t);
-        history.push(robot);
-        let sensor = Point::from(scan.sensor_pose.translation.vector);
-        let t = Instant::now();
-        let segmented = segment(
-            &SegmenterInput {
-                points: &scan.points,
-                sensor,
+        let t = std::time::Instant::now();
+        let scan = sim.scan(robot, world::sim::scan_seed(seed, observations));
+        let scan_ms = t.elapsed().as_secs_f64() * 1e3;
+        observations += 1;
+        let cycle = pipeline.cycle(
+            observations as u64,
+            Scan {
+                points: Cow::Borrowed(&scan.points),
+                sensor_pose: scan.sensor_pose,
+                robot,
                 hint,
             },
-            &params.segmenter,
+            &mut states,
         );
-        latency.segment_ms = ms(t);
-        match segmented {
-            Ok(seg) if !seg.target.is_empty() => {
-                let target: Vec<Point> = seg.target.iter().map(|&i| scan.points[i]).collect();
-                let obstacle_points: Vec<Point> = seg
-                    .obstacles
-                    .iter()
-                    .flat_map(|o| o.indices.iter().map(|&i| scan.points[i]))
-                    .collect();
-                primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
-                // The table under the target's centroid, as the stage processes take it.
-                let c = cloud::centroid(&target).unwrap_or(hint);
-                table_z = seg.table.z_at(c.x, c.y);
-                let t = Instant::now();
-                let reg_target = Target {
-                    points: &target,
-                    sensor,
-                    table_z,
-                };
-                fits = if belief.is_none() {
-                    stages.registrar.register(&reg_target)
-                } else {
-                    stages.registrar.refine(&reg_target, &fits)
-                };
-                latency.register_ms = ms(t);
-                let t = Instant::now();
-                let b = belief.get_or_insert_with(|| {
-                    Belief::spawn(&candidates(&fits), &stages.models, &params.belief)
-                });
-                let obs = Observation {
-                    target: &target,
-                    obstacle_points: &obstacle_points,
-                    primitives: &primitives,
-                    table_points: &seg.table_points,
-                    table_z,
-                    camera: planner.camera_at(&rig, robot),
-                };
-                if let UpdateOutcome::Rejected { why } =
-                    b.update(&obs, &stages.models, &params.belief)
-                {
-                    note = Some(why);
-                }
-                latency.belief_ms = ms(t);
-                // The next scan's hint: the centre of the most probable state (the segment's
-                // own centroid moves with what the view shows of the object). The planner
-                // process sends the same state with its move, for `pr2sim`.
-                if let Some((h, _)) = b.best(&stages.models, &params.belief) {
-                    let object = &db.objects[h.class_index];
-                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
-                }
-            }
-            Ok(_) => note = Some("the target segment is empty".to_string()),
-            Err(e) => note = Some(format!("segmentation: {e}")),
-        }
-        let Some(b) = belief.as_ref() else {
-            break (
-                Outcome::Unknown,
-                Some(format!(
-                    "target not visible at the first view ({})",
-                    note.unwrap_or_default()
-                )),
-                None,
-            );
-        };
-        let t = Instant::now();
-        let command = planner.next(&Situation {
-            belief: b,
-            primitives: &primitives,
-            table_z,
-            history: &history,
-            rig: &rig,
-        });
-        latency.plan_ms = ms(t);
-        let (action, cost) = match &command {
+        let b = &cycle.belief;
+        let command = &cycle.decision.command;
+        let (action, cost) = match command {
             Command::Move {
                 to,
                 expected_gain,
@@ -341,16 +216,33 @@ pub fn run_episode_in(
                     asymmetric_seen: h.asymmetric_seen,
                 })
                 .collect(),
-            latency,
-            obstacles: primitives.clone(),
-            note,
+            latency: Latency {
+                scan_ms,
+                segment_ms: cycle.segment_ms,
+                register_ms: cycle.register_ms,
+                belief_ms: cycle.belief_ms,
+                plan_ms: cycle.plan_ms,
+            },
+            obstacles: states
+                .plan
+                .as_ref()
+                .map(|p| p.primitives.clone())
+                .unwrap_or_default(),
+            note: (!cycle.notes.is_empty()).then(|| cycle.notes.join("; ")),
         });
-        match command {
+        match &cycle.decision.command {
             Command::Move { to, cost, .. } => {
                 total_cost += cost;
-                robot = to;
+                robot = *to;
+                // The next scan's hint: the centre of the most probable state, as `pr2sim`
+                // aims it from the move.
+                if let Some(h) = (cycle.decision.believed)
+                    .and_then(|(class, pose)| scene.hint_at(db, class, &pose))
+                {
+                    hint = h;
+                }
             }
-            Command::Grasp {
+            &Command::Grasp {
                 class_index,
                 pose,
                 grasp,
@@ -378,12 +270,12 @@ pub fn run_episode_in(
                 );
             }
             Command::GiveUp { why } => {
-                let outcome = if !b.fits(&stages.models, &params.belief) {
+                let outcome = if cycle.decision.unknown {
                     Outcome::Unknown
                 } else {
                     Outcome::GaveUp
                 };
-                break (outcome, Some(why), None);
+                break (outcome, Some(why.clone()), None);
             }
         }
     };
@@ -399,9 +291,13 @@ pub fn run_episode_in(
         truth: Some(truth_of(scene)),
         decision: decision.map(|(_, d, _)| d),
         correct: Some(correct.unwrap_or(false)),
-        observations: history.len(),
+        observations,
         steps,
-        stop_utility: belief.as_ref().map(|b| b.stop_utility(&params.belief)),
+        stop_utility: states
+            .belief
+            .as_ref()
+            .filter(|b| b.steps > 0 || !b.hypotheses.is_empty())
+            .map(|b| b.stop_utility(&params.belief)),
         layout: Some(scene.clone()),
         total_cost,
         processes: Vec::new(),

@@ -244,26 +244,39 @@ pub fn find_binary(name: &str) -> PathBuf {
     here.join(name)
 }
 
-/// The TOML text of a node's parameters; `None` for a node that takes none.
-pub fn params_text(role: Role, s: &RunSettings) -> Result<Option<String>, toml::ser::Error> {
-    let p = &s.params;
-    Ok(Some(match role {
-        Role::Pr2sim => toml::to_string(&p.pr2)?,
-        Role::Segmenter => toml::to_string(&p.segmenter)?,
-        Role::Registrar => toml::to_string(&p.registrar)?,
-        Role::Belief => toml::to_string(&p.belief)?,
-        Role::Planner => {
-            // The planner process's own parameters file: [planner], [belief] (the stop rule
-            // and priors must be the belief's), [pr2] (the camera), [rig].
-            let mut t = toml::Table::new();
-            t.insert("planner".into(), toml::Value::try_from(&p.planner)?);
-            t.insert("belief".into(), toml::Value::try_from(&p.belief)?);
-            t.insert("pr2".into(), toml::Value::try_from(&p.pr2)?);
-            t.insert("rig".into(), toml::Value::try_from(s.rig)?);
-            toml::to_string(&t)?
+/// The TOML text of the parameters file every process of a run reads (each takes its tables):
+/// the run's stage parameters with the scene's rig, so that the planner process plans with
+/// the rig the closed loop in one process has.
+pub fn params_text(s: &RunSettings) -> Result<String, toml::ser::Error> {
+    toml::to_string(&StageParams {
+        rig: Some(s.rig),
+        ..s.params.clone()
+    })
+}
+
+/// The stage parameters a log recorded: its `params` metadata, or, in a log from before every
+/// process read one file, the per-process records put together.
+pub fn params_of_log(log: &wire::log::Log) -> Option<String> {
+    let toml_of = |key: &str| log.metadata.get(key).and_then(|m| m.get("toml"));
+    if let Some(text) = toml_of("params") {
+        return Some(text.clone());
+    }
+    let mut all = toml::Table::new();
+    for (role, table) in [
+        (Role::Pr2sim, "pr2"),
+        (Role::Segmenter, "segmenter"),
+        (Role::Registrar, "registrar"),
+        (Role::Belief, "belief"),
+    ] {
+        if let Some(t) = toml_of(&format!("params/{}", role.name())) {
+            all.insert(table.into(), toml::from_str::<toml::Table>(t).ok()?.into());
         }
-        Role::Recorder => return Ok(None),
-    }))
+    }
+    // The planner's file had its tables already ([planner], [belief], [pr2], [rig]).
+    if let Some(t) = toml_of("params/planner") {
+        all.extend(toml::from_str::<toml::Table>(t).ok()?);
+    }
+    (!all.is_empty()).then(|| all.to_string())
 }
 
 impl Launch {
@@ -277,7 +290,7 @@ impl Launch {
     ) -> Launch {
         let program = find_binary(node.binary.as_deref().unwrap_or(node.role.name()));
         let mut args: Vec<String> = vec!["--prefix".into(), s.prefix.clone()];
-        if let Some(f) = &params_file {
+        if let Some(f) = params_file.as_ref().filter(|_| node.role != Role::Recorder) {
             args.extend(["--params".into(), f.display().to_string()]);
         }
         match node.role {
@@ -373,11 +386,10 @@ mod tests {
             record: None,
             metadata: vec![],
         };
-        let text = params_text(Role::Planner, &s).unwrap().unwrap();
-        let t: toml::Table = toml::from_str(&text).unwrap();
-        assert_eq!(t["rig"]["table_height"].as_float(), Some(0.75));
-        let seg = params_text(Role::Segmenter, &s).unwrap().unwrap();
-        let back: segmenter::SegmenterParams = toml::from_str(&seg).unwrap();
-        assert_eq!(back, s.params.segmenter);
+        let text = params_text(&s).unwrap();
+        let back: StageParams = toml::from_str(&text).unwrap();
+        assert_eq!(back.rig, Some(s.rig));
+        assert_eq!(back.segmenter, s.params.segmenter);
+        assert_eq!(back.pr2, s.params.pr2);
     }
 }

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
-use std::path::PathBuf;
+
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -155,27 +155,21 @@ pub fn run_graph(
     std::fs::write(&run_file, run_text(settings))?;
     let mut settings = settings.clone();
     settings.metadata = vec![("graph".into(), graph_file), ("run".into(), run_file)];
-    // Parameters first (the recorder keeps them all as metadata), then the launches.
-    let mut params_files: Vec<Option<PathBuf>> = Vec::new();
-    for node in &graph.nodes {
-        let file = match crate::graph::params_text(node.role, &settings)? {
-            Some(text) => {
-                let f = dir.join(format!("{}.toml", node.name()));
-                std::fs::write(&f, text).with_context(|| format!("writing {}", f.display()))?;
-                settings
-                    .metadata
-                    .push((format!("params/{}", node.role.name()), f.clone()));
-                Some(f)
-            }
-            None => None,
-        };
-        params_files.push(file);
-    }
+    // The parameters first (the recorder keeps them as metadata), then the launches: every
+    // process reads the same file.
+    let params_file = dir.join("params.toml");
+    std::fs::write(&params_file, crate::graph::params_text(&settings)?)
+        .with_context(|| format!("writing {}", params_file.display()))?;
+    settings
+        .metadata
+        .push(("params".into(), params_file.clone()));
     let launches: Vec<_> = graph
         .nodes
         .iter()
-        .zip(params_files)
-        .map(|(n, f)| (n.clone(), Launch::of(n, &settings, f, &dir)))
+        .map(|n| {
+            let f = (n.role != Role::Recorder).then(|| params_file.clone());
+            (n.clone(), Launch::of(n, &settings, f, &dir))
+        })
         .collect();
     for (spec, l) in &launches {
         if !l.program.exists() {

@@ -16,10 +16,11 @@ use registrar::{Registrar, Target};
 use serde::Serialize;
 use world::{Database, Rig, RobotPose};
 
-use crate::episode::{candidates, StageParams};
+use crate::episode::StageParams;
 use crate::real_view::{
     frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
 };
+use pipeline::stages::candidates;
 
 #[derive(clap::Args, Debug)]
 pub struct PerceiveArgs {
@@ -437,7 +438,7 @@ fn decide(
         torso: 0.0,
     };
     let t = Instant::now();
-    let mut belief = Belief::spawn(&candidates(&fits), &models, &params.belief);
+    let mut belief = Belief::spawn(&candidates(&fits, models.len()), &models, &params.belief);
     let primitives: Vec<Primitive> = segments.obstacles.iter().map(|o| o.primitive).collect();
     let obstacle_points: Vec<Point> = segments
         .obstacles

@@ -123,13 +123,9 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
     let params_file = match &opts.params {
         Some(p) => p.clone(),
         None => {
-            let key = format!("params/{}", opts.stage.name());
-            let text = log
-                .metadata
-                .get(&key)
-                .and_then(|m| m.get("toml"))
-                .with_context(|| format!("{}: no `{key}` metadata", log_path.display()))?;
-            let f = dir.join(format!("{}.toml", opts.stage.name()));
+            let text = crate::graph::params_of_log(log)
+                .with_context(|| format!("{}: no `params` metadata", log_path.display()))?;
+            let f = dir.join("params.toml");
             std::fs::write(&f, text)?;
             f
         }

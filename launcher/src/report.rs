@@ -53,17 +53,16 @@ pub fn summary_of_log(path: &Path) -> Result<Summary> {
             path.display()
         );
     }
-    let toml_of = |key: &str| log.metadata.get(key).and_then(|m| m.get("toml"));
     let info = RunInfo::of_log(&log, path)?;
-    let belief: belief::BeliefParams = toml_of("params/belief")
-        .map(|t| toml::from_str(t))
+    let params: Option<crate::episode::StageParams> = crate::graph::params_of_log(&log)
+        .map(|t| toml::from_str(&t))
         .transpose()
-        .with_context(|| format!("{}: the `params/belief` metadata", path.display()))?
-        .unwrap_or_default();
-    let policy = toml_of("params/planner")
-        .and_then(|t| toml::from_str::<toml::Table>(t).ok())
-        .and_then(|t| t.get("planner")?.get("policy")?.as_str().map(String::from))
-        .unwrap_or_else(|| "?".into());
+        .with_context(|| format!("{}: the `params` metadata", path.display()))?;
+    let policy = params
+        .as_ref()
+        .map_or("?", |p| p.planner.policy.name())
+        .to_string();
+    let belief = params.map(|p| p.belief).unwrap_or_default();
     let world = Database::load(&info.db).and_then(|db| {
         let scene = Scene::resolve(&info.scene, &db)?;
         Ok((db, scene))

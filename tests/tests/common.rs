@@ -68,11 +68,12 @@ pub fn view(
 /// The registrar's fits of a view's target, as the belief takes them.
 pub fn candidates(reg: &Registrar, v: &View) -> Vec<Candidate> {
     let sensor = Point::from(v.scan.sensor_pose.translation.vector);
-    launcher::episode::candidates(&reg.register(&Target {
+    let fits = reg.register(&Target {
         points: &v.target,
         sensor,
         table_z: v.table_z,
-    }))
+    });
+    pipeline::stages::candidates(&fits, usize::MAX)
 }
 
 /// A binary of the workspace, beside this test's own (target/<profile>/), where

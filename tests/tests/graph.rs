@@ -117,18 +117,19 @@ fn the_graph_grasps_scene1_records_it_and_each_stage_replays_identically() {
         }
     }
     assert_eq!(log.records["/vantage/grasp"], 1);
-    for key in [
-        "graph",
-        "run",
-        "params/segmenter",
-        "params/registrar",
-        "params/belief",
-        "params/planner",
-        "params/pr2sim",
-        "recorder",
-    ] {
+    for key in ["graph", "run", "params", "recorder"] {
         assert!(log.metadata.contains_key(key), "metadata {key}");
     }
+    // Every process read the one parameters file, the scene's rig in it.
+    let params: launcher::episode::StageParams =
+        toml::from_str(&launcher::graph::params_of_log(&log).unwrap()).unwrap();
+    assert_eq!(
+        params.rig,
+        Some(world::Rig::of(
+            &builtin_scene("scene1").unwrap(),
+            &params.pr2
+        ))
+    );
     for (k, v) in &log.metadata["recorder"] {
         if k.ends_with(".dropped") || k.ends_with(".missed") {
             assert_eq!(v, "0", "{k}");
@@ -178,7 +179,7 @@ fn the_graph_grasps_scene1_records_it_and_each_stage_replays_identically() {
 
     // A changed stage is told apart: other belief parameters change the probabilities.
     let changed = dir.path().join("belief.toml");
-    std::fs::write(&changed, "epsilon_p = 0.5\n").unwrap();
+    std::fs::write(&changed, "[belief]\nepsilon_p = 0.5\n").unwrap();
     let out = vantage(&[
         "replay",
         log_path.to_str().unwrap(),

@@ -1,5 +1,5 @@
-//! What every stage process does the same way: read its parameters, keep its state where a
-//! restart finds it, report a fatal error.
+//! What every process of the graph does the same way: keep its state where a restart finds it,
+//! report a fatal error, and (for the launcher and tests) never leave a child behind.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,15 +8,6 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-
-/// Parameters from an optional TOML file, the defaults for whatever it leaves out.
-pub fn load_params<T: DeserializeOwned + Default>(path: Option<&Path>, stage: &str) -> Result<T> {
-    let Some(p) = path else {
-        return Ok(T::default());
-    };
-    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-    toml::from_str(&text).with_context(|| format!("{}: not valid {stage} parameters", p.display()))
-}
 
 /// A stage's state after each seq, kept in memory and (with `--state DIR`) on disk, so that a
 /// repeated seq (pr2sim sends a scan again when the pipeline went silent) is recomputed from
@@ -109,27 +100,6 @@ impl<T: Clone + Serialize + DeserializeOwned> StateStore<T> {
     }
 }
 
-/// Waits up to `patience` for the message of `seq` on a second input, reading it into `held`
-/// with `read_one` (which waits at most the time it is given). Gives up at once when a later
-/// seq is held: messages come in seq order, so the one for `seq` was overwritten in the
-/// subscriber's buffer and will not come.
-pub fn wait_for_seq<V>(
-    held: &mut BTreeMap<u64, V>,
-    seq: u64,
-    patience: std::time::Duration,
-    mut read_one: impl FnMut(&mut BTreeMap<u64, V>, std::time::Duration) -> Result<()>,
-) -> Result<()> {
-    let deadline = std::time::Instant::now() + patience;
-    let step = std::time::Duration::from_millis(50);
-    while !held.contains_key(&seq)
-        && held.keys().next_back().is_none_or(|&k| k < seq)
-        && std::time::Instant::now() < deadline
-    {
-        read_one(held, step)?;
-    }
-    Ok(())
-}
-
 /// The exit of a stage's `main`: 0, or 1 with the chain of causes on stderr.
 pub fn exit_code(stage: &str, result: Result<()>) -> ExitCode {
     match result {
@@ -164,7 +134,6 @@ impl Drop for ChildGuard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Duration;
 
     #[test]
     fn the_latest_state_before_a_seq_skips_the_seqs_never_seen() {
@@ -183,30 +152,5 @@ mod tests {
         // A restarted process finds the same on disk.
         let again = StateStore::<u32>::open(Some(dir.path())).unwrap();
         assert_eq!(again.latest_before(12), Some((7, 70)));
-    }
-
-    #[test]
-    fn waiting_for_a_seq_stops_when_a_later_one_shows_it_was_lost() {
-        let mut held = BTreeMap::new();
-        let mut reads = 0;
-        // Seq 5 never comes; 6 does on the second read: no need to wait out the patience.
-        wait_for_seq(&mut held, 5, Duration::from_secs(600), |h, _| {
-            reads += 1;
-            if reads == 2 {
-                h.insert(6, ());
-            }
-            Ok(())
-        })
-        .unwrap();
-        assert_eq!(reads, 2);
-        assert!(!held.contains_key(&5));
-        // The one awaited comes: found.
-        let mut held = BTreeMap::new();
-        wait_for_seq(&mut held, 9, Duration::from_secs(600), |h, _| {
-            h.insert(9, ());
-            Ok(())
-        })
-        .unwrap();
-        assert!(held.contains_key(&9));
     }
 }

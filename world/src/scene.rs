@@ -218,6 +218,18 @@ impl Scene {
         cloud::Point::new(x, y, self.table.height + object.height() / 2.0)
     }
 
+    /// The next scan's hint once the belief has placed the target as class `class_index` of
+    /// `db` at `pose`: that state's centre; `None` for a class `db` does not have.
+    pub fn hint_at(
+        &self,
+        db: &Database,
+        class_index: usize,
+        pose: &cloud::Pose2,
+    ) -> Option<cloud::Point> {
+        let object = db.objects.get(class_index)?;
+        Some(self.centre_on_table(object, pose.x, pose.y))
+    }
+
     /// Where a user points at the target: its true centre (the simulator knows it); on the
     /// table top if its class is not in `db`.
     pub fn target_hint(&self, db: &Database) -> cloud::Point {

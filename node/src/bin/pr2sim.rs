@@ -9,37 +9,33 @@
 //! With `--rate HZ` it runs free instead (`vantage soak`): a scan every 1/HZ s whatever the
 //! planner says, moving when a move comes, never ending by itself.
 
-use std::path::PathBuf;
+use std::borrow::Cow;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use cloud::Point;
-use wire::messages::{
-    CommandHeader, CommandKind, ScanHeader, Stamp, Transform, WirePoint, SCHEMA_VERSION,
-};
+use node::channels::{self, CommandChannel, Input, ScanChannel};
+use node::{Context, NodeArgs};
+use pipeline::{Decision, Scan};
+use planner::Command;
+use wire::messages::{CommandHeader, ScanHeader, Stamp, WirePoint, SCHEMA_VERSION};
 use wire::services::{COMMAND, SCAN};
 use wire::{Inbox, Outbox, Services};
-use world::{Database, Pr2Params, RobotPose, Scene, SimWorld};
+use world::{Database, RobotPose, Scene, SimWorld};
 
 #[derive(Parser)]
 #[command(about = "The simulated PR2: scans on request of the planner's moves")]
 struct Args {
-    #[arg(long, default_value = "vantage")]
-    prefix: String,
+    #[command(flatten)]
+    node: NodeArgs,
     /// Built-in scene name (scene1 … scene4) or a scene TOML file.
     #[arg(long, default_value = "scene1")]
     scene: String,
-    /// `builtin` or a database manifest TOML.
-    #[arg(long, default_value = "builtin")]
-    db: String,
     /// Seeds the scan noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// A TOML file of Pr2Params; defaults for whatever it leaves out.
-    #[arg(long)]
-    params: Option<PathBuf>,
     /// Wait at most this long (s) for a reader of the first scan.
     #[arg(long, default_value_t = 60.0)]
     wait: f64,
@@ -54,17 +50,22 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    wire::stage::exit_code("pr2sim", run(Args::parse()))
+    let args = Args::parse();
+    wire::stage::exit_code("pr2sim", run(&args))
 }
 
-fn run(args: Args) -> Result<()> {
-    let params: Pr2Params = wire::stage::load_params(args.params.as_deref(), "pr2sim")?;
-    let db =
-        Database::load(&args.db).with_context(|| format!("loading the database {}", args.db))?;
+/// A command, decoded; `None` for one of another schema.
+fn decision(h: &CommandHeader, payload: &[u8]) -> Option<Decision> {
+    (h.stamp.schema_version == SCHEMA_VERSION).then(|| CommandChannel::decode(h, payload))
+}
+
+fn run(args: &Args) -> Result<()> {
+    let ctx = Context::new(args.node.clone())?;
+    let db = ctx.database()?;
     let scene = Scene::resolve(&args.scene, &db)?;
-    let sim = SimWorld::new(&scene, &db, params)?;
+    let sim = SimWorld::new(&scene, &db, ctx.params.pr2.clone())?;
     let mut hint = scene.target_hint(&db);
-    let services = Services::new(&args.prefix)?;
+    let services = Services::new(&ctx.args.prefix)?;
     let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
     let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
     let deadline = Instant::now() + Duration::from_secs_f64(args.wait.max(0.0));
@@ -101,46 +102,64 @@ fn run(args: Args) -> Result<()> {
             continue;
         };
         let h = *c.user_header();
-        let why = String::from_utf8_lossy(c.payload()).into_owned();
+        let decided = decision(&h, c.payload());
         drop(c);
-        if h.stamp.schema_version != SCHEMA_VERSION || h.stamp.seq != seq {
+        let Some(d) = decided.filter(|_| h.stamp.seq == seq) else {
             eprintln!(
                 "pr2sim: ignored a command for seq {} (schema {}); waiting for seq {seq}",
                 h.stamp.seq, h.stamp.schema_version
             );
             continue;
-        }
-        match h.kind {
-            k if k == CommandKind::Move as u32 => {
-                robot = RobotPose {
-                    theta: h.theta,
-                    torso: h.torso.clamp(0.0, world::scene::TORSO_MAX),
-                };
-                if let Some(object) = db.objects.get(h.class_index as usize) {
-                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
-                }
+        };
+        match &d.command {
+            Command::Move { .. } => {
+                follow(&d, &db, &scene, &mut robot, &mut hint);
                 seq += 1;
                 publish(&scans, &sim, robot, hint, seq, args.seed)?;
                 sent = Instant::now();
             }
-            k if k == CommandKind::Grasp as u32 => {
+            Command::Grasp {
+                class_index,
+                pose,
+                from,
+                confidence,
+                ..
+            } => {
                 let name = db
                     .objects
-                    .get(h.class_index as usize)
+                    .get(*class_index)
                     .map_or("?", |o| o.name.as_str());
                 println!(
                     "pr2sim: grasp {name} at ({:.3}, {:.3}, {:+.2}) from θ {:+.2}, torso {:.3}, confidence {:.2}",
-                    h.pose.x, h.pose.y, h.pose.yaw, h.theta, h.torso, h.confidence
+                    pose.x, pose.y, pose.yaw, from.theta, from.torso, confidence
                 );
                 return Ok(());
             }
-            _ => {
+            Command::GiveUp { why } => {
                 println!("pr2sim: the planner gave up: {why}");
                 return Ok(());
             }
         }
     }
     Ok(())
+}
+
+/// A move: the robot goes where it says (the torso within its travel), and the next scan's
+/// hint is the centre of the state it names, as the closed loop in one process aims it.
+fn follow(d: &Decision, db: &Database, scene: &Scene, robot: &mut RobotPose, hint: &mut Point) {
+    let Command::Move { to, .. } = d.command else {
+        return;
+    };
+    *robot = RobotPose {
+        theta: to.theta,
+        torso: to.torso.clamp(0.0, world::scene::TORSO_MAX),
+    };
+    if let Some(h) = d
+        .believed
+        .and_then(|(class, pose)| scene.hint_at(db, class, &pose))
+    {
+        *hint = h;
+    }
 }
 
 /// `--rate`: a scan every period, the moves taken as they come (any seq: under load the
@@ -177,22 +196,15 @@ fn free_run(
             next = now;
         }
         while let Some(c) = commands.next(next.saturating_duration_since(Instant::now()))? {
-            let h = *c.user_header();
+            let decided = decision(c.user_header(), c.payload());
             drop(c);
-            if h.stamp.schema_version != SCHEMA_VERSION {
-                continue;
-            }
-            if h.kind == CommandKind::Move as u32 {
-                moves += 1;
-                robot = RobotPose {
-                    theta: h.theta,
-                    torso: h.torso.clamp(0.0, world::scene::TORSO_MAX),
-                };
-                if let Some(object) = db.objects.get(h.class_index as usize) {
-                    hint = scene.centre_on_table(object, h.pose.x, h.pose.y);
+            match decided {
+                Some(d) if matches!(d.command, Command::Move { .. }) => {
+                    moves += 1;
+                    follow(&d, db, scene, &mut robot, &mut hint);
                 }
-            } else {
-                others += 1;
+                Some(_) => others += 1,
+                None => {}
             }
         }
     }
@@ -212,14 +224,13 @@ fn publish(
     seed: u64,
 ) -> Result<()> {
     let scan = sim.scan(robot, world::sim::scan_seed(seed, seq as usize - 1));
-    let header = ScanHeader {
-        stamp: Stamp::new(seq, wire::services::monotonic_ns()),
-        robot_theta: robot.theta,
-        robot_torso: robot.torso,
-        sensor_pose: Transform::from(scan.sensor_pose),
-        target_hint: [hint.x, hint.y, hint.z],
+    let plain = Scan {
+        points: Cow::Borrowed(&scan.points),
+        sensor_pose: scan.sensor_pose,
+        robot,
+        hint,
     };
-    let points = &scan.points;
-    scans.send(header, points.len(), |i| WirePoint(points[i]))?;
+    let stamp = Stamp::new(seq, wire::services::monotonic_ns());
+    channels::send::<ScanChannel>(scans, &plain, stamp)?;
     Ok(())
 }

@@ -100,7 +100,8 @@ fn segmenter_process_labels_a_scan() {
     );
     assert_eq!(h.primitive_count as usize, expected.obstacles.len());
 
-    // An empty scan, then one of another schema version: a status each, no crash.
+    // An empty scan: a status. One of another schema version: skipped, no crash — the next
+    // answer is to the scan after it.
     scans
         .send(
             ScanHeader {
@@ -122,10 +123,15 @@ fn segmenter_process_labels_a_scan() {
     };
     old.stamp.schema_version = 999;
     scans.send(old, 10, |_| WirePoint::default()).unwrap();
+    let empty = ScanHeader {
+        stamp: Stamp::new(4, 4000),
+        ..header
+    };
+    scans.send(empty, 0, |_| WirePoint::default()).unwrap();
     let (h, _) = await_segments(&segments);
     assert_eq!(
         (h.stamp.seq, h.status),
-        (3, SegmentStatus::SchemaMismatch as u32)
+        (4, SegmentStatus::EmptyScan as u32)
     );
 
     // SIGTERM: the node sees the termination request and the process exits 0.

@@ -1,0 +1,11 @@
+//! The stages as processes: the wire adapters of every channel, one runner that every stage
+//! binary (and nothing else) uses, and the stages' `Wired` declarations: which channels each
+//! reads and writes. The stage libraries and `pipeline` never see the wire; this crate is
+//! where the two meet.
+
+pub mod channels;
+pub mod pairing;
+pub mod runner;
+pub mod wired;
+
+pub use runner::{main, serve, Context, NodeArgs, Wired};

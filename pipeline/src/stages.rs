@@ -1,0 +1,400 @@
+//! The four stages of the method (DESIGN §1) as [`Stage`]s: segment, register, weigh the
+//! hypotheses, plan. Each wraps its library and decides, once for both modes, what happens when
+//! a view fails (no target segment, no fit) and what carries over to the next seq.
+
+use std::borrow::Cow;
+
+use belief::{Belief, BeliefParams, Camera, Candidate, ClassModel, Observation, UpdateOutcome};
+use cloud::{Point, Primitive};
+use planner::{Command, Planner, PlannerParams, Policy, Situation};
+use registrar::{ClassFit, Registrar, Target};
+use segmenter::{segment, SegmentError, SegmenterInput, SegmenterParams};
+use serde::{Deserialize, Serialize};
+use world::sim::CameraParams;
+use world::{Database, Rig, RobotPose};
+
+use crate::channels::{
+    Decision, Labelled, Scan, SegmentStatus, Segments, SegmentsInfo, MAX_PRIMITIVES,
+};
+use crate::params::StageParams;
+use crate::stage::Stage;
+
+/// Step 1: a scan into table, target and obstacles. Keeps nothing between scans.
+pub struct SegmentStage {
+    pub params: SegmenterParams,
+}
+
+/// A segmentation and, when it failed or lost obstacles, why.
+pub struct Segmented {
+    pub segments: Segments<'static>,
+    pub note: Option<String>,
+}
+
+fn status_of(e: &SegmentError) -> SegmentStatus {
+    match e {
+        SegmentError::EmptyScan => SegmentStatus::EmptyScan,
+        SegmentError::NoFinitePoints(_) => SegmentStatus::NoFinitePoints,
+        SegmentError::BadHint => SegmentStatus::BadHint,
+        SegmentError::NoTable { .. } => SegmentStatus::NoTable,
+        SegmentError::NothingOnTable => SegmentStatus::NothingOnTable,
+        SegmentError::TargetNotFound { .. } => SegmentStatus::TargetNotFound,
+    }
+}
+
+impl Stage for SegmentStage {
+    const NAME: &'static str = "segmenter";
+    type Input<'a> = &'a Scan<'a>;
+    type Output = Segmented;
+    type State = ();
+
+    fn step(&self, _seq: u64, scan: &Scan<'_>, _before: Option<&()>) -> (Segmented, ()) {
+        let mut info = SegmentsInfo {
+            sensor_pose: scan.sensor_pose,
+            robot: scan.robot,
+            ..Default::default()
+        };
+        let t = scan.sensor_pose.translation.vector;
+        let input = SegmenterInput {
+            points: &scan.points,
+            sensor: Point::new(t.x, t.y, t.z),
+            hint: scan.hint,
+        };
+        let seg = match segment(&input, &self.params) {
+            Ok(seg) if !seg.target.is_empty() => seg,
+            Ok(_) => {
+                info.status = SegmentStatus::TargetNotFound;
+                let note = Some("segmentation: the target segment is empty".to_string());
+                return (Segmented::failed(info, note), ());
+            }
+            Err(e) => {
+                info.status = status_of(&e);
+                let note = Some(format!("segmentation: {e}"));
+                return (Segmented::failed(info, note), ());
+            }
+        };
+        let n = seg.table.normal;
+        info.table_plane = [n.x, n.y, n.z, seg.table.d];
+        info.primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
+        let note = (info.primitives.len() > MAX_PRIMITIVES).then(|| {
+            format!(
+                "{} obstacles, a segments message carries {MAX_PRIMITIVES} primitives; the rest are labelled without one",
+                info.primitives.len()
+            )
+        });
+        info.primitives.truncate(MAX_PRIMITIVES);
+        let label = |i: usize, label: u32| Labelled {
+            point: scan.points[i],
+            label,
+        };
+        let mut points: Vec<Labelled> = seg
+            .target
+            .iter()
+            .map(|&i| label(i, Labelled::TARGET))
+            .collect();
+        for (k, ob) in seg.obstacles.iter().enumerate() {
+            let l = Labelled::OBSTACLE_BASE + k as u32;
+            points.extend(ob.indices.iter().map(|&i| label(i, l)));
+        }
+        points.extend(seg.table_points.iter().map(|&point| Labelled {
+            point,
+            label: Labelled::TABLE,
+        }));
+        let segments = Segments {
+            info,
+            points: Cow::Owned(points),
+        };
+        (Segmented { segments, note }, ())
+    }
+
+    fn note(out: &Segmented) -> Option<String> {
+        out.note.clone()
+    }
+}
+
+impl Segmented {
+    fn failed(info: SegmentsInfo, note: Option<String>) -> Self {
+        Self {
+            segments: Segments {
+                info,
+                points: Cow::Owned(Vec::new()),
+            },
+            note,
+        }
+    }
+}
+
+/// Step 2: every class fitted to the target. The first view of a run (no fits before) gets
+/// SAC-IA and ICP, a later one ICP from the fits before it; a failed view fits nothing and
+/// keeps the fits before it for the next.
+pub struct RegisterStage {
+    pub registrar: Registrar,
+}
+
+impl RegisterStage {
+    pub fn new(db: &Database, params: &StageParams) -> Self {
+        Self {
+            registrar: Registrar::new(db, params.registrar.clone()),
+        }
+    }
+}
+
+impl Stage for RegisterStage {
+    const NAME: &'static str = "registrar";
+    type Input<'a> = &'a Segments<'a>;
+    type Output = Vec<ClassFit>;
+    type State = Vec<ClassFit>;
+
+    fn step(
+        &self,
+        _seq: u64,
+        seg: &Segments<'_>,
+        before: Option<&Vec<ClassFit>>,
+    ) -> (Vec<ClassFit>, Vec<ClassFit>) {
+        if !seg.ok() {
+            return (Vec::new(), before.cloned().unwrap_or_default());
+        }
+        let points = seg.target();
+        let t = seg.info.sensor_pose.translation.vector;
+        let target = Target {
+            points: &points,
+            sensor: Point::new(t.x, t.y, t.z),
+            table_z: seg.info.table_z_under(&points),
+        };
+        let fits = match before {
+            Some(prev) if !prev.is_empty() => self.registrar.refine(&target, prev),
+            _ => self.registrar.register(&target),
+        };
+        (fits.clone(), fits)
+    }
+}
+
+/// The registrar's fits as the belief takes them (those of classes it knows).
+pub fn candidates(fits: &[ClassFit], classes: usize) -> Vec<Candidate> {
+    fits.iter()
+        .filter(|f| f.class_index < classes)
+        .map(|f| Candidate {
+            class_index: f.class_index,
+            pose: f.pose,
+            error: f.fitness.error,
+            symmetry_labels: f.fitness.symmetry_labels,
+        })
+        .collect()
+}
+
+/// Steps 3–5: the hypotheses spawned from the first fits of a run, then weighed by every view
+/// that has a target and fits; a view without them leaves the belief as it was.
+pub struct BeliefStage<'m> {
+    pub models: &'m [ClassModel],
+    pub params: BeliefParams,
+    /// The camera's intrinsics; its pose comes with each view.
+    pub camera: CameraParams,
+}
+
+impl<'m> BeliefStage<'m> {
+    pub fn new(models: &'m [ClassModel], params: &StageParams) -> Self {
+        Self {
+            models,
+            params: params.belief.clone(),
+            camera: params.pr2.camera.clone(),
+        }
+    }
+}
+
+/// The belief after a view, as the belief channel carries it, and why the view was not applied.
+pub struct Believed {
+    pub belief: Belief,
+    pub note: Option<String>,
+}
+
+/// The belief as its channel carries it: per hypothesis what the planner reads (class, pose,
+/// probability, weight, prior flags, whether the handle was seen) and the counts; not the
+/// anchors and probes that only the belief's own next update uses. The closed loop hands the
+/// planner this too, so that both modes plan from the same thing.
+pub fn as_sent(b: &Belief) -> Belief {
+    Belief {
+        hypotheses: b
+            .hypotheses
+            .iter()
+            .map(|h| belief::Hypothesis {
+                anchor: h.pose,
+                last_error: 0.0,
+                ..*h
+            })
+            .collect(),
+        initial_count: b.initial_count,
+        steps: b.steps,
+        probes: Vec::new(),
+    }
+}
+
+impl Stage for BeliefStage<'_> {
+    const NAME: &'static str = "belief";
+    type Input<'a> = (&'a [ClassFit], &'a Segments<'a>);
+    type Output = Believed;
+    type State = Belief;
+
+    fn step(
+        &self,
+        _seq: u64,
+        (fits, seg): (&[ClassFit], &Segments<'_>),
+        before: Option<&Belief>,
+    ) -> (Believed, Belief) {
+        let candidates = candidates(fits, self.models.len());
+        // A run whose first views had no target starts with the first that has one.
+        let started = before.filter(|b| b.steps > 0 || !b.hypotheses.is_empty());
+        let mut belief = match started {
+            Some(b) => b.clone(),
+            None => Belief::spawn(&candidates, self.models, &self.params),
+        };
+        let target = seg.target();
+        let mut note = None;
+        if seg.ok() && !candidates.is_empty() && !target.is_empty() {
+            let obs = Observation {
+                target: &target,
+                obstacle_points: &seg.obstacles(),
+                primitives: &seg.info.primitives,
+                table_points: &seg.table(),
+                table_z: seg.info.table_z_under(&target),
+                camera: Camera::new(seg.info.sensor_pose, &self.camera),
+            };
+            if let UpdateOutcome::Rejected { why } = belief.update(&obs, self.models, &self.params)
+            {
+                note = Some(why);
+            }
+        }
+        let out = Believed {
+            belief: as_sent(&belief),
+            note,
+        };
+        (out, belief)
+    }
+
+    fn note(out: &Believed) -> Option<String> {
+        out.note.clone()
+    }
+}
+
+/// Step 6: the next view, or the grasp, or giving up. The planner (its per-class caches) is
+/// built once and lent: the closed loop runs many scenes with one.
+pub struct PlanStage<'p, 'm> {
+    pub planner: &'p Planner<'m>,
+    pub rig: Option<Rig>,
+    /// The camera height with the torso down, for a rig measured from the scans.
+    pub head_height: f32,
+}
+
+/// What the planner keeps over a run: the robot's poses so far, and the obstacles and table of
+/// the last view that had a target (a view that lost it does not make the obstacles vanish).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlanState {
+    pub history: Vec<RobotPose>,
+    pub primitives: Vec<Primitive>,
+    /// The table top under the target, and at the table centre (where the camera aims).
+    pub table_z: Option<f32>,
+    pub table_height: Option<f32>,
+}
+
+/// The planner of `params` (its policy `policy` when given).
+pub fn planner<'m>(
+    models: &'m [ClassModel],
+    params: &StageParams,
+    policy: Option<Policy>,
+) -> Planner<'m> {
+    let planner = PlannerParams {
+        policy: policy.unwrap_or(params.planner.policy),
+        ..params.planner.clone()
+    };
+    Planner::new(
+        models,
+        params.pr2.camera.clone(),
+        planner,
+        params.belief.clone(),
+    )
+}
+
+impl<'p, 'm> PlanStage<'p, 'm> {
+    pub fn new(planner: &'p Planner<'m>, params: &StageParams) -> Self {
+        Self {
+            planner,
+            rig: params.rig,
+            head_height: params.pr2.head_height,
+        }
+    }
+}
+
+impl Stage for PlanStage<'_, '_> {
+    const NAME: &'static str = "planner";
+    type Input<'a> = (&'a Belief, &'a Segments<'a>);
+    type Output = Decision;
+    type State = PlanState;
+
+    fn step(
+        &self,
+        _seq: u64,
+        (belief, seg): (&Belief, &Segments<'_>),
+        before: Option<&PlanState>,
+    ) -> (Decision, PlanState) {
+        // Hypotheses of classes this database lacks (another process's belief): left out.
+        let known;
+        let belief = if belief
+            .hypotheses
+            .iter()
+            .all(|h| h.class_index < self.planner.models.len())
+        {
+            belief
+        } else {
+            known = Belief {
+                hypotheses: (belief.hypotheses.iter())
+                    .filter(|h| h.class_index < self.planner.models.len())
+                    .copied()
+                    .collect(),
+                probes: Vec::new(),
+                ..*belief
+            };
+            &known
+        };
+        let mut state = before.cloned().unwrap_or_default();
+        state.history.push(seg.info.robot);
+        if seg.ok() {
+            let target = seg.target();
+            let table_z = seg.info.table_z_under(&target);
+            state.table_z = Some(table_z);
+            state.table_height = Some(seg.info.table_z_at(0.0, 0.0).unwrap_or(table_z));
+            state.primitives = seg.info.primitives.clone();
+        }
+        let rig = self.rig.unwrap_or(Rig {
+            radius: world::scene::RobotStart::default().radius,
+            head_height: self.head_height,
+            table_height: state.table_height.unwrap_or_default(),
+        });
+        if belief.hypotheses.is_empty() && !seg.ok() && state.history.len() == 1 {
+            let why = format!(
+                "target not visible at the first view ({})",
+                seg.info.status.describe()
+            );
+            let decision = Decision {
+                command: Command::GiveUp { why },
+                unknown: true,
+                believed: None,
+            };
+            return (decision, state);
+        }
+        let command = self.planner.next(&Situation {
+            belief,
+            primitives: &state.primitives,
+            table_z: state.table_z.unwrap_or(rig.table_height),
+            history: &state.history,
+            rig: &rig,
+        });
+        let decision = Decision {
+            unknown: matches!(command, Command::GiveUp { .. })
+                && !belief.fits(self.planner.models, &self.planner.belief_params),
+            believed: matches!(command, Command::Move { .. })
+                .then(|| belief.best(self.planner.models, &self.planner.belief_params))
+                .flatten()
+                .map(|(h, _)| (h.class_index, h.pose)),
+            command,
+        };
+        (decision, state)
+    }
+}
