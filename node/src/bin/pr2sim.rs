@@ -83,7 +83,7 @@ fn run(args: &Args) -> Result<()> {
     };
     if args.rate > 0.0 {
         return free_run(
-            &args, &services, &scans, &commands, &sim, &db, &scene, robot, hint,
+            args, &services, &scans, &commands, &sim, &db, &scene, robot, hint,
         );
     }
     let mut seq = 1u64;
