@@ -52,13 +52,14 @@ impl Percentiles {
     }
 }
 
-/// The stages of a graph, each with the service it reads for timing and the one it writes.
-const STAGES: [(&str, &str, &str); 4] = [
-    ("segmenter", "scan", "segments"),
-    ("registrar", "segments", "registrations"),
-    ("belief", "registrations", "belief"),
-    ("planner", "belief", "command"),
-];
+/// The stages of a graph (pr2sim aside), each with the channel whose messages are its steps
+/// (timed from there) and the one it writes.
+fn stages() -> impl Iterator<Item = (&'static str, &'static str, &'static str)> {
+    wire::EDGES
+        .iter()
+        .filter(|e| e.node != "pr2sim")
+        .map(|e| (e.node, e.reads[0].name(), e.writes.name()))
+}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct StageRow {
@@ -98,7 +99,7 @@ fn usage_of(log: &Log) -> BTreeMap<String, Usage> {
 
 /// Latencies and usage over the given logs.
 pub fn from_logs(logs: &[Log]) -> GraphBench {
-    let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); STAGES.len()];
+    let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); stages().count()];
     let mut cycle = Vec::new();
     let mut usage: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     let mut observations = 0;
@@ -110,8 +111,8 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
         };
         for seq in log.of("scan").map(|m| m.stamp().seq) {
             observations += 1;
-            for (k, (_, input, output)) in STAGES.iter().enumerate() {
-                if let Some(x) = ms(t.get(&(*input, seq)), t.get(&(*output, seq))) {
+            for (k, (_, input, output)) in stages().enumerate() {
+                if let Some(x) = ms(t.get(&(input, seq)), t.get(&(output, seq))) {
                     per_stage[k].push(x);
                 }
             }
@@ -125,19 +126,18 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
             e.1 = e.1.max(u.peak_mib);
         }
     }
-    let stages = STAGES
-        .iter()
+    let rows = stages()
         .zip(&per_stage)
         .map(|((name, _, _), v)| StageRow {
             stage: name.to_string(),
             latency_ms: Percentiles::of(v),
-            cpu_s: usage.get(*name).map(|u| u.0),
-            peak_mib: usage.get(*name).map(|u| u.1),
+            cpu_s: usage.get(name).map(|u| u.0),
+            peak_mib: usage.get(name).map(|u| u.1),
         })
         .collect();
     let others = usage
         .iter()
-        .filter(|(n, _)| !STAGES.iter().any(|(s, _, _)| s == n))
+        .filter(|(n, _)| !stages().any(|(s, _, _)| s == n.as_str()))
         .map(|(n, u)| {
             (
                 n.clone(),
@@ -153,7 +153,7 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
     GraphBench {
         logs: logs.len(),
         observations,
-        stages,
+        stages: rows,
         decision_cycle_ms: Percentiles::of(&cycle),
         others,
     }

@@ -11,13 +11,8 @@ use anyhow::{bail, Context, Result};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use wire::log::LogMessage;
-use wire::messages::{
-    BeliefHeader, CommandHeader, HypothesisRecord, LabelledPoint, Registration,
-    RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
-};
-use wire::services::{BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
 use wire::tap::Ended;
-use wire::{Services, Tap};
+use wire::{ChannelId, Services, Tap};
 use world::{Database, Scene};
 
 use crate::graph::{Graph, Launch, Role, RunSettings};
@@ -45,30 +40,19 @@ impl Default for Limits {
     }
 }
 
-/// Per service, how many subscribers the graph has once every node (and the launcher's own
-/// tap) listens.
-fn expected_subscribers(graph: &Graph) -> [(usize, &'static str); 5] {
-    let n = |roles: &[Role]| roles.iter().filter(|r| graph.has(**r)).count() + 1;
-    [
-        (n(&[Role::Segmenter, Role::Recorder]), "scan"),
-        (
-            n(&[Role::Registrar, Role::Belief, Role::Planner, Role::Recorder]),
-            "segments",
-        ),
-        (n(&[Role::Belief, Role::Recorder]), "registrations"),
-        (n(&[Role::Planner, Role::Recorder]), "belief"),
-        (n(&[Role::Recorder]), "command"),
-    ]
-}
-
-fn subscribers(services: &Services) -> Result<[usize; 5]> {
-    Ok([
-        services.subscriber_count::<WirePoint, ScanHeader>(&SCAN)?,
-        services.subscriber_count::<LabelledPoint, SegmentsHeader>(&SEGMENTS)?,
-        services.subscriber_count::<Registration, RegistrationsHeader>(&REGISTRATIONS)?,
-        services.subscriber_count::<HypothesisRecord, BeliefHeader>(&BELIEF)?,
-        services.subscriber_count::<u8, CommandHeader>(&COMMAND)?,
-    ])
+/// Per channel, how many subscribers the graph has once every node that reads it (its edges),
+/// the recorder and the launcher's own tap listen — pr2sim aside: it starts once they do.
+fn expected_subscribers(graph: &Graph) -> Vec<(usize, ChannelId)> {
+    let in_graph = |node: &str| {
+        (Role::ALL.iter()).any(|&r| r != Role::Pr2sim && r.name() == node && graph.has(r))
+    };
+    ChannelId::ALL
+        .iter()
+        .map(|&c| {
+            let readers = wire::channel::readers(c).filter(|n| in_graph(n)).count();
+            (readers + usize::from(graph.has(Role::Recorder)) + 1, c)
+        })
+        .collect()
 }
 
 fn status_line(sup: &Supervisor, observation: usize, utility: f64, next: &str) -> String {
@@ -197,7 +181,10 @@ pub fn run_graph(
     let want = expected_subscribers(graph);
     let started = Instant::now();
     loop {
-        let have = subscribers(&services)?;
+        let have = want
+            .iter()
+            .map(|(_, c)| c.subscribers(&services))
+            .collect::<Result<Vec<_>, _>>()?;
         if have.iter().zip(&want).all(|(h, (w, _))| h >= w) {
             break;
         }
@@ -239,7 +226,7 @@ pub fn run_graph(
                 .iter()
                 .zip(&want)
                 .filter(|(h, (w, _))| *h < w)
-                .map(|(h, (w, s))| format!("{s} {h}/{w}"))
+                .map(|(h, (w, c))| format!("{} {h}/{w}", c.name()))
                 .collect();
             bail!(
                 "the graph did not start listening within {:?} ({})",

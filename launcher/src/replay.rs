@@ -11,23 +11,23 @@ use wire::messages::{
     BeliefHeader, HypothesisRecord, LabelledPoint, Registration, RegistrationsHeader, ScanHeader,
     SegmentsHeader, WirePoint,
 };
-use wire::services::{BELIEF, REGISTRATIONS, SCAN, SEGMENTS};
-use wire::{Outbox, Services, Stamped, Tap};
+
+use wire::{ChannelId, Outbox, Services, Stamped, Tap};
 
 use crate::graph::{Launch, NodeSpec, RestartPolicy, Role, RunSettings};
 use crate::live::RunInfo;
 use crate::supervisor::Supervisor;
 
-/// The services a stage reads, in the order they are fed for one observation, and the one it
-/// writes.
-pub fn io_of(role: Role) -> Option<(&'static [&'static str], &'static str)> {
-    Some(match role {
-        Role::Segmenter => (&["scan"], "segments"),
-        Role::Registrar => (&["segments"], "registrations"),
-        Role::Belief => (&["segments", "registrations"], "belief"),
-        Role::Planner => (&["segments", "belief"], "command"),
-        Role::Pr2sim | Role::Recorder => return None,
-    })
+/// What a stage reads, in pipeline order (the order the graph publishes them), and what it
+/// writes: its edge of the graph. `None` for a node that is not a stage.
+pub fn io_of(role: Role) -> Option<(Vec<ChannelId>, ChannelId)> {
+    if matches!(role, Role::Pr2sim | Role::Recorder) {
+        return None;
+    }
+    let e = wire::channel::edge(role.name())?;
+    let mut reads = e.reads.to_vec();
+    reads.sort();
+    Some((reads, e.writes))
 }
 
 /// Publishers for recorded messages.
@@ -51,20 +51,20 @@ where
 }
 
 impl Feeder {
-    fn open(services: &Services, inputs: &[&str]) -> Result<Self> {
-        let has = |s: &str| inputs.contains(&s);
+    fn open(services: &Services, inputs: &[ChannelId]) -> Result<Self> {
+        let open = |c: ChannelId| inputs.contains(&c).then_some(c.spec());
         Ok(Self {
-            scan: has("scan")
-                .then(|| Outbox::open(services, &SCAN))
+            scan: open(ChannelId::Scan)
+                .map(|s| Outbox::open(services, s))
                 .transpose()?,
-            segments: has("segments")
-                .then(|| Outbox::open(services, &SEGMENTS))
+            segments: open(ChannelId::Segments)
+                .map(|s| Outbox::open(services, s))
                 .transpose()?,
-            registrations: has("registrations")
-                .then(|| Outbox::open(services, &REGISTRATIONS))
+            registrations: open(ChannelId::Registrations)
+                .map(|s| Outbox::open(services, s))
                 .transpose()?,
-            belief: has("belief")
-                .then(|| Outbox::open(services, &BELIEF))
+            belief: open(ChannelId::Belief)
+                .map(|s| Outbox::open(services, s))
                 .transpose()?,
         })
     }
@@ -161,7 +161,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         bail!("{} is not built", launch.program.display());
     }
     let services = Services::new(&prefix)?;
-    let feeder = Feeder::open(&services, inputs)?;
+    let feeder = Feeder::open(&services, &inputs)?;
     let tap = Tap::open_some(&services, &[output])?;
     let mut sup = Supervisor::new(vec![(spec, launch)], &dir);
     sup.start(0)?;
@@ -184,7 +184,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
     let mut seqs: Vec<u64> = log
         .messages
         .iter()
-        .filter(|(_, m)| inputs.contains(&m.service()))
+        .filter(|(_, m)| inputs.contains(&m.channel()))
         .map(|(_, m)| m.stamp().seq)
         .collect();
     seqs.sort_unstable();
@@ -198,8 +198,8 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
     for &seq in &seqs {
         // One message per input and seq: a seq sent twice (resent after a crash) carries the
         // same content, and the stage would only compute it again.
-        for service in inputs {
-            if let Some(m) = log.of(service).find(|m| m.stamp().seq == seq) {
+        for input in &inputs {
+            if let Some(m) = log.of(input.name()).find(|m| m.stamp().seq == seq) {
                 feeder.send(m)?;
             }
         }
@@ -211,7 +211,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
             tap.drain(|m| got.push(m))?;
             replayed = got
                 .into_iter()
-                .find(|m| m.service() == output && m.stamp().seq == seq);
+                .find(|m| m.channel() == output && m.stamp().seq == seq);
             if replayed.is_none() {
                 tap.wait(Duration::from_millis(100))?;
             }
@@ -228,7 +228,10 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         if let (Some(w), Some(m)) = (writer.as_mut(), replayed.as_ref()) {
             w.write(m, wire::services::monotonic_ns())?;
         }
-        let recorded = log.of(output).find(|m| m.stamp().seq == seq).cloned();
+        let recorded = log
+            .of(output.name())
+            .find(|m| m.stamp().seq == seq)
+            .cloned();
         results.push(Replayed {
             seq,
             recorded,

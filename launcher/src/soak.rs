@@ -128,14 +128,16 @@ fn window_line(w: &SoakWindow) -> String {
             )
         })
         .collect();
-    let flow: Vec<String> = ["scan", "segments", "registrations", "belief", "command"]
+    let channels: Vec<&str> = wire::ChannelId::ALL.iter().map(|c| c.name()).collect();
+    let flow: Vec<String> = wire::ChannelId::ALL
         .iter()
-        .map(|s| w.messages.get(*s).copied().unwrap_or(0).to_string())
+        .map(|c| w.messages.get(c.name()).copied().unwrap_or(0).to_string())
         .collect();
     format!(
-        "{:>6.0} s: messages scan→segments→registrations→belief→command {}, {} unanswered so far; \
+        "{:>6.0} s: messages {} {}, {} unanswered so far; \
          cycle p50 {:.0} p90 {:.0} p99 {:.0} max {:.0} ms; {}",
         w.t_s,
+        channels.join("→"),
         flow.join("→"),
         w.unanswered,
         w.cycle_ms.p50,

@@ -13,7 +13,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use pipeline::{Stage, StageParams};
 use wire::messages::{Stamp, SCHEMA_VERSION};
 use wire::stage::StateStore;
-use wire::{Inbox, Outbox, Services, Stamped};
+use wire::{ChannelId, Inbox, Outbox, Services, Stamped};
 use world::Database;
 
 use crate::channels::{self, Input, Output};
@@ -100,8 +100,9 @@ const PATIENCE: Duration = Duration::from_secs(2);
 /// The WaitSet's tick, at which a first input's patience is checked.
 const TICK: Duration = Duration::from_millis(100);
 
-fn has_second<S: Wired>() -> bool {
-    !<S::Second as channels::Channel>::SPEC.name.is_empty()
+/// The channel `C` is; a stage's first input and its output always are one.
+fn channel<C: channels::Channel>() -> Result<ChannelId> {
+    C::ID.context("a stage's first input and output are channels of the graph")
 }
 
 /// A message from a build that speaks another schema is skipped, and said so.
@@ -119,24 +120,25 @@ fn speaks_our_schema(stage: &str, channel: &str, stamp: &Stamp) -> bool {
 /// Runs `stage` on its inputs until SIGINT or SIGTERM.
 pub fn serve<S: Wired>(ctx: &Context, stage: &S) -> Result<()> {
     let services = Services::new(&ctx.args.prefix)?;
-    let first_spec = <S::First as channels::Channel>::SPEC;
+    let first_spec = channel::<S::First>()?.spec();
     let first = Inbox::<
         <S::First as channels::Channel>::Payload,
         <S::First as channels::Channel>::Header,
-    >::open(&services, &first_spec)?;
-    let second_spec = <S::Second as channels::Channel>::SPEC;
-    let second = has_second::<S>()
-        .then(|| {
+    >::open(&services, first_spec)?;
+    let second_spec = <S::Second as channels::Channel>::ID.map(ChannelId::spec);
+    let second = second_spec
+        .map(|spec| {
             Inbox::<
                 <S::Second as channels::Channel>::Payload,
                 <S::Second as channels::Channel>::Header,
-            >::open(&services, &second_spec)
+            >::open(&services, spec)
         })
         .transpose()?;
+    let second_name = second_spec.map_or("", |s| s.name);
     let out = Outbox::<
         <S::Out as channels::Channel>::Payload,
         <S::Out as channels::Channel>::Header,
-    >::open(&services, &<S::Out as channels::Channel>::SPEC)?;
+    >::open(&services, channel::<S::Out>()?.spec())?;
     let mut states = StateStore::<S::State>::open(ctx.args.state.as_deref())?;
 
     let waitset = WaitSetBuilder::new()
@@ -149,10 +151,11 @@ pub fn serve<S: Wired>(ctx: &Context, stage: &S) -> Result<()> {
         guards.push(
             waitset
                 .attach_notification(s.listener())
-                .map_err(|e| anyhow::anyhow!("cannot attach {}: {e:?}", second_spec.name))?,
+                .map_err(|e| anyhow::anyhow!("cannot attach {second_name}: {e:?}"))?,
         );
     }
-    let _tick = has_second::<S>()
+    let _tick = second
+        .is_some()
         .then(|| waitset.attach_interval(TICK))
         .transpose()
         .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
@@ -173,7 +176,7 @@ pub fn serve<S: Wired>(ctx: &Context, stage: &S) -> Result<()> {
         if let Some(s) = &second {
             s.drain(|sample| {
                 let stamp = sample.user_header().stamp();
-                if speaks_our_schema(S::NAME, second_spec.name, stamp) {
+                if speaks_our_schema(S::NAME, second_name, stamp) {
                     let plain =
                         <S::Second as Input>::decode(sample.user_header(), sample.payload());
                     pairs.second(stamp.seq, <S::Second as Input>::into_owned(plain));
@@ -216,11 +219,7 @@ pub fn serve<S: Wired>(ctx: &Context, stage: &S) -> Result<()> {
                 S::input(&first, second),
             ),
             Paired::Lost(seq) => {
-                eprintln!(
-                    "{}: no {} for seq {seq}; skipped",
-                    S::NAME,
-                    second_spec.name
-                );
+                eprintln!("{}: no {second_name} for seq {seq}; skipped", S::NAME);
                 Ok(())
             }
         })?;

@@ -75,3 +75,36 @@ impl Wired for PlanStage<'_, '_> {
         decision
     }
 }
+
+/// What `S` declares it reads and writes, as the graph's edge lists it.
+pub fn edge_of<S: Wired>() -> (Vec<wire::ChannelId>, Option<wire::ChannelId>) {
+    use crate::channels::Channel;
+    let reads = [<S::First as Channel>::ID, <S::Second as Channel>::ID];
+    (
+        reads.into_iter().flatten().collect(),
+        <S::Out as Channel>::ID,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn declared_as_in_the_graph<S: Wired>() {
+        let edge = wire::channel::edge(S::NAME).expect("every stage is a node of the graph");
+        assert_eq!(
+            edge_of::<S>(),
+            (edge.reads.to_vec(), Some(edge.writes)),
+            "{}",
+            S::NAME
+        );
+    }
+
+    #[test]
+    fn every_stage_reads_and_writes_what_the_graph_declares() {
+        declared_as_in_the_graph::<SegmentStage>();
+        declared_as_in_the_graph::<RegisterStage>();
+        declared_as_in_the_graph::<BeliefStage<'static>>();
+        declared_as_in_the_graph::<PlanStage<'static, 'static>>();
+    }
+}

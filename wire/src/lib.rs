@@ -4,6 +4,7 @@
 //! written once into shared memory by the publisher and read in place by every subscriber.
 //! Stage libraries never see this crate; the thin binaries convert at the edge.
 
+pub mod channel;
 pub mod log;
 pub mod messages;
 pub mod port;
@@ -11,6 +12,7 @@ pub mod services;
 pub mod stage;
 pub mod tap;
 
+pub use channel::{ChannelId, Edge, EDGES};
 pub use messages::*;
 pub use port::{Inbox, Outbox, Stamped};
 pub use services::{ServiceSpec, Services};

@@ -11,11 +11,8 @@ use crate::messages::{
     BeliefHeader, CommandHeader, HypothesisRecord, LabelledPoint, Registration,
     RegistrationsHeader, ScanHeader, SegmentsHeader, WirePoint,
 };
-use crate::services::{ServiceError, BELIEF, COMMAND, REGISTRATIONS, SCAN, SEGMENTS};
-use crate::{Inbox, Services};
-
-/// The services of a graph, in pipeline order.
-pub const SERVICE_NAMES: [&str; 5] = ["scan", "segments", "registrations", "belief", "command"];
+use crate::services::ServiceError;
+use crate::{ChannelId, Inbox, Services};
 
 /// A subscriber on each of the five services (or on some of them).
 pub struct Tap {
@@ -47,30 +44,29 @@ where
 }
 
 impl Tap {
-    /// Subscribes to every service.
+    /// Subscribes to every channel.
     pub fn open(services: &Services) -> Result<Self, ServiceError> {
-        Self::open_some(services, &SERVICE_NAMES)
+        Self::open_some(services, &ChannelId::ALL)
     }
 
-    /// Subscribes to the services named (`scan`, `segments`, `registrations`, `belief`,
-    /// `command`) only.
-    pub fn open_some(services: &Services, names: &[&str]) -> Result<Self, ServiceError> {
-        let has = |s: &str| names.contains(&s);
+    /// Subscribes to `channels` only.
+    pub fn open_some(services: &Services, channels: &[ChannelId]) -> Result<Self, ServiceError> {
+        let open = |c: ChannelId| channels.contains(&c).then_some(c.spec());
         Ok(Self {
-            scans: has("scan")
-                .then(|| Inbox::open(services, &SCAN))
+            scans: open(ChannelId::Scan)
+                .map(|s| Inbox::open(services, s))
                 .transpose()?,
-            segments: has("segments")
-                .then(|| Inbox::open(services, &SEGMENTS))
+            segments: open(ChannelId::Segments)
+                .map(|s| Inbox::open(services, s))
                 .transpose()?,
-            registrations: has("registrations")
-                .then(|| Inbox::open(services, &REGISTRATIONS))
+            registrations: open(ChannelId::Registrations)
+                .map(|s| Inbox::open(services, s))
                 .transpose()?,
-            beliefs: has("belief")
-                .then(|| Inbox::open(services, &BELIEF))
+            beliefs: open(ChannelId::Belief)
+                .map(|s| Inbox::open(services, s))
                 .transpose()?,
-            commands: has("command")
-                .then(|| Inbox::open(services, &COMMAND))
+            commands: open(ChannelId::Command)
+                .map(|s| Inbox::open(services, s))
                 .transpose()?,
         })
     }

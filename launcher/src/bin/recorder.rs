@@ -47,22 +47,22 @@ fn main() -> ExitCode {
     wire::stage::exit_code("recorder", run(Args::parse()))
 }
 
-use wire::tap::SERVICE_NAMES as SERVICES;
+use wire::ChannelId;
 
 /// Per service: received, dropped because the queue was full, and missed (a gap in seq: a
 /// sample the recorder never saw).
 #[derive(Default)]
 struct Counters {
-    received: [u64; 5],
-    dropped: [u64; 5],
-    missed: [u64; 5],
-    last_seq: [u64; 5],
+    received: [u64; ChannelId::ALL.len()],
+    dropped: [u64; ChannelId::ALL.len()],
+    missed: [u64; ChannelId::ALL.len()],
+    last_seq: [u64; ChannelId::ALL.len()],
 }
 
 impl Counters {
     fn metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::new();
-        for (i, s) in SERVICES.iter().enumerate() {
+        for (i, s) in ChannelId::ALL.iter().map(|c| c.name()).enumerate() {
             m.insert(format!("{s}.received"), self.received[i].to_string());
             m.insert(format!("{s}.dropped"), self.dropped[i].to_string());
             m.insert(format!("{s}.missed"), self.missed[i].to_string());
@@ -157,10 +157,7 @@ fn run(args: Args) -> Result<()> {
 
     let mut counters = Counters::default();
     let mut push = |m: LogMessage| {
-        let k = SERVICES
-            .iter()
-            .position(|&s| s == m.service())
-            .expect("a service of the tap");
+        let k = m.channel().index();
         let seq = m.stamp().seq;
         counters.received[k] += 1;
         if counters.last_seq[k] != 0 && seq > counters.last_seq[k] + 1 {
@@ -185,9 +182,9 @@ fn run(args: Args) -> Result<()> {
     }
     writer.metadata("recorder", counters.metadata())?;
     writer.finish()?;
-    let line: Vec<String> = SERVICES
+    let line: Vec<String> = ChannelId::ALL
         .iter()
-        .enumerate()
+        .map(|c| (c.index(), c.name()))
         .map(|(i, s)| {
             format!(
                 "{s} {} (dropped {}, missed {})",

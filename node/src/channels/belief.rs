@@ -2,14 +2,13 @@
 
 use belief::{Belief, Hypothesis};
 use wire::messages::{BeliefHeader, HypothesisRecord, Stamp, WirePose2};
-use wire::services::BELIEF;
 
 use super::{Channel, Input, Output};
 
 pub struct BeliefChannel;
 
 impl Channel for BeliefChannel {
-    const SPEC: wire::ServiceSpec = BELIEF;
+    const ID: Option<wire::ChannelId> = Some(wire::ChannelId::Belief);
     type Payload = HypothesisRecord;
     type Header = BeliefHeader;
 }

@@ -5,7 +5,6 @@ use nalgebra::Isometry3;
 use pipeline::Decision;
 use planner::Command;
 use wire::messages::{CommandHeader, CommandKind, Stamp, Transform, WirePose2};
-use wire::services::COMMAND;
 use world::RobotPose;
 
 use super::{Channel, Input, Output};
@@ -13,7 +12,7 @@ use super::{Channel, Input, Output};
 pub struct CommandChannel;
 
 impl Channel for CommandChannel {
-    const SPEC: wire::ServiceSpec = COMMAND;
+    const ID: Option<wire::ChannelId> = Some(wire::ChannelId::Command);
     type Payload = u8;
     type Header = CommandHeader;
 }

@@ -12,7 +12,7 @@ use std::fmt::Debug;
 
 use iceoryx2::prelude::ZeroCopySend;
 use wire::messages::Stamp;
-use wire::{ServiceSpec, Stamped};
+use wire::{ChannelId, Stamped};
 
 pub use belief::BeliefChannel;
 pub use command::CommandChannel;
@@ -22,7 +22,8 @@ pub use segments::SegmentsChannel;
 
 /// A channel's service and wire types.
 pub trait Channel {
-    const SPEC: ServiceSpec;
+    /// Which channel of the graph (`None`: the missing second input of a one-input stage).
+    const ID: Option<ChannelId>;
     type Payload: Debug + Copy + ZeroCopySend + 'static;
     type Header: Debug + Copy + Default + ZeroCopySend + Stamped + 'static;
 }
@@ -49,12 +50,7 @@ pub trait Output: Channel {
 pub struct NoInput;
 
 impl Channel for NoInput {
-    const SPEC: ServiceSpec = ServiceSpec {
-        name: "",
-        initial_slice_len: 0,
-        max_subscribers: 0,
-        buffer: 0,
-    };
+    const ID: Option<ChannelId> = None;
     type Payload = u8;
     type Header = wire::messages::CommandHeader;
 }

@@ -2,14 +2,13 @@
 
 use registrar::ClassFit;
 use wire::messages::{Registration, RegistrationsHeader, Stamp, WirePose2};
-use wire::services::REGISTRATIONS;
 
 use super::{Channel, Input, Output};
 
 pub struct RegistrationsChannel;
 
 impl Channel for RegistrationsChannel {
-    const SPEC: wire::ServiceSpec = REGISTRATIONS;
+    const ID: Option<wire::ChannelId> = Some(wire::ChannelId::Registrations);
     type Payload = Registration;
     type Header = RegistrationsHeader;
 }

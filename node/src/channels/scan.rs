@@ -5,7 +5,6 @@ use std::borrow::Cow;
 use nalgebra::Isometry3;
 use pipeline::Scan;
 use wire::messages::{as_points, ScanHeader, Stamp, Transform, WirePoint};
-use wire::services::SCAN;
 use world::RobotPose;
 
 use super::{Channel, Input, Output};
@@ -13,7 +12,7 @@ use super::{Channel, Input, Output};
 pub struct ScanChannel;
 
 impl Channel for ScanChannel {
-    const SPEC: wire::ServiceSpec = SCAN;
+    const ID: Option<wire::ChannelId> = Some(wire::ChannelId::Scan);
     type Payload = WirePoint;
     type Header = ScanHeader;
 }

@@ -9,7 +9,6 @@ use wire::messages::{
     LabelledPoint, SegmentStatus as WireStatus, SegmentsHeader, Stamp, Transform, WirePoint,
     LABEL_OBSTACLE_BASE, LABEL_TABLE, LABEL_TARGET, MAX_PRIMITIVES,
 };
-use wire::services::SEGMENTS;
 use world::RobotPose;
 
 use super::{Channel, Input, Output};
@@ -36,7 +35,7 @@ pub fn as_labelled(wire: &[LabelledPoint]) -> &[Labelled] {
 pub struct SegmentsChannel;
 
 impl Channel for SegmentsChannel {
-    const SPEC: wire::ServiceSpec = SEGMENTS;
+    const ID: Option<wire::ChannelId> = Some(wire::ChannelId::Segments);
     type Payload = LabelledPoint;
     type Header = SegmentsHeader;
 }

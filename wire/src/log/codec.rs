@@ -48,15 +48,21 @@ impl LogMessage {
         }
     }
 
+    /// The channel it came on.
+    pub fn channel(&self) -> crate::ChannelId {
+        use crate::ChannelId;
+        match self {
+            LogMessage::Scan(_) => ChannelId::Scan,
+            LogMessage::Segments(_) => ChannelId::Segments,
+            LogMessage::Registrations(_) => ChannelId::Registrations,
+            LogMessage::Belief(_) => ChannelId::Belief,
+            LogMessage::Command(_) => ChannelId::Command,
+        }
+    }
+
     /// The service it came on (`scan`, `segments`, …).
     pub fn service(&self) -> &'static str {
-        match self {
-            LogMessage::Scan(_) => "scan",
-            LogMessage::Segments(_) => "segments",
-            LogMessage::Registrations(_) => "registrations",
-            LogMessage::Belief(_) => "belief",
-            LogMessage::Command(_) => "command",
-        }
+        self.channel().name()
     }
 }
 
