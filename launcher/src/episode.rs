@@ -8,7 +8,7 @@ use belief::{class_models, ClassModel};
 use pipeline::{BeliefStage, CycleStates, Pipeline, PlanStage, RegisterStage, Scan, SegmentStage};
 use planner::{Command, Planner, Policy};
 use world::truth::pose_error;
-use world::{Database, Rig, RobotPose, Scene, SimWorld};
+use world::{Database, RobotPose, Scene, SimWorld};
 
 pub use pipeline::{load_stage_params, StageParams, Tolerance};
 
@@ -137,7 +137,7 @@ pub fn run_episode_in(
     let belief_stage = stages.belief();
     let plan = PlanStage {
         // The scene's rig, as the launcher gives the planner process.
-        rig: Some(params.rig.unwrap_or_else(|| Rig::of(scene, &params.pr2))),
+        rig: Some(params.rig_or_of(scene)),
         ..PlanStage::new(planner, params)
     };
     let pipeline = Pipeline {

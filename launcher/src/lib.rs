@@ -8,6 +8,7 @@ pub mod episode;
 pub mod eval;
 pub mod graph;
 pub mod live;
+pub mod open;
 pub mod osd;
 pub mod perceive;
 pub mod progress;

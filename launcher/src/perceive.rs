@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use planner::{Command, Planner, Situation};
 use registrar::{Registrar, Target};
 use serde::Serialize;
-use world::{Database, Rig, RobotPose};
+use world::{Rig, RobotPose};
 
 use crate::episode::StageParams;
 use crate::real_view::{
@@ -402,7 +402,7 @@ fn decide(
     report: &mut Report,
     timings: &mut Timings,
 ) -> Result<()> {
-    let db = Database::load(db_name).with_context(|| format!("loading the database {db_name}"))?;
+    let db = crate::open::database(db_name)?;
     let t = Instant::now();
     let registrar = Registrar::new(&db, params.registrar.clone());
     let models = class_models(&db);

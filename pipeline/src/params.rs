@@ -31,6 +31,13 @@ pub struct StageParams {
     pub frame: FrameParams,
 }
 
+impl StageParams {
+    /// The rig the parameters name, else the scene's (where its robot stands, its table).
+    pub fn rig_or_of(&self, scene: &world::Scene) -> Rig {
+        self.rig.unwrap_or_else(|| Rig::of(scene, &self.pr2))
+    }
+}
+
 /// `--params FILE`: every table optional, anything left out at its default.
 pub fn load_stage_params(path: Option<&Path>) -> anyhow::Result<StageParams> {
     Ok(match path {

@@ -1,0 +1,93 @@
+//! `vantage scene`: random scenes, and what the robot sees of one.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Subcommand;
+use world::random_scene::{random_scene, RandomSceneParams};
+use world::truth::target_coverage;
+use world::{Database, RobotPose, Scene, SimWorld};
+
+use super::shared::{load_world, robot_pose, WorldArgs};
+
+#[derive(Subcommand)]
+pub enum SceneCommand {
+    /// Write a seeded random scene: a target partly hidden by 1–4 obstacles or objects.
+    Random {
+        #[arg(long)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "builtin")]
+        db: String,
+    },
+    /// Print the scene's bodies and how much of each the robot sees from its start pose.
+    Show {
+        #[command(flatten)]
+        world: WorldArgs,
+        /// Robot pose to look from instead of the scene's start (θ in rad, torso in m).
+        #[arg(long, allow_negative_numbers = true)]
+        theta: Option<f32>,
+        #[arg(long)]
+        torso: Option<f32>,
+    },
+}
+
+pub fn show(scene: &Scene, db: &Database, sim: &SimWorld, robot: RobotPose) {
+    let scan = sim.scan(robot, 0);
+    println!(
+        "scene {} from θ = {:.3} rad, torso = {:.3} m: {} points",
+        scene.name,
+        robot.theta,
+        robot.torso,
+        scan.points.len()
+    );
+    for id in 0..=sim.body_count() as u16 {
+        let n = scan.truth.iter().filter(|&&t| t == id).count();
+        let marker = if id == sim.target_id() {
+            "  (target)"
+        } else {
+            ""
+        };
+        println!(
+            "  {:>3} {:<16} {:>7} points{marker}",
+            id,
+            sim.name_of(id),
+            n
+        );
+    }
+    let c = target_coverage(&scan, sim, scene, db, 0.006);
+    println!(
+        "target {}: {:.0} % of its surface seen, {:.0} % of its asymmetric part",
+        scene.target().name,
+        100.0 * c.seen,
+        100.0 * c.seen_asymmetric
+    );
+}
+
+pub fn scene(command: SceneCommand) -> Result<()> {
+    match command {
+        SceneCommand::Random { seed, out, db } => {
+            let db = launcher::open::database(&db)?;
+            let scene = random_scene(&db, seed, &RandomSceneParams::default())?;
+            std::fs::write(&out, scene.to_toml())
+                .with_context(|| format!("writing {}", out.display()))?;
+            println!(
+                "wrote {} ({} objects, {} obstacles)",
+                out.display(),
+                scene.objects.len(),
+                scene.obstacles.len()
+            );
+        }
+        SceneCommand::Show {
+            world,
+            theta,
+            torso,
+        } => {
+            let (db, scene, sim) = load_world(&world)?;
+            let robot = robot_pose(&scene, theta, torso)?;
+            show(&scene, &db, &sim, robot);
+        }
+    }
+    Ok(())
+}
