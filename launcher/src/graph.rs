@@ -139,10 +139,10 @@ pub enum GraphError {
         source_name: String,
         message: String,
     },
-    #[error("reading {path}: {source}")]
+    #[error("reading {path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 
@@ -154,7 +154,7 @@ impl Graph {
     pub fn load(path: &Path) -> Result<Self, GraphError> {
         let text = std::fs::read_to_string(path).map_err(|source| GraphError::Io {
             path: path.into(),
-            source,
+            cause: source,
         })?;
         Self::parse(&text, &path.display().to_string())
     }

@@ -23,6 +23,12 @@ fn fails_saying(dir: &Path, args: &[&str], says: &[&str]) {
             "vantage {args:?} does not say {s:?}: {err}"
         );
     }
+    // Each cause said once: a chain that repeats its innermost cause reads as two errors.
+    let last = err.trim_end().rsplit(": ").next().unwrap_or_default();
+    assert!(
+        last.len() < 8 || err.matches(last).count() == 1,
+        "vantage {args:?} says {last:?} twice: {err}"
+    );
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) {

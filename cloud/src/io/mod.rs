@@ -41,26 +41,26 @@ impl ParseError {
 /// A file that could not be read, parsed or written.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("{}: {source}", path.display())]
-    Parse { path: PathBuf, source: ParseError },
+    #[error("{}: {cause}", path.display())]
+    Parse { path: PathBuf, cause: ParseError },
 }
 
 impl FileError {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
         Self::Io {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         }
     }
     pub fn parse(path: &Path, source: ParseError) -> Self {
         Self::Parse {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         }
     }
 }

@@ -333,11 +333,11 @@ fn u32_at(b: &[u8], at: usize) -> u32 {
 /// Why a record could not be decoded.
 #[derive(Debug, thiserror::Error)]
 pub enum DecodeError {
-    #[error("{topic}: not valid CDR for {ty}: {source}")]
+    #[error("{topic}: not valid CDR for {ty}: {cause}")]
     Cdr {
         topic: String,
         ty: &'static str,
-        source: super::cdr_read::CdrError,
+        cause: super::cdr_read::CdrError,
     },
     #[error("{topic}: {what}")]
     Layout { topic: String, what: String },
@@ -347,7 +347,7 @@ fn decode<T: serde::de::DeserializeOwned>(topic: &Topic, bytes: &[u8]) -> Result
     ros::decode(bytes).map_err(|source| DecodeError::Cdr {
         topic: topic.name.into(),
         ty: topic.ty,
-        source,
+        cause: source,
     })
 }
 

@@ -14,25 +14,25 @@ use super::ros::{schema, schema_name};
 
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Mcap {
         path: PathBuf,
-        source: mcap::McapError,
+        cause: mcap::McapError,
     },
     #[error("{path}: not an MCAP file (it does not start with the MCAP magic bytes)")]
     NotMcap { path: PathBuf },
-    #[error("{path}: message {index} ({topic}, log time {log_time} ns): {source}")]
+    #[error("{path}: message {index} ({topic}, log time {log_time} ns): {cause}")]
     Decode {
         path: PathBuf,
         index: usize,
         topic: String,
         log_time: u64,
-        source: Box<super::codec::DecodeError>,
+        cause: Box<super::codec::DecodeError>,
     },
 }
 
@@ -48,7 +48,7 @@ impl LogWriter {
     pub fn create(path: &Path, class_names: Vec<String>) -> Result<Self, LogError> {
         let file = File::create(path).map_err(|source| LogError::Io {
             path: path.into(),
-            source,
+            cause: source,
         })?;
         Self::new(BufWriter::new(file), path, class_names)
     }
@@ -58,7 +58,7 @@ impl<W: Write + Seek> LogWriter<W> {
     pub fn new(w: W, path: &Path, class_names: Vec<String>) -> Result<Self, LogError> {
         let err = |source| LogError::Mcap {
             path: path.into(),
-            source,
+            cause: source,
         };
         let mut writer = mcap::WriteOptions::new()
             .profile("ros2")
@@ -99,7 +99,7 @@ impl<W: Write + Seek> LogWriter<W> {
     fn err(&self, source: mcap::McapError) -> LogError {
         LogError::Mcap {
             path: self.path.clone(),
-            source,
+            cause: source,
         }
     }
 
@@ -182,7 +182,7 @@ impl Log {
 fn read_bytes(path: &Path) -> Result<Vec<u8>, LogError> {
     let bytes = std::fs::read(path).map_err(|source| LogError::Io {
         path: path.into(),
-        source,
+        cause: source,
     })?;
     check_magic(&bytes, path)?;
     Ok(bytes)
@@ -420,7 +420,7 @@ pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
     let bytes = &bytes[..sane];
     let records = mcap::read::ChunkFlattener::new(bytes).map_err(|source| LogError::Mcap {
         path: path.into(),
-        source,
+        cause: source,
     })?;
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut assembler = Assembler::default();
@@ -447,7 +447,7 @@ pub fn parse_log(bytes: &[u8], path: &Path) -> Result<Log, LogError> {
                     index,
                     topic: topic.clone(),
                     log_time: header.log_time,
-                    source: Box::new(source),
+                    cause: Box::new(source),
                 };
                 check_decodes(&topic, &data).map_err(fail)?;
                 if let Some(m) = assembler
@@ -480,15 +480,15 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let bytes = read_bytes(input)?;
     let in_err = |source| LogError::Mcap {
         path: input.into(),
-        source,
+        cause: source,
     };
     let out_err = |source| LogError::Mcap {
         path: output.into(),
-        source,
+        cause: source,
     };
     let file = File::create(output).map_err(|source| LogError::Io {
         path: output.into(),
-        source,
+        cause: source,
     })?;
     let mut writer = mcap::WriteOptions::new()
         .profile("ros2")
