@@ -208,7 +208,10 @@ impl Graph {
 pub struct RunSettings {
     pub prefix: String,
     pub scene: String,
+    /// The database as every process opens it: "builtin" or a manifest's absolute path.
     pub db: String,
+    /// [`world::Database::content_hash`]: a replay refuses a database that differs.
+    pub db_hash: Option<String>,
     /// The database's class names, in order (the recorder names classes in the log with them).
     pub class_names: Vec<String>,
     pub seed: u64,
@@ -217,6 +220,32 @@ pub struct RunSettings {
     pub record: Option<PathBuf>,
     /// Files the recorder keeps as metadata: (name, file).
     pub metadata: Vec<(String, PathBuf)>,
+}
+
+impl RunSettings {
+    /// The settings of a run of `scene` (as the user named it) with the database `db`.
+    pub fn new(
+        prefix: String,
+        scene_name: &str,
+        db: &world::Database,
+        scene: &world::Scene,
+        seed: u64,
+        params: StageParams,
+        record: Option<PathBuf>,
+    ) -> Self {
+        Self {
+            prefix,
+            scene: scene_name.to_string(),
+            db: db.absolute_origin(),
+            db_hash: Some(db.content_hash()),
+            class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
+            seed,
+            rig: params.rig_or_of(scene),
+            params,
+            record,
+            metadata: Vec::new(),
+        }
+    }
 }
 
 /// The file in a run's folder where the launcher leaves each process's CPU time and memory
@@ -375,6 +404,7 @@ mod tests {
             prefix: "p".into(),
             scene: "scene1".into(),
             db: "builtin".into(),
+            db_hash: None,
             class_names: vec![],
             seed: 3,
             params: StageParams::default(),

@@ -80,7 +80,11 @@ fn status_line(sup: &Supervisor, observation: usize, utility: f64, next: &str) -
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RunInfo {
     pub scene: String,
+    /// "builtin" or the manifest's absolute path (as typed, in logs from before that).
     pub db: String,
+    /// The database's content hash (none in logs from before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub db_hash: Option<String>,
     pub seed: u64,
     pub prefix: String,
 }
@@ -107,6 +111,7 @@ fn run_text(s: &RunSettings) -> String {
     toml::to_string(&RunInfo {
         scene: s.scene.clone(),
         db: s.db.clone(),
+        db_hash: s.db_hash.clone(),
         seed: s.seed,
         prefix: s.prefix.clone(),
     })

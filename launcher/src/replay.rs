@@ -96,6 +96,8 @@ pub struct ReplayOptions {
     pub binary: Option<String>,
     /// Parameters to use instead of the recorded ones.
     pub params: Option<PathBuf>,
+    /// The database to use instead of the recorded path (the same content, elsewhere).
+    pub db: Option<String>,
     /// Where to write the replayed outputs.
     pub out: Option<PathBuf>,
     /// How long one observation's output may take.
@@ -107,6 +109,32 @@ pub struct Replayed {
     pub seq: u64,
     pub recorded: Option<LogMessage>,
     pub replayed: Option<LogMessage>,
+}
+
+/// The database the replayed stage opens: `--db`, else the one the log recorded; checked
+/// against the recorded content hash when the stage uses a database (the segmenter does not).
+fn database_of(info: &RunInfo, opts: &ReplayOptions) -> Result<String> {
+    let name = opts.db.clone().unwrap_or_else(|| info.db.clone());
+    if opts.stage == Role::Segmenter {
+        return Ok(name);
+    }
+    let db = crate::open::database(&name).with_context(|| match &opts.db {
+        Some(_) => "--db".to_string(),
+        None => format!(
+            "the log recorded the database as {}; give --db to point at it elsewhere",
+            info.db
+        ),
+    })?;
+    if let Some(recorded) = &info.db_hash {
+        let hash = db.content_hash();
+        anyhow::ensure!(
+            &hash == recorded,
+            "the database {name} is not the one the log was recorded with (content hash {hash}, \
+             recorded {recorded}): its templates and models would differ; give --db the \
+             recorded database"
+        );
+    }
+    Ok(db.absolute_origin())
 }
 
 /// Replays `opts.stage` on the inputs `log` holds; returns, per observation, both outputs.
@@ -130,11 +158,13 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
             f
         }
     };
+    let db = database_of(&info, opts)?;
     let prefix = format!("vantage-replay-{}", std::process::id());
     let settings = RunSettings {
         prefix: prefix.clone(),
         scene: info.scene.clone(),
-        db: info.db.clone(),
+        db,
+        db_hash: None,
         class_names: Vec::new(),
         seed: info.seed,
         params: Default::default(),

@@ -97,7 +97,8 @@ pub fn main(
 /// How long a first input waits for the second of its seq (published before it, so normally
 /// there already).
 const PATIENCE: Duration = Duration::from_secs(2);
-/// The WaitSet's tick, at which a first input's patience is checked.
+/// The WaitSet's tick, at which a first input's patience is checked and the inputs drained
+/// even without an event.
 const TICK: Duration = Duration::from_millis(100);
 
 /// The channel `C` is; a stage's first input and its output always are one.
@@ -154,10 +155,9 @@ pub fn serve<S: Wired>(ctx: &Context, stage: &S) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("cannot attach {second_name}: {e:?}"))?,
         );
     }
-    let _tick = second
-        .is_some()
-        .then(|| waitset.attach_interval(TICK))
-        .transpose()
+    // The tick checks a first input's patience, and picks up a sample whose event was missed.
+    let _tick = waitset
+        .attach_interval(TICK)
         .map_err(|e| anyhow::anyhow!("cannot attach a tick: {e:?}"))?;
 
     let mut pairs = Pairs::<

@@ -192,6 +192,45 @@ fn the_graph_grasps_scene1_records_it_and_each_stage_replays_identically() {
     assert!(!out.status.success(), "a changed belief must not pass");
     assert!(String::from_utf8_lossy(&out.stdout).contains("DIFFERS"));
 
+    // The log names its database by absolute path and content: a replay from another folder
+    // finds it, and one pointed at another database is refused, saying why.
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = Command::new(binary("vantage"))
+        .current_dir(elsewhere.path())
+        .args(["replay", log_path.to_str().unwrap(), "--stage", "registrar"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "a replay from another folder: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(
+        elsewhere.path().join("cube.obj"),
+        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    let manifest = elsewhere.path().join("other.toml");
+    std::fs::write(
+        &manifest,
+        "[[object]]\nname = \"cube\"\nmesh = \"cube.obj\"\n",
+    )
+    .unwrap();
+    let out = vantage(&[
+        "replay",
+        log_path.to_str().unwrap(),
+        "--stage",
+        "belief",
+        "--db",
+        manifest.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not the one the log was recorded with"),
+        "a database of other content is refused"
+    );
+
     // Cut short as a crash would leave it: reads up to the damage, and recovers whole.
     let bytes = std::fs::read(&log_path).unwrap();
     let cut = dir.path().join("cut.mcap");

@@ -55,7 +55,8 @@ where
     H: Debug + ZeroCopySend + Default + 'static,
 {
     pub fn open(services: &Services, spec: &ServiceSpec) -> Result<Self, ServiceError> {
-        let subscriber = services.subscriber::<T, H>(spec)?;
+        // The listener first: a publisher that sees the subscriber may send at once, and its
+        // "ready" must find someone listening (else the sample waits for the next one).
         let name = ready_event(spec);
         let listener = services
             .event(&name)?
@@ -65,6 +66,7 @@ where
                 service: name,
                 what: format!("cannot create a listener: {e:?}"),
             })?;
+        let subscriber = services.subscriber::<T, H>(spec)?;
         Ok(Self {
             subscriber,
             listener,

@@ -116,6 +116,43 @@ pub struct Database {
 }
 
 impl Database {
+    /// A hash of what the stages use of the database (every class's name, mesh, surface points
+    /// and their symmetry labels), as 16 hex digits: two databases with the same hash give the
+    /// same templates and models. FNV-1a over the bytes, stable across builds and machines.
+    pub fn content_hash(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for &b in bytes {
+                h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        for o in &self.objects {
+            eat(o.name.as_bytes());
+            eat(&[0]);
+            for v in &o.mesh.vertices {
+                v.iter().for_each(|c| eat(&c.to_le_bytes()));
+            }
+            for t in &o.mesh.triangles {
+                t.iter().for_each(|i| eat(&i.to_le_bytes()));
+            }
+            for p in &o.points {
+                [p.x, p.y, p.z].iter().for_each(|c| eat(&c.to_le_bytes()));
+            }
+            eat(&o.labels);
+        }
+        format!("{h:016x}")
+    }
+
+    /// Where it came from as a path that means the same from any folder: "builtin", or the
+    /// manifest's absolute path.
+    pub fn absolute_origin(&self) -> String {
+        if self.origin == "builtin" {
+            return self.origin.clone();
+        }
+        std::path::absolute(&self.origin)
+            .map_or_else(|_| self.origin.clone(), |p| p.display().to_string())
+    }
+
     /// The six built-in kitchen objects. Their axis is the z axis by construction.
     pub fn builtin() -> Self {
         let params = DatabaseParams::default();
@@ -307,4 +344,29 @@ struct ManifestGrasp {
     position: [f32; 3],
     #[serde(default)]
     rpy: [f32; 3],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_manifest_is_named_by_its_absolute_path_and_its_content() {
+        let rel = Database {
+            objects: Vec::new(),
+            origin: "dbs/kitchen.toml".into(),
+        };
+        let here = std::env::current_dir().unwrap();
+        assert_eq!(
+            rel.absolute_origin(),
+            here.join("dbs/kitchen.toml").display().to_string()
+        );
+        let builtin = Database::builtin();
+        assert_eq!(builtin.absolute_origin(), "builtin");
+        assert_eq!(builtin.content_hash(), Database::builtin().content_hash());
+        let mut fewer = Database::builtin();
+        fewer.objects.pop();
+        assert_ne!(fewer.content_hash(), builtin.content_hash());
+        assert_ne!(rel.content_hash(), builtin.content_hash());
+    }
 }

@@ -57,17 +57,15 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                 let scene = Scene::resolve(name, &db)?;
                 let path = dir.join(format!("{name}.mcap"));
                 eprintln!("running the graph on {name} …");
-                let settings = launcher::graph::RunSettings {
-                    prefix: format!("vantage-bench-{}", std::process::id()),
-                    scene: name.to_string(),
-                    db: "builtin".into(),
-                    class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
-                    seed: 0,
-                    rig: world::Rig::of(&scene, &graph.params.pr2),
-                    params: graph.params.clone(),
-                    record: Some(path.clone()),
-                    metadata: Vec::new(),
-                };
+                let settings = launcher::graph::RunSettings::new(
+                    format!("vantage-bench-{}", std::process::id()),
+                    name,
+                    &db,
+                    &scene,
+                    0,
+                    graph.params.clone(),
+                    Some(path.clone()),
+                );
                 launcher::live::run_graph(
                     &graph,
                     &settings,

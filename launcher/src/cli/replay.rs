@@ -21,6 +21,10 @@ pub struct ReplayArgs {
     /// The stage's parameters (default: the ones the log recorded).
     #[arg(long)]
     params: Option<PathBuf>,
+    /// `builtin` or a database manifest (default: the one the log recorded, by its absolute
+    /// path); refused when its content differs from the recorded one.
+    #[arg(long)]
+    db: Option<String>,
     /// Write the replayed outputs here (MCAP).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -51,6 +55,7 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
         stage,
         binary: args.binary.clone(),
         params: args.params.clone(),
+        db: args.db.clone(),
         out: args.out.clone(),
         timeout: std::time::Duration::from_secs_f64(args.timeout),
     };

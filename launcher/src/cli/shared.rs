@@ -26,17 +26,7 @@ pub fn graph_settings(
     params: launcher::episode::StageParams,
     record: Option<PathBuf>,
 ) -> launcher::graph::RunSettings {
-    launcher::graph::RunSettings {
-        prefix,
-        scene: world.scene.clone(),
-        db: world.db.clone(),
-        class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
-        seed,
-        rig: params.rig_or_of(scene),
-        params,
-        record,
-        metadata: Vec::new(),
-    }
+    launcher::graph::RunSettings::new(prefix, &world.scene, db, scene, seed, params, record)
 }
 
 /// The database and scene the flags name.
