@@ -3,6 +3,37 @@
 //!
 //! [`model`] holds what each class is, [`observation`] what was seen, [`weight`] the weight
 //! and the priors as pure functions (the planner reuses them), [`decision`] the grasp.
+//!
+//! # How it works
+//!
+//! Steps 3–5. `params.rs` (e_T, ε_p, Q, the confidence and ruled-out floors, and why);
+//! `model.rs` (per class: surface points and labels with their `NearestGrid`, the body and handle
+//! apart, part hulls as half-spaces, mesh with an any-hit occlusion test (`blocks`), the hull faces
+//! each point lies on (`clear_towards`: an exact skip of that test), footprint, axis, grasps);
+//! `observation.rs` (what was seen, the camera's view, `Reduced`: the target and obstacle points
+//! downsampled as an update weighs them, and `Evidence`: the target's KD-tree and
+//! `ObservedDepth`, a coarse depth image of the observed obstacles, made once per update for every
+//! hypothesis); `weight.rs`: the
+//! fitness error, w = 1 − min(e/e_T, 1) and the priors — collision (observed obstacle points deep
+//! in the part hulls), visibility per part (model points that should be in view, not
+//! self-occluded, neither behind a primitive nor behind observed obstacle points, yet unseen),
+//! unexplained (observed target points off the hypothesis's surface), table (seen table points
+//! whose line of sight the hypothesis would block) — as pure functions the planner reuses.
+//! `lib.rs::Belief` spawns hypotheses (one per 45° sector when only the symmetric part matched),
+//! re-aligns each rotation hypothesis within its fixed sector to fit every view so far (a class's
+//! rotations share their distances to its symmetric body, `BodyDistances`: the same at every turn
+//! about the axis; only the handle is looked up per rotation), multiplies
+//! (a later view that contradicts every hypothesis is not applied), and says when it is
+//! `settled`: f ≥ Q·(1 − 1/N), the best state (same-pose hypotheses merged) holds
+//! `min_confidence`, is not ruled out, fitted the last view within `accept_error` (normalised
+//! confidence alone would make a lone look-alike of an object the database lacks "certain"), and
+//! — for a class with a handle — some view has shown the handle where it puts it; `fits` tells
+//! "unknown" from a search that gave up. The rotation probes are kept one per viewpoint, at most
+//! `max_probe_views`, so an update costs the same however long the robot has been looking. `decision.rs`: the best feasible grasp from the first of a list of
+//! base poses, or "unknown".
+//!
+//! *Invariant*: probabilities are never renormalised (eq. 15); normalisation happens only in
+//! reporting (`Belief::best`) and in the planner's expectation (eq. 21).
 
 pub mod decision;
 pub mod model;

@@ -292,7 +292,7 @@ pub fn run_graph(
         }
         // A soak ends on its clock, not on the planner's decision (pr2sim runs free).
         if let Some(s) = soak.as_deref_mut() {
-            let (over, line) = s.tick(&sup, &watch);
+            let (over, line) = s.tick(&sup, &mut watch);
             if let Some(line) = line {
                 bar.suspend(|| println!("{line}"));
             }
@@ -319,15 +319,15 @@ pub fn run_graph(
             ended = Err(e);
             return ControlFlow::Break(());
         }
-        if let Some(s) = watch.steps.last() {
-            next = match &s.action {
+        if let Some(action) = &watch.last_action {
+            next = match action {
                 ActionRecord::Move { theta, torso, .. } => {
                     format!("moving to θ {theta:+.2}, torso {torso:.3}")
                 }
                 _ => "deciding".into(),
             };
         }
-        bar.set_message(status_line(&sup, watch.steps.len(), utility, &next));
+        bar.set_message(status_line(&sup, watch.steps_done, utility, &next));
         ControlFlow::Continue(())
     });
     match how {
@@ -343,7 +343,7 @@ pub fn run_graph(
         sup.poll();
         std::thread::sleep(Duration::from_millis(10));
     }
-    bar.set_message(status_line(&sup, watch.steps.len(), utility, "stopping"));
+    bar.set_message(status_line(&sup, watch.steps_done, utility, "stopping"));
     // What each process cost, read before it is stopped, for the summary and (through a file
     // the recorder reads as it stops) the log.
     let usage: BTreeMap<String, Usage> = sup

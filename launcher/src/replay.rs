@@ -38,12 +38,12 @@ struct Feeder {
     belief: Option<Outbox<HypothesisRecord, BeliefHeader>>,
 }
 
-fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend, H>(
+fn send<T: Copy + std::fmt::Debug + wire::ZeroCopySend, H>(
     out: &Option<Outbox<T, H>>,
     m: &Owned<H, T>,
 ) -> Result<()>
 where
-    H: Copy + std::fmt::Debug + Default + Stamped + iceoryx2::prelude::ZeroCopySend,
+    H: Copy + std::fmt::Debug + Default + Stamped + wire::ZeroCopySend,
 {
     let out = out.as_ref().context("a publisher for this input")?;
     out.send(m.header, m.payload.len(), |i| m.payload[i])?;

@@ -38,7 +38,6 @@ pub struct Soak {
     pub windows: Vec<SoakWindow>,
     started: Option<Instant>,
     window_started: Duration,
-    steps_before: usize,
     received_before: BTreeMap<&'static str, usize>,
     cpu_before: BTreeMap<String, f64>,
 }
@@ -51,7 +50,6 @@ impl Soak {
             windows: Vec::new(),
             started: None,
             window_started: Duration::ZERO,
-            steps_before: 0,
             received_before: BTreeMap::new(),
             cpu_before: BTreeMap::new(),
         }
@@ -59,14 +57,14 @@ impl Soak {
 
     /// Closes a window when one is due; returns whether the soak is over, and the window's line
     /// when one closed.
-    pub fn tick(&mut self, sup: &Supervisor, watch: &Watch) -> (bool, Option<String>) {
+    pub fn tick(&mut self, sup: &Supervisor, watch: &mut Watch) -> (bool, Option<String>) {
         let started = *self.started.get_or_insert_with(Instant::now);
         let elapsed = started.elapsed();
         let over = elapsed >= self.duration;
         if elapsed < self.window_started + self.window && !over {
             return (false, None);
         }
-        let new_steps = &watch.steps[self.steps_before.min(watch.steps.len())..];
+        let new_steps = watch.take_steps();
         let cycles: Vec<f64> = new_steps
             .iter()
             .map(|s| {
@@ -101,7 +99,7 @@ impl Soak {
             t_s: elapsed.as_secs_f64(),
             scans: watch.scans() - self.received_before.get("scan").copied().unwrap_or(0),
             commands: new_steps.len(),
-            unanswered: watch.scans().saturating_sub(watch.steps.len()),
+            unanswered: watch.scans().saturating_sub(watch.steps_done),
             cycle_ms: Percentiles::of(&cycles),
             messages,
             rss_mib: usage.iter().map(|(n, u)| (n.clone(), u.rss_mib)).collect(),
@@ -110,7 +108,6 @@ impl Soak {
         let line = window_line(&w);
         self.windows.push(w);
         self.window_started = elapsed;
-        self.steps_before = watch.steps.len();
         self.received_before = watch.received.clone();
         self.cpu_before = usage.into_iter().map(|(n, u)| (n, u.cpu_s)).collect();
         (over, Some(line))

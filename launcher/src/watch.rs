@@ -26,20 +26,34 @@ struct Seen {
     obstacles: Vec<cloud::Primitive>,
 }
 
-/// The run as its messages tell it, live or from a log.
+/// The run as its messages tell it, live or from a log. It keeps what it has not yet been
+/// asked for and a bounded window of seqs: a soak that runs all day holds no more after an hour
+/// than after a minute.
 pub struct Watch {
     /// The database's class names, by index.
     classes: Vec<String>,
     seen: BTreeMap<u64, Seen>,
+    /// The steps taken since the last [`Watch::take_steps`] (every step, when never asked).
     pub steps: Vec<StepRecord>,
+    /// Steps taken in all.
+    pub steps_done: usize,
+    /// The last step's action.
+    pub last_action: Option<ActionRecord>,
     /// Messages seen per service (`scan`, `segments`, …).
     pub received: BTreeMap<&'static str, usize>,
     /// The command that ended the run (grasp, give up, unknown) and its give-up text.
     pub last: Option<(CommandHeader, String)>,
     total_cost: f32,
-    /// The seqs whose command came.
-    decided: Vec<u64>,
+    /// The recent seqs whose command came (a scan sent again after a crash brings its command
+    /// again, a few seqs later at most).
+    decided: std::collections::BTreeSet<u64>,
+    /// Hypotheses at the first view (the stop utility's N).
+    first_view: Option<usize>,
 }
+
+/// Seqs this far behind the newest are forgotten: their messages will not be completed (the
+/// scans a free-running robot sends faster than the pipeline answers).
+const SEQ_HORIZON: u64 = 256;
 
 fn ms_between(from: u64, to: u64) -> f64 {
     if from == 0 || to < from {
@@ -55,11 +69,25 @@ impl Watch {
             classes,
             seen: BTreeMap::new(),
             steps: Vec::new(),
+            steps_done: 0,
+            last_action: None,
             received: BTreeMap::new(),
             last: None,
             total_cost: 0.0,
-            decided: Vec::new(),
+            decided: Default::default(),
+            first_view: None,
         }
+    }
+
+    /// The steps taken since the last call; from then on the watch keeps only newer ones.
+    pub fn take_steps(&mut self) -> Vec<StepRecord> {
+        std::mem::take(&mut self.steps)
+    }
+
+    fn forget_before(&mut self, seq: u64) {
+        let horizon = seq.saturating_sub(SEQ_HORIZON);
+        self.seen = self.seen.split_off(&horizon);
+        self.decided = self.decided.split_off(&horizon);
     }
 
     /// Scans seen (a scan sent again counts again).
@@ -79,6 +107,13 @@ impl Watch {
         let seq = m.stamp().seq;
         let publish = m.stamp().publish_ns;
         *self.received.entry(m.service()).or_default() += 1;
+        if self
+            .seen
+            .first_key_value()
+            .is_some_and(|(&k, _)| k + 2 * SEQ_HORIZON < seq)
+        {
+            self.forget_before(seq);
+        }
         let seen = self.seen.entry(seq).or_default();
         match m {
             LogMessage::Scan(s) => {
@@ -101,7 +136,7 @@ impl Watch {
             // A scan sent again (after a crash) brings its command again: one step per seq.
             LogMessage::Command(_) if self.decided.contains(&seq) => {}
             LogMessage::Command(c) => {
-                self.decided.push(seq);
+                self.decided.insert(seq);
                 return Some(self.step(seq, publish, c.header, c.payload));
             }
         }
@@ -157,10 +192,13 @@ impl Watch {
             note: (seen.segments_status != 0)
                 .then(|| format!("segmenter status {}", seen.segments_status)),
         };
-        let line = crate::episode::describe_step(self.steps.len() + 1, &step);
+        self.steps_done += 1;
+        let line = crate::episode::describe_step(self.steps_done, &step);
         if h.kind == CommandKind::Move as u32 || h.kind == CommandKind::Grasp as u32 {
             self.total_cost += h.cost;
         }
+        self.first_view.get_or_insert(step.hypotheses.len());
+        self.last_action = Some(step.action.clone());
         self.steps.push(step);
         if h.kind != CommandKind::Move as u32 {
             self.last = Some((h, why));
@@ -227,7 +265,7 @@ impl Watch {
                 run.truth.map(|_| false),
             ),
         };
-        let first_view = self.steps.first().map_or(0, |s| s.hypotheses.len());
+        let first_view = self.first_view.unwrap_or(0);
         Summary {
             scene: run.scene_name.clone(),
             policy: run.policy.clone(),
@@ -237,7 +275,7 @@ impl Watch {
             truth: run.truth.map(|(scene, _)| truth_of(scene)),
             decision,
             correct,
-            observations: self.steps.len(),
+            observations: self.steps_done,
             stop_utility: (first_view > 0).then(|| belief::stop_utility(run.q, first_view)),
             layout: run.truth.map(|(scene, _)| scene.clone()),
             steps: self.steps,

@@ -4,6 +4,25 @@
 //!
 //! [`actions`] is the action grid and eq. 10, [`visibility`] the virtual observation,
 //! [`gain`] Δ(a); this file strings them into the next command.
+//!
+//! # How it works
+//!
+//! Step 6. `params.rs` (policy, action grid, eq. 10's c_θ, c_h, c_0 in seconds, sampling);
+//! `actions.rs` (the grid of base angles about the start × torso levels, the cost, the BFS order);
+//! `visibility.rs` (the virtual observation: each class sampled per part as the belief samples
+//! it, self-occlusion looked up per direction bin in the object frame and cast once per sample
+//! and bin, on demand, then kept; primitives near the lines of sight); `gain.rs` (Δ(a), eq.
+//! 21–23 with the normalised belief, on what a view would show that no earlier view showed;
+//! `expected_gain` is the sum itself); `optimal.rs` (small abstract instances of the problem:
+//! greedy against the optimal adaptive policy by memoised exhaustive search, and §IV-C's bound);
+//! `lib.rs::Planner::next`: grasp when settled (from where the robot stands, else the nearest
+//! grid pose that reaches), a verification view when only the handle is unconfirmed, else the
+//! policy (greedy argmax Δ/c, BFS, random) or give up.
+//!
+//! *Invariant*: the planner never changes the belief; it weighs predictions with the belief's own
+//! functions (`too_many_unseen`, `too_many_unexplained`, `weight_of_error`), so that what it
+//! expects a view to do is what the belief will do with it. The pose the robot is at gains exactly
+//! 0. Choices go to the first of equals, so they do not depend on the thread count.
 
 pub mod actions;
 pub mod gain;

@@ -3,6 +3,21 @@
 //!
 //! [`template`] describes each class as the sensor samples it, [`fpfh`] the features,
 //! [`align`] the estimate, SAC-IA, ICP and the fitness error e.
+//!
+//! # How it works
+//!
+//! Step 2. `params.rs`; `template.rs` renders each class alone from 8 azimuths × 2 torso heights
+//! with the simulated camera and describes each view on its own (`describe`: voxel, normals, FPFH),
+//! then keeps one described point per voxel of the merged views; scores and ICP use a dense (2 mm)
+//! resampling of the mesh, SAC-IA's many scores the database's 5 mm points, each looked up in a
+//! `NearestGrid` built with the template. `fpfh.rs` is Rusu's
+//! 33-bin FPFH. `align.rs`: the closed-form two-point estimate, SAC-IA in (x, y, yaw) with
+//! correspondences filtered by height above the table before the draw, ICP, and the fitness e.
+//! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
+//! each of the three best of 72 rotations about its axis, the lowest e kept; else ICP) and `refine` (later views: ICP from the previous pose).
+//!
+//! *Invariant*: each class runs alone on its own seeded RNG, so rayon's scheduling never changes
+//! a fit; every nearest-neighbour query is bounded (a far query would walk the whole tree).
 
 pub mod align;
 pub mod fpfh;

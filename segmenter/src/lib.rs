@@ -5,6 +5,32 @@
 //! points in the table band that lie within an object's footprint and a little above the plane
 //! join that object (they are its lowest part, such as a pan's bottom), and every obstacle gets
 //! a primitive ([`fit`]).
+//!
+//! # How it works
+//!
+//! Step 1. `params.rs` (every threshold, with why), `table.rs` (RANSAC plane below the hint),
+//! `cluster.rs` (Euclidean clusters of 1 cm voxel centroids over the KD-tree), `fit.rs` (sphere,
+//! cylinder, box), and `lib.rs::segment` which strings them together: classify each point (above
+//! the table / table band / other), cluster, let band points slightly above the plane inside an
+//! object's footprint join it (a pan's bottom is 4 mm up), join target pieces that an occluder cut
+//! apart (no larger than the cluster at the hint, the gap between them hidden by other
+//! primitives or by the target's own), fit the obstacles. Degenerate input is
+//! a `SegmentError`, never a panic.
+//!
+//! `frame.rs`: the table frame of a cloud in its sensor's frame (the dominant plane by RANSAC, z
+//! up on the sensor's side, the table top at z = 0, the sensor on +x), for real clouds that come
+//! without a camera pose. `cluster.rs::split_at_gaps`: a cluster parted where a tighter tolerance
+//! (1.5 cm) leaves two large, thick pieces that each stand on the table (objects 1.5–2 cm apart; a
+//! handle or a pot's far inside is none). `convexity.rs`: an LCCP-like split of a cluster at
+//! concave creases between voxel patches (a box on a box), small parts and a container's bottom
+//! rejoined; off by default (its params say why). One neighbour search (`cluster::Neighbours`)
+//! serves the clustering and both splits. The target is the cluster the hint lies on (a point within 3 mm), else the first whose
+//! footprint holds it, else the nearest.
+//!
+//! *Invariant*: the library returns indices into the input points (read in place from shared
+//! memory by the segmenter process), never copies of the cloud. It works in a frame with z up and
+//! the table below the objects: the world frame (simulator, or a real cloud with a camera pose) or
+//! the table frame; it never guesses gravity.
 
 pub mod cluster;
 pub mod convexity;

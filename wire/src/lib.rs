@@ -13,6 +13,8 @@ pub mod stage;
 pub mod tap;
 
 pub use channel::{ChannelId, Edge, EDGES};
+/// The bound of every shared-memory type, for code that is generic over them.
+pub use iceoryx2::prelude::ZeroCopySend;
 pub use messages::*;
 pub use port::{Inbox, Outbox, Stamped};
 pub use services::{ServiceSpec, Services};
