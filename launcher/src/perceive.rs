@@ -7,12 +7,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use belief::{class_models, Belief, Camera, Observation};
+use std::borrow::Cow;
+
+use belief::class_models;
 use cloud::io::{PcdEncoding, PcdFields};
 use cloud::{Point, Primitive};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use planner::{Command, Planner, Situation};
-use registrar::{Registrar, Target};
+use pipeline::{BeliefStage, PlanStage, RegisterStage, Scan, Stage};
+use planner::Command;
 use serde::Serialize;
 use world::{Rig, RobotPose};
 
@@ -20,7 +22,6 @@ use crate::episode::StageParams;
 use crate::real_view::{
     frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
 };
-use pipeline::stages::candidates;
 
 #[derive(clap::Args, Debug)]
 pub struct PerceiveArgs {
@@ -325,16 +326,7 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
         timings_ms: Timings::default(),
     };
     if !only_segment {
-        decide(
-            &args.db,
-            &params,
-            &view,
-            &segments,
-            &target_pts,
-            table_z,
-            &mut report,
-            &mut timings,
-        )?;
+        decide(&args.db, &params, &view, &segments, &mut report, &mut timings)?;
     }
 
     let t = Instant::now();
@@ -389,30 +381,36 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
     Ok(())
 }
 
-/// Registration, hypotheses and the next view for the segmented target, with the sensor as
-/// a Kinect-like camera at its real pose and the robot's base circle through it.
-#[allow(clippy::too_many_arguments)]
+/// Registration, hypotheses and the next view for the segmented target: the stages' own
+/// steps (as `vantage run` calls them), with the sensor as a Kinect-like camera at its real
+/// pose and the robot's base circle through it.
 fn decide(
     db_name: &str,
     params: &StageParams,
     view: &FramedView,
     segments: &segmenter::Segments,
-    target: &[Point],
-    table_z: f32,
     report: &mut Report,
     timings: &mut Timings,
 ) -> Result<()> {
     let db = crate::open::database(db_name)?;
     let t = Instant::now();
-    let registrar = Registrar::new(&db, params.registrar.clone());
+    let register = RegisterStage::new(&db, params);
     let models = class_models(&db);
     timings.templates = Some(ms(t));
+    // The robot's circle: centred on the frame's origin, through the sensor.
+    let robot = RobotPose {
+        theta: view.sensor.y.atan2(view.sensor.x),
+        torso: 0.0,
+    };
+    let scan = Scan {
+        points: Cow::Borrowed(&view.points),
+        sensor_pose: view.to_frame,
+        robot,
+        hint: view.hint,
+    };
+    let seg = pipeline::stages::segmented(&scan, segments).segments;
     let t = Instant::now();
-    let fits = registrar.register(&Target {
-        points: target,
-        sensor: view.sensor,
-        table_z,
-    });
+    let (fits, _) = register.step(1, &seg, None);
     timings.register = Some(ms(t));
     report.registrations = Some(
         fits.iter()
@@ -426,40 +424,10 @@ fn decide(
             })
             .collect(),
     );
-    // The robot's circle: centred on the frame's origin, through the sensor.
-    let radius = (view.sensor.x.powi(2) + view.sensor.y.powi(2)).sqrt();
-    let rig = Rig {
-        radius,
-        head_height: view.sensor.z,
-        table_height: table_z,
-    };
-    let robot = RobotPose {
-        theta: view.sensor.y.atan2(view.sensor.x),
-        torso: 0.0,
-    };
     let t = Instant::now();
-    let mut belief = Belief::spawn(&candidates(&fits, models.len()), &models, &params.belief);
-    let primitives: Vec<Primitive> = segments.obstacles.iter().map(|o| o.primitive).collect();
-    let obstacle_points: Vec<Point> = segments
-        .obstacles
-        .iter()
-        .flat_map(|o| o.indices.iter().map(|&i| view.points[i]))
-        .collect();
-    let camera_params = params.pr2.camera.clone();
-    let camera = Camera::new(view.to_frame, &camera_params);
-    let _ = belief.update(
-        &Observation {
-            target,
-            obstacle_points: &obstacle_points,
-            primitives: &primitives,
-            table_points: &segments.table_points,
-            table_z,
-            camera,
-        },
-        &models,
-        &params.belief,
-    );
+    let (believed, _) = BeliefStage::new(&models, params).step(1, (&fits, &seg), None);
     timings.belief = Some(ms(t));
+    let belief = &believed.belief;
     let mass = belief.mass().max(f64::MIN_POSITIVE);
     report.hypotheses = Some(
         belief
@@ -477,20 +445,17 @@ fn decide(
             .collect(),
     );
     let t = Instant::now();
-    let planner = Planner::new(
-        &models,
-        camera_params,
-        params.planner.clone(),
-        params.belief.clone(),
-    );
-    let history = [robot];
-    let command = planner.next(&Situation {
-        belief: &belief,
-        primitives: &primitives,
-        table_z,
-        history: &history,
-        rig: &rig,
-    });
+    let planner = pipeline::planner(&models, params, None);
+    let plan = PlanStage {
+        rig: Some(Rig {
+            radius: (view.sensor.x.powi(2) + view.sensor.y.powi(2)).sqrt(),
+            head_height: view.sensor.z,
+            table_height: seg.info.table_z_at(0.0, 0.0).unwrap_or_default(),
+        }),
+        ..PlanStage::new(&planner, params)
+    };
+    let (decision, _) = plan.step(1, (belief, &seg), None);
+    let command = decision.command;
     timings.plan = Some(ms(t));
     report.next = Some(match command {
         Command::Move {

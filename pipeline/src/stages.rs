@@ -72,43 +72,54 @@ impl Stage for SegmentStage {
                 return (Segmented::failed(info, note), ());
             }
         };
-        let n = seg.table.normal;
-        info.table_plane = [n.x, n.y, n.z, seg.table.d];
-        info.primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
-        let note = (info.primitives.len() > MAX_PRIMITIVES).then(|| {
-            format!(
-                "{} obstacles, a segments message carries {MAX_PRIMITIVES} primitives; the rest are labelled without one",
-                info.primitives.len()
-            )
-        });
-        info.primitives.truncate(MAX_PRIMITIVES);
-        let label = |i: usize, label: u32| Labelled {
-            point: scan.points[i],
-            label,
-        };
-        let mut points: Vec<Labelled> = seg
-            .target
-            .iter()
-            .map(|&i| label(i, Labelled::TARGET))
-            .collect();
-        for (k, ob) in seg.obstacles.iter().enumerate() {
-            let l = Labelled::OBSTACLE_BASE + k as u32;
-            points.extend(ob.indices.iter().map(|&i| label(i, l)));
-        }
-        points.extend(seg.table_points.iter().map(|&point| Labelled {
-            point,
-            label: Labelled::TABLE,
-        }));
-        let segments = Segments {
-            info,
-            points: Cow::Owned(points),
-        };
-        (Segmented { segments, note }, ())
+        (segmented(scan, &seg), ())
     }
 
     fn note(out: &Segmented) -> Option<String> {
         out.note.clone()
     }
+}
+
+/// A scan's segmentation as the segments channel carries it: the target's points, then each
+/// obstacle's, then the table's, labelled; the first [`MAX_PRIMITIVES`] obstacle primitives.
+pub fn segmented(scan: &Scan<'_>, seg: &segmenter::Segments) -> Segmented {
+    let mut info = SegmentsInfo {
+        sensor_pose: scan.sensor_pose,
+        robot: scan.robot,
+        ..Default::default()
+    };
+    let n = seg.table.normal;
+    info.table_plane = [n.x, n.y, n.z, seg.table.d];
+    info.primitives = seg.obstacles.iter().map(|o| o.primitive).collect();
+    let note = (info.primitives.len() > MAX_PRIMITIVES).then(|| {
+        format!(
+            "{} obstacles, a segments message carries {MAX_PRIMITIVES} primitives; the rest are labelled without one",
+            info.primitives.len()
+        )
+    });
+    info.primitives.truncate(MAX_PRIMITIVES);
+    let label = |i: usize, label: u32| Labelled {
+        point: scan.points[i],
+        label,
+    };
+    let mut points: Vec<Labelled> = seg
+        .target
+        .iter()
+        .map(|&i| label(i, Labelled::TARGET))
+        .collect();
+    for (k, ob) in seg.obstacles.iter().enumerate() {
+        let l = Labelled::OBSTACLE_BASE + k as u32;
+        points.extend(ob.indices.iter().map(|&i| label(i, l)));
+    }
+    points.extend(seg.table_points.iter().map(|&point| Labelled {
+        point,
+        label: Labelled::TABLE,
+    }));
+    let segments = Segments {
+        info,
+        points: Cow::Owned(points),
+    };
+    Segmented { segments, note }
 }
 
 impl Segmented {
