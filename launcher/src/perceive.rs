@@ -326,7 +326,14 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
         timings_ms: Timings::default(),
     };
     if !only_segment {
-        decide(&args.db, &params, &view, &segments, &mut report, &mut timings)?;
+        decide(
+            &args.db,
+            &params,
+            &view,
+            &segments,
+            &mut report,
+            &mut timings,
+        )?;
     }
 
     let t = Instant::now();
