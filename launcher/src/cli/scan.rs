@@ -6,16 +6,15 @@ use anyhow::{bail, Result};
 use clap::Args;
 use cloud::io::{write_pcd, PcdEncoding};
 
-use super::shared::{load_world, robot_pose, WorldArgs};
+use super::shared::{load_world, robot_pose, ViewpointArgs, WorldArgs};
 
 #[derive(Args)]
 pub struct ScanArgs {
     #[command(flatten)]
     world: WorldArgs,
-    #[arg(long, allow_negative_numbers = true)]
-    theta: Option<f32>,
-    #[arg(long)]
-    torso: Option<f32>,
+    #[command(flatten)]
+    at: ViewpointArgs,
+    /// Seeds the scan noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Output file; .pcd (binary) or .ply by extension.
@@ -46,7 +45,7 @@ pub fn write_scan(path: &std::path::Path, points: &[cloud::Point]) -> Result<()>
 
 pub fn scan(args: ScanArgs) -> Result<()> {
     let (_, scene, sim) = load_world(&args.world)?;
-    let robot = robot_pose(&scene, args.theta, args.torso)?;
+    let robot = robot_pose(&scene, &args.at)?;
     let scan = sim.scan(robot, args.seed);
     write_scan(&args.out, &scan.points)?;
     println!(

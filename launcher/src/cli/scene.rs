@@ -8,7 +8,7 @@ use world::random_scene::{random_scene, RandomSceneParams};
 use world::truth::target_coverage;
 use world::{Database, RobotPose, Scene, SimWorld};
 
-use super::shared::{load_world, robot_pose, WorldArgs};
+use super::shared::{load_world, robot_pose, ViewpointArgs, WorldArgs};
 
 #[derive(Subcommand)]
 pub enum SceneCommand {
@@ -25,11 +25,8 @@ pub enum SceneCommand {
     Show {
         #[command(flatten)]
         world: WorldArgs,
-        /// Robot pose to look from instead of the scene's start (θ in rad, torso in m).
-        #[arg(long, allow_negative_numbers = true)]
-        theta: Option<f32>,
-        #[arg(long)]
-        torso: Option<f32>,
+        #[command(flatten)]
+        at: ViewpointArgs,
     },
 }
 
@@ -79,13 +76,9 @@ pub fn scene(command: SceneCommand) -> Result<()> {
                 scene.obstacles.len()
             );
         }
-        SceneCommand::Show {
-            world,
-            theta,
-            torso,
-        } => {
+        SceneCommand::Show { world, at } => {
             let (db, scene, sim) = load_world(&world)?;
-            let robot = robot_pose(&scene, theta, torso)?;
+            let robot = robot_pose(&scene, &at)?;
             show(&scene, &db, &sim, robot);
         }
     }

@@ -43,10 +43,22 @@ pub fn load_world(args: &WorldArgs) -> Result<(Database, Scene, SimWorld)> {
     Ok((db, scene, sim))
 }
 
-pub fn robot_pose(scene: &Scene, theta: Option<f32>, torso: Option<f32>) -> Result<RobotPose> {
+/// Where the robot looks from, when not from the scene's start pose.
+#[derive(Args)]
+pub struct ViewpointArgs {
+    /// Base angle on its circle (rad; default: the scene's start).
+    #[arg(long, allow_negative_numbers = true)]
+    pub theta: Option<f32>,
+    /// Torso height (m; default: the scene's start).
+    #[arg(long)]
+    pub torso: Option<f32>,
+}
+
+/// The pose the flags name, checked; the scene's start pose for what they leave out.
+pub fn robot_pose(scene: &Scene, at: &ViewpointArgs) -> Result<RobotPose> {
     let pose = RobotPose {
-        theta: theta.unwrap_or(scene.robot.theta),
-        torso: torso.unwrap_or(scene.robot.torso),
+        theta: at.theta.unwrap_or(scene.robot.theta),
+        torso: at.torso.unwrap_or(scene.robot.torso),
     };
     if !(0.0..=world::scene::TORSO_MAX).contains(&pose.torso) {
         bail!(
