@@ -49,7 +49,7 @@ fn expected_subscribers(graph: &Graph) -> Vec<(usize, ChannelId)> {
     ChannelId::ALL
         .iter()
         .map(|&c| {
-            let readers = wire::channel::readers(c).filter(|n| in_graph(n)).count();
+            let readers = wire::channels::readers(c).filter(|n| in_graph(n)).count();
             (readers + usize::from(graph.has(Role::Recorder)) + 1, c)
         })
         .collect()

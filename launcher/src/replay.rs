@@ -24,7 +24,7 @@ pub fn io_of(role: Role) -> Option<(Vec<ChannelId>, ChannelId)> {
     if matches!(role, Role::Pr2sim | Role::Recorder) {
         return None;
     }
-    let e = wire::channel::edge(role.name())?;
+    let e = wire::channels::edge(role.name())?;
     let mut reads = e.reads.to_vec();
     reads.sort();
     Some((reads, e.writes))

@@ -91,7 +91,7 @@ mod tests {
     use super::*;
 
     fn declared_as_in_the_graph<S: Wired>() {
-        let edge = wire::channel::edge(S::NAME).expect("every stage is a node of the graph");
+        let edge = wire::channels::edge(S::NAME).expect("every stage is a node of the graph");
         assert_eq!(
             edge_of::<S>(),
             (edge.reads.to_vec(), Some(edge.writes)),

@@ -4,7 +4,7 @@
 //! written once into shared memory by the publisher and read in place by every subscriber.
 //! Stage libraries never see this crate; the thin binaries convert at the edge.
 
-pub mod channel;
+pub mod channels;
 pub mod log;
 pub mod messages;
 pub mod port;
@@ -12,7 +12,7 @@ pub mod services;
 pub mod stage;
 pub mod tap;
 
-pub use channel::{ChannelId, Edge, EDGES};
+pub use channels::{ChannelId, Edge, EDGES};
 /// The bound of every shared-memory type, for code that is generic over them.
 pub use iceoryx2::prelude::ZeroCopySend;
 pub use messages::*;

@@ -1,6 +1,14 @@
-//! The graph's channels and who reads and writes each, declared once: the recorder, the tap,
-//! the launcher's start-up check, replay, bench and soak take their lists from here, and the
-//! stage processes' typed declarations (`node::Wired`) are tested against [`EDGES`].
+//! The graph's channels, one module each (its shared-memory header and payload, its log topics,
+//! its ROS 2 records and the way back from them), and who reads and writes each, declared once
+//! here: the recorder, the tap, the launcher's start-up check, replay, bench and soak take
+//! their lists from here, and the stage processes' typed declarations (`node::Wired`) are
+//! tested against [`EDGES`].
+
+pub mod belief;
+pub mod command;
+pub mod registrations;
+pub mod scan;
+pub mod segments;
 
 use crate::messages::{
     BeliefHeader, CommandHeader, HypothesisRecord, LabelledPoint, Registration,

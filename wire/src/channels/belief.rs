@@ -1,0 +1,208 @@
+//! `belief`: the hypotheses with their probabilities, and the counts the stop rule needs; in the
+//! log a `vantage_msgs/Belief` and the hypotheses as markers.
+
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::log::codec::{
+    decode, delete_all, header, DecodeError, Encoder, LogMessage, Owned, RosStamp, Topic,
+};
+use crate::log::ros::{self, Pose, Quaternion, Vec3};
+use crate::messages::{Stamp, WirePose2};
+
+/// `vantage/belief`: the hypotheses and the utility.
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("vantage::BeliefHeader")]
+pub struct BeliefHeader {
+    pub stamp: Stamp,
+    pub mass: f32,
+    pub utility: f32,
+    pub step: u32,
+    /// N: hypotheses at the first view (the stop rule scales Q by it).
+    pub initial_count: u32,
+}
+
+#[repr(C)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("vantage::Hypothesis")]
+pub struct HypothesisRecord {
+    pub class_index: u32,
+    pub pose: WirePose2,
+    /// Unnormalised probability p(φ), in full: the planner's choices and the stop rule must
+    /// be the same as the belief's own.
+    pub probability: f64,
+    pub last_weight: f32,
+    /// Bit 0 collision, 1 visibility, 2 table occlusion, 3 unexplained points: the priors
+    /// violated last step.
+    pub prior_flags: u32,
+    /// Non-zero when some view showed the asymmetric part where this hypothesis puts it.
+    pub asymmetric_seen: u32,
+    pub _pad: u32,
+}
+
+// The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
+
+pub const BELIEF_TOPIC: Topic = Topic {
+    name: "/vantage/belief",
+    ty: "vantage_msgs/Belief",
+};
+pub const BELIEF_MARKERS: Topic = Topic {
+    name: "/vantage/belief/markers",
+    ty: "visualization_msgs/MarkerArray",
+};
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct RosHypothesis {
+    class_index: u32,
+    class_name: String,
+    x: f32,
+    y: f32,
+    yaw: f32,
+    probability: f64,
+    last_weight: f32,
+    prior_flags: u32,
+    asymmetric_seen: bool,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct RosBelief {
+    stamp: RosStamp,
+    mass: f32,
+    utility: f32,
+    step: u32,
+    initial_count: u32,
+    hypotheses: Vec<RosHypothesis>,
+}
+
+/// The records of one belief: the hypotheses, and as markers where each puts the object.
+pub(crate) fn encode(
+    enc: &mut Encoder,
+    m: &Owned<BeliefHeader, HypothesisRecord>,
+) -> Vec<(Topic, Vec<u8>)> {
+    let h = &m.header;
+    let b = RosBelief {
+        stamp: h.stamp.into(),
+        mass: h.mass,
+        utility: h.utility,
+        step: h.step,
+        initial_count: h.initial_count,
+        hypotheses: m
+            .payload
+            .iter()
+            .map(|x| RosHypothesis {
+                class_index: x.class_index,
+                class_name: enc.name(x.class_index),
+                x: x.pose.x,
+                y: x.pose.y,
+                yaw: x.pose.yaw,
+                probability: x.probability,
+                last_weight: x.last_weight,
+                prior_flags: x.prior_flags,
+                asymmetric_seen: x.asymmetric_seen != 0,
+            })
+            .collect(),
+    };
+    let markers = hypothesis_markers(enc, &h.stamp, &m.payload);
+    vec![
+        (BELIEF_TOPIC, ros::encode(&b)),
+        (BELIEF_MARKERS, ros::encode(&markers)),
+    ]
+}
+
+pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeError> {
+    let b: RosBelief = decode(&BELIEF_TOPIC, bytes)?;
+    Ok(Some(LogMessage::Belief(Owned {
+        header: BeliefHeader {
+            stamp: b.stamp.into(),
+            mass: b.mass,
+            utility: b.utility,
+            step: b.step,
+            initial_count: b.initial_count,
+        },
+        payload: b
+            .hypotheses
+            .iter()
+            .map(|x| HypothesisRecord {
+                class_index: x.class_index,
+                pose: WirePose2 {
+                    x: x.x,
+                    y: x.y,
+                    yaw: x.yaw,
+                },
+                probability: x.probability,
+                last_weight: x.last_weight,
+                prior_flags: x.prior_flags,
+                asymmetric_seen: x.asymmetric_seen as u32,
+                _pad: 0,
+            })
+            .collect(),
+    })))
+}
+
+fn hypothesis_markers(enc: &Encoder, stamp: &Stamp, hyps: &[HypothesisRecord]) -> ros::MarkerArray {
+    let total: f64 = hyps.iter().map(|h| h.probability).sum();
+    let mut markers = vec![delete_all(stamp)];
+    for (i, h) in hyps.iter().enumerate() {
+        let share = if total > 0.0 {
+            h.probability / total
+        } else {
+            0.0
+        };
+        let (s, c) = (h.pose.yaw / 2.0).sin_cos();
+        let pose = Pose {
+            position: Vec3 {
+                x: h.pose.x.into(),
+                y: h.pose.y.into(),
+                z: f64::from(enc.table_z) + 0.01,
+            },
+            orientation: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: s.into(),
+                w: c.into(),
+            },
+        };
+        // An arrow along the hypothesis's yaw, as opaque as it is probable.
+        let color = ros::ColorRgba {
+            r: 0.1,
+            g: 0.4 + 0.6 * share as f32,
+            b: 1.0 - share as f32,
+            a: (0.15 + 0.85 * share) as f32,
+        };
+        markers.push(ros::Marker {
+            header: header(stamp),
+            ns: "hypotheses".into(),
+            id: 2 * i as i32,
+            kind: ros::ARROW,
+            action: ros::ADD,
+            pose,
+            scale: Vec3 {
+                x: 0.12,
+                y: 0.01,
+                z: 0.01,
+            },
+            color,
+            ..Default::default()
+        });
+        let mut label_pose = pose;
+        label_pose.position.z += 0.05 + 0.03 * i as f64 % 0.3;
+        markers.push(ros::Marker {
+            header: header(stamp),
+            ns: "hypothesis_labels".into(),
+            id: 2 * i as i32 + 1,
+            kind: ros::TEXT_VIEW_FACING,
+            action: ros::ADD,
+            pose: label_pose,
+            scale: Vec3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.02,
+            },
+            color: ros::ColorRgba { a: 1.0, ..color },
+            text: format!("{} {:.2}", enc.name(h.class_index), share),
+            ..Default::default()
+        });
+    }
+    ros::MarkerArray { markers }
+}
