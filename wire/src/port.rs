@@ -41,6 +41,14 @@ fn ready_event(spec: &ServiceSpec) -> String {
     format!("{}/ready", spec.name)
 }
 
+/// A wait's timeout as the listener's socket takes it: iceoryx2 hands it over as a `timeval`
+/// of whole microseconds, and a timeout under one microsecond becomes {0, 0}, which the socket
+/// reads as "wait for ever" — a free-running robot whose next scan was due in 500 ns hung
+/// there. At least a millisecond, then.
+fn socket_timeout(timeout: Duration) -> Duration {
+    timeout.max(Duration::from_millis(1))
+}
+
 /// The reading end of one service.
 pub struct Inbox<T: Debug + ZeroCopySend + 'static, H: Debug + ZeroCopySend + 'static> {
     subscriber: Sub<T, H>,
@@ -101,7 +109,10 @@ where
 
     /// Waits up to `timeout` for a sample to be announced, without taking it.
     pub fn wait(&self, timeout: Duration) -> Result<(), ServiceError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
+        if timeout.is_zero() {
+            return Ok(());
+        }
+        match self.listener.timed_wait(|_| {}, socket_timeout(timeout)) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
             Err(e) => Err(ServiceError {
                 service: "inbox".into(),
@@ -127,7 +138,7 @@ where
             // A zero timeout would block for good in the socket underneath: do not wait at all.
             return Ok(None);
         }
-        match self.listener.timed_wait(|_| {}, timeout) {
+        match self.listener.timed_wait(|_| {}, socket_timeout(timeout)) {
             Ok(_) => {}
             // A signal cut the wait short: no sample; the caller's node sees a termination.
             Err(ListenerWaitError::InterruptSignal) => return Ok(None),

@@ -100,3 +100,23 @@ fn scan_of_300k_points_crosses_processes_intact() {
     let status = child.wait().unwrap();
     assert!(status.success(), "child exited with {status}");
 }
+
+/// A wait of less than a microsecond returns: iceoryx2 hands the socket whole microseconds,
+/// and a zero `timeval` would mean "for ever" (a free-running pr2sim hung there in a soak).
+#[test]
+fn a_wait_shorter_than_a_microsecond_returns() {
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let prefix = format!("vantage-ipc-short-wait-{}", std::process::id());
+        let services = Services::new(&prefix).unwrap();
+        let inbox = wire::Inbox::<WirePoint, ScanHeader>::open(&services, &SCAN).unwrap();
+        for ns in [1, 500, 999] {
+            assert!(inbox.next(Duration::from_nanos(ns)).unwrap().is_none());
+            inbox.wait(Duration::from_nanos(ns)).unwrap();
+        }
+        done.send(()).unwrap();
+    });
+    finished
+        .recv_timeout(Duration::from_secs(30))
+        .expect("a 1 ns wait did not return within 30 s");
+}
