@@ -43,14 +43,9 @@ pub struct HypothesisRecord {
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 
-pub const BELIEF_TOPIC: Topic = Topic {
-    name: "/vantage/belief",
-    ty: "vantage_msgs/Belief",
-};
-pub const BELIEF_MARKERS: Topic = Topic {
-    name: "/vantage/belief/markers",
-    ty: "visualization_msgs/MarkerArray",
-};
+pub const BELIEF_TOPIC: Topic = Topic::new("/vantage/belief", "vantage_msgs/Belief");
+pub const BELIEF_MARKERS: Topic =
+    Topic::new("/vantage/belief/markers", "visualization_msgs/MarkerArray");
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosHypothesis {

@@ -45,14 +45,8 @@ pub struct CommandHeader {
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 
-pub const COMMAND_TOPIC: Topic = Topic {
-    name: "/vantage/command",
-    ty: "vantage_msgs/Command",
-};
-pub const GRASP: Topic = Topic {
-    name: "/vantage/grasp",
-    ty: "geometry_msgs/PoseStamped",
-};
+pub const COMMAND_TOPIC: Topic = Topic::new("/vantage/command", "vantage_msgs/Command");
+pub const GRASP: Topic = Topic::new("/vantage/grasp", "geometry_msgs/PoseStamped");
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosCommand {

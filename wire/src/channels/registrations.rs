@@ -32,10 +32,8 @@ pub struct Registration {
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 
-pub const REGISTRATIONS_TOPIC: Topic = Topic {
-    name: "/vantage/registrations",
-    ty: "vantage_msgs/Registrations",
-};
+pub const REGISTRATIONS_TOPIC: Topic =
+    Topic::new("/vantage/registrations", "vantage_msgs/Registrations");
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosRegistration {

@@ -28,18 +28,9 @@ pub struct ScanHeader {
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 
-pub const SCAN_CLOUD: Topic = Topic {
-    name: "/vantage/scan",
-    ty: "sensor_msgs/PointCloud2",
-};
-pub const SCAN_INFO: Topic = Topic {
-    name: "/vantage/scan/info",
-    ty: "vantage_msgs/ScanInfo",
-};
-pub const TF: Topic = Topic {
-    name: "/tf",
-    ty: "tf2_msgs/TFMessage",
-};
+pub const SCAN_CLOUD: Topic = Topic::new("/vantage/scan", "sensor_msgs/PointCloud2");
+pub const SCAN_INFO: Topic = Topic::new("/vantage/scan/info", "vantage_msgs/ScanInfo");
+pub const TF: Topic = Topic::new("/tf", "tf2_msgs/TFMessage");
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct ScanInfo {

@@ -188,18 +188,12 @@ pub struct LabelledPoint {
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 
-pub const SEGMENTS_CLOUD: Topic = Topic {
-    name: "/vantage/segments",
-    ty: "sensor_msgs/PointCloud2",
-};
-pub const SEGMENTS_INFO: Topic = Topic {
-    name: "/vantage/segments/info",
-    ty: "vantage_msgs/SegmentsInfo",
-};
-pub const SEGMENTS_MARKERS: Topic = Topic {
-    name: "/vantage/segments/markers",
-    ty: "visualization_msgs/MarkerArray",
-};
+pub const SEGMENTS_CLOUD: Topic = Topic::new("/vantage/segments", "sensor_msgs/PointCloud2");
+pub const SEGMENTS_INFO: Topic = Topic::new("/vantage/segments/info", "vantage_msgs/SegmentsInfo");
+pub const SEGMENTS_MARKERS: Topic = Topic::new(
+    "/vantage/segments/markers",
+    "visualization_msgs/MarkerArray",
+);
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosPrimitive {

@@ -77,6 +77,12 @@ pub struct Topic {
     pub ty: &'static str,
 }
 
+impl Topic {
+    pub const fn new(name: &'static str, ty: &'static str) -> Self {
+        Self { name, ty }
+    }
+}
+
 /// Every channel the recorder writes, registered up front so that a log lists them all.
 pub const TOPICS: &[Topic] = &[
     SCAN_CLOUD,
