@@ -170,7 +170,8 @@ pub fn run_graph(
         }
     }
     let services = Services::new(&settings.prefix)?;
-    let tap = Tap::open(&services)?;
+    // The watch reads the clouds' headers (robot pose, status, primitives), not their points.
+    let tap = Tap::open_headers_of_clouds(&services)?;
     let mut sup = Supervisor::new(launches, &dir);
     let robot = sup.index(Role::Pr2sim).expect("a checked graph has pr2sim");
 

@@ -21,10 +21,14 @@ pub struct Tap {
     registrations: Option<Inbox<Registration, RegistrationsHeader>>,
     beliefs: Option<Inbox<HypothesisRecord, BeliefHeader>>,
     commands: Option<Inbox<u8, CommandHeader>>,
+    /// Copy the clouds' points too (the recorder, replay), or their headers only (a watcher:
+    /// a scan's 300k points are 3.6 MB a message it would only drop).
+    clouds: bool,
 }
 
 fn drain_into<T, H>(
     inbox: &Option<Inbox<T, H>>,
+    payload: bool,
     each: &mut impl FnMut(LogMessage),
     wrap: impl Fn(Owned<H, T>) -> LogMessage,
 ) -> Result<(), ServiceError>
@@ -36,7 +40,11 @@ where
         Some(inbox) => inbox.drain(|s| {
             each(wrap(Owned {
                 header: *s.user_header(),
-                payload: s.payload().to_vec(),
+                payload: if payload {
+                    s.payload().to_vec()
+                } else {
+                    Vec::new()
+                },
             }))
         }),
         None => Ok(()),
@@ -47,6 +55,14 @@ impl Tap {
     /// Subscribes to every channel.
     pub fn open(services: &Services) -> Result<Self, ServiceError> {
         Self::open_some(services, &ChannelId::ALL)
+    }
+
+    /// Subscribes to every channel, keeping of the scans and segments their headers only.
+    pub fn open_headers_of_clouds(services: &Services) -> Result<Self, ServiceError> {
+        Ok(Self {
+            clouds: false,
+            ..Self::open(services)?
+        })
     }
 
     /// Subscribes to `channels` only.
@@ -68,6 +84,7 @@ impl Tap {
             commands: open(ChannelId::Command)
                 .map(|s| Inbox::open(services, s))
                 .transpose()?,
+            clouds: true,
         })
     }
 
@@ -84,11 +101,16 @@ impl Tap {
 
     /// Every sample waiting now, copied, in pipeline order of the services.
     pub fn drain(&self, mut each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
-        drain_into(&self.scans, &mut each, LogMessage::Scan)?;
-        drain_into(&self.segments, &mut each, LogMessage::Segments)?;
-        drain_into(&self.registrations, &mut each, LogMessage::Registrations)?;
-        drain_into(&self.beliefs, &mut each, LogMessage::Belief)?;
-        drain_into(&self.commands, &mut each, LogMessage::Command)
+        drain_into(&self.scans, self.clouds, &mut each, LogMessage::Scan)?;
+        drain_into(&self.segments, self.clouds, &mut each, LogMessage::Segments)?;
+        drain_into(
+            &self.registrations,
+            true,
+            &mut each,
+            LogMessage::Registrations,
+        )?;
+        drain_into(&self.beliefs, true, &mut each, LogMessage::Belief)?;
+        drain_into(&self.commands, true, &mut each, LogMessage::Command)
     }
 }
 
