@@ -201,3 +201,38 @@ fn hypothesis_markers(enc: &Encoder, stamp: &Stamp, hyps: &[HypothesisRecord]) -
     }
     ros::MarkerArray { markers }
 }
+
+// What differs between two messages of the channel (a replay against its log), said as a
+// person would check it; `publish_ns` is a send time and never counts.
+
+/// The mass, utility and counts, then per hypothesis its class, pose, probability and flags.
+pub fn differences(
+    a: &Owned<BeliefHeader, HypothesisRecord>,
+    b: &Owned<BeliefHeader, HypothesisRecord>,
+    out: &mut Vec<String>,
+) {
+    let (x, y) = (&a.header, &b.header);
+    if (x.mass, x.utility, x.step, x.initial_count) != (y.mass, y.utility, y.step, y.initial_count)
+    {
+        out.push(format!(
+            "mass {:.6} f {:.6} step {} N {} → mass {:.6} f {:.6} step {} N {}",
+            x.mass, x.utility, x.step, x.initial_count, y.mass, y.utility, y.step, y.initial_count
+        ));
+    }
+    hypotheses(&a.payload, &b.payload, out)
+}
+
+fn hypotheses(a: &[HypothesisRecord], b: &[HypothesisRecord], out: &mut Vec<String>) {
+    if a.len() != b.len() {
+        out.push(format!("{} hypotheses → {}", a.len(), b.len()));
+    }
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        if x != y {
+            out.push(format!(
+                "hypothesis {k}: class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b} → class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b}",
+                x.class_index, x.pose.x, x.pose.y, x.pose.yaw, x.probability, x.prior_flags,
+                y.class_index, y.pose.x, y.pose.y, y.pose.yaw, y.probability, y.prior_flags,
+            ));
+        }
+    }
+}

@@ -118,3 +118,32 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
         payload: c.why.into_bytes(),
     })))
 }
+
+// What differs between two messages of the channel (a replay against its log), said as a
+// person would check it; `publish_ns` is a send time and never counts.
+
+/// The decision (kind, pose, gain, cost, confidence) and why.
+pub fn differences(
+    a: &Owned<CommandHeader, u8>,
+    b: &Owned<CommandHeader, u8>,
+    out: &mut Vec<String>,
+) {
+    let (wa, wb) = (&a.payload, &b.payload);
+    let (a, b) = (&a.header, &b.header);
+    let mut a = *a;
+    a.stamp.publish_ns = b.stamp.publish_ns;
+    if a != *b {
+        out.push(format!(
+            "kind {} to θ {:+.3} torso {:.3} class {} ({:.4}, {:.4}, {:+.3}) Δ {:.5} c {:.2} conf {:.3} → kind {} to θ {:+.3} torso {:.3} class {} ({:.4}, {:.4}, {:+.3}) Δ {:.5} c {:.2} conf {:.3}",
+            a.kind, a.theta, a.torso, a.class_index, a.pose.x, a.pose.y, a.pose.yaw, a.expected_gain, a.cost, a.confidence,
+            b.kind, b.theta, b.torso, b.class_index, b.pose.x, b.pose.y, b.pose.yaw, b.expected_gain, b.cost, b.confidence,
+        ));
+    }
+    if wa != wb {
+        out.push(format!(
+            "why {:?} → {:?}",
+            String::from_utf8_lossy(wa),
+            String::from_utf8_lossy(wb)
+        ));
+    }
+}

@@ -101,3 +101,27 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
             .collect(),
     })))
 }
+
+// What differs between two messages of the channel (a replay against its log), said as a
+// person would check it; `publish_ns` is a send time and never counts.
+
+/// Per class: pose, fitness, correspondences and symmetry labels.
+pub fn differences(
+    a: &Owned<RegistrationsHeader, Registration>,
+    b: &Owned<RegistrationsHeader, Registration>,
+    out: &mut Vec<String>,
+) {
+    let (a, b) = (&a.payload, &b.payload);
+    if a.len() != b.len() {
+        out.push(format!("{} classes → {}", a.len(), b.len()));
+    }
+    for (x, y) in a.iter().zip(b) {
+        if x != y {
+            out.push(format!(
+                "class {}: ({:.4}, {:.4}, {:+.3}) e {:.5} n {} labels {:#b} → class {}: ({:.4}, {:.4}, {:+.3}) e {:.5} n {} labels {:#b}",
+                x.class_index, x.pose.x, x.pose.y, x.pose.yaw, x.fitness, x.correspondences, x.symmetry_labels,
+                y.class_index, y.pose.x, y.pose.y, y.pose.yaw, y.fitness, y.correspondences, y.symmetry_labels,
+            ));
+        }
+    }
+}

@@ -120,3 +120,17 @@ impl Pending {
         }))
     }
 }
+
+// What differs between two messages of the channel (a replay against its log), said as a
+// person would check it; `publish_ns` is a send time and never counts.
+
+/// The points.
+pub fn differences(
+    a: &Owned<ScanHeader, WirePoint>,
+    b: &Owned<ScanHeader, WirePoint>,
+    out: &mut Vec<String>,
+) {
+    if a.payload != b.payload {
+        out.push(format!("{} points → {}", a.payload.len(), b.payload.len()));
+    }
+}

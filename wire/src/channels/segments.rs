@@ -411,3 +411,64 @@ pub(crate) fn primitive_markers(stamp: &Stamp, prims: &[Primitive]) -> ros::Mark
     }
     ros::MarkerArray { markers }
 }
+
+// What differs between two messages of the channel (a replay against its log), said as a
+// person would check it; `publish_ns` is a send time and never counts.
+
+fn labels(points: &[LabelledPoint]) -> (usize, usize, usize) {
+    let n = |f: &dyn Fn(u32) -> bool| points.iter().filter(|p| f(p.label)).count();
+    (
+        n(&|l| l == LABEL_TARGET),
+        n(&|l| l == LABEL_TABLE),
+        n(&|l| l >= LABEL_OBSTACLE_BASE),
+    )
+}
+
+/// Status, label counts, points, table plane, primitives and the poses carried through.
+pub fn differences(
+    a: &Owned<SegmentsHeader, LabelledPoint>,
+    b: &Owned<SegmentsHeader, LabelledPoint>,
+    out: &mut Vec<String>,
+) {
+    let (pa, pb) = (&a.payload, &b.payload);
+    let (a, b) = (&a.header, &b.header);
+    if a.status != b.status {
+        out.push(format!("status {} → {}", a.status, b.status));
+    }
+    let (la, lb) = (labels(pa), labels(pb));
+    if la != lb {
+        out.push(format!(
+            "points target/table/obstacles {}/{}/{} → {}/{}/{}",
+            la.0, la.1, la.2, lb.0, lb.1, lb.2
+        ));
+    } else if pa != pb {
+        let moved = pa.iter().zip(pb).filter(|(x, y)| x != y).count();
+        out.push(format!("{moved} points differ (same counts per label)"));
+    }
+    if a.table_plane != b.table_plane {
+        out.push(format!(
+            "table plane {:?} → {:?}",
+            a.table_plane, b.table_plane
+        ));
+    }
+    let prims = |h: &SegmentsHeader| -> Vec<Primitive> {
+        h.primitives[..(h.primitive_count as usize).min(h.primitives.len())].to_vec()
+    };
+    let (qa, qb) = (prims(a), prims(b));
+    if qa.len() != qb.len() {
+        out.push(format!("{} primitives → {}", qa.len(), qb.len()));
+    }
+    for (k, (x, y)) in qa.iter().zip(&qb).enumerate() {
+        if x != y {
+            out.push(format!(
+                "primitive {k}: kind {} centre {:?} r {:.4} → kind {} centre {:?} r {:.4}",
+                x.kind, x.center, x.radius, y.kind, y.center, y.radius
+            ));
+        }
+    }
+    if a.sensor_pose != b.sensor_pose
+        || (a.robot_theta, a.robot_torso) != (b.robot_theta, b.robot_torso)
+    {
+        out.push("sensor or robot pose carried differently".into());
+    }
+}
