@@ -5,6 +5,10 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+/// Second inputs kept at most: in lockstep one or two wait; a first input more than this many
+/// seqs late has lost its pair anyway.
+pub const HELD: usize = 8;
+
 /// First inputs waiting for their pair, and second inputs waiting to be used.
 pub struct Pairs<A, B> {
     waiting: BTreeMap<u64, (A, Instant)>,
@@ -33,8 +37,13 @@ impl<A, B> Pairs<A, B> {
         self.waiting.insert(seq, (a, deadline));
     }
 
+    /// A second input; the oldest goes beyond [`HELD`] (a first input that stopped coming — its
+    /// stage restarting — must not make these pile up: a segments message is megabytes).
     pub fn second(&mut self, seq: u64, b: B) {
         self.held.insert(seq, b);
+        while self.held.len() > HELD {
+            self.held.pop_first();
+        }
     }
 
     /// Hands every first input that is paired or lost now to `each`, in seq order; a second
@@ -105,5 +114,15 @@ mod tests {
         p.first(5, "e", later);
         assert!(settle(&mut p, now).is_empty());
         assert_eq!(settle(&mut p, later), ["5 lost"], "out of patience");
+    }
+
+    #[test]
+    fn second_inputs_without_a_first_do_not_pile_up() {
+        let mut p = Pairs::<&str, u64>::default();
+        for seq in 0..1000 {
+            p.second(seq, seq);
+        }
+        assert_eq!(p.held.len(), HELD);
+        assert_eq!(p.held.keys().next(), Some(&(1000 - HELD as u64)));
     }
 }
