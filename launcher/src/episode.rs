@@ -233,7 +233,8 @@ pub fn run_episode_in(
         match &cycle.decision.command {
             Command::Move { to, cost, .. } => {
                 total_cost += cost;
-                robot = *to;
+                // As `pr2sim` moves: the torso within its travel.
+                robot = to.within_travel();
                 // The next scan's hint: the centre of the most probable state, as `pr2sim`
                 // aims it from the move.
                 if let Some(h) = (cycle.decision.believed)

@@ -107,10 +107,9 @@ impl Watch {
         let seq = m.stamp().seq;
         let publish = m.stamp().publish_ns;
         *self.received.entry(m.service()).or_default() += 1;
-        if self
-            .seen
-            .first_key_value()
-            .is_some_and(|(&k, _)| k + 2 * SEQ_HORIZON < seq)
+        let old = |k: u64| k + 2 * SEQ_HORIZON < seq;
+        if self.seen.first_key_value().is_some_and(|(&k, _)| old(k))
+            || self.decided.first().is_some_and(|&k| old(k))
         {
             self.forget_before(seq);
         }

@@ -139,12 +139,16 @@ impl Segmented {
 /// keeps the fits before it for the next.
 pub struct RegisterStage {
     pub registrar: Registrar,
+    /// The database's classes: fits of others (a `--state` folder of another database) are
+    /// left out, never indexed.
+    pub classes: usize,
 }
 
 impl RegisterStage {
     pub fn new(db: &Database, params: &StageParams) -> Self {
         Self {
             registrar: Registrar::new(db, params.registrar.clone()),
+            classes: db.objects.len(),
         }
     }
 }
@@ -171,9 +175,14 @@ impl Stage for RegisterStage {
             sensor: Point::new(t.x, t.y, t.z),
             table_z: seg.info.table_z_under(&points),
         };
-        let fits = match before {
-            Some(prev) if !prev.is_empty() => self.registrar.refine(&target, prev),
-            _ => self.registrar.register(&target),
+        let prev: Vec<ClassFit> = (before.into_iter().flatten())
+            .filter(|f| f.class_index < self.classes)
+            .cloned()
+            .collect();
+        let fits = if prev.is_empty() {
+            self.registrar.register(&target)
+        } else {
+            self.registrar.refine(&target, &prev)
         };
         (fits.clone(), fits)
     }
@@ -257,6 +266,10 @@ impl Stage for BeliefStage<'_> {
             Some(b) => b.clone(),
             None => Belief::spawn(&candidates, self.models, &self.params),
         };
+        // A state kept under another database (`--state`) may name classes this one lacks.
+        belief
+            .hypotheses
+            .retain(|h| h.class_index < self.models.len());
         let target = seg.target();
         let mut note = None;
         if seg.ok() && !candidates.is_empty() && !target.is_empty() {

@@ -75,10 +75,15 @@ impl From<Transform> for nalgebra::Isometry3<f32> {
     fn from(t: Transform) -> Self {
         let [x, y, z] = t.translation;
         let [i, j, k, w] = t.rotation_xyzw;
-        nalgebra::Isometry3::from_parts(
-            nalgebra::Translation3::new(x, y, z),
-            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
-        )
+        let q = nalgebra::Quaternion::new(w, i, j, k);
+        // A unit quaternion sent by a process comes back bit for bit (normalising it again would
+        // move its last bits, and the belief's camera with them); anything else is normalised.
+        let rotation = if (q.norm() - 1.0).abs() < 1e-5 {
+            nalgebra::UnitQuaternion::new_unchecked(q)
+        } else {
+            nalgebra::UnitQuaternion::from_quaternion(q)
+        };
+        nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(x, y, z), rotation)
     }
 }
 

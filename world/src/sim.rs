@@ -82,6 +82,17 @@ pub struct RobotPose {
     pub torso: f32,
 }
 
+impl RobotPose {
+    /// Where the robot ends up when told to go here: the torso within its travel
+    /// (0 … `scene::TORSO_MAX`). The simulated robot and the closed loop both move so.
+    pub fn within_travel(self) -> Self {
+        Self {
+            torso: self.torso.clamp(0.0, crate::scene::TORSO_MAX),
+            ..self
+        }
+    }
+}
+
 /// Where the robot can stand and where its camera then is: a base circle about the table
 /// centre (the world origin), the head camera above the base aimed at the table-top centre.
 /// The simulator and the planner (which predicts views from poses not yet visited) share it.

@@ -150,10 +150,7 @@ fn follow(d: &Decision, db: &Database, scene: &Scene, robot: &mut RobotPose, hin
     let Command::Move { to, .. } = d.command else {
         return;
     };
-    *robot = RobotPose {
-        theta: to.theta,
-        torso: to.torso.clamp(0.0, world::scene::TORSO_MAX),
-    };
+    *robot = to.within_travel();
     if let Some(h) = d
         .believed
         .and_then(|(class, pose)| scene.hint_at(db, class, &pose))
