@@ -58,10 +58,6 @@ impl ChannelId {
         self as usize
     }
 
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|c| c.name() == name)
-    }
-
     /// How many subscribers its service has now.
     pub fn subscribers(self, services: &Services) -> Result<usize, ServiceError> {
         let spec = self.spec();
@@ -135,7 +131,6 @@ mod tests {
     #[test]
     fn every_channel_has_one_writer_and_a_reader() {
         for c in ChannelId::ALL {
-            assert_eq!(ChannelId::from_name(c.name()), Some(c));
             assert_eq!(ChannelId::ALL[c.index()], c);
             assert_eq!(EDGES.iter().filter(|e| e.writes == c).count(), 1, "{c:?}");
             assert!(readers(c).count() >= 1, "{c:?}");

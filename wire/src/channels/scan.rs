@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::log::codec::{
     cloud, cloud_points, decode, header, point_bytes, pose_of, transform_of, xyz_fields,
-    DecodeError, LogMessage, Owned, RosStamp, Topic, SENSOR_FRAME,
+    DecodeError, Owned, RosStamp, Topic, SENSOR_FRAME,
 };
 use crate::log::ros::{self, PointCloud2, Pose, Vec3};
 use crate::messages::{Stamp, Transform, WirePoint};
@@ -77,48 +77,24 @@ pub(crate) fn encode(m: &Owned<ScanHeader, WirePoint>) -> Vec<(Topic, Vec<u8>)> 
     ]
 }
 
-/// A scan comes as two records (the cloud, the info), put back together by seq.
-#[derive(Default)]
-pub(crate) struct Pending {
-    clouds: Vec<(u64, Vec<WirePoint>)>,
-    infos: Vec<ScanHeader>,
+/// The points of a scan's cloud record.
+pub(crate) fn decode_cloud(bytes: &[u8]) -> Result<Vec<WirePoint>, DecodeError> {
+    let c: PointCloud2 = decode(&SCAN_CLOUD, bytes)?;
+    let pts = cloud_points(&SCAN_CLOUD, &c, false)?;
+    Ok(pts.into_iter().map(|(p, _)| WirePoint(p)).collect())
 }
 
-impl Pending {
-    pub(crate) fn push_cloud(
-        &mut self,
-        seq: u64,
-        bytes: &[u8],
-    ) -> Result<Option<LogMessage>, DecodeError> {
-        let c: PointCloud2 = decode(&SCAN_CLOUD, bytes)?;
-        let pts = cloud_points(&SCAN_CLOUD, &c, false)?;
-        self.clouds
-            .push((seq, pts.into_iter().map(|(p, _)| WirePoint(p)).collect()));
-        Ok(self.complete(seq))
-    }
-
-    pub(crate) fn push_info(&mut self, bytes: &[u8]) -> Result<Option<LogMessage>, DecodeError> {
-        let i: ScanInfo = decode(&SCAN_INFO, bytes)?;
-        let h = &i.target_hint;
-        self.infos.push(ScanHeader {
-            stamp: i.stamp.into(),
-            robot_theta: i.robot_theta,
-            robot_torso: i.robot_torso,
-            sensor_pose: transform_of(&i.sensor_pose),
-            target_hint: [h.x as f32, h.y as f32, h.z as f32],
-        });
-        Ok(self.complete(i.stamp.seq))
-    }
-
-    fn complete(&mut self, seq: u64) -> Option<LogMessage> {
-        let i = self.infos.iter().position(|h| h.stamp.seq == seq)?;
-        let points = crate::log::codec::take(&mut self.clouds, seq)?;
-        let header = self.infos.swap_remove(i);
-        Some(LogMessage::Scan(Owned {
-            header,
-            payload: points,
-        }))
-    }
+/// The header of a scan's info record.
+pub(crate) fn decode_info(bytes: &[u8]) -> Result<ScanHeader, DecodeError> {
+    let i: ScanInfo = decode(&SCAN_INFO, bytes)?;
+    let h = &i.target_hint;
+    Ok(ScanHeader {
+        stamp: i.stamp.into(),
+        robot_theta: i.robot_theta,
+        robot_torso: i.robot_torso,
+        sensor_pose: transform_of(&i.sensor_pose),
+        target_hint: [h.x as f32, h.y as f32, h.z as f32],
+    })
 }
 
 // What differs between two messages of the channel (a replay against its log), said as a

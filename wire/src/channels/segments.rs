@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::log::codec::{
     cloud, cloud_points, decode, delete_all, field, header, point_bytes, pose_of, transform_of,
-    xyz_fields, DecodeError, Encoder, LogMessage, Owned, RosStamp, Topic,
+    xyz_fields, DecodeError, Encoder, Owned, RosStamp, Topic,
 };
 use crate::log::ros::{self, PointCloud2, Pose, Quaternion, Vec3};
 use crate::messages::{Stamp, Transform, WirePoint};
@@ -140,13 +140,6 @@ impl SegmentsHeader {
         (c.abs() > 1e-6).then(|| -(a * x + b * y + d) / c)
     }
 
-    /// The table's height under the target segment (at its centroid), as every stage takes
-    /// it; the centroid's own height when there is no plane.
-    pub fn table_z_under(&self, target: &[cloud::Point]) -> f32 {
-        let c = cloud::centroid(target).unwrap_or_default();
-        self.table_z_at(c.x, c.y).unwrap_or(c.z)
-    }
-
     /// The obstacle primitives it carries.
     pub fn cloud_primitives(&self) -> Vec<cloud::Primitive> {
         let n = (self.primitive_count as usize).min(self.primitives.len());
@@ -270,82 +263,53 @@ pub(crate) fn encode(
     ]
 }
 
-/// A segmentation comes as two records (the cloud, the info), put back together by seq.
-#[derive(Default)]
-pub(crate) struct Pending {
-    clouds: Vec<(u64, Vec<LabelledPoint>)>,
-    infos: Vec<SegmentsHeader>,
+/// The labelled points of a segmentation's cloud record.
+pub(crate) fn decode_cloud(bytes: &[u8]) -> Result<Vec<LabelledPoint>, DecodeError> {
+    let c: PointCloud2 = decode(&SEGMENTS_CLOUD, bytes)?;
+    let pts = cloud_points(&SEGMENTS_CLOUD, &c, true)?;
+    Ok(pts
+        .into_iter()
+        .map(|(p, label)| LabelledPoint {
+            point: WirePoint(p),
+            label,
+        })
+        .collect())
 }
 
-impl Pending {
-    pub(crate) fn push_cloud(
-        &mut self,
-        seq: u64,
-        bytes: &[u8],
-    ) -> Result<Option<LogMessage>, DecodeError> {
-        let c: PointCloud2 = decode(&SEGMENTS_CLOUD, bytes)?;
-        let pts = cloud_points(&SEGMENTS_CLOUD, &c, true)?;
-        self.clouds.push((
-            seq,
-            pts.into_iter()
-                .map(|(p, label)| LabelledPoint {
-                    point: WirePoint(p),
-                    label,
-                })
-                .collect(),
-        ));
-        Ok(self.complete(seq))
+/// The header of a segmentation's info record; more primitives than a header holds is an error.
+pub(crate) fn decode_info(topic: &str, bytes: &[u8]) -> Result<SegmentsHeader, DecodeError> {
+    let i: SegmentsInfo = decode(&SEGMENTS_INFO, bytes)?;
+    if i.primitives.len() > MAX_PRIMITIVES {
+        return Err(DecodeError::Layout {
+            topic: topic.into(),
+            what: format!(
+                "{} primitives, a message carries at most {MAX_PRIMITIVES}",
+                i.primitives.len()
+            ),
+        });
     }
-
-    pub(crate) fn push_info(
-        &mut self,
-        topic: &str,
-        bytes: &[u8],
-    ) -> Result<Option<LogMessage>, DecodeError> {
-        let i: SegmentsInfo = decode(&SEGMENTS_INFO, bytes)?;
-        if i.primitives.len() > MAX_PRIMITIVES {
-            return Err(DecodeError::Layout {
-                topic: topic.into(),
-                what: format!(
-                    "{} primitives, a message carries at most {MAX_PRIMITIVES}",
-                    i.primitives.len()
-                ),
-            });
-        }
-        let mut h = SegmentsHeader {
-            stamp: i.stamp.into(),
-            sensor_pose: transform_of(&i.sensor_pose),
-            table_plane: i.table_plane,
-            robot_theta: i.robot_theta,
-            robot_torso: i.robot_torso,
-            primitive_count: i.primitives.len() as u32,
-            status: i.status,
-            ..Default::default()
+    let mut h = SegmentsHeader {
+        stamp: i.stamp.into(),
+        sensor_pose: transform_of(&i.sensor_pose),
+        table_plane: i.table_plane,
+        robot_theta: i.robot_theta,
+        robot_torso: i.robot_torso,
+        primitive_count: i.primitives.len() as u32,
+        status: i.status,
+        ..Default::default()
+    };
+    for (slot, p) in h.primitives.iter_mut().zip(&i.primitives) {
+        *slot = Primitive {
+            kind: p.kind,
+            center: p.center,
+            radius: p.radius,
+            half_extents: p.half_extents,
+            yaw: p.yaw,
+            z_min: p.z_min,
+            z_max: p.z_max,
         };
-        for (slot, p) in h.primitives.iter_mut().zip(&i.primitives) {
-            *slot = Primitive {
-                kind: p.kind,
-                center: p.center,
-                radius: p.radius,
-                half_extents: p.half_extents,
-                yaw: p.yaw,
-                z_min: p.z_min,
-                z_max: p.z_max,
-            };
-        }
-        self.infos.push(h);
-        Ok(self.complete(i.stamp.seq))
     }
-
-    fn complete(&mut self, seq: u64) -> Option<LogMessage> {
-        let i = self.infos.iter().position(|h| h.stamp.seq == seq)?;
-        let points = crate::log::codec::take(&mut self.clouds, seq)?;
-        let header = self.infos.swap_remove(i);
-        Some(LogMessage::Segments(Owned {
-            header,
-            payload: points,
-        }))
-    }
+    Ok(h)
 }
 
 pub(crate) fn primitive_markers(stamp: &Stamp, prims: &[Primitive]) -> ros::MarkerArray {

@@ -320,13 +320,48 @@ pub(crate) fn delete_all(stamp: &Stamp) -> ros::Marker {
 /// its cloud and its info record (same seq); the other services are one record each.
 #[derive(Default)]
 pub struct Assembler {
-    scans: scan::Pending,
-    segments: segments::Pending,
+    scans: Halves<ScanHeader, WirePoint>,
+    segments: Halves<SegmentsHeader, LabelledPoint>,
 }
 
-pub(crate) fn take<T>(v: &mut Vec<(u64, T)>, seq: u64) -> Option<T> {
-    let i = v.iter().position(|(s, _)| *s == seq)?;
-    Some(v.swap_remove(i).1)
+/// A message the log keeps as two records — its points and its info (the header) — put back
+/// together by seq, whichever comes first.
+pub(crate) struct Halves<H, T> {
+    clouds: Vec<(u64, Vec<T>)>,
+    infos: Vec<H>,
+}
+
+impl<H, T> Default for Halves<H, T> {
+    fn default() -> Self {
+        Self {
+            clouds: Vec::new(),
+            infos: Vec::new(),
+        }
+    }
+}
+
+impl<H: crate::Stamped, T> Halves<H, T> {
+    /// The points of `seq`; the whole message once its info came too.
+    fn cloud(&mut self, seq: u64, points: Vec<T>) -> Option<Owned<H, T>> {
+        self.clouds.push((seq, points));
+        self.complete(seq)
+    }
+
+    /// The info (header) of a message; the whole message once its points came too.
+    fn info(&mut self, header: H) -> Option<Owned<H, T>> {
+        let seq = header.stamp().seq;
+        self.infos.push(header);
+        self.complete(seq)
+    }
+
+    fn complete(&mut self, seq: u64) -> Option<Owned<H, T>> {
+        let i = self.infos.iter().position(|h| h.stamp().seq == seq)?;
+        let c = self.clouds.iter().position(|(s, _)| *s == seq)?;
+        Some(Owned {
+            header: self.infos.swap_remove(i),
+            payload: self.clouds.swap_remove(c).1,
+        })
+    }
 }
 
 impl Assembler {
@@ -341,10 +376,22 @@ impl Assembler {
     ) -> Result<Option<LogMessage>, DecodeError> {
         let seq = u64::from(sequence);
         match topic {
-            t if t == scan::SCAN_CLOUD.name => self.scans.push_cloud(seq, bytes),
-            t if t == scan::SCAN_INFO.name => self.scans.push_info(bytes),
-            t if t == segments::SEGMENTS_CLOUD.name => self.segments.push_cloud(seq, bytes),
-            t if t == segments::SEGMENTS_INFO.name => self.segments.push_info(topic, bytes),
+            t if t == scan::SCAN_CLOUD.name => {
+                let points = scan::decode_cloud(bytes)?;
+                Ok(self.scans.cloud(seq, points).map(LogMessage::Scan))
+            }
+            t if t == scan::SCAN_INFO.name => {
+                let header = scan::decode_info(bytes)?;
+                Ok(self.scans.info(header).map(LogMessage::Scan))
+            }
+            t if t == segments::SEGMENTS_CLOUD.name => {
+                let points = segments::decode_cloud(bytes)?;
+                Ok(self.segments.cloud(seq, points).map(LogMessage::Segments))
+            }
+            t if t == segments::SEGMENTS_INFO.name => {
+                let header = segments::decode_info(topic, bytes)?;
+                Ok(self.segments.info(header).map(LogMessage::Segments))
+            }
             t if t == registrations::REGISTRATIONS_TOPIC.name => {
                 registrations::decode_record(bytes)
             }
