@@ -6,7 +6,7 @@ use std::time::Instant;
 use belief::Belief;
 use registrar::ClassFit;
 
-use crate::channels::{Decision, Scan, Segments};
+use crate::channels::{Decision, Scan};
 use crate::stage::Stage;
 use crate::stages::{BeliefStage, PlanStage, PlanState, RegisterStage, SegmentStage};
 
@@ -26,10 +26,8 @@ pub struct CycleStates {
     pub plan: Option<PlanState>,
 }
 
-/// What one cycle produced, every channel's message, with each stage's time (ms).
+/// What one cycle decided, the belief it decided from, with each stage's time (ms).
 pub struct Cycle {
-    pub segments: Segments<'static>,
-    pub fits: Vec<ClassFit>,
     /// As the belief channel carries it.
     pub belief: Belief,
     pub decision: Decision,
@@ -69,8 +67,6 @@ impl Pipeline<'_, '_> {
         });
         states.plan = Some(plan_after);
         Cycle {
-            segments,
-            fits,
             belief: believed.belief,
             decision,
             notes,
