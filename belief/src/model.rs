@@ -11,6 +11,10 @@ use world::grasp::Grasp;
 use world::symmetry::{ASYMMETRIC, REVOLVE};
 use world::Database;
 
+/// Serialised for the cache of derived data without its mesh, which [`ClassModel::with_mesh`]
+/// gives back (parry's BVH is rebuilt in a millisecond or two, and is nothing to trust a file
+/// with).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct ClassModel {
     pub name: String,
     /// Surface points in the object frame (z above the table top).
@@ -28,6 +32,7 @@ pub struct ClassModel {
     /// the rest (a pan's body and its handle), so that the space between a handle and its body
     /// does not count as the object's.
     pub hulls: Vec<HalfSpaces>,
+    #[serde(skip)]
     pub mesh: Option<TriMesh>,
     /// Per surface point, the outward normals of the faces of the mesh's convex hull that it
     /// lies on (none for a point inside the hull, such as a pan's inner wall): see
@@ -49,6 +54,7 @@ pub struct ClassModel {
 const GRID_REACH: f32 = 0.05;
 
 /// A class's symmetric body and its asymmetric part (a handle), apart.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Parts {
     pub body: NearestGrid,
     pub handle: NearestGrid,
@@ -125,6 +131,12 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
 }
 
 impl ClassModel {
+    /// The model with the mesh of `object` (its class), as read back from a cache.
+    pub fn with_mesh(mut self, object: &world::ObjectModel) -> Self {
+        self.mesh = object.mesh.to_trimesh();
+        self
+    }
+
     /// The model's parts — the points of each symmetry label present (a pan's body, its
     /// handle) — each with its label, as up to `samples` evenly drawn point indices. A small part gets as many
     /// samples as a large one: the handle is what tells rotations apart.
@@ -221,6 +233,7 @@ fn split_parts(o: &world::ObjectModel) -> Option<Parts> {
 
 /// A convex volume as the intersection of half-spaces n·q ≤ d: the depth of an inside point
 /// is then min(d − n·q), exact and cheap (no GJK per point).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct HalfSpaces {
     pub planes: Vec<(Vector3<f32>, f32)>,
 }

@@ -4,6 +4,7 @@
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
 //! writers in [`io`], which take a path and report errors that name it.
 
+pub mod bulk;
 pub mod io;
 pub mod kdtree;
 pub mod nearest_grid;

@@ -9,7 +9,10 @@
 //! otherwise a point a little farther (never nearer). `tests::agrees_with_the_tree` measures
 //! how often and by how much. Any other query is answered by a KD-tree, exactly.
 
+use std::sync::OnceLock;
+
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::{bounds, KdTree, Point};
 
@@ -26,9 +29,15 @@ const NONE: u32 = u32::MAX;
 const FINE_BAND_CELLS: f32 = 6.0;
 const COARSE_CELL_FACTOR: f32 = 3.0;
 
+/// Serialised without its tree (a cache holds the grids): the tree is built again on the first
+/// query that needs it, which is rare (see the module's note).
+#[derive(Serialize, Deserialize)]
+#[serde(try_from = "Stored")]
 pub struct NearestGrid {
+    #[serde(with = "crate::bulk::points")]
     points: Vec<Point>,
-    tree: KdTree,
+    #[serde(skip)]
+    tree: OnceLock<KdTree>,
     /// Finest first.
     levels: Vec<Level>,
     /// The points' bounds and the largest grid's margin: a query outside them grown by it is
@@ -47,6 +56,7 @@ enum Fill {
 }
 
 /// One grid of nodes.
+#[derive(Serialize, Deserialize)]
 struct Level {
     origin: [f32; 3],
     cell: f32,
@@ -54,6 +64,7 @@ struct Level {
     /// Nodes per axis, each at least 2.
     dims: [usize; 3],
     /// Per node (x fastest), its nearest point, or `NONE`.
+    #[serde(with = "crate::bulk::u32s")]
     nodes: Vec<u32>,
 }
 
@@ -122,10 +133,14 @@ impl NearestGrid {
         };
         Self {
             points: points.to_vec(),
-            tree,
+            tree: OnceLock::from(tree),
             levels,
             outer,
         }
+    }
+
+    fn tree(&self) -> &KdTree {
+        self.tree.get_or_init(|| KdTree::new(&self.points))
     }
 
     pub fn len(&self) -> usize {
@@ -150,7 +165,7 @@ impl NearestGrid {
         if !q.is_finite() {
             return None;
         }
-        self.lookup_grids(q).or_else(|| self.tree.nearest(q))
+        self.lookup_grids(q).or_else(|| self.tree().nearest(q))
     }
 
     /// The nearest point if it lies within `radius`.
@@ -170,15 +185,61 @@ impl NearestGrid {
                 if beyond > margin {
                     None
                 } else {
-                    self.tree.nearest_within(q, radius)
+                    self.tree().nearest_within(q, radius)
                 }
             }
-            _ => self.tree.nearest_within(q, radius),
+            _ => self.tree().nearest_within(q, radius),
         }
     }
 
     fn lookup_grids(&self, q: &Point) -> Option<(usize, f32)> {
         self.levels.iter().find_map(|l| l.lookup(&self.points, q))
+    }
+}
+
+/// A grid as read back, checked before it answers a query: a node naming a point that is not
+/// there, or a grid whose nodes do not fill its dimensions, would index out of bounds.
+#[derive(Deserialize)]
+struct Stored {
+    #[serde(with = "crate::bulk::points")]
+    points: Vec<Point>,
+    levels: Vec<Level>,
+    outer: Option<((Point, Point), f32)>,
+}
+
+impl TryFrom<Stored> for NearestGrid {
+    type Error = String;
+
+    fn try_from(s: Stored) -> Result<Self, String> {
+        for (k, l) in s.levels.iter().enumerate() {
+            let count = l.dims.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+            if count != Some(l.nodes.len()) || l.dims.iter().any(|&d| d < 2) {
+                return Err(format!(
+                    "grid {k}: {} nodes for dimensions {:?}",
+                    l.nodes.len(),
+                    l.dims
+                ));
+            }
+            if !(l.cell.is_finite() && l.cell > 0.0 && l.inv_cell.is_finite()) {
+                return Err(format!("grid {k}: cell {}", l.cell));
+            }
+            if let Some(bad) = l
+                .nodes
+                .iter()
+                .find(|&&j| j != NONE && j as usize >= s.points.len())
+            {
+                return Err(format!(
+                    "grid {k}: a node names point {bad} of {}",
+                    s.points.len()
+                ));
+            }
+        }
+        Ok(Self {
+            points: s.points,
+            tree: OnceLock::new(),
+            levels: s.levels,
+            outer: s.outer,
+        })
     }
 }
 

@@ -47,7 +47,7 @@ pub fn inside_convex(poly: &[[f32; 2]], q: [f32; 2], margin: f32) -> bool {
 
 /// A counter-clockwise convex polygon (such as [`convex_hull`] gives) with each edge's inward
 /// unit normal worked out once. Edges of zero length (a repeated vertex) are left out.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ConvexPolygon {
     vertices: Vec<[f32; 2]>,
     /// Per edge of non-zero length: its first vertex and its inward unit normal.

@@ -4,8 +4,10 @@
 
 use std::borrow::Cow;
 
-use belief::{class_models, ClassModel};
-use pipeline::{BeliefStage, CycleStates, Pipeline, PlanStage, RegisterStage, Scan, SegmentStage};
+use pipeline::{
+    BeliefStage, CycleStates, Derived, Parts, Pipeline, PlanStage, RegisterStage, Scan,
+    SegmentStage,
+};
 use planner::{Command, Planner, Policy};
 use world::truth::pose_error;
 use world::{Database, RobotPose, Scene, SimWorld};
@@ -24,17 +26,25 @@ pub struct Stages<'d> {
     pub params: StageParams,
     pub segment: SegmentStage,
     pub register: RegisterStage,
-    pub models: Vec<ClassModel>,
+    /// The class models and the planner's views (the templates are the registrar's).
+    pub derived: Derived,
 }
 
 impl<'d> Stages<'d> {
+    /// Every derived part built here, in memory.
     pub fn new(db: &'d Database, params: StageParams) -> Self {
+        let derived = Derived::build(db, &params, Parts::ALL);
+        Self::with_derived(db, params, derived)
+    }
+
+    /// Over derived parts of `db` and `params` built before (all of them: the cache's).
+    pub fn with_derived(db: &'d Database, params: StageParams, mut derived: Derived) -> Self {
         Self {
             segment: SegmentStage {
                 params: params.segmenter.clone(),
             },
-            register: RegisterStage::new(db, &params),
-            models: class_models(db),
+            register: RegisterStage::new(std::mem::take(&mut derived.templates), &params),
+            derived,
             db,
             params,
         }
@@ -42,11 +52,11 @@ impl<'d> Stages<'d> {
 
     /// The planner of the parameters with `policy`.
     pub fn planner(&self, policy: Policy) -> Planner<'_> {
-        pipeline::planner(&self.models, &self.params, Some(policy))
+        pipeline::planner(&self.derived, &self.params, Some(policy))
     }
 
     pub fn belief(&self) -> BeliefStage<'_> {
-        BeliefStage::new(&self.models, &self.params)
+        BeliefStage::new(&self.derived.models, &self.params)
     }
 }
 
@@ -206,7 +216,7 @@ pub fn run_episode_in(
                 .hypotheses
                 .iter()
                 .map(|h| HypothesisRecord {
-                    class: stages.models[h.class_index].name.clone(),
+                    class: stages.derived.models[h.class_index].name.clone(),
                     x: h.pose.x,
                     y: h.pose.y,
                     yaw: h.pose.yaw,
@@ -259,7 +269,7 @@ pub fn run_episode_in(
                     Some((
                         class_index,
                         DecisionRecord {
-                            class: stages.models[class_index].name.clone(),
+                            class: stages.derived.models[class_index].name.clone(),
                             x: pose.x,
                             y: pose.y,
                             yaw: pose.yaw,

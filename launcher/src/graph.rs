@@ -220,6 +220,8 @@ pub struct RunSettings {
     pub record: Option<PathBuf>,
     /// Files the recorder keeps as metadata: (name, file).
     pub metadata: Vec<(String, PathBuf)>,
+    /// Where the processes find the derived data (`$VANTAGE_CACHE` by default).
+    pub cache: cache::Location,
 }
 
 impl RunSettings {
@@ -244,6 +246,7 @@ impl RunSettings {
             params,
             record,
             metadata: Vec::new(),
+            cache: cache::Location::from_env(),
         }
     }
 }
@@ -258,6 +261,8 @@ pub struct Launch {
     pub program: PathBuf,
     pub args: Vec<String>,
     pub params_file: Option<PathBuf>,
+    /// Set in its environment (the cache of derived data it reads).
+    pub env: Vec<(String, std::ffi::OsString)>,
 }
 
 /// A binary beside the running `vantage` (where cargo puts every binary of the workspace), or
@@ -361,6 +366,7 @@ impl Launch {
             program,
             args,
             params_file,
+            env: vec![("VANTAGE_CACHE".into(), s.cache.env_value())],
         }
     }
 }
@@ -415,6 +421,7 @@ mod tests {
             },
             record: None,
             metadata: vec![],
+            cache: cache::Location::Off,
         };
         let text = params_text(&s).unwrap();
         let back: StageParams = toml::from_str(&text).unwrap();

@@ -18,6 +18,8 @@ use world::{Database, Scene};
 use crate::graph::{Graph, Launch, Role, RunSettings};
 use crate::soak::Soak;
 use crate::summary::{ActionRecord, ProcessRecord, Summary};
+use pipeline::Parts;
+
 use crate::supervisor::{Event, NodeState, Supervisor, Usage};
 use crate::watch::{RunContext, Watch};
 
@@ -152,6 +154,17 @@ pub fn run_graph(
     settings
         .metadata
         .push(("params".into(), params_file.clone()));
+    // The derived data, read or built here once, from the file the processes read (the same
+    // key): not built by each process at once.
+    let params = pipeline::load_stage_params(Some(&params_file))?;
+    cache::open_in(
+        &settings.cache,
+        &settings.db,
+        &params,
+        Parts::NONE,
+        &mut |m| eprintln!("{m}"),
+    )
+    .with_context(|| format!("loading the database {}", settings.db))?;
     let launches: Vec<_> = graph
         .nodes
         .iter()

@@ -9,7 +9,6 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use std::borrow::Cow;
 
-use belief::class_models;
 use cloud::io::{PcdEncoding, PcdFields};
 use cloud::{Point, Primitive};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
@@ -209,8 +208,9 @@ struct Timings {
     read: f64,
     frame: f64,
     segment: f64,
+    /// Reading (or building) the derived data: templates, class models, planner views.
     #[serde(skip_serializing_if = "Option::is_none")]
-    templates: Option<f64>,
+    derived: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     register: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -399,11 +399,11 @@ fn decide(
     report: &mut Report,
     timings: &mut Timings,
 ) -> Result<()> {
-    let db = crate::open::database(db_name)?;
     let t = Instant::now();
-    let register = RegisterStage::new(&db, params);
-    let models = class_models(&db);
-    timings.templates = Some(ms(t));
+    let (db, mut derived) = crate::open::derived(db_name, params, pipeline::Parts::ALL)?;
+    let register = RegisterStage::new(std::mem::take(&mut derived.templates), params);
+    let models = &derived.models;
+    timings.derived = Some(ms(t));
     // The robot's circle: centred on the frame's origin, through the sensor.
     let robot = RobotPose {
         theta: view.sensor.y.atan2(view.sensor.x),
@@ -432,7 +432,7 @@ fn decide(
             .collect(),
     );
     let t = Instant::now();
-    let (believed, _) = BeliefStage::new(&models, params).step(1, (&fits, &seg), None);
+    let (believed, _) = BeliefStage::new(models, params).step(1, (&fits, &seg), None);
     timings.belief = Some(ms(t));
     let belief = &believed.belief;
     let mass = belief.mass().max(f64::MIN_POSITIVE);
@@ -452,7 +452,7 @@ fn decide(
             .collect(),
     );
     let t = Instant::now();
-    let planner = pipeline::planner(&models, params, None);
+    let planner = pipeline::planner(&derived, params, None);
     let plan = PlanStage {
         rig: Some(Rig {
             radius: (view.sensor.x.powi(2) + view.sensor.y.powi(2)).sqrt(),

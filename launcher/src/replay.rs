@@ -175,6 +175,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         },
         record: None,
         metadata: Vec::new(),
+        cache: cache::Location::from_env(),
     };
     let spec = NodeSpec {
         role: opts.stage,

@@ -153,6 +153,7 @@ impl Supervisor {
         let parent = std::process::id() as i32;
         let mut cmd = Command::new(&node.launch.program);
         cmd.args(&node.launch.args)
+            .envs(node.launch.env.iter().map(|(k, v)| (k, v)))
             .stdin(Stdio::null())
             .stdout(log.try_clone()?)
             .stderr(log)
@@ -303,6 +304,7 @@ mod tests {
                 program: "/bin/sh".into(),
                 args: vec!["-c".into(), script.into()],
                 params_file: None,
+                env: Vec::new(),
             },
         )
     }

@@ -10,7 +10,7 @@ use anyhow::{Context as _, Result};
 use clap::{Args, CommandFactory, FromArgMatches, Parser};
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use pipeline::{Stage, StageParams};
+use pipeline::{Derived, Parts, Stage, StageParams};
 use wire::messages::{Stamp, SCHEMA_VERSION};
 use wire::stage::StateStore;
 use wire::{ChannelId, Inbox, Outbox, Services, Stamped};
@@ -72,10 +72,15 @@ impl Context {
         Ok(Self { args, params })
     }
 
-    /// The database `--db` names.
-    pub fn database(&self) -> Result<Database> {
-        Database::load(&self.args.db)
-            .with_context(|| format!("loading the database {}", self.args.db))
+    /// The database `--db` names and the derived `parts` this stage needs, from the cache of
+    /// derived data (built and kept there when it is not sound; said on stderr).
+    pub fn derived(&self, name: &str, parts: Parts) -> Result<(Database, Derived)> {
+        let opened = cache::open(&self.args.db, &self.params, parts, &mut |m| {
+            eprintln!("{name}: {m}")
+        })
+        .with_context(|| format!("loading the database {}", self.args.db))?;
+        eprintln!("{name}: {}", opened.provenance);
+        Ok((opened.db, opened.derived))
     }
 }
 

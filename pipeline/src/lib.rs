@@ -4,12 +4,14 @@
 
 pub mod channels;
 pub mod cycle;
+pub mod derived;
 pub mod params;
 pub mod stage;
 pub mod stages;
 
 pub use channels::{Decision, Labelled, Scan, SegmentStatus, Segments, SegmentsInfo};
 pub use cycle::{Cycle, CycleStates, Pipeline};
+pub use derived::{Derived, Parts};
 pub use params::{load_stage_params, StageParams, Tolerance};
 pub use stage::Stage;
 pub use stages::{planner, BeliefStage, PlanStage, PlanState, RegisterStage, SegmentStage};

@@ -7,11 +7,12 @@ use std::borrow::Cow;
 use belief::{Belief, BeliefParams, Camera, Candidate, ClassModel, Observation, UpdateOutcome};
 use cloud::{Point, Primitive};
 use planner::{Command, Planner, PlannerParams, Policy, Situation};
+use registrar::template::Template;
 use registrar::{ClassFit, Registrar, Target};
 use segmenter::{segment, SegmentError, SegmenterInput, SegmenterParams};
 use serde::{Deserialize, Serialize};
 use world::sim::CameraParams;
-use world::{Database, Rig, RobotPose};
+use world::{Rig, RobotPose};
 
 use crate::channels::{
     Decision, Labelled, Scan, SegmentStatus, Segments, SegmentsInfo, MAX_PRIMITIVES,
@@ -145,10 +146,12 @@ pub struct RegisterStage {
 }
 
 impl RegisterStage {
-    pub fn new(db: &Database, params: &StageParams) -> Self {
+    /// The stage over templates of every class of the database, in its order
+    /// ([`crate::Derived`]).
+    pub fn new(templates: Vec<Template>, params: &StageParams) -> Self {
         Self {
-            registrar: Registrar::new(db, params.registrar.clone()),
-            classes: db.objects.len(),
+            classes: templates.len(),
+            registrar: Registrar::with_templates(params.registrar.clone(), templates),
         }
     }
 }
@@ -318,9 +321,10 @@ pub struct PlanState {
     pub table_height: Option<f32>,
 }
 
-/// The planner of `params` (its policy `policy` when given).
+/// The planner of `params` (its policy `policy` when given) over the derived models and views
+/// ([`crate::Derived`] with both).
 pub fn planner<'m>(
-    models: &'m [ClassModel],
+    derived: &'m crate::Derived,
     params: &StageParams,
     policy: Option<Policy>,
 ) -> Planner<'m> {
@@ -328,9 +332,16 @@ pub fn planner<'m>(
         policy: policy.unwrap_or(params.planner.policy),
         ..params.planner.clone()
     };
-    Planner::new(
-        models,
-        params.pr2.camera.clone(),
+    let camera = params.pr2.camera.clone();
+    if derived.views.len() != derived.models.len() {
+        // Views not derived with these models: the planner samples its own and casts them as
+        // it plans (the same decisions, slower first plans).
+        return Planner::new(&derived.models, camera, planner, params.belief.clone());
+    }
+    Planner::with_views(
+        &derived.models,
+        derived.views.clone(),
+        camera,
         planner,
         params.belief.clone(),
     )

@@ -30,6 +30,8 @@ pub mod optimal;
 pub mod params;
 pub mod visibility;
 
+use std::sync::Arc;
+
 use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision, Settled};
 use cloud::{Pose2, Primitive};
 use nalgebra::Isometry3;
@@ -84,7 +86,7 @@ pub struct Situation<'a> {
 
 pub struct Planner<'m> {
     pub models: &'m [ClassModel],
-    classes: Vec<ClassView>,
+    classes: Arc<[ClassView]>,
     pub params: PlannerParams,
     pub belief_params: BeliefParams,
     pub camera: CameraParams,
@@ -99,10 +101,22 @@ impl<'m> Planner<'m> {
         params: PlannerParams,
         belief_params: BeliefParams,
     ) -> Self {
-        let classes = models
+        let classes: Vec<ClassView> = models
             .iter()
             .map(|m| ClassView::new(m, params.samples, params.direction_bin_deg))
             .collect();
+        Self::with_views(models, classes.into(), camera, params, belief_params)
+    }
+
+    /// The planner over class views built before, one per model in order, as
+    /// [`Planner::filled_views`] gives them (shared by planners of several policies).
+    pub fn with_views(
+        models: &'m [ClassModel],
+        classes: Arc<[ClassView]>,
+        camera: CameraParams,
+        params: PlannerParams,
+        belief_params: BeliefParams,
+    ) -> Self {
         Self {
             models,
             classes,
@@ -110,6 +124,27 @@ impl<'m> Planner<'m> {
             belief_params,
             camera,
         }
+    }
+
+    /// Each class's view with its whole self-occlusion table cast, for the cache: a planner over
+    /// them never casts.
+    pub fn filled_views(
+        models: &[ClassModel],
+        params: &PlannerParams,
+        belief_params: &BeliefParams,
+    ) -> Vec<ClassView> {
+        models
+            .iter()
+            .map(|m| {
+                let view = ClassView::new(m, params.samples, params.direction_bin_deg);
+                view.fill(m, belief_params.visibility.self_margin);
+                view
+            })
+            .collect()
+    }
+
+    pub fn views(&self) -> &[ClassView] {
+        &self.classes
     }
 
     pub fn camera_at(&self, rig: &Rig, robot: RobotPose) -> Camera {

@@ -8,6 +8,9 @@
 //! hypotheses of a class at any pose, and every later planning step, share it. The camera is
 //! about a metre away from objects of 10–30 cm, so the direction is taken per point (the
 //! perspective is kept); within one bin the rays are parallel.
+//!
+//! [`ClassView::fill`] casts every bin at once, for the cache of derived data: a planner over
+//! views read back from it never casts (no cold first plan).
 
 use std::f32::consts::PI;
 use std::sync::atomic::{AtomicU8, Ordering};
@@ -16,11 +19,15 @@ use std::sync::OnceLock;
 const UNKNOWN: u8 = 0;
 const SEEN: u8 = 1;
 const HIDDEN: u8 = 2;
+/// More direction bins than bins of half a degree (`ClassView::new`'s finest) is no view.
+const MAX_BINS: usize = 1 << 20;
 
 use belief::{Camera, ClassModel};
 use cloud::{Point, Pose2, Primitive};
 use nalgebra::{Point3, Vector3};
 use parry3d::query::Ray;
+use rayon::prelude::*;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// A class as the planner samples it, with its self-occlusion table.
 pub struct ClassView {
@@ -80,6 +87,15 @@ impl ClassView {
         e * self.az_bins + a
     }
 
+    /// Casts every sample from every direction bin (in parallel), as planning would on demand.
+    pub fn fill(&self, model: &ClassModel, margin: f32) {
+        (0..self.hidden.len()).into_par_iter().for_each(|bin| {
+            for i in 0..self.samples.len() {
+                self.hidden(model, bin, i, margin);
+            }
+        });
+    }
+
     /// Whether sample `i` is hidden by the class itself from the direction of `bin`: cast on
     /// first asking and kept (a sample and bin pair is asked for again and again; most pairs
     /// never are). Two threads may cast the same pair at once; they agree.
@@ -106,6 +122,89 @@ impl ClassView {
         let hidden = model.blocks(&Ray::new(start, dir), f32::MAX);
         states[i].store(if hidden { HIDDEN } else { SEEN }, Ordering::Relaxed);
         hidden
+    }
+}
+
+/// A class view as the cache holds it: the self-occlusion table flat, bin after bin, one state
+/// (unknown, seen, hidden) per sample.
+#[derive(Serialize, Deserialize)]
+struct Stored {
+    #[serde(with = "cloud::bulk::points")]
+    samples: Vec<Point>,
+    part: Vec<usize>,
+    part_label: Vec<u8>,
+    #[serde(with = "cloud::bulk::f32s")]
+    area: Vec<f32>,
+    parts: usize,
+    az_bins: usize,
+    el_bins: usize,
+    hidden: Vec<u8>,
+}
+
+impl Serialize for ClassView {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let n = self.samples.len();
+        let hidden = self
+            .hidden
+            .iter()
+            .flat_map(|bin| match bin.get() {
+                Some(states) => states.iter().map(|a| a.load(Ordering::Relaxed)).collect(),
+                None => vec![UNKNOWN; n],
+            })
+            .collect();
+        Stored {
+            samples: self.samples.clone(),
+            part: self.part.clone(),
+            part_label: self.part_label.clone(),
+            area: self.area.clone(),
+            parts: self.parts,
+            az_bins: self.az_bins,
+            el_bins: self.el_bins,
+            hidden,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ClassView {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = Stored::deserialize(d)?;
+        let n = s.samples.len();
+        let bins = s.az_bins.saturating_mul(s.el_bins);
+        let consistent = s.part.len() == n
+            && s.area.len() == n
+            && s.part_label.len() == s.parts
+            && s.part.iter().all(|&k| k < s.parts)
+            && s.az_bins > 0
+            && s.el_bins > 0
+            && bins <= MAX_BINS
+            && bins.checked_mul(n) == Some(s.hidden.len())
+            && s.hidden.iter().all(|&h| h <= HIDDEN);
+        if !consistent {
+            return Err(serde::de::Error::custom(
+                "a class view whose samples, parts and self-occlusion table disagree in size",
+            ));
+        }
+        let hidden = (0..bins)
+            .map(|b| {
+                let states = &s.hidden[b * n..(b + 1) * n];
+                if states.iter().all(|&h| h == UNKNOWN) {
+                    OnceLock::new()
+                } else {
+                    OnceLock::from(states.iter().map(|&h| AtomicU8::new(h)).collect::<Vec<_>>())
+                }
+            })
+            .collect();
+        Ok(Self {
+            samples: s.samples,
+            part: s.part,
+            part_label: s.part_label,
+            area: s.area,
+            parts: s.parts,
+            az_bins: s.az_bins,
+            el_bins: s.el_bins,
+            hidden,
+        })
     }
 }
 

@@ -64,6 +64,13 @@ impl Registrar {
         Self { params, templates }
     }
 
+    /// The registrar over templates built before (read from the cache of derived data, which
+    /// keys them by `params`); prepares them for their first registration.
+    pub fn with_templates(params: RegistrarParams, templates: Vec<Template>) -> Self {
+        templates.par_iter().for_each(Template::prepare);
+        Self { params, templates }
+    }
+
     fn seed_of(&self, class: usize) -> u64 {
         self.params.seed ^ (class as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)
     }

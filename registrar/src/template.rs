@@ -3,6 +3,7 @@
 //! do not match a partial view's), over the model's uniform surface points for scoring.
 
 use std::num::NonZeroUsize;
+use std::sync::OnceLock;
 
 use cloud::{estimate_normals, voxel_downsample, KdTree, NearestGrid, Point, VoxelMode};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -38,14 +39,21 @@ pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> D
 /// hundredths of a millimetre (`cloud::NearestGrid::for_surface_scaled`'s tests).
 const DENSE_GRID_SCALE: f32 = 2.0;
 
+/// Serialised for the cache of derived data without its feature tree, which is built again on
+/// first use or by [`Template::prepare`].
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Template {
     pub class_index: usize,
     /// The views' points in the object frame (z above the table top) and their features.
+    #[serde(with = "cloud::bulk::points")]
     pub view_points: Vec<Point>,
+    #[serde(with = "features")]
     pub features: Vec<Fpfh>,
-    feature_tree: Option<ImmutableKdTree<f32, FPFH_LEN>>,
+    #[serde(skip)]
+    feature_tree: OnceLock<Option<ImmutableKdTree<f32, FPFH_LEN>>>,
     /// The model's dense surface points (object frame) and their symmetry labels, for ICP and
     /// the fitness error.
+    #[serde(with = "cloud::bulk::points")]
     pub model_points: Vec<Point>,
     pub model_labels: Vec<u8>,
     /// Nearest-point lookups on `model_points` out to the fitness cap (a grid: ICP and the
@@ -108,11 +116,6 @@ impl Template {
         let (_, keep) = voxel_downsample(&view_points, params.template_voxel, VoxelMode::Centroid);
         let view_points: Vec<Point> = keep.iter().map(|&i| view_points[i]).collect();
         let features: Vec<Fpfh> = keep.iter().map(|&i| features[i]).collect();
-        let feature_tree = if features.is_empty() {
-            None
-        } else {
-            ImmutableKdTree::new_from_slice(&features).ok()
-        };
         // A denser model than the database's for scores and ICP: with 5 mm between model
         // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
         let model_points =
@@ -130,8 +133,8 @@ impl Template {
         Self {
             class_index,
             view_points,
+            feature_tree: OnceLock::from(feature_tree(&features)),
             features,
-            feature_tree,
             model_surface: NearestGrid::for_surface_scaled(&model_points, reach, DENSE_GRID_SCALE),
             coarse_surface,
             model_points,
@@ -140,9 +143,19 @@ impl Template {
         }
     }
 
+    /// Builds what a template read back lacks (its feature tree), so that its first
+    /// registration costs no more than any other.
+    pub fn prepare(&self) {
+        self.feature_tree
+            .get_or_init(|| feature_tree(&self.features));
+    }
+
     /// Indices of the `k` view points whose features are nearest `f`.
     pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
-        let (Some(tree), Some(k)) = (self.feature_tree.as_ref(), NonZeroUsize::new(k)) else {
+        let tree = self
+            .feature_tree
+            .get_or_init(|| feature_tree(&self.features));
+        let (Some(tree), Some(k)) = (tree.as_ref(), NonZeroUsize::new(k)) else {
             return Vec::new();
         };
         tree.query(f)
@@ -151,5 +164,40 @@ impl Template {
             .into_iter()
             .map(|r| r.item as usize)
             .collect()
+    }
+}
+
+fn feature_tree(features: &[Fpfh]) -> Option<ImmutableKdTree<f32, FPFH_LEN>> {
+    if features.is_empty() {
+        None
+    } else {
+        ImmutableKdTree::new_from_slice(features).ok()
+    }
+}
+
+/// Serde for the features: one run of little-endian f32s, `FPFH_LEN` per point.
+mod features {
+    use serde::de::Error as _;
+    use serde::{Deserializer, Serializer};
+
+    use crate::fpfh::{Fpfh, FPFH_LEN};
+
+    pub fn serialize<S: Serializer>(v: &[Fpfh], s: S) -> Result<S::Ok, S::Error> {
+        let flat: Vec<f32> = v.iter().flatten().copied().collect();
+        cloud::bulk::f32s::serialize(&flat, s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Fpfh>, D::Error> {
+        let flat = cloud::bulk::f32s::deserialize(d)?;
+        if !flat.len().is_multiple_of(FPFH_LEN) {
+            return Err(D::Error::custom(format!(
+                "{} feature values is not a whole number of {FPFH_LEN}-bin histograms",
+                flat.len()
+            )));
+        }
+        Ok(flat
+            .chunks_exact(FPFH_LEN)
+            .map(|c| c.try_into().expect("chunks of FPFH_LEN"))
+            .collect())
     }
 }

@@ -35,7 +35,7 @@ impl Default for DatabaseParams {
 
 /// One object class: its mesh in the object frame (resting on z = 0), its surface points with
 /// a symmetry label each, and its grasps.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct ObjectModel {
     pub name: String,
     pub mesh: Mesh,
@@ -108,7 +108,7 @@ impl ObjectModel {
     }
 }
 
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Database {
     pub objects: Vec<ObjectModel>,
     /// Where it came from: "builtin" or the manifest's path.
@@ -177,6 +177,28 @@ impl Database {
         } else {
             Self::from_manifest(Path::new(spec), &DatabaseParams::default())
         }
+    }
+
+    /// What `load(spec)` builds from, as bytes that change whenever its result may: "builtin",
+    /// or the manifest's text and the content of each mesh file it lists. Read, not
+    /// parsed: a cache of what is derived from the database is keyed by it.
+    pub fn source(spec: &str) -> Result<Vec<u8>, WorldError> {
+        if spec == "builtin" {
+            return Ok(b"builtin".to_vec());
+        }
+        let path = Path::new(spec);
+        let text = std::fs::read_to_string(path).map_err(|e| cloud::io::FileError::io(path, e))?;
+        let manifest: Manifest =
+            toml::from_str(&text).map_err(|e| WorldError::invalid(spec, e.to_string()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut bytes = text.into_bytes();
+        for entry in &manifest.object {
+            let mesh = dir.join(&entry.mesh);
+            let content = std::fs::read(&mesh).map_err(|e| cloud::io::FileError::io(&mesh, e))?;
+            bytes.extend_from_slice(&(content.len() as u64).to_le_bytes());
+            bytes.extend_from_slice(&content);
+        }
+        Ok(bytes)
     }
 
     pub fn from_manifest(path: &Path, params: &DatabaseParams) -> Result<Self, WorldError> {

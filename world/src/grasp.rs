@@ -19,7 +19,7 @@ pub enum GraspKind {
 }
 
 /// A gripper pose in the object frame.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Grasp {
     pub pose: Isometry3<f32>,
     pub kind: GraspKind,

@@ -4,7 +4,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use std::f32::consts::TAU;
 
 /// A triangle mesh in metres. The built-in builders make closed shells; a mesh may hold several.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Mesh {
     pub vertices: Vec<Point3<f32>>,
     pub triangles: Vec<[u32; 3]>,

@@ -46,15 +46,11 @@ pub fn eval(args: EvalArgs) -> Result<()> {
         plots::ensure_font().context("--report")?;
     }
     let params = launcher::episode::load_stage_params(args.params.as_deref())?;
-    let db = launcher::open::database(&args.db)?;
+    let (db, derived) = launcher::open::derived(&args.db, &params, pipeline::Parts::ALL)?;
     let scenes = launcher::eval::load_scenes(&args.scenes, &db, args.seed)
         .with_context(|| format!("--scenes {}", args.scenes))?;
-    eprintln!(
-        "{} scenes × {} policies; building the registration templates …",
-        scenes.len(),
-        policies.len()
-    );
-    let stages = Stages::new(&db, params);
+    eprintln!("{} scenes × {} policies …", scenes.len(), policies.len());
+    let stages = Stages::with_derived(&db, params, derived);
     let summaries = launcher::eval::evaluate(&stages, &scenes, &policies, args.seed, true)?;
     print!(
         "{}",

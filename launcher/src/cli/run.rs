@@ -7,7 +7,8 @@ use clap::Args;
 use launcher::episode::Stages;
 use launcher::summary::Outcome;
 
-use super::shared::{graph_settings, open_world, WorldArgs};
+use super::shared::{graph_settings, WorldArgs};
+use world::Scene;
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -62,11 +63,18 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(p) = &args.policy {
         params.planner.policy = p.parse().map_err(anyhow::Error::msg).context("--policy")?;
     }
-    let (db, scene) = open_world(&args.world)?;
+    // In one process every part; for the graph, none here: `run_graph` makes sure the
+    // processes find theirs.
+    let parts = if args.in_process {
+        pipeline::Parts::ALL
+    } else {
+        pipeline::Parts::NONE
+    };
+    let (db, derived) = launcher::open::derived(&args.world.db, &params, parts)?;
+    let scene = Scene::resolve(&args.world.scene, &db)?;
     let s = if args.in_process {
-        eprintln!("building the registration templates …");
         let policy = params.planner.policy;
-        let stages = Stages::new(&db, params);
+        let stages = Stages::with_derived(&db, params, derived);
         let planner = stages.planner(policy);
         let s = launcher::episode::run_episode(&stages, &planner, &scene, args.seed)?;
         for (k, st) in s.steps.iter().enumerate() {

@@ -5,9 +5,8 @@ fn main() -> std::process::ExitCode {
         "belief",
         "Keeps the hypotheses about the target and their probabilities",
         |ctx| {
-            let db = ctx.database()?;
-            let models = belief::class_models(&db);
-            let stage = pipeline::BeliefStage::new(&models, &ctx.params);
+            let (_, derived) = ctx.derived("belief", pipeline::Parts::BELIEF)?;
+            let stage = pipeline::BeliefStage::new(&derived.models, &ctx.params);
             node::serve(ctx, &stage)
         },
     )

@@ -5,9 +5,8 @@ fn main() -> std::process::ExitCode {
         "planner",
         "Chooses where the robot looks next, or the grasp",
         |ctx| {
-            let db = ctx.database()?;
-            let models = belief::class_models(&db);
-            let planner = pipeline::planner(&models, &ctx.params, None);
+            let (_, derived) = ctx.derived("planner", pipeline::Parts::PLANNER)?;
+            let planner = pipeline::planner(&derived, &ctx.params, None);
             let stage = pipeline::PlanStage::new(&planner, &ctx.params);
             node::serve(ctx, &stage)
         },

@@ -61,7 +61,7 @@ fn decision(h: &CommandHeader, payload: &[u8]) -> Option<Decision> {
 
 fn run(args: &Args) -> Result<()> {
     let ctx = Context::new(args.node.clone())?;
-    let db = ctx.database()?;
+    let (db, _) = ctx.derived("pr2sim", pipeline::Parts::NONE)?;
     let scene = Scene::resolve(&args.scene, &db)?;
     let sim = SimWorld::new(&scene, &db, ctx.params.pr2.clone())?;
     let mut hint = scene.target_hint(&db);

@@ -6,8 +6,8 @@ fn main() -> std::process::ExitCode {
         "registrar",
         "Registers every database class to the target segment",
         |ctx| {
-            let db = ctx.database()?;
-            let stage = pipeline::RegisterStage::new(&db, &ctx.params);
+            let (_, derived) = ctx.derived("registrar", pipeline::Parts::REGISTRAR)?;
+            let stage = pipeline::RegisterStage::new(derived.templates, &ctx.params);
             node::serve(ctx, &stage)
         },
     )
