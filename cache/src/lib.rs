@@ -186,20 +186,10 @@ pub struct Opened {
 }
 
 /// The database `spec` names and the `parts` of what is derived from it under `params`: read
-/// from the cache when it holds them, else built (all parts, so that the next process finds
+/// from the cache at `location` when it holds them, else built (all parts, so that the next process finds
 /// them) and kept. `progress` hears what is being built. An error only for a database that
 /// cannot be loaded; a cache that cannot be read or written is built around and said so.
 pub fn open(
-    spec: &str,
-    params: &StageParams,
-    parts: Parts,
-    progress: &mut dyn FnMut(&str),
-) -> Result<Opened, WorldError> {
-    open_in(&Location::from_env(), spec, params, parts, progress)
-}
-
-/// [`open`] with the cache at `location`.
-pub fn open_in(
     location: &Location,
     spec: &str,
     params: &StageParams,
@@ -289,18 +279,19 @@ pub struct Built {
 
 /// Builds every part anew and writes the cache file (`vantage db build`).
 pub fn rebuild(
+    location: &Location,
     spec: &str,
     params: &StageParams,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Built, RebuildError> {
     let key = Key::of(spec, params)?;
-    let dir = match Location::from_env() {
+    let dir = match location.clone() {
         Location::Dir(d) => d,
         Location::Off => return Err(RebuildError::Off),
     };
     let (_, _, written) = build(spec, params, &dir, key, progress)?;
     let path = written.map_err(|e| RebuildError::Write(dir.clone(), e))?;
-    let (header, bytes) = read_header(&path, key).map_err(RebuildError::ReadBack)?;
+    let (_, header, bytes) = read_header(&path, key).map_err(RebuildError::ReadBack)?;
     Ok(Built {
         path,
         key,
@@ -331,16 +322,19 @@ pub struct Inspection {
     pub state: Result<(Header, u64), String>,
 }
 
-pub fn inspect(spec: &str, params: &StageParams) -> Result<Inspection, WorldError> {
+pub fn inspect(
+    location: &Location,
+    spec: &str,
+    params: &StageParams,
+) -> Result<Inspection, WorldError> {
     let key = Key::of(spec, params)?;
-    let location = Location::from_env();
+    let location = location.clone();
     let path = match &location {
         Location::Dir(d) => Some(d.join(key.file_name())),
         Location::Off => None,
     };
     let state = match &path {
-        Some(p) => read_header(p, key).and_then(|(header, bytes)| {
-            let mut file = File::open(p).map_err(|e| e.to_string())?;
+        Some(p) => read_header(p, key).and_then(|(mut file, header, bytes)| {
             for s in &header.sections {
                 section_bytes(&mut file, s)?;
             }
@@ -484,7 +478,8 @@ fn prune(dir: &Path, kept: &Path) {
 }
 
 /// The header of the file at `path` if it is a sound cache of `key`, and the file's size.
-fn read_header(path: &Path, key: Key) -> Result<(Header, u64), String> {
+fn read_header(path: &Path, key: Key) -> Result<(File, Header, u64), String> {
+    // One handle for the header and the sections: a file pruned meanwhile reads on.
     let mut file = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -538,7 +533,7 @@ fn read_header(path: &Path, key: Key) -> Result<(Header, u64), String> {
             s.name
         ));
     }
-    Ok((header, size))
+    Ok((file, header, size))
 }
 
 /// A section's bytes, checked against its hash.
@@ -558,8 +553,7 @@ fn section_bytes(file: &mut File, s: &Section) -> Result<Vec<u8>, String> {
 
 /// The database and the parts asked for, from a sound cache file of `key`; why not, otherwise.
 fn read(path: &Path, key: Key, parts: Parts) -> Result<(Database, Derived), String> {
-    let (header, _) = read_header(path, key)?;
-    let mut file = File::open(path).map_err(|e| e.to_string())?;
+    let (mut file, header, _) = read_header(path, key)?;
     let mut section = |name: &str| -> Result<Vec<u8>, String> {
         let s = header
             .sections

@@ -157,7 +157,7 @@ pub fn run_graph(
     // The derived data, read or built here once, from the file the processes read (the same
     // key): not built by each process at once.
     let params = pipeline::load_stage_params(Some(&params_file))?;
-    cache::open_in(
+    cache::open(
         &settings.cache,
         &settings.db,
         &params,

@@ -17,8 +17,14 @@ pub fn database(name: &str) -> Result<Database> {
 /// The database and the derived `parts` under `params`, from the cache (`cache` crate) or
 /// built and kept there; what happened is said on stderr when it was not a plain read.
 pub fn derived(name: &str, params: &StageParams, parts: Parts) -> Result<(Database, Derived)> {
-    let opened = cache::open(name, params, parts, &mut |m| eprintln!("{m}"))
-        .with_context(|| format!("loading the database {name}"))?;
+    let opened = cache::open(
+        &cache::Location::from_env(),
+        name,
+        params,
+        parts,
+        &mut |m| eprintln!("{m}"),
+    )
+    .with_context(|| format!("loading the database {name}"))?;
     if let cache::Provenance::Built { .. } = opened.provenance {
         eprintln!("{}", opened.provenance);
     }

@@ -75,9 +75,13 @@ impl Context {
     /// The database `--db` names and the derived `parts` this stage needs, from the cache of
     /// derived data (built and kept there when it is not sound; said on stderr).
     pub fn derived(&self, name: &str, parts: Parts) -> Result<(Database, Derived)> {
-        let opened = cache::open(&self.args.db, &self.params, parts, &mut |m| {
-            eprintln!("{name}: {m}")
-        })
+        let opened = cache::open(
+            &cache::Location::from_env(),
+            &self.args.db,
+            &self.params,
+            parts,
+            &mut |m| eprintln!("{name}: {m}"),
+        )
         .with_context(|| format!("loading the database {}", self.args.db))?;
         eprintln!("{name}: {}", opened.provenance);
         Ok((opened.db, opened.derived))
