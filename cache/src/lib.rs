@@ -5,9 +5,10 @@
 //!
 //! *Key*: XXH3 of the file format, the code that derives (`build.rs`: the deriving crates'
 //! sources and `Cargo.lock`), the database's sources (`world::Database::source`: the manifest and
-//! its mesh files' bytes) and the parameters that shape the parts (the registrar's, the planner's
-//! sampling and direction bins, the belief's self margin) — not the others, so a change of, say,
-//! the policy or `accept_error` keeps the cache.
+//! its mesh files' bytes) and the parameters that shape the parts (the registrar's that build
+//! templates, `registrar::template::TemplateShape`; the planner's sampling and direction bins;
+//! the belief's self margin) — not the others, so a change of, say, the policy, `accept_error`
+//! or the SAC-IA iterations keeps the cache.
 //!
 //! *File*: [`MAGIC`], the format, the key, the header's length and hash, the header (postcard:
 //! what was built from what, when, how long it took, and each section's place, length and
@@ -97,7 +98,7 @@ pub struct Key(pub u64);
 impl Key {
     pub fn of(spec: &str, params: &StageParams) -> Result<Self, WorldError> {
         let shaping = serde_json::json!({
-            "registrar": params.registrar,
+            "templates": registrar::template::TemplateShape::of(&params.registrar),
             "planner_samples": params.planner.samples,
             "planner_direction_bin_deg": params.planner.direction_bin_deg,
             "belief_self_margin": params.belief.visibility.self_margin,
@@ -372,7 +373,7 @@ fn build(
         db.objects.len(),
         ms(t)
     ));
-    let derived = Derived::build_reporting(&db, params, Parts::ALL, &mut |name, took| {
+    let derived = Derived::build_to_keep(&db, params, &mut |name, took| {
         build_ms.push((name.to_string(), took));
         progress(&format!("{name}: {took:.0} ms"));
     });

@@ -65,7 +65,7 @@ fn what_is_read_back_is_what_was_built() {
         again.provenance
     );
     let db = Database::load(spec.to_str().unwrap()).unwrap();
-    let here = Derived::build(&db, &params, Parts::ALL);
+    let here = Derived::build_to_keep(&db, &params, &mut |_, _| {});
     assert_eq!(bytes(&again.db), bytes(&db));
     assert_eq!(bytes(&again.derived.models), bytes(&here.models));
     assert_eq!(bytes(&again.derived.templates), bytes(&here.templates));
@@ -148,6 +148,8 @@ fn the_key_follows_the_meshes_and_the_shaping_parameters_only() {
     policy.planner.policy = planner::Policy::Random;
     policy.belief.accept_error *= 2.0;
     policy.segmenter = Default::default();
+    policy.registrar.sac_iterations += 1;
+    policy.registrar.seed += 1;
     assert_eq!(
         Key::of(spec, &policy).unwrap(),
         key,

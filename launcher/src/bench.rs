@@ -450,3 +450,110 @@ mod tests {
         assert!(Percentiles::of(&[]).p50.is_nan());
     }
 }
+
+/// What the cache of derived data holds when a run starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CacheState {
+    /// `VANTAGE_CACHE=off`: every process derives its parts itself, as before there was a
+    /// cache.
+    Off,
+    /// An empty cache: the launcher builds it (and keeps it) before starting the processes.
+    Cold,
+    /// The cache built: every process reads its parts.
+    Warm,
+}
+
+/// The graph's start on scene 1, from `vantage run` being started.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartupRow {
+    pub cache: CacheState,
+    /// Until pr2sim's first scan is on the wire: every process up, its services open, the
+    /// graph listening (ms).
+    pub ready_ms: Percentiles,
+    /// Until the first command is on the wire (ms).
+    pub first_command_ms: Percentiles,
+}
+
+/// `vantage run` on scene 1 `repeats` times per cache state (cold once: it is cold only once),
+/// in `dir` (its cache folder is `dir/cache`, emptied first).
+pub fn startup_bench(dir: &Path, repeats: usize) -> Result<Vec<StartupRow>> {
+    let cache_dir = dir.join("cache");
+    let _ = std::fs::remove_dir_all(&cache_dir);
+    let vantage = crate::graph::find_binary("vantage");
+    let mut rows = Vec::new();
+    for (state, times) in [
+        (CacheState::Off, repeats),
+        (CacheState::Cold, 1),
+        (CacheState::Warm, repeats),
+    ] {
+        let (mut ready, mut first) = (Vec::new(), Vec::new());
+        for k in 0..times {
+            let log = dir.join(format!("startup-{state:?}-{k}.mcap"));
+            let env = match state {
+                CacheState::Off => std::ffi::OsString::from("off"),
+                _ => cache_dir.clone().into_os_string(),
+            };
+            let prefix = format!("vantage-startup-{}-{k}", std::process::id());
+            let t0 = monotonic_ns();
+            let out = Command::new(&vantage)
+                .args(["run", "--scene", "scene1", "--prefix", &prefix, "--record"])
+                .arg(&log)
+                .env("VANTAGE_CACHE", &env)
+                .stdin(Stdio::null())
+                .output()
+                .with_context(|| format!("starting {}", vantage.display()))?;
+            if !out.status.success() {
+                bail!(
+                    "vantage run (cache {state:?}) failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            let log = wire::log::read_log(&log)?;
+            let first_of = |service: &str| {
+                log.of(service)
+                    .map(|m| m.stamp().publish_ns)
+                    .min()
+                    .map(|ns| ns.saturating_sub(t0) as f64 / 1e6)
+            };
+            ready.extend(first_of("scan"));
+            first.extend(first_of("command"));
+        }
+        rows.push(StartupRow {
+            cache: state,
+            ready_ms: Percentiles::of(&ready),
+            first_command_ms: Percentiles::of(&first),
+        });
+    }
+    Ok(rows)
+}
+
+pub fn startup_table(rows: &[StartupRow]) -> String {
+    let mut s = format!(
+        "startup, scene 1, from `vantage run` started (median of n, max)\n{:<8} {:>3} {:>18} {:>24}\n",
+        "cache", "n", "graph ready ms", "first command ms"
+    );
+    for r in rows {
+        s += &format!(
+            "{:<8} {:>3} {:>9.0} ({:>6.0}) {:>15.0} ({:>6.0})\n",
+            format!("{:?}", r.cache).to_lowercase(),
+            r.first_command_ms.n,
+            r.ready_ms.p50,
+            r.ready_ms.max,
+            r.first_command_ms.p50,
+            r.first_command_ms.max
+        );
+    }
+    let of = |c: CacheState| {
+        rows.iter()
+            .find(|r| r.cache == c)
+            .map(|r| r.first_command_ms.p50)
+    };
+    if let (Some(off), Some(warm)) = (of(CacheState::Off), of(CacheState::Warm)) {
+        s += &format!(
+            "first command: warm cache {:.1}× faster than none\n",
+            off / warm
+        );
+    }
+    s
+}

@@ -71,6 +71,10 @@ enum Command {
     /// MCAP logs: what one holds, or recover one cut short.
     #[command(subcommand)]
     Mcap(McapCommand),
+    /// The cache of derived data (templates, class models, planner views): build it, or say
+    /// what it holds. Where: $VANTAGE_CACHE (or `off`), else ~/.cache/vantage.
+    #[command(subcommand)]
+    Db(cli::db::DbCommand),
 }
 
 fn main() -> std::process::ExitCode {
@@ -101,6 +105,7 @@ fn execute(command: Command) -> Result<()> {
             count,
         } => launcher::bench::ipc_peer(&prefix, &socket, count)?,
         Command::Mcap(command) => cli::mcap::mcap(command)?,
+        Command::Db(command) => cli::db::db(command)?,
         Command::Scan(args) => cli::scan::scan(args)?,
     }
     Ok(())

@@ -59,17 +59,28 @@ pub struct Derived {
 }
 
 impl Derived {
-    /// Builds the parts asked for. Views are built filled (every self-occlusion bin cast), so
-    /// that a planner over them never casts; the same decisions as filling on demand.
+    /// Builds the parts asked for, in memory for this process: the views' self-occlusion
+    /// tables fill as the planner asks (as before there was a cache).
     pub fn build(db: &Database, params: &StageParams, parts: Parts) -> Self {
-        Self::build_reporting(db, params, parts, &mut |_, _| {})
+        Self::build_reporting(db, params, parts, false, &mut |_, _| {})
     }
 
-    /// [`Derived::build`], telling `done` each part's name and build time (ms) as it is built.
-    pub fn build_reporting(
+    /// Every part, to be kept: the views filled (every self-occlusion bin cast), so that a
+    /// planner over them never casts — the same decisions as filling on demand, since a cast
+    /// depends only on its bin and sample. `done` hears each part's name and build time (ms).
+    pub fn build_to_keep(
+        db: &Database,
+        params: &StageParams,
+        done: &mut dyn FnMut(&'static str, f64),
+    ) -> Self {
+        Self::build_reporting(db, params, Parts::ALL, true, done)
+    }
+
+    fn build_reporting(
         db: &Database,
         params: &StageParams,
         parts: Parts,
+        fill_views: bool,
         done: &mut dyn FnMut(&'static str, f64),
     ) -> Self {
         let mut timed = |name: &'static str, wanted: bool, build: &mut dyn FnMut()| {
@@ -92,7 +103,11 @@ impl Derived {
         });
         let mut views: Arc<[ClassView]> = Arc::new([]);
         timed("views", parts.views, &mut || {
-            views = Planner::filled_views(&models, &params.planner, &params.belief).into();
+            views = if fill_views {
+                Planner::filled_views(&models, &params.planner, &params.belief).into()
+            } else {
+                Planner::views_of(&models, &params.planner).into()
+            };
         });
         Self {
             models: if parts.models { models } else { Vec::new() },

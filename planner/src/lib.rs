@@ -101,10 +101,7 @@ impl<'m> Planner<'m> {
         params: PlannerParams,
         belief_params: BeliefParams,
     ) -> Self {
-        let classes: Vec<ClassView> = models
-            .iter()
-            .map(|m| ClassView::new(m, params.samples, params.direction_bin_deg))
-            .collect();
+        let classes = Self::views_of(models, &params);
         Self::with_views(models, classes.into(), camera, params, belief_params)
     }
 
@@ -126,6 +123,14 @@ impl<'m> Planner<'m> {
         }
     }
 
+    /// Each class's view, its self-occlusion table to be cast as planning asks.
+    pub fn views_of(models: &[ClassModel], params: &PlannerParams) -> Vec<ClassView> {
+        models
+            .iter()
+            .map(|m| ClassView::new(m, params.samples, params.direction_bin_deg))
+            .collect()
+    }
+
     /// Each class's view with its whole self-occlusion table cast, for the cache: a planner over
     /// them never casts.
     pub fn filled_views(
@@ -133,14 +138,11 @@ impl<'m> Planner<'m> {
         params: &PlannerParams,
         belief_params: &BeliefParams,
     ) -> Vec<ClassView> {
-        models
-            .iter()
-            .map(|m| {
-                let view = ClassView::new(m, params.samples, params.direction_bin_deg);
-                view.fill(m, belief_params.visibility.self_margin);
-                view
-            })
-            .collect()
+        let views = Self::views_of(models, params);
+        for (view, m) in views.iter().zip(models) {
+            view.fill(m, belief_params.visibility.self_margin);
+        }
+        views
     }
 
     pub fn views(&self) -> &[ClassView] {

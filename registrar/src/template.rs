@@ -67,6 +67,38 @@ pub struct Template {
     pub handle_axis: Option<[f32; 2]>,
 }
 
+/// The registrar parameters a template is built from — every one [`Template::build`] and
+/// [`describe`] read, and no other: the cache of derived data is keyed by them (a change of the
+/// SAC-IA or ICP parameters keeps the templates).
+#[derive(serde::Serialize)]
+pub struct TemplateShape {
+    pub voxel: f32,
+    pub normal_radius: f32,
+    pub feature_radius: f32,
+    pub template_azimuths: usize,
+    pub template_torsos: Vec<f32>,
+    pub template_voxel: f32,
+    pub model_spacing: f32,
+    pub truncation: f32,
+    pub grid_reach: f32,
+}
+
+impl TemplateShape {
+    pub fn of(p: &RegistrarParams) -> Self {
+        Self {
+            voxel: p.voxel,
+            normal_radius: p.normal_radius,
+            feature_radius: p.feature_radius,
+            template_azimuths: p.template_azimuths,
+            template_torsos: p.template_torsos.clone(),
+            template_voxel: p.template_voxel,
+            model_spacing: p.model_spacing,
+            truncation: p.truncation,
+            grid_reach: p.fitness_cap.max(p.max_correspondence_distance),
+        }
+    }
+}
+
 impl Template {
     /// Renders the class alone on the default table from `template_azimuths` × torso heights.
     pub fn build(db: &Database, class_index: usize, params: &RegistrarParams) -> Self {
@@ -129,7 +161,7 @@ impl Template {
                     .map_or(0, |(i, _)| model.labels[i])
             })
             .collect();
-        let reach = params.fitness_cap.max(params.max_correspondence_distance);
+        let reach = TemplateShape::of(params).grid_reach;
         Self {
             class_index,
             view_points,

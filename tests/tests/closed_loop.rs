@@ -71,3 +71,52 @@ fn the_same_seed_gives_the_same_decisions_on_any_thread_count() {
         assert_eq!(a.total_cost, b.total_cost);
     }
 }
+
+#[test]
+fn derived_data_read_from_the_cache_decides_as_data_built_in_memory() {
+    let db = Database::builtin();
+    let params = StageParams::default();
+    let in_memory = Stages::new(&db, params.clone());
+    let dir = tempfile::tempdir().unwrap();
+    let location = cache::Location::Dir(dir.path().to_path_buf());
+    // Built and kept, then read back: the views come back with every bin cast, where those
+    // built in memory cast on demand.
+    cache::open(
+        &location,
+        "builtin",
+        &params,
+        pipeline::Parts::NONE,
+        &mut |_| {},
+    )
+    .unwrap();
+    let opened = cache::open(
+        &location,
+        "builtin",
+        &params,
+        pipeline::Parts::ALL,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(matches!(
+        opened.provenance,
+        cache::Provenance::Loaded { .. }
+    ));
+    let cached = Stages::with_derived(&db, params, opened.derived);
+    let seed = 6100;
+    let scenes = load_scenes("random:6", &db, seed).unwrap();
+    for policy in [Policy::Greedy, Policy::Random] {
+        let (a, b) = (in_memory.planner(policy), cached.planner(policy));
+        for scene in &scenes {
+            let x = run_episode(&in_memory, &a, scene, seed).unwrap();
+            let y = run_episode(&cached, &b, scene, seed).unwrap();
+            let steps = |s: &launcher::summary::Summary| {
+                s.steps
+                    .iter()
+                    .map(|st| (st.robot, st.action.clone(), st.utility))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(steps(&x), steps(&y), "{policy:?} on {}", scene.name);
+            assert_eq!(x.decision, y.decision, "{policy:?} on {}", scene.name);
+        }
+    }
+}

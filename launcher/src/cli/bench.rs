@@ -34,6 +34,9 @@ pub enum BenchStage {
     Segment(launcher::osd::SegmentBenchArgs),
 }
 
+/// `vantage run`s per cache state in the startup rows.
+const STARTUP_REPEATS: usize = 3;
+
 pub fn bench(args: BenchArgs) -> Result<()> {
     if let Some(BenchStage::Segment(a)) = &args.stage {
         return launcher::osd::bench_segment(a);
@@ -48,8 +51,13 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         serde_json::to_string_pretty(&rows)?
     } else {
         let dir = std::env::temp_dir().join(format!("vantage-bench-runs-{}", std::process::id()));
+        let mut startup = None;
         let paths = if args.log.is_empty() {
             std::fs::create_dir_all(&dir)?;
+            eprintln!(
+                "starting `vantage run` on scene1 {STARTUP_REPEATS}× without a cache, once building it, {STARTUP_REPEATS}× with it …"
+            );
+            startup = Some(launcher::bench::startup_bench(&dir, STARTUP_REPEATS)?);
             let graph = launcher::graph::Graph::builtin();
             let db = Database::builtin();
             let mut paths = Vec::new();
@@ -57,7 +65,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                 let scene = Scene::resolve(name, &db)?;
                 let path = dir.join(format!("{name}.mcap"));
                 eprintln!("running the graph on {name} …");
-                let settings = launcher::graph::RunSettings::new(
+                let mut settings = launcher::graph::RunSettings::new(
                     format!("vantage-bench-{}", std::process::id()),
                     name,
                     &db,
@@ -66,6 +74,8 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                     graph.params.clone(),
                     Some(path.clone()),
                 );
+                // The cache the startup runs built: the stages as a user's second run has them.
+                settings.cache = cache::Location::Dir(dir.join("cache"));
                 launcher::live::run_graph(
                     &graph,
                     &settings,
@@ -86,8 +96,11 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             .collect::<Result<Vec<_>, _>>()?;
         let b = launcher::bench::from_logs(&logs);
         print!("{}", launcher::bench::graph_table(&b));
+        if let Some(rows) = &startup {
+            print!("{}", launcher::bench::startup_table(rows));
+        }
         let _ = std::fs::remove_dir_all(&dir);
-        serde_json::to_string_pretty(&b)?
+        serde_json::to_string_pretty(&serde_json::json!({ "graph": b, "startup": startup }))?
     };
     if let Some(path) = &args.json {
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;

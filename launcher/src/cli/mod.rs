@@ -2,6 +2,7 @@
 //! `cli/`); `shared` holds what several share.
 
 pub mod bench;
+pub mod db;
 pub mod eval;
 pub mod mcap;
 pub mod optimal;
