@@ -2,11 +2,10 @@
 //! from around the table, each described by FPFH in its own right (a complete model's features
 //! do not match a partial view's), over the model's uniform surface points for scoring.
 
-use std::num::NonZeroUsize;
+use std::cmp::Ordering;
 use std::sync::OnceLock;
 
 use cloud::{estimate_normals, voxel_downsample, KdTree, NearestGrid, Point, VoxelMode};
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 use world::scene::{RobotStart, Scene, SceneObject, Table};
 use world::{Database, Pr2Params, RobotPose, SimWorld};
@@ -39,8 +38,8 @@ pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> D
 /// hundredths of a millimetre (`cloud::NearestGrid::for_surface_scaled`'s tests).
 const DENSE_GRID_SCALE: f32 = 2.0;
 
-/// Serialised for the cache of derived data without its feature tree, which is built again on
-/// first use or by [`Template::prepare`].
+/// Serialised for the cache of derived data without its feature blocks, which are laid out
+/// again on first use or by [`Template::prepare`].
 #[derive(serde::Serialize, serde::Deserialize)]
 pub struct Template {
     pub class_index: usize,
@@ -50,7 +49,7 @@ pub struct Template {
     #[serde(with = "features")]
     pub features: Vec<Fpfh>,
     #[serde(skip)]
-    feature_tree: OnceLock<Option<ImmutableKdTree<f32, FPFH_LEN>>>,
+    feature_blocks: OnceLock<Vec<FeatureBlock>>,
     /// The model's dense surface points (object frame) and their symmetry labels, for ICP and
     /// the fitness error.
     #[serde(with = "cloud::bulk::points")]
@@ -165,7 +164,7 @@ impl Template {
         Self {
             class_index,
             view_points,
-            feature_tree: OnceLock::from(feature_tree(&features)),
+            feature_blocks: OnceLock::from(feature_blocks(&features)),
             features,
             model_surface: NearestGrid::for_surface_scaled(&model_points, reach, DENSE_GRID_SCALE),
             coarse_surface,
@@ -175,36 +174,84 @@ impl Template {
         }
     }
 
-    /// Builds what a template read back lacks (its feature tree), so that its first
+    /// Lays out what a template read back lacks (its feature blocks), so that its first
     /// registration costs no more than any other.
     pub fn prepare(&self) {
-        self.feature_tree
-            .get_or_init(|| feature_tree(&self.features));
+        self.feature_blocks
+            .get_or_init(|| feature_blocks(&self.features));
     }
 
-    /// Indices of the `k` view points whose features are nearest `f`.
+    /// Indices of the `k` view points whose features are nearest `f` (squared Euclidean
+    /// distance, nearest first, the lower index first among equals).
+    ///
+    /// By brute force, eight candidates at a time: in 33 dimensions a KD-tree prunes little
+    /// (kiddo's took 40 % of a first registration), while a pass over a few thousand features
+    /// in blocks vectorises. Each distance adds the squared differences dimension by dimension
+    /// from the first, as a KD-tree's leaf scan does, so the neighbours are the same
+    /// (`tests::brute_force_finds_the_kd_trees_neighbours`).
     pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
-        let tree = self
-            .feature_tree
-            .get_or_init(|| feature_tree(&self.features));
-        let (Some(tree), Some(k)) = (tree.as_ref(), NonZeroUsize::new(k)) else {
-            return Vec::new();
-        };
-        tree.query(f)
-            .nearest_n::<SquaredEuclidean<f32>>(k)
-            .execute()
-            .into_iter()
-            .map(|r| r.item as usize)
-            .collect()
+        let blocks = self
+            .feature_blocks
+            .get_or_init(|| feature_blocks(&self.features));
+        nearest_features(blocks, self.features.len(), f, k)
     }
 }
 
-fn feature_tree(features: &[Fpfh]) -> Option<ImmutableKdTree<f32, FPFH_LEN>> {
-    if features.is_empty() {
-        None
-    } else {
-        ImmutableKdTree::new_from_slice(features).ok()
+/// Eight features, dimension by dimension: `values[d][lane]`.
+#[derive(Clone)]
+struct FeatureBlock {
+    values: [[f32; LANES]; FPFH_LEN],
+}
+
+const LANES: usize = 8;
+
+fn feature_blocks(features: &[Fpfh]) -> Vec<FeatureBlock> {
+    features
+        .chunks(LANES)
+        .map(|chunk| {
+            // Lanes past the last feature are never read back (see `nearest_features`).
+            let mut values = [[0.0; LANES]; FPFH_LEN];
+            for (lane, feature) in chunk.iter().enumerate() {
+                for (d, v) in feature.iter().enumerate() {
+                    values[d][lane] = *v;
+                }
+            }
+            FeatureBlock { values }
+        })
+        .collect()
+}
+
+/// The `k` nearest of the `n` features laid out in `blocks`, nearest first.
+fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Vec<usize> {
+    if k == 0 || n == 0 {
+        return Vec::new();
     }
+    let mut found: Vec<(f32, usize)> = Vec::with_capacity(n);
+    for (b, block) in blocks.iter().enumerate() {
+        let mut acc = [0.0f32; LANES];
+        for (row, q) in block.values.iter().zip(f) {
+            for (a, v) in acc.iter_mut().zip(row) {
+                let d = v - q;
+                *a += d * d;
+            }
+        }
+        let first = b * LANES;
+        found.extend(
+            acc.iter()
+                .enumerate()
+                .map(|(lane, &d)| (d, first + lane))
+                .take(n.saturating_sub(first)),
+        );
+    }
+    let order = |a: &(f32, usize), b: &(f32, usize)| -> Ordering {
+        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+    };
+    if found.len() > k {
+        found.select_nth_unstable_by(k - 1, order);
+        found.truncate(k);
+    }
+    found.sort_unstable_by(order);
+    found.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Serde for the features: one run of little-endian f32s, `FPFH_LEN` per point.
@@ -231,5 +278,56 @@ mod features {
             .chunks_exact(FPFH_LEN)
             .map(|c| c.try_into().expect("chunks of FPFH_LEN"))
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    /// FPFH-like histograms: non-negative bins, three groups of eleven summing to 100 each.
+    fn histograms(n: usize, rng: &mut ChaCha8Rng) -> Vec<Fpfh> {
+        (0..n)
+            .map(|_| {
+                let mut f = [0.0f32; FPFH_LEN];
+                for group in f.chunks_mut(FPFH_LEN / 3) {
+                    let raw: Vec<f32> = group.iter().map(|_| rng.random::<f32>().powi(3)).collect();
+                    let sum: f32 = raw.iter().sum();
+                    for (g, r) in group.iter_mut().zip(raw) {
+                        *g = 100.0 * r / sum;
+                    }
+                }
+                f
+            })
+            .collect()
+    }
+
+    #[test]
+    fn brute_force_finds_the_kd_trees_neighbours() {
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        for n in [1, 7, 8, 9, 300, 4107] {
+            let features = histograms(n, &mut rng);
+            let blocks = feature_blocks(&features);
+            let tree: ImmutableKdTree<f32, FPFH_LEN> =
+                ImmutableKdTree::new_from_slice(&features).unwrap();
+            for q in histograms(50, &mut rng) {
+                for k in [1, 8, 24] {
+                    let ours = nearest_features(&blocks, n, &q, k);
+                    let theirs: Vec<usize> = tree
+                        .query(&q)
+                        .nearest_n::<SquaredEuclidean<f32>>(std::num::NonZeroUsize::new(k).unwrap())
+                        .execute()
+                        .into_iter()
+                        .map(|r| r.item as usize)
+                        .collect();
+                    assert_eq!(ours, theirs, "n {n}, k {k}");
+                }
+            }
+        }
+        assert!(nearest_features(&[], 0, &[0.0; FPFH_LEN], 5).is_empty());
     }
 }
