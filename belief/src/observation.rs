@@ -44,6 +44,34 @@ impl Camera {
         })
     }
 
+    /// Whether every point of the ball at `centre` (world frame) of `radius` is in view
+    /// (`Some(true)`), none is (`Some(false)`), or it cannot tell. A millimetre to spare on
+    /// each side, so that [`Camera::in_view`] of each point in the ball, rounding and all,
+    /// answers the same: the planner asks this of a hypothesis before asking it of each of its
+    /// samples.
+    pub fn ball_in_view(&self, centre: &Point, radius: f32) -> Option<bool> {
+        const SPARE: f32 = 1e-3;
+        let c = self.pose.inverse_transform_point(&centre.to_point3());
+        let r = radius + SPARE;
+        // Signed distances to the four side planes, positive inside.
+        let side = |t: f32, a: f32| [(t * c.z - a), (t * c.z + a)].map(|d| d / t.hypot(1.0));
+        let [tx, ty] = self.tan_half_fov;
+        let sides = side(tx, c.x).into_iter().chain(side(ty, c.y));
+        let (mut inside, mut outside) = (c.z - r > 0.0 && c.z + r <= self.max_range, false);
+        for d in sides {
+            inside &= d >= r;
+            outside |= d <= -r;
+        }
+        outside |= c.z + r < 0.0 || c.z - r > self.max_range;
+        if outside {
+            Some(false)
+        } else if inside {
+            Some(true)
+        } else {
+            None
+        }
+    }
+
     /// Whether a world point projects inside the image, in range.
     pub fn in_view(&self, p: &Point) -> bool {
         self.project(p)
@@ -169,5 +197,52 @@ impl ObservedDepth {
     pub fn hides(&self, p: &Point, margin: f32) -> bool {
         self.project(p)
             .is_some_and(|(col, row, z)| self.depth[row * self.width + col] < z - margin)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    use super::*;
+
+    /// Points of balls all over and around the view: where the ball test answers, every point
+    /// of the ball (its centre, its surface along many directions) answers the same.
+    #[test]
+    fn a_ball_in_or_out_of_view_means_each_of_its_points_is() {
+        let pose = Isometry3::from_parts(
+            Translation3::new(-1.0, 0.2, 1.3),
+            UnitQuaternion::face_towards(&Vector3::new(1.0, -0.1, -0.6), &Vector3::z()),
+        );
+        let camera = Camera::new(pose, &world::sim::CameraParams::default());
+        let (mut told, mut asked) = (0, 0);
+        let mut state = 0x9e37_79b9u32;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32
+        };
+        for _ in 0..4000 {
+            let centre = Point::new(
+                -1.5 + 4.0 * unit(),
+                -2.0 + 4.0 * unit(),
+                -0.5 + 3.0 * unit(),
+            );
+            let radius = 0.3 * unit();
+            asked += 1;
+            let Some(all) = camera.ball_in_view(&centre, radius) else {
+                continue;
+            };
+            told += 1;
+            for _ in 0..40 {
+                let d = Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+                let d = d.try_normalize(1e-6).unwrap_or(Vector3::x()) * radius * unit().sqrt();
+                let p = Point::from(centre.to_vector() + d);
+                assert_eq!(camera.in_view(&p), all, "{centre:?} r {radius}: {p:?}");
+            }
+        }
+        // The test tells most balls apart; the rest are left to the points.
+        assert!(told > asked / 2, "{told} of {asked}");
     }
 }

@@ -178,11 +178,13 @@ impl<'m> Planner<'m> {
         let prediction = gain::Prediction {
             placed: taking_part
                 .iter()
-                .map(|h| Placed {
-                    model: &self.models[h.class_index],
-                    view: &self.classes[h.class_index],
-                    pose: h.pose,
-                    table_z: s.table_z,
+                .map(|h| {
+                    Placed::new(
+                        &self.models[h.class_index],
+                        &self.classes[h.class_index],
+                        h.pose,
+                        s.table_z,
+                    )
                 })
                 .collect(),
             p: taking_part.iter().map(|h| h.p).collect(),
@@ -307,12 +309,7 @@ impl<'m> Planner<'m> {
     fn verify(&self, s: &Situation, here: RobotPose, best: usize) -> Option<Command> {
         let h = &s.belief.hypotheses[best];
         let view = &self.classes[h.class_index];
-        let placed = Placed {
-            model: &self.models[h.class_index],
-            view,
-            pose: h.pose,
-            table_z: s.table_z,
-        };
+        let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
         let v = &self.belief_params.visibility;
         let handle = |i: usize| view.part_label[view.part[i]] == ASYMMETRIC;
         let past: Vec<Camera> = s

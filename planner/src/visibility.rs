@@ -216,20 +216,40 @@ struct ClassSamples {
 }
 
 /// Where the hypothesis is and what may hide it.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 pub struct Placed<'a> {
     pub model: &'a ClassModel,
     pub view: &'a ClassView,
     pub pose: Pose2,
     pub table_z: f32,
+    /// Each sample in the world frame, worked out once: every camera of a prediction asks for
+    /// all of them.
+    world: Vec<Point>,
 }
 
-impl Placed<'_> {
+impl<'a> Placed<'a> {
+    pub fn new(model: &'a ClassModel, view: &'a ClassView, pose: Pose2, table_z: f32) -> Self {
+        let world = view
+            .samples
+            .iter()
+            .map(|s| {
+                let mut p = pose.transform_point(s);
+                p.z += table_z;
+                p
+            })
+            .collect();
+        Self {
+            model,
+            view,
+            pose,
+            table_z,
+            world,
+        }
+    }
+
     /// The sample `i` in the world frame.
     pub fn world(&self, i: usize) -> Point {
-        let mut p = self.pose.transform_point(&self.view.samples[i]);
-        p.z += self.table_z;
-        p
+        self.world[i]
     }
 
     /// Which samples any of `cameras` would see (the views taken so far).
@@ -265,10 +285,14 @@ impl Placed<'_> {
                 distance_to_segment(&c, &sensor, &centre) <= r + reach
             })
             .collect();
+        let in_view = camera.ball_in_view(&centre, reach);
+        if in_view == Some(false) {
+            return vec![false; self.view.samples.len()];
+        }
         (0..self.view.samples.len())
             .map(|i| {
                 let w = self.world(i);
-                if !camera.in_view(&w) {
+                if in_view.is_none() && !camera.in_view(&w) {
                     return false;
                 }
                 let m = self.view.samples[i];

@@ -223,10 +223,12 @@ fn feature_blocks(features: &[Fpfh]) -> Vec<FeatureBlock> {
 
 /// The `k` nearest of the `n` features laid out in `blocks`, nearest first.
 fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Vec<usize> {
-    if k == 0 || n == 0 {
+    // The best so far, sorted by (distance, index): candidates come in index order, so one
+    // that only ties the worst kept is not nearer, and most are turned away by one comparison.
+    let mut best: Vec<(f32, usize)> = Vec::with_capacity(k + 1);
+    if k == 0 {
         return Vec::new();
     }
-    let mut found: Vec<(f32, usize)> = Vec::with_capacity(n);
     for (b, block) in blocks.iter().enumerate() {
         let mut acc = [0.0f32; LANES];
         for (row, q) in block.values.iter().zip(f) {
@@ -236,22 +238,17 @@ fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Ve
             }
         }
         let first = b * LANES;
-        found.extend(
-            acc.iter()
-                .enumerate()
-                .map(|(lane, &d)| (d, first + lane))
-                .take(n.saturating_sub(first)),
-        );
+        for (lane, &d) in acc.iter().enumerate().take(n.saturating_sub(first)) {
+            let full = best.len() == k;
+            if full && d.total_cmp(&best[k - 1].0) != Ordering::Less {
+                continue;
+            }
+            let at = best.partition_point(|&(e, _)| e.total_cmp(&d) != Ordering::Greater);
+            best.insert(at, (d, first + lane));
+            best.truncate(k);
+        }
     }
-    let order = |a: &(f32, usize), b: &(f32, usize)| -> Ordering {
-        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
-    };
-    if found.len() > k {
-        found.select_nth_unstable_by(k - 1, order);
-        found.truncate(k);
-    }
-    found.sort_unstable_by(order);
-    found.into_iter().map(|(_, i)| i).collect()
+    best.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Serde for the features: one run of little-endian f32s, `FPFH_LEN` per point.
