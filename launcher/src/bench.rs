@@ -202,7 +202,7 @@ pub fn graph_table(b: &GraphBench) -> String {
     s += &row("decision cycle", &b.decision_cycle_ms, None, None);
     s += &format!(
         "decision cycle p50 {:.1} ms (goal < 250 ms); CPU time is over each process's life, \
-         startup (templates) included\n",
+         startup (reading the cache of derived data) included\n",
         b.decision_cycle_ms.p50
     );
     s
