@@ -32,6 +32,9 @@ def decisions(run):
 def runs(path):
     with open(path) as f:
         data = json.load(f)
+    # vantage eval --json: {"runs": [...], ...}; older builds wrote the array alone.
+    if isinstance(data, dict) and "runs" in data:
+        data = data["runs"]
     data = data if isinstance(data, list) else [data]
     return {(r["scene"], r["policy"], r["seed"]): r for r in data}
 

@@ -1,5 +1,6 @@
 //! `vantage eval`: many scenes in closed loop, the policies side by side, rayon across
-//! episodes, and the table of success, observations and cost per policy.
+//! episodes, the table of success, observations and cost per policy, and the calibration of
+//! the grasps' confidence (how often a grasp said at 0.9 is right).
 
 use std::path::Path;
 
@@ -82,6 +83,7 @@ pub fn evaluate(
 }
 
 /// Per policy: episodes, right decisions, mean observations, mean total cost.
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct PolicyStats {
     pub policy: String,
     pub episodes: usize,
@@ -120,6 +122,96 @@ pub fn stats_by_name(summaries: &[Summary], policies: &[String]) -> Vec<PolicySt
         .collect()
 }
 
+/// The confidence buckets of the calibration, [from, to) each, the last closed at 1.
+pub const CONFIDENCE_BUCKETS: [(f64, f64); 5] =
+    [(0.0, 0.5), (0.5, 0.8), (0.8, 0.9), (0.9, 0.95), (0.95, 1.0)];
+
+/// The grasps of one policy whose confidence fell in [from, to), and how many were right.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CalibrationRow {
+    pub policy: String,
+    pub from: f64,
+    pub to: f64,
+    pub grasps: usize,
+    pub right: usize,
+}
+
+/// Per policy and [`CONFIDENCE_BUCKETS`] bucket: the grasps decided with that confidence and
+/// the share right. A well calibrated belief is right in about the share its confidence says;
+/// a wrong grasp in the top bucket is the failure that matters most.
+pub fn calibration(summaries: &[Summary], policies: &[String]) -> Vec<CalibrationRow> {
+    policies
+        .iter()
+        .flat_map(|p| {
+            CONFIDENCE_BUCKETS
+                .iter()
+                .enumerate()
+                .map(move |(k, &(from, to))| {
+                    let grasps: Vec<&Summary> = summaries
+                        .iter()
+                        .filter(|s| &s.policy == p && s.outcome == Outcome::Grasp)
+                        .filter(|s| {
+                            s.decision
+                                .as_ref()
+                                .is_some_and(|d| bucket_of(d.confidence) == Some(k))
+                        })
+                        .collect();
+                    CalibrationRow {
+                        policy: p.clone(),
+                        from,
+                        to,
+                        grasps: grasps.len(),
+                        right: grasps.iter().filter(|s| s.correct == Some(true)).count(),
+                    }
+                })
+        })
+        .collect()
+}
+
+/// The bucket of [`CONFIDENCE_BUCKETS`] a confidence falls in (none outside [0, 1]).
+pub fn bucket_of(confidence: f64) -> Option<usize> {
+    let last = CONFIDENCE_BUCKETS.len() - 1;
+    CONFIDENCE_BUCKETS
+        .iter()
+        .position(|&(from, to)| confidence >= from && confidence < to)
+        .or((confidence == CONFIDENCE_BUCKETS[last].1).then_some(last))
+}
+
+/// The calibration as `vantage eval` prints it.
+pub fn calibration_table(rows: &[CalibrationRow]) -> String {
+    let mut out = format!(
+        "grasps by confidence
+{:<8} {:>11} {:>7} {:>6} {:>12}
+",
+        "policy", "confidence", "grasps", "right", "share right"
+    );
+    for r in rows {
+        let share = if r.grasps == 0 {
+            "-".to_string()
+        } else {
+            format!("{:.1}%", 100.0 * r.right as f64 / r.grasps as f64)
+        };
+        out += &format!(
+            "{:<8} {:>11} {:>7} {:>6} {:>12}
+",
+            r.policy,
+            format!("{:.2}–{:.2}", r.from, r.to),
+            r.grasps,
+            r.right,
+            share
+        );
+    }
+    out
+}
+
+/// What `vantage eval --json` writes: every run's summary, and the two tables.
+#[derive(serde::Serialize)]
+pub struct EvalFile<'a> {
+    pub runs: &'a [Summary],
+    pub stats: Vec<PolicyStats>,
+    pub calibration: Vec<CalibrationRow>,
+}
+
 /// The table `vantage eval` prints; costs also as a ratio to BFS's when BFS ran.
 pub fn table(stats: &[PolicyStats]) -> String {
     let bfs = stats
@@ -147,4 +239,21 @@ pub fn table(stats: &[PolicyStats]) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bucket_of;
+
+    #[test]
+    fn each_confidence_falls_in_one_bucket() {
+        assert_eq!(bucket_of(0.3), Some(0));
+        assert_eq!(bucket_of(0.5), Some(1));
+        assert_eq!(bucket_of(0.8999), Some(2));
+        assert_eq!(bucket_of(0.9), Some(3));
+        assert_eq!(bucket_of(0.95), Some(4));
+        assert_eq!(bucket_of(1.0), Some(4));
+        assert_eq!(bucket_of(1.2), None);
+        assert_eq!(bucket_of(f64::NAN), None);
+    }
 }

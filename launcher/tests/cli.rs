@@ -82,10 +82,28 @@ fn eval_writes_one_summary_per_scene_and_policy() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("greedy") && table.contains("bfs"), "{table}");
-    let all: Vec<serde_json::Value> =
-        serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert!(table.contains("grasps by confidence"), "{table}");
+    let file: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let all = file["runs"].as_array().unwrap();
     assert_eq!(all.len(), 8, "4 scenes × 2 policies");
-    for s in &all {
+    // The calibration counts every grasp once, in one bucket.
+    let buckets = file["calibration"].as_array().unwrap();
+    assert_eq!(buckets.len(), 2 * launcher::eval::CONFIDENCE_BUCKETS.len());
+    let grasps = |policy: &str| {
+        all.iter()
+            .filter(|s| s["policy"] == policy && s["outcome"] == "grasp")
+            .count() as u64
+    };
+    for policy in ["greedy", "bfs"] {
+        let counted: u64 = buckets
+            .iter()
+            .filter(|b| b["policy"] == policy)
+            .map(|b| b["grasps"].as_u64().unwrap())
+            .sum();
+        assert_eq!(counted, grasps(policy), "{policy}");
+    }
+    assert_eq!(file["stats"].as_array().unwrap().len(), 2);
+    for s in all {
         for field in [
             "scene",
             "policy",

@@ -52,12 +52,17 @@ pub fn eval(args: EvalArgs) -> Result<()> {
     eprintln!("{} scenes × {} policies …", scenes.len(), policies.len());
     let stages = Stages::with_derived(&db, params, derived);
     let summaries = launcher::eval::evaluate(&stages, &scenes, &policies, args.seed, true)?;
-    print!(
-        "{}",
-        launcher::eval::table(&launcher::eval::stats(&summaries, &policies))
-    );
+    let stats = launcher::eval::stats(&summaries, &policies);
+    let names: Vec<String> = policies.iter().map(|p| p.name().to_string()).collect();
+    let calibration = launcher::eval::calibration(&summaries, &names);
+    print!("{}", launcher::eval::table(&stats));
+    print!("{}", launcher::eval::calibration_table(&calibration));
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&summaries)?;
+        let text = serde_json::to_string_pretty(&launcher::eval::EvalFile {
+            runs: &summaries,
+            stats,
+            calibration,
+        })?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {} summaries to {}", summaries.len(), path.display());
     }

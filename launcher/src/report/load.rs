@@ -10,8 +10,9 @@ use crate::live::RunInfo;
 use crate::summary::Summary;
 use crate::watch::{RunContext, Watch};
 
-/// The runs a file holds: a summary (`vantage run --summary`), an array of them (`vantage eval
-/// --json`), or an MCAP log that `vantage run` recorded.
+/// The runs a file holds: a summary (`vantage run --summary`), `vantage eval --json`'s file (its
+/// `runs`; an array of summaries, as older builds wrote it), or an MCAP log that `vantage run`
+/// recorded.
 pub fn load_runs(path: &Path) -> Result<Vec<Summary>> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     if wire::log::is_mcap(&bytes) {
@@ -19,6 +20,12 @@ pub fn load_runs(path: &Path) -> Result<Vec<Summary>> {
     }
     let value: serde_json::Value = serde_json::from_slice(&bytes)
         .with_context(|| format!("{}: neither an MCAP log nor a summary JSON", path.display()))?;
+    let value = match value {
+        serde_json::Value::Object(mut o) if o.contains_key("runs") => {
+            o.remove("runs").unwrap_or_default()
+        }
+        v => v,
+    };
     let runs = if value.is_array() {
         serde_json::from_value(value)
     } else {

@@ -87,13 +87,15 @@ pub(super) fn batch_page(
     images.extend([success_png, cost_png, dist_png].map(|p| (p, plots::CHART_SIZE)));
 
     let stats = crate::eval::stats_by_name(runs, &names);
+    let calibration = crate::eval::calibration(runs, &names);
     let mut html = page_head("Vantage: evaluation");
     let _ = write!(
         html,
-        "<h1>Evaluation: {} scenes, {} episodes</h1>\n<pre>{}</pre>\n",
+        "<h1>Evaluation: {} scenes, {} episodes</h1>\n<pre>{}</pre>\n<pre>{}</pre>\n",
         scene_links.len(),
         runs.len(),
-        html_escape(&crate::eval::table(&stats))
+        html_escape(&crate::eval::table(&stats)),
+        html_escape(&crate::eval::calibration_table(&calibration))
     );
     html += "<img src=\"success.png\"><img src=\"cost.png\"><img src=\"cost-distribution.png\">\n";
     html += "<h2>Episodes</h2>\n<table>\n<tr><th>scene</th><th>policy</th><th>outcome</th>\
