@@ -14,6 +14,15 @@ const SOURCES: &[&str] = &[
     "../pipeline/src/derived.rs",
     "src",
     "../Cargo.lock",
+    // Features and profiles change what a dependency computes (parry's ray casts).
+    "../Cargo.toml",
+    "../cloud/Cargo.toml",
+    "../world/Cargo.toml",
+    "../belief/Cargo.toml",
+    "../registrar/Cargo.toml",
+    "../planner/Cargo.toml",
+    "../pipeline/Cargo.toml",
+    "Cargo.toml",
 ];
 
 fn files(path: &Path, out: &mut Vec<PathBuf>) {

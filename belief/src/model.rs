@@ -131,10 +131,25 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
 }
 
 impl ClassModel {
-    /// The model with the mesh of `object` (its class), as read back from a cache.
-    pub fn with_mesh(mut self, object: &world::ObjectModel) -> Self {
+    /// The model with the mesh of `object` (its class), as read back from a cache; an error
+    /// when it is not that class's or its parts disagree in size (nothing may index past them).
+    pub fn with_mesh(mut self, object: &world::ObjectModel) -> Result<Self, String> {
+        let n = self.points.len();
+        let sizes = [self.labels.len(), self.surface.len(), self.hull_faces.len()];
+        if self.name != object.name {
+            return Err(format!(
+                "a model of {} for the class {}",
+                self.name, object.name
+            ));
+        }
+        if sizes.iter().any(|&m| m != n) {
+            return Err(format!(
+                "{}: labels, grid and hull faces of {sizes:?} points for {n}",
+                self.name
+            ));
+        }
         self.mesh = object.mesh.to_trimesh();
-        self
+        Ok(self)
     }
 
     /// The model's parts — the points of each symmetry label present (a pan's body, its

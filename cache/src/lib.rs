@@ -14,12 +14,15 @@
 //! what was built from what, when, how long it took, and each section's place, length and
 //! hash), then the sections (postcard; grids and points as runs of little-endian bytes). A
 //! process reads the header and only the sections it needs, each checked against its hash
-//! before it is decoded, and decoded values checked for consistent sizes.
+//! before it is decoded, and what is decoded checked by its own crate before anything indexes
+//! it (`ObjectModel::check`, `ClassModel::with_mesh`, `Template::check`, the grids' and views'
+//! deserialisers): sizes that agree, the classes in the database's order.
 //!
 //! *Where*: `$VANTAGE_CACHE` (a folder, or `off` to derive in memory every time), else
 //! `$XDG_CACHE_HOME/vantage`, `~/.cache/vantage`, or the temporary folder. Written to a
 //! temporary file and renamed, so processes building at once never see half a file; the
-//! [`KEEP`] most recently used files are kept.
+//! [`KEEP`] most recently used files are kept. A folder that cannot be written: each process
+//! derives only its own parts in memory, as without a cache.
 
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -43,9 +46,13 @@ pub const MAGIC: &[u8; 16] = b"VANTAGE DERIVED\n";
 pub const FORMAT: u32 = 1;
 /// The hash of the deriving code this build was made from (`build.rs`).
 pub const CODE: &str = env!("VANTAGE_DERIVATION_CODE");
-/// Cache files kept in the folder (the most recently used): 60–70 MiB each for the built-in
+/// Cache files kept in the folder (the most recently used): about 75 MiB each for the built-in
 /// database.
 pub const KEEP: usize = 4;
+
+/// How a temporary cache file's name ends, and the age past which one is a dead writer's.
+const TEMP_SUFFIX: &str = ".tmp";
+const TEMP_MAX_AGE: std::time::Duration = std::time::Duration::from_secs(600);
 
 /// Magic, format, key, header length, header hash.
 const PREFIX: usize = 16 + 4 + 8 + 8 + 8;
@@ -199,21 +206,23 @@ pub fn open(
 ) -> Result<Opened, WorldError> {
     let t = Instant::now();
     let key = Key::of(spec, params)?;
-    let dir = match location.clone() {
-        Location::Off => {
-            let db = Database::load(spec)?;
-            let derived = Derived::build(&db, params, parts);
-            let provenance = Provenance::Built {
+    // Only the parts asked for, in memory, the views cast on demand: when nothing can be kept,
+    // building the rest would be wasted.
+    let in_memory = |why: String| -> Result<Opened, WorldError> {
+        let db = Database::load(spec)?;
+        let derived = Derived::build(&db, params, parts);
+        Ok(Opened {
+            db,
+            derived,
+            provenance: Provenance::Built {
                 path: None,
-                why: "the cache is off (VANTAGE_CACHE=off)".into(),
+                why,
                 ms: ms(t),
-            };
-            return Ok(Opened {
-                db,
-                derived,
-                provenance,
-            });
-        }
+            },
+        })
+    };
+    let dir = match location.clone() {
+        Location::Off => return in_memory("the cache is off (VANTAGE_CACHE=off)".into()),
         Location::Dir(dir) => dir,
     };
     let path = dir.join(key.file_name());
@@ -233,6 +242,11 @@ pub fn open(
         }
         Err(why) => why,
     };
+    if let Err(e) = writable(&dir) {
+        let why = format!("{why}; {} cannot be written: {e}", dir.display());
+        progress(&format!("deriving in memory ({why}) …"));
+        return in_memory(why);
+    }
     progress(&format!("building the derived data of {spec} ({why}) …"));
     let (db, derived, written) = build(spec, params, &dir, key, progress)?;
     let derived = Derived {
@@ -268,6 +282,17 @@ pub fn open(
             ms: ms(t),
         },
     })
+}
+
+/// Whether a file can be made in `dir` (made if need be): tried before building every part to
+/// keep them.
+fn writable(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    tempfile::Builder::new()
+        .prefix(".probe")
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(dir)
+        .map(drop)
 }
 
 /// What [`rebuild`] made.
@@ -335,12 +360,9 @@ pub fn inspect(
         Location::Off => None,
     };
     let state = match &path {
-        Some(p) => read_header(p, key).and_then(|(mut file, header, bytes)| {
-            for s in &header.sections {
-                section_bytes(&mut file, s)?;
-            }
-            Ok((header, bytes))
-        }),
+        // Read as a run would read it, every part decoded and checked.
+        Some(p) => read(p, key, Parts::ALL)
+            .and_then(|_| read_header(p, key).map(|(_, header, bytes)| (header, bytes))),
         None => Err("the cache is off (VANTAGE_CACHE=off)".into()),
     };
     Ok(Inspection {
@@ -377,7 +399,14 @@ fn build(
         build_ms.push((name.to_string(), took));
         progress(&format!("{name}: {took:.0} ms"));
     });
-    let written = write(dir, key, spec, &db, &derived, build_ms);
+    // The files read again for the build: kept only if they are still what the key says.
+    let written = if Key::of(spec, params)? == key {
+        write(dir, key, spec, &db, &derived, build_ms)
+    } else {
+        Err(std::io::Error::other(
+            "the database's files changed while it was built; not kept",
+        ))
+    };
     Ok((db, derived, written))
 }
 
@@ -438,25 +467,25 @@ fn write(
     }
     std::fs::create_dir_all(dir)?;
     let path = dir.join(key.file_name());
-    let temp = dir.join(format!("{}.{}.tmp", key.file_name(), std::process::id()));
-    let result = (|| {
-        let mut f = std::io::BufWriter::new(File::create(&temp)?);
-        f.write_all(MAGIC)?;
-        f.write_all(&FORMAT.to_le_bytes())?;
-        f.write_all(&key.0.to_le_bytes())?;
-        f.write_all(&(header.len() as u64).to_le_bytes())?;
-        f.write_all(&xxh3_64(&header).to_le_bytes())?;
-        f.write_all(&header)?;
-        for (_, b) in &blobs {
-            f.write_all(b)?;
-        }
-        f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&temp, &path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
+    // A temporary file of a name no other writer has, renamed into place when whole: readers
+    // never see half a file, and writers at once only waste their work.
+    let temp = tempfile::Builder::new()
+        .prefix(&format!(".{key}."))
+        .suffix(TEMP_SUFFIX)
+        .tempfile_in(dir)?;
+    let mut f = std::io::BufWriter::new(temp);
+    f.write_all(MAGIC)?;
+    f.write_all(&FORMAT.to_le_bytes())?;
+    f.write_all(&key.0.to_le_bytes())?;
+    f.write_all(&(header.len() as u64).to_le_bytes())?;
+    f.write_all(&xxh3_64(&header).to_le_bytes())?;
+    f.write_all(&header)?;
+    for (_, b) in &blobs {
+        f.write_all(b)?;
     }
-    result?;
+    let temp = f.into_inner().map_err(|e| e.into_error())?;
+    temp.as_file().sync_all()?;
+    temp.persist(&path).map_err(|e| e.error)?;
     prune(dir, &path);
     Ok(path)
 }
@@ -466,11 +495,23 @@ fn prune(dir: &Path, kept: &Path) {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    let mut files: Vec<(SystemTime, PathBuf)> = entries
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
+    let modified = |p: &Path| p.metadata().ok()?.modified().ok();
+    let paths: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).collect();
+    // What a writer killed mid-file left behind (a live writer's is younger).
+    let now = SystemTime::now();
+    for p in paths
+        .iter()
+        .filter(|p| p.to_string_lossy().ends_with(TEMP_SUFFIX))
+    {
+        let age = modified(p).and_then(|m| now.duration_since(m).ok());
+        if age.is_some_and(|a| a > TEMP_MAX_AGE) {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+    let mut files: Vec<(SystemTime, PathBuf)> = paths
+        .into_iter()
         .filter(|p| p.extension().is_some_and(|x| x == "derived") && p != kept)
-        .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
+        .filter_map(|p| Some((modified(&p)?, p)))
         .collect();
     files.sort_by_key(|f| std::cmp::Reverse(f.0));
     for (_, p) in files.into_iter().skip(KEEP.saturating_sub(1)) {
@@ -567,6 +608,10 @@ fn read(path: &Path, key: Key, parts: Parts) -> Result<(Database, Derived), Stri
         postcard::from_bytes(bytes).map_err(|e| format!("its {name} section does not decode: {e}"))
     }
     let db: Database = decode(DATABASE, &section(DATABASE)?)?;
+    let bad = |name: &str, why: String| format!("its {name} section is inconsistent: {why}");
+    for o in &db.objects {
+        o.check().map_err(|why| bad(DATABASE, why))?;
+    }
     let classes = db.objects.len();
     let sized = |name: &str, n: usize| {
         if n == classes {
@@ -585,11 +630,15 @@ fn read(path: &Path, key: Key, parts: Parts) -> Result<(Database, Derived), Stri
             .into_iter()
             .zip(&db.objects)
             .map(|(m, o)| m.with_mesh(o))
-            .collect();
+            .collect::<Result<_, _>>()
+            .map_err(|why| bad(MODELS, why))?;
     }
     if parts.templates {
         let templates: Vec<Template> = decode(TEMPLATES, &section(TEMPLATES)?)?;
         sized(TEMPLATES, templates.len())?;
+        for (k, (t, o)) in templates.iter().zip(&db.objects).enumerate() {
+            t.check(k, o).map_err(|why| bad(TEMPLATES, why))?;
+        }
         derived.templates = templates;
     }
     if parts.views {
@@ -598,4 +647,70 @@ fn read(path: &Path, key: Key, parts: Parts) -> Result<(Database, Derived), Stri
         derived.views = views.into();
     }
     Ok((db, derived))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A file whose every hash is right but whose parts disagree (a writer's bug): refused,
+    /// never indexed.
+    #[test]
+    fn parts_that_disagree_are_refused_even_with_sound_hashes() {
+        let mug = world::builtin::builtin_mesh("mug").unwrap();
+        let object = world::ObjectModel::from_mesh(
+            "mug",
+            mug,
+            Some(Some([0.0, 0.0])),
+            Vec::new(),
+            &world::DatabaseParams::default(),
+        )
+        .unwrap();
+        let db = Database {
+            objects: vec![object],
+            origin: "test".into(),
+        };
+        let params = StageParams::default();
+        let dir = tempfile::tempdir().unwrap();
+        let key = Key(42);
+        type Spoil = fn(&mut Database, &mut Derived);
+        let spoil: [(&str, Spoil); 4] = [
+            ("database", |db, _| {
+                db.objects[0].labels.pop();
+            }),
+            ("models", |_, d| {
+                d.models[0].labels.pop();
+            }),
+            ("models", |_, d| d.models[0].name = "cup".into()),
+            ("templates", |_, d| d.templates[0].class_index = 3),
+        ];
+        let sound = Derived::build_to_keep(&db, &params, &mut |_, _| {});
+        let path = write(dir.path(), key, "test", &db, &sound, Vec::new()).unwrap();
+        assert!(read(&path, key, Parts::ALL).is_ok());
+        for (section, how) in spoil {
+            let mut db = Database {
+                objects: vec![clone_object(&db.objects[0])],
+                origin: "test".into(),
+            };
+            let mut derived = Derived::build_to_keep(&db, &params, &mut |_, _| {});
+            how(&mut db, &mut derived);
+            let path = write(dir.path(), key, "test", &db, &derived, Vec::new()).unwrap();
+            let why = read(&path, key, Parts::ALL).err().expect("refused");
+            assert!(
+                why.contains(&format!("its {section} section is inconsistent")),
+                "{why}"
+            );
+        }
+    }
+
+    fn clone_object(o: &world::ObjectModel) -> world::ObjectModel {
+        world::ObjectModel {
+            name: o.name.clone(),
+            mesh: o.mesh.clone(),
+            points: o.points.clone(),
+            labels: o.labels.clone(),
+            axis: o.axis,
+            grasps: o.grasps.clone(),
+        }
+    }
 }

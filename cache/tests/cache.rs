@@ -188,7 +188,10 @@ fn a_folder_that_cannot_be_written_is_built_around_and_the_cache_can_be_off() {
         opened.provenance,
         Provenance::Built { path: None, .. }
     ));
+    assert!(why_rebuilt(&opened.provenance).contains("cannot be written"));
+    // Only the parts asked for: nothing else could be kept.
     assert_eq!(opened.derived.models.len(), 1);
+    assert!(opened.derived.templates.is_empty() && opened.derived.views.is_empty());
     let off = open(&Location::Off, &spec, &params, Parts::PLANNER);
     assert!(why_rebuilt(&off.provenance).contains("off"));
     assert_eq!(off.derived.views.len(), 1);

@@ -174,6 +174,43 @@ impl Template {
         }
     }
 
+    /// Whether a template read back is the one of class `class_index` (`object`) and its parts
+    /// agree in size: the registrar indexes each by the others.
+    pub fn check(&self, class_index: usize, object: &world::ObjectModel) -> Result<(), String> {
+        let sizes = [
+            (
+                self.features.len(),
+                self.view_points.len(),
+                "features for view points",
+            ),
+            (
+                self.model_labels.len(),
+                self.model_points.len(),
+                "labels for model points",
+            ),
+            (
+                self.model_surface.len(),
+                self.model_points.len(),
+                "grid points for model points",
+            ),
+            (
+                self.coarse_surface.len(),
+                object.points.len(),
+                "coarse grid points for the class's",
+            ),
+        ];
+        if self.class_index != class_index {
+            return Err(format!(
+                "the template of class {} in place {class_index}",
+                self.class_index
+            ));
+        }
+        match sizes.iter().find(|(a, b, _)| a != b) {
+            Some((a, b, what)) => Err(format!("{}: {a} {what} {b}", object.name)),
+            None => Ok(()),
+        }
+    }
+
     /// Lays out what a template read back lacks (its feature blocks), so that its first
     /// registration costs no more than any other.
     pub fn prepare(&self) {
@@ -182,13 +219,16 @@ impl Template {
     }
 
     /// Indices of the `k` view points whose features are nearest `f` (squared Euclidean
-    /// distance, nearest first, the lower index first among equals).
+    /// distance, nearest first, the lower index first among equals; a feature at no finite
+    /// distance is none).
     ///
     /// By brute force, eight candidates at a time: in 33 dimensions a KD-tree prunes little
     /// (kiddo's took 40 % of a first registration), while a pass over a few thousand features
     /// in blocks vectorises. Each distance adds the squared differences dimension by dimension
-    /// from the first, as a KD-tree's leaf scan does, so the neighbours are the same
-    /// (`tests::brute_force_finds_the_kd_trees_neighbours`).
+    /// from the first, as a KD-tree's leaf scan does, so the neighbours are kiddo's
+    /// (`tests::brute_force_finds_the_kd_trees_neighbours`) but among exactly equal distances,
+    /// where kiddo's order was its traversal's (its tree's shape) and this one is by index.
+    /// `vantage eval --scenes random:100` decided the same 300 of 300 runs with either.
     pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
         let blocks = self
             .feature_blocks
@@ -225,10 +265,10 @@ fn feature_blocks(features: &[Fpfh]) -> Vec<FeatureBlock> {
 fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Vec<usize> {
     // The best so far, sorted by (distance, index): candidates come in index order, so one
     // that only ties the worst kept is not nearer, and most are turned away by one comparison.
-    let mut best: Vec<(f32, usize)> = Vec::with_capacity(k + 1);
     if k == 0 {
         return Vec::new();
     }
+    let mut best: Vec<(f32, usize)> = Vec::with_capacity(k.min(n) + 1);
     for (b, block) in blocks.iter().enumerate() {
         let mut acc = [0.0f32; LANES];
         for (row, q) in block.values.iter().zip(f) {
@@ -239,6 +279,10 @@ fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Ve
         }
         let first = b * LANES;
         for (lane, &d) in acc.iter().enumerate().take(n.saturating_sub(first)) {
+            // As kiddo: no neighbour at an infinite or undefined distance.
+            if !d.is_finite() {
+                continue;
+            }
             let full = best.len() == k;
             if full && d.total_cmp(&best[k - 1].0) != Ordering::Less {
                 continue;
@@ -326,5 +370,18 @@ mod tests {
             }
         }
         assert!(nearest_features(&[], 0, &[0.0; FPFH_LEN], 5).is_empty());
+        // Exact ties go to the lower index; a feature with a NaN is never a neighbour.
+        let mut features = vec![[1.0f32; FPFH_LEN]; 12];
+        features[3] = [0.0; FPFH_LEN];
+        features[9] = [0.0; FPFH_LEN];
+        features[5][0] = f32::NAN;
+        let blocks = feature_blocks(&features);
+        assert_eq!(
+            nearest_features(&blocks, 12, &[0.0; FPFH_LEN], 3),
+            [3, 9, 0]
+        );
+        let all = nearest_features(&blocks, 12, &[0.0; FPFH_LEN], 20);
+        assert_eq!(all.len(), 11);
+        assert!(!all.contains(&5));
     }
 }

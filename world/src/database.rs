@@ -48,6 +48,29 @@ pub struct ObjectModel {
 }
 
 impl ObjectModel {
+    /// Whether its parts agree in size (a label per point, triangles of existing vertices):
+    /// what a model read back from a file must show before anything indexes it.
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.mesh.vertices.len();
+        if self.labels.len() != self.points.len() {
+            return Err(format!(
+                "{}: {} labels for {} points",
+                self.name,
+                self.labels.len(),
+                self.points.len()
+            ));
+        }
+        if let Some(t) = self
+            .mesh
+            .triangles
+            .iter()
+            .find(|t| t.iter().any(|&v| v as usize >= n))
+        {
+            return Err(format!("{}: a triangle {t:?} of {n} vertices", self.name));
+        }
+        Ok(())
+    }
+
     /// Builds the model from a mesh already in the object frame.
     /// `axis`: `Some(Some(xy))` uses that axis, `Some(None)` declares no symmetry, `None` finds
     /// the axis from the mesh.
