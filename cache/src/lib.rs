@@ -54,6 +54,9 @@ pub const KEEP: usize = 4;
 const TEMP_SUFFIX: &str = ".tmp";
 const TEMP_MAX_AGE: std::time::Duration = std::time::Duration::from_secs(600);
 
+/// Why a cache is not there.
+const NONE_YET: &str = "none built yet for this database and these parameters";
+
 /// Magic, format, key, header length, header hash.
 const PREFIX: usize = 16 + 4 + 8 + 8 + 8;
 
@@ -240,7 +243,7 @@ pub fn open(
                 provenance: Provenance::Loaded { path, ms: ms(t) },
             });
         }
-        Err(why) => why,
+        Err(why) => why_not(&dir, spec, why),
     };
     if let Err(e) = writable(&dir) {
         let why = format!("{why}; {} cannot be written: {e}", dir.display());
@@ -362,7 +365,11 @@ pub fn inspect(
     let state = match &path {
         // Read as a run would read it, every part decoded and checked.
         Some(p) => read(p, key, Parts::ALL)
-            .and_then(|_| read_header(p, key).map(|(_, header, bytes)| (header, bytes))),
+            .and_then(|_| read_header(p, key).map(|(_, header, bytes)| (header, bytes)))
+            .map_err(|why| match p.parent() {
+                Some(dir) => why_not(dir, spec, why),
+                None => why,
+            }),
         None => Err("the cache is off (VANTAGE_CACHE=off)".into()),
     };
     Ok(Inspection {
@@ -521,12 +528,15 @@ fn prune(dir: &Path, kept: &Path) {
 
 /// The header of the file at `path` if it is a sound cache of `key`, and the file's size.
 fn read_header(path: &Path, key: Key) -> Result<(File, Header, u64), String> {
+    read_any_header(path, Some(key))
+}
+
+/// [`read_header`]; with no key, of any key and any build (to say what a folder holds).
+fn read_any_header(path: &Path, key: Option<Key>) -> Result<(File, Header, u64), String> {
     // One handle for the header and the sections: a file pruned meanwhile reads on.
     let mut file = match File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err("none built yet for this database and these parameters".into())
-        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(NONE_YET.into()),
         Err(e) => return Err(format!("{}: {e}", path.display())),
     };
     let size = file.metadata().map_err(|e| e.to_string())?.len();
@@ -544,7 +554,7 @@ fn read_header(path: &Path, key: Key) -> Result<(File, Header, u64), String> {
             "written in format {format}, this build reads {FORMAT}"
         ));
     }
-    if u64_at(20) != key.0 {
+    if key.is_some_and(|k| u64_at(20) != k.0) {
         return Err(format!(
             "built for another key ({:016x}): foreign",
             u64_at(20)
@@ -562,7 +572,7 @@ fn read_header(path: &Path, key: Key) -> Result<(File, Header, u64), String> {
     }
     let header: Header =
         postcard::from_bytes(&header).map_err(|e| format!("its header does not decode: {e}"))?;
-    if header.code != CODE {
+    if key.is_some() && header.code != CODE {
         return Err("built by other code: stale".into());
     }
     if let Some(s) = header
@@ -576,6 +586,36 @@ fn read_header(path: &Path, key: Key) -> Result<(File, Header, u64), String> {
         ));
     }
     Ok((file, header, size))
+}
+
+/// `why` a cache of `spec` is not usable, with what else the folder holds of `spec` when there
+/// is none for this key: a user asking why a run rebuilt wants to hear "stale", not "none".
+fn why_not(dir: &Path, spec: &str, why: String) -> String {
+    if !why.starts_with(NONE_YET) {
+        return why;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return why;
+    };
+    let other = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "derived"))
+        .find_map(|p| {
+            let (_, h, _) = read_any_header(&p, None).ok()?;
+            (h.database == spec).then_some((p, h))
+        });
+    match other {
+        Some((p, h)) if h.code != CODE => format!(
+            "{why}; {} holds one built by other code (another build of Vantage): stale",
+            p.display()
+        ),
+        Some((p, _)) => format!(
+            "{why}; {} holds one built with other parameters that shape it",
+            p.display()
+        ),
+        None => why,
+    }
 }
 
 /// A section's bytes, checked against its hash.

@@ -123,6 +123,11 @@ fn a_corrupt_cut_foreign_or_alien_file_is_rebuilt_never_trusted() {
     std::fs::write(&file, vec![b'x'; 4096]).unwrap();
     let why = why_rebuilt(&open(&location, &spec, &params, Parts::ALL).provenance);
     assert!(why.contains("not a Vantage cache"), "{why}");
+    // Other shaping parameters: a file of its own, and the reason says what the folder holds.
+    let mut voxel = params.clone();
+    voxel.registrar.template_voxel *= 1.25;
+    let why = why_rebuilt(&open(&location, &spec, &voxel, Parts::NONE).provenance);
+    assert!(why.contains("built with other parameters"), "{why}");
     // Another key's file under this key's name.
     let mut other = params.clone();
     other.registrar.voxel *= 1.5;
