@@ -27,7 +27,6 @@
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::{Instant, SystemTime};
 
 use belief::ClassModel;
@@ -252,23 +251,7 @@ pub fn open(
     }
     progress(&format!("building the derived data of {spec} ({why}) …"));
     let (db, derived, written) = build(spec, params, &dir, key, progress)?;
-    let derived = Derived {
-        models: if parts.models {
-            derived.models
-        } else {
-            Vec::new()
-        },
-        templates: if parts.templates {
-            derived.templates
-        } else {
-            Vec::new()
-        },
-        views: if parts.views {
-            derived.views
-        } else {
-            Arc::new([])
-        },
-    };
+    let derived = derived.keep(parts);
     let path = match written {
         Ok(p) => Some(p),
         Err(e) => {
@@ -349,6 +332,8 @@ pub struct Inspection {
     pub path: Option<PathBuf>,
     /// Its header and size when it is there and sound, else why not.
     pub state: Result<(Header, u64), String>,
+    /// How long reading every part back and checking it took (ms), as a run would.
+    pub read_ms: f64,
 }
 
 pub fn inspect(
@@ -362,6 +347,7 @@ pub fn inspect(
         Location::Dir(d) => Some(d.join(key.file_name())),
         Location::Off => None,
     };
+    let t = Instant::now();
     let state = match &path {
         // Read as a run would read it, every part decoded and checked.
         Some(p) => read(p, key, Parts::ALL)
@@ -377,6 +363,7 @@ pub fn inspect(
         location,
         path,
         state,
+        read_ms: ms(t),
     })
 }
 

@@ -47,30 +47,49 @@ pub mod f32s {
     }
 }
 
+/// `#[serde(with = "cloud::bulk::f32_arrays")]` on a `Vec<[f32; N]>` (a feature histogram
+/// each): every value in turn.
+pub mod f32_arrays {
+    use super::*;
+
+    pub fn serialize<S: Serializer, const N: usize>(
+        v: &[[f32; N]],
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        let flat: Vec<f32> = v.iter().flatten().copied().collect();
+        f32s::serialize(&flat, s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Vec<[f32; N]>, D::Error> {
+        let flat = f32s::deserialize(d)?;
+        if !flat.len().is_multiple_of(N) {
+            return Err(D::Error::custom(format!(
+                "{} values is not a whole number of {N}-value arrays",
+                flat.len()
+            )));
+        }
+        Ok(flat
+            .chunks_exact(N)
+            .map(|c| c.try_into().expect("chunks of N"))
+            .collect())
+    }
+}
+
 /// `#[serde(with = "cloud::bulk::points")]` on a `Vec<Point>`: x, y, z of each in turn.
 pub mod points {
     use super::*;
     use crate::Point;
 
     pub fn serialize<S: Serializer>(v: &[Point], s: S) -> Result<S::Ok, S::Error> {
-        let bytes: Vec<u8> = v
-            .iter()
-            .flat_map(|p| [p.x, p.y, p.z])
-            .flat_map(f32::to_le_bytes)
-            .collect();
-        s.serialize_bytes(&bytes)
+        let xyz: Vec<[f32; 3]> = v.iter().map(|p| p.to_array()).collect();
+        f32_arrays::serialize(&xyz, s)
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Point>, D::Error> {
-        let bytes: serde_bytes_like::Bytes = Deserialize::deserialize(d)?;
-        let xyz = from_le(&bytes.0, f32::from_le_bytes).map_err(D::Error::custom)?;
-        if !xyz.len().is_multiple_of(3) {
-            return Err(D::Error::custom("points: not a whole number of x, y, z"));
-        }
-        Ok(xyz
-            .chunks_exact(3)
-            .map(|c| Point::new(c[0], c[1], c[2]))
-            .collect())
+        let xyz: Vec<[f32; 3]> = f32_arrays::deserialize(d)?;
+        Ok(xyz.iter().map(|c| Point::new(c[0], c[1], c[2])).collect())
     }
 }
 

@@ -109,10 +109,33 @@ impl Derived {
                 Planner::views_of(&models, &params.planner).into()
             };
         });
+        // The models were built for the views too.
         Self {
-            models: if parts.models { models } else { Vec::new() },
+            models,
             templates,
             views,
+        }
+        .keep(parts)
+    }
+
+    /// Only the `parts` of these (the rest dropped).
+    pub fn keep(self, parts: Parts) -> Self {
+        Self {
+            models: if parts.models {
+                self.models
+            } else {
+                Vec::new()
+            },
+            templates: if parts.templates {
+                self.templates
+            } else {
+                Vec::new()
+            },
+            views: if parts.views {
+                self.views
+            } else {
+                Arc::new([])
+            },
         }
     }
 }

@@ -145,10 +145,6 @@ impl<'m> Planner<'m> {
         views
     }
 
-    pub fn views(&self) -> &[ClassView] {
-        &self.classes
-    }
-
     pub fn camera_at(&self, rig: &Rig, robot: RobotPose) -> Camera {
         Camera::new(rig.sensor_pose(robot), &self.camera)
     }

@@ -46,7 +46,7 @@ pub struct Template {
     /// The views' points in the object frame (z above the table top) and their features.
     #[serde(with = "cloud::bulk::points")]
     pub view_points: Vec<Point>,
-    #[serde(with = "features")]
+    #[serde(with = "cloud::bulk::f32_arrays")]
     pub features: Vec<Fpfh>,
     #[serde(skip)]
     feature_blocks: OnceLock<Vec<FeatureBlock>>,
@@ -214,8 +214,12 @@ impl Template {
     /// Lays out what a template read back lacks (its feature blocks), so that its first
     /// registration costs no more than any other.
     pub fn prepare(&self) {
+        self.blocks();
+    }
+
+    fn blocks(&self) -> &[FeatureBlock] {
         self.feature_blocks
-            .get_or_init(|| feature_blocks(&self.features));
+            .get_or_init(|| feature_blocks(&self.features))
     }
 
     /// Indices of the `k` view points whose features are nearest `f` (squared Euclidean
@@ -230,10 +234,7 @@ impl Template {
     /// where kiddo's order was its traversal's (its tree's shape) and this one is by index.
     /// `vantage eval --scenes random:100` decided the same 300 of 300 runs with either.
     pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
-        let blocks = self
-            .feature_blocks
-            .get_or_init(|| feature_blocks(&self.features));
-        nearest_features(blocks, self.features.len(), f, k)
+        nearest_features(self.blocks(), self.features.len(), f, k)
     }
 }
 
@@ -293,33 +294,6 @@ fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Ve
         }
     }
     best.into_iter().map(|(_, i)| i).collect()
-}
-
-/// Serde for the features: one run of little-endian f32s, `FPFH_LEN` per point.
-mod features {
-    use serde::de::Error as _;
-    use serde::{Deserializer, Serializer};
-
-    use crate::fpfh::{Fpfh, FPFH_LEN};
-
-    pub fn serialize<S: Serializer>(v: &[Fpfh], s: S) -> Result<S::Ok, S::Error> {
-        let flat: Vec<f32> = v.iter().flatten().copied().collect();
-        cloud::bulk::f32s::serialize(&flat, s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Fpfh>, D::Error> {
-        let flat = cloud::bulk::f32s::deserialize(d)?;
-        if !flat.len().is_multiple_of(FPFH_LEN) {
-            return Err(D::Error::custom(format!(
-                "{} feature values is not a whole number of {FPFH_LEN}-bin histograms",
-                flat.len()
-            )));
-        }
-        Ok(flat
-            .chunks_exact(FPFH_LEN)
-            .map(|c| c.try_into().expect("chunks of FPFH_LEN"))
-            .collect())
-    }
 }
 
 #[cfg(test)]

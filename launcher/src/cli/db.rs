@@ -52,7 +52,12 @@ pub fn db(command: DbCommand) -> Result<()> {
             );
             match (&seen.path, &seen.state) {
                 (Some(path), Ok((header, bytes))) => {
-                    println!("cache {} ({:.1} MiB): sound", path.display(), mib(*bytes));
+                    println!(
+                        "cache {} ({:.1} MiB): sound, every part read back and checked in {:.0} ms",
+                        path.display(),
+                        mib(*bytes),
+                        seen.read_ms
+                    );
                     print!("{}", describe(header));
                 }
                 (Some(path), Err(why)) => {
