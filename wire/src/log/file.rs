@@ -317,7 +317,7 @@ fn partial_chunk(
 /// fitting the record, and why it ends early. The mcap crate trusts declared lengths (it
 /// overflowed an offset, and allocated 4 GiB for a string, on corrupt input found by fuzzing),
 /// so it only ever sees this prefix.
-pub(super) fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
+pub(crate) fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     let u64_at = |b: &[u8], at: usize| -> Option<u64> {
         Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
     };

@@ -1,10 +1,13 @@
 //! The MCAP log of DESIGN §5: ROS 2 types and schemas (`ros`), each service's messages as
-//! channels and back (`codec`), and the file (`file`: write, read, recover).
+//! channels and back (`codec`), and the file (`file`: write, read, recover); and a bag someone
+//! else recorded, read for its clouds (`bag`) and its transform tree (`tf`).
 
+pub mod bag;
 pub mod cdr_read;
 pub mod codec;
 pub mod file;
 pub mod ros;
+pub mod tf;
 
 pub use codec::{LogMessage, Owned};
 pub use file::{is_mcap, parse_log, read_log, recover, Log, LogError, LogWriter, Recovered};

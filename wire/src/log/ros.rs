@@ -18,6 +18,11 @@ impl Time {
             nanosec: (ns % 1_000_000_000) as u32,
         }
     }
+
+    /// Nanoseconds since the epoch; a time before it is 0.
+    pub fn ns(&self) -> u64 {
+        u64::try_from(self.sec).unwrap_or(0) * 1_000_000_000 + u64::from(self.nanosec)
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -76,6 +81,7 @@ pub struct TfMessage {
 
 /// sensor_msgs/PointField datatypes used here.
 pub const FLOAT32: u8 = 7;
+pub const FLOAT64: u8 = 8;
 pub const UINT32: u8 = 6;
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -98,6 +104,98 @@ pub struct PointCloud2 {
     #[serde(with = "serde_bytes")]
     pub data: Vec<u8>,
     pub is_dense: bool,
+}
+
+impl PointCloud2 {
+    /// The x, y and z of every point, row after row (`width × height` of them), from any layout
+    /// a driver writes: float32 or float64 fields at any offset, padding within a point or a
+    /// row, either byte order. An error says what about the layout is unusable.
+    pub fn xyz(&self) -> Result<Vec<cloud::Point>, String> {
+        let find = |name: &str| -> Result<(usize, u8), String> {
+            let f = self
+                .fields
+                .iter()
+                .find(|f| f.name == name)
+                .ok_or_else(|| format!("no `{name}` field (fields: {})", self.field_names()))?;
+            match f.datatype {
+                FLOAT32 | FLOAT64 => Ok((f.offset as usize, f.datatype)),
+                other => Err(format!(
+                    "field `{name}` has datatype {other}; x, y and z must be float32 (7) or float64 (8)"
+                )),
+            }
+        };
+        let axes = [find("x")?, find("y")?, find("z")?];
+        let (width, height) = (self.width as usize, self.height as usize);
+        let step = self.point_step as usize;
+        for (offset, ty) in axes {
+            let size = if ty == FLOAT32 { 4 } else { 8 };
+            if offset + size > step {
+                return Err(format!(
+                    "a field at byte {offset} of {size} bytes runs past point_step {step}"
+                ));
+            }
+        }
+        let row_len = width
+            .checked_mul(step)
+            .ok_or("width × point_step overflows")?;
+        if height > 1 && (self.row_step as usize) < row_len {
+            return Err(format!(
+                "row_step {} is shorter than width {width} × point_step {step}",
+                self.row_step
+            ));
+        }
+        let need = match height {
+            0 => 0,
+            h => (h - 1)
+                .checked_mul(self.row_step as usize)
+                .and_then(|n| n.checked_add(row_len))
+                .ok_or("height × row_step overflows")?,
+        };
+        if width == 0 || height == 0 {
+            return Ok(Vec::new());
+        }
+        if self.data.len() < need {
+            return Err(format!(
+                "{} bytes of data for {height} rows of {width} points ({need} bytes needed)",
+                self.data.len()
+            ));
+        }
+        let big = self.is_bigendian;
+        let value = |b: &[u8], (offset, ty): (usize, u8)| -> f32 {
+            if ty == FLOAT32 {
+                let a: [u8; 4] = b[offset..offset + 4].try_into().expect("4 bytes");
+                if big {
+                    f32::from_be_bytes(a)
+                } else {
+                    f32::from_le_bytes(a)
+                }
+            } else {
+                let a: [u8; 8] = b[offset..offset + 8].try_into().expect("8 bytes");
+                (if big {
+                    f64::from_be_bytes(a)
+                } else {
+                    f64::from_le_bytes(a)
+                }) as f32
+            }
+        };
+        let mut points = Vec::with_capacity(width * height);
+        for r in 0..height {
+            let row = &self.data[r * self.row_step as usize..][..row_len];
+            points.extend(row.chunks_exact(step).map(|b| {
+                cloud::Point::new(value(b, axes[0]), value(b, axes[1]), value(b, axes[2]))
+            }));
+        }
+        Ok(points)
+    }
+
+    fn field_names(&self) -> String {
+        let names: Vec<&str> = self.fields.iter().map(|f| f.name.as_str()).collect();
+        if names.is_empty() {
+            "none".into()
+        } else {
+            names.join(" ")
+        }
+    }
 }
 
 /// visualization_msgs/Marker types and actions used here.
@@ -361,5 +459,101 @@ mod tests {
         let e = encode(&S { b: true, f: 1.0 });
         assert_eq!(e.len(), 4 + 8 + 8);
         assert_eq!(decode::<Header>(&encode(&h)).unwrap(), h);
+    }
+
+    /// A driver's layout: x y z float32, 4 bytes of padding, rgb, in rows with 8 bytes of
+    /// padding at their end; the same points as float64 big endian.
+    #[test]
+    fn a_cloud_of_any_layout_gives_its_points() {
+        let pts = [[1.0f32, 2.0, 3.0], [f32::NAN, 0.5, -0.25], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]];
+        let field = |name: &str, offset, datatype| PointField {
+            name: name.into(),
+            offset,
+            datatype,
+            count: 1,
+        };
+        let mut data = Vec::new();
+        for row in pts.chunks(2) {
+            for p in row {
+                for v in p {
+                    data.extend_from_slice(&v.to_le_bytes());
+                }
+                data.extend_from_slice(&[0; 4]);
+                data.extend_from_slice(&0x00ff8040u32.to_le_bytes());
+            }
+            data.extend_from_slice(&[0xee; 8]);
+        }
+        let c = PointCloud2 {
+            height: 2,
+            width: 2,
+            fields: vec![
+                field("x", 0, FLOAT32),
+                field("y", 4, FLOAT32),
+                field("z", 8, FLOAT32),
+                field("rgb", 16, FLOAT32),
+            ],
+            point_step: 20,
+            row_step: 48,
+            data,
+            ..Default::default()
+        };
+        let got = c.xyz().unwrap();
+        let same = |a: &[cloud::Point]| {
+            a.len() == 4
+                && a.iter().zip(&pts).all(|(p, q)| {
+                    [p.x, p.y, p.z]
+                        .iter()
+                        .zip(q)
+                        .all(|(a, b)| a == b || (a.is_nan() && b.is_nan()))
+                })
+        };
+        assert!(same(&got), "{got:?}");
+
+        let mut data = Vec::new();
+        for p in &pts {
+            for v in [p[2], p[0], p[1]] {
+                data.extend_from_slice(&f64::from(v).to_be_bytes());
+            }
+        }
+        let c64 = PointCloud2 {
+            height: 1,
+            width: 4,
+            fields: vec![field("z", 0, FLOAT64), field("x", 8, FLOAT64), field("y", 16, FLOAT64)],
+            is_bigendian: true,
+            point_step: 24,
+            row_step: 96,
+            data,
+            ..Default::default()
+        };
+        assert!(same(&c64.xyz().unwrap()));
+
+        // What is wrong is said, never a panic.
+        let short = PointCloud2 {
+            data: c.data[..80].to_vec(),
+            ..c.clone()
+        };
+        assert!(short.xyz().unwrap_err().contains("80 bytes"));
+        let no_z = PointCloud2 {
+            fields: c.fields[..2].to_vec(),
+            ..c.clone()
+        };
+        assert!(no_z.xyz().unwrap_err().contains("no `z` field"));
+        let ints = PointCloud2 {
+            fields: vec![field("x", 0, UINT32), field("y", 4, FLOAT32), field("z", 8, FLOAT32)],
+            ..c.clone()
+        };
+        assert!(ints.xyz().unwrap_err().contains("datatype 6"));
+        let zero_step = PointCloud2 {
+            point_step: 0,
+            ..c.clone()
+        };
+        assert!(zero_step.xyz().unwrap_err().contains("point_step 0"));
+        let huge = PointCloud2 {
+            width: u32::MAX,
+            height: u32::MAX,
+            row_step: u32::MAX,
+            ..c
+        };
+        assert!(huge.xyz().is_err());
     }
 }

@@ -1,0 +1,447 @@
+//! A ROS 2 bag someone else recorded — one MCAP file, or a rosbag2 folder of them (with its
+//! `metadata.yaml`) — read for its clouds: the messages of one `sensor_msgs/PointCloud2`
+//! topic, and `/tf` and `/tf_static` as a [`TfTree`].
+//!
+//! The whole bag is read at open (the clouds stay as their decoded messages, so memory is
+//! about the size of the cloud topic in the bag). Chunks must be uncompressed: this build's
+//! MCAP reader has no zstd or lz4 (`ros2 bag record -s mcap --storage-preset-profile fastwrite`
+//! and rosbags' default writer leave chunks uncompressed).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+
+use super::ros::{self, PointCloud2, TfMessage};
+use super::tf::TfTree;
+
+/// What is wrong with a bag, naming the file.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {what}")]
+pub struct BagError {
+    pub path: PathBuf,
+    pub what: String,
+}
+
+fn bag_error(path: &Path, what: impl Into<String>) -> BagError {
+    BagError {
+        path: path.into(),
+        what: what.into(),
+    }
+}
+
+/// A topic of the bag.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct TopicInfo {
+    /// The schema's name as written (`sensor_msgs/msg/PointCloud2`).
+    pub schema: String,
+    /// The message encoding (`cdr` for ROS 2).
+    pub encoding: String,
+    pub messages: usize,
+}
+
+/// One cloud of the bag, as recorded.
+#[derive(Clone, Debug)]
+pub struct BagCloud {
+    /// When the recorder received it (ns).
+    pub log_time_ns: u64,
+    /// Its header's stamp (ns): when the sensor took it, the time /tf is looked up at.
+    pub stamp_ns: u64,
+    pub message: PointCloud2,
+}
+
+impl BagCloud {
+    /// Its frame (`header.frame_id`, a leading slash dropped as tf2 does).
+    pub fn frame(&self) -> &str {
+        self.message.header.frame_id.trim_start_matches('/')
+    }
+}
+
+/// The clouds of one topic and the transform tree.
+#[derive(Clone, Debug)]
+pub struct Bag {
+    /// The MCAP files read, in order.
+    pub files: Vec<PathBuf>,
+    pub topics: BTreeMap<String, TopicInfo>,
+    pub cloud_topic: String,
+    /// In the order they were recorded.
+    pub clouds: Vec<BagCloud>,
+    pub tf: TfTree,
+    /// Records that were dropped, each with the reason (a transform that does not decode, …).
+    pub dropped: Vec<String>,
+    /// Why reading stopped before the end of a file cut short.
+    pub cut_short: Option<String>,
+}
+
+/// Whether a schema name is this ROS 2 type, written `pkg/msg/Type` or `pkg/Type`.
+fn is_type(schema: &str, pkg: &str, ty: &str) -> bool {
+    schema == format!("{pkg}/msg/{ty}") || schema == format!("{pkg}/{ty}")
+}
+
+/// The MCAP files of a bag: the file itself, or a rosbag2 folder's `*.mcap` in the order of
+/// their split number (`bag_0.mcap`, `bag_1.mcap`, … `bag_10.mcap`).
+pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
+    if !path.is_dir() {
+        return Ok(vec![path.into()]);
+    }
+    let entries = std::fs::read_dir(path).map_err(|e| bag_error(path, e.to_string()))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+        .collect();
+    let split = |p: &PathBuf| -> (u64, String) {
+        let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let n = stem.rsplit('_').next().and_then(|n| n.parse().ok());
+        (n.unwrap_or(u64::MAX), stem.to_string())
+    };
+    files.sort_by_key(split);
+    if files.is_empty() {
+        return Err(bag_error(
+            path,
+            "a folder with no .mcap file (a rosbag2 folder holds metadata.yaml and NAME_0.mcap)",
+        ));
+    }
+    Ok(files)
+}
+
+/// Reads a bag for the clouds of `topic`, or of its only PointCloud2 topic when `None`.
+pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
+    let files = bag_files(path)?;
+    let mut bag = Bag {
+        files: files.clone(),
+        topics: BTreeMap::new(),
+        cloud_topic: String::new(),
+        clouds: Vec::new(),
+        tf: TfTree::default(),
+        dropped: Vec::new(),
+        cut_short: None,
+    };
+    // Clouds of every PointCloud2 topic until the one wanted is known (a bag lists its
+    // channels before their messages, but a topic is chosen only once all are seen).
+    let mut clouds: BTreeMap<String, Vec<BagCloud>> = BTreeMap::new();
+    for file in &files {
+        read_file(file, topic, &mut bag, &mut clouds)?;
+    }
+    let cloud_topics: Vec<&String> = bag
+        .topics
+        .iter()
+        .filter(|(_, t)| is_type(&t.schema, "sensor_msgs", "PointCloud2"))
+        .map(|(name, _)| name)
+        .collect();
+    let chosen = match topic {
+        Some(t) => {
+            let info = bag.topics.get(t).ok_or_else(|| {
+                bag_error(
+                    path,
+                    format!(
+                        "no topic {t}; its PointCloud2 topics: {}",
+                        list(&cloud_topics)
+                    ),
+                )
+            })?;
+            if !is_type(&info.schema, "sensor_msgs", "PointCloud2") {
+                return Err(bag_error(
+                    path,
+                    format!("topic {t} carries {}, not sensor_msgs/msg/PointCloud2", info.schema),
+                ));
+            }
+            t.to_string()
+        }
+        None => match cloud_topics.as_slice() {
+            [one] => one.to_string(),
+            [] => {
+                return Err(bag_error(
+                    path,
+                    format!(
+                        "no sensor_msgs/msg/PointCloud2 topic (topics: {})",
+                        list(&bag.topics.keys().collect::<Vec<_>>())
+                    ),
+                ))
+            }
+            several => {
+                return Err(bag_error(
+                    path,
+                    format!(
+                        "{} PointCloud2 topics ({}): name one with --topic",
+                        several.len(),
+                        list(several)
+                    ),
+                ))
+            }
+        },
+    };
+    let mut chosen_clouds = clouds.remove(&chosen).unwrap_or_default();
+    chosen_clouds.sort_by_key(|c| c.log_time_ns);
+    if chosen_clouds.is_empty() {
+        return Err(bag_error(
+            path,
+            format!("topic {chosen} has no message that decodes"),
+        ));
+    }
+    bag.cloud_topic = chosen;
+    bag.clouds = chosen_clouds;
+    Ok(bag)
+}
+
+fn list<S: AsRef<str>>(names: &[S]) -> String {
+    if names.is_empty() {
+        return "none".into();
+    }
+    names
+        .iter()
+        .map(|n| n.as_ref())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn read_file(
+    file: &Path,
+    topic: Option<&str>,
+    bag: &mut Bag,
+    clouds: &mut BTreeMap<String, Vec<BagCloud>>,
+) -> Result<(), BagError> {
+    let bytes = std::fs::read(file).map_err(|e| bag_error(file, e.to_string()))?;
+    if !super::file::is_mcap(&bytes) {
+        return Err(bag_error(
+            file,
+            "not an MCAP file (a ROS 2 bag in the sqlite3 format can be turned into one with \
+             `ros2 bag convert` or rosbags-convert)",
+        ));
+    }
+    let (sane, why) = super::file::sane_prefix(&bytes);
+    let records = mcap::read::ChunkFlattener::new(&bytes[..sane])
+        .map_err(|e| bag_error(file, e.to_string()))?;
+    // Channel id → (topic, schema name, encoding); schema id → name.
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, String> = BTreeMap::new();
+    for record in records {
+        let record = match record {
+            Ok(r) => r,
+            Err(mcap::McapError::UnsupportedCompression(c)) => {
+                return Err(bag_error(
+                    file,
+                    format!(
+                        "its chunks are compressed with {c}, which this build does not read; \
+                         record with uncompressed chunks, or rewrite the bag without compression \
+                         (e.g. `mcap convert`, or rosbags' Writer with its default compression)"
+                    ),
+                ))
+            }
+            Err(e) => {
+                bag.cut_short = Some(why.clone().unwrap_or_else(|| e.to_string()));
+                break;
+            }
+        };
+        match record {
+            Record::Schema { header, .. } => {
+                schemas.insert(header.id, header.name);
+            }
+            Record::Channel(c) => {
+                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                bag.topics.entry(c.topic.clone()).or_insert(TopicInfo {
+                    schema,
+                    encoding: c.message_encoding,
+                    messages: 0,
+                });
+                channels.insert(c.id, c.topic);
+            }
+            Record::Message { header, data } => {
+                let Some(name) = channels.get(&header.channel_id) else {
+                    bag.dropped.push(format!(
+                        "a message on channel {} that no channel record names",
+                        header.channel_id
+                    ));
+                    continue;
+                };
+                let info = bag.topics.get_mut(name).expect("every channel is a topic");
+                info.messages += 1;
+                if info.encoding != "cdr" {
+                    continue;
+                }
+                let is_tf = name == "/tf" || name == "/tf_static";
+                if is_tf && is_type(&info.schema, "tf2_msgs", "TFMessage") {
+                    take_tf(name, &data, header.log_time, bag);
+                } else if is_type(&info.schema, "sensor_msgs", "PointCloud2")
+                    && topic.is_none_or(|t| t == name)
+                {
+                    match ros::decode::<PointCloud2>(&data) {
+                        Ok(message) => clouds.entry(name.clone()).or_default().push(BagCloud {
+                            log_time_ns: header.log_time,
+                            stamp_ns: message.header.stamp.ns(),
+                            message,
+                        }),
+                        Err(e) => bag.dropped.push(format!(
+                            "{name} at log time {} ns: not a PointCloud2 ({e})",
+                            header.log_time
+                        )),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
+    match ros::decode::<TfMessage>(data) {
+        Ok(m) => {
+            for t in &m.transforms {
+                if let Err(e) = bag.tf.insert(t, topic == "/tf_static") {
+                    bag.dropped.push(format!("{topic} at log time {log_time} ns: {e}"));
+                }
+            }
+        }
+        Err(e) => bag.dropped.push(format!(
+            "{topic} at log time {log_time} ns: not a TFMessage ({e})"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::ros::{Header, Pose, PointField, Quaternion, Time, TransformStamped, Vec3};
+
+    fn cloud(t_ns: u64, frame: &str, pts: &[[f32; 3]]) -> PointCloud2 {
+        let field = |name: &str, offset| PointField {
+            name: name.into(),
+            offset,
+            datatype: ros::FLOAT32,
+            count: 1,
+        };
+        PointCloud2 {
+            header: Header {
+                stamp: Time::from_ns(t_ns),
+                frame_id: frame.into(),
+            },
+            height: 1,
+            width: pts.len() as u32,
+            fields: vec![field("x", 0), field("y", 4), field("z", 8)],
+            point_step: 16,
+            row_step: 16 * pts.len() as u32,
+            data: pts
+                .iter()
+                .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()).chain([0; 4]))
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    fn up(parent: &str, child: &str, t_ns: u64, z: f64) -> TfMessage {
+        TfMessage {
+            transforms: vec![TransformStamped {
+                header: Header {
+                    stamp: Time::from_ns(t_ns),
+                    frame_id: parent.into(),
+                },
+                child_frame_id: child.into(),
+                transform: Pose {
+                    position: Vec3 { x: 0.0, y: 0.0, z },
+                    orientation: Quaternion {
+                        w: 1.0,
+                        ..Default::default()
+                    },
+                },
+            }],
+        }
+    }
+
+    /// A bag as a ROS 2 recorder writes one: schemas `pkg/msg/Type`, channels, messages.
+    fn write_bag(path: &Path, extra_cloud_topic: bool) {
+        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .create(file)
+            .unwrap();
+        let pc = w
+            .add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", b"")
+            .unwrap();
+        let tf = w.add_schema("tf2_msgs/msg/TFMessage", "ros2msg", b"").unwrap();
+        let points = w
+            .add_channel(pc, "/camera/points", "cdr", &BTreeMap::new())
+            .unwrap();
+        let dynamic = w.add_channel(tf, "/tf", "cdr", &BTreeMap::new()).unwrap();
+        let fixed = w
+            .add_channel(tf, "/tf_static", "cdr", &BTreeMap::new())
+            .unwrap();
+        let mut put = |channel, t: u64, data: Vec<u8>| {
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: 0,
+                    log_time: t,
+                    publish_time: t,
+                },
+                &data,
+            )
+            .unwrap();
+        };
+        put(fixed, 0, ros::encode(&up("base", "camera", 0, 1.0)));
+        put(dynamic, 0, ros::encode(&up("odom", "base", 0, 0.0)));
+        put(dynamic, 2_000, ros::encode(&up("odom", "base", 2_000, 0.5)));
+        put(points, 1_000, ros::encode(&cloud(1_000, "/camera", &[[1.0, 2.0, 3.0]])));
+        put(points, 3_000, ros::encode(&cloud(3_000, "camera", &[[0.0; 3]; 2])));
+        put(points, 4_000, b"\x00\x01\x00\x00garbage".to_vec());
+        put(dynamic, 4_000, b"\x00\x01\x00\x00".to_vec());
+        if extra_cloud_topic {
+            let other = w
+                .add_channel(pc, "/other/points", "cdr", &BTreeMap::new())
+                .unwrap();
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: other,
+                    sequence: 0,
+                    log_time: 5_000,
+                    publish_time: 5_000,
+                },
+                &ros::encode(&cloud(5_000, "camera", &[[0.0; 3]])),
+            )
+            .unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    #[test]
+    fn a_recorded_bag_gives_its_clouds_and_their_poses() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bag_0.mcap");
+        write_bag(&path, false);
+        // The file, and the rosbag2 folder holding it.
+        for at in [path.as_path(), dir.path()] {
+            let bag = open_bag(at, None).unwrap();
+            assert_eq!(bag.cloud_topic, "/camera/points");
+            assert_eq!(bag.clouds.len(), 2);
+            assert_eq!(bag.dropped.len(), 2, "{:?}", bag.dropped);
+            let c = &bag.clouds[0];
+            assert_eq!((c.frame(), c.stamp_ns), ("camera", 1_000));
+            assert_eq!(c.message.xyz().unwrap()[0], cloud::Point::new(1.0, 2.0, 3.0));
+            // Half way between the two samples of odom → base, then 1 m up to the camera.
+            let (root, pose) = bag.tf.lookup(c.frame(), None, c.stamp_ns).unwrap();
+            assert_eq!(root, "odom");
+            assert!((pose.translation.vector.z - 1.25).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_bag_that_cannot_be_used_says_why() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("two.mcap");
+        write_bag(&path, true);
+        let e = open_bag(&path, None).unwrap_err().to_string();
+        assert!(e.contains("2 PointCloud2 topics") && e.contains("--topic"), "{e}");
+        assert_eq!(open_bag(&path, Some("/other/points")).unwrap().clouds.len(), 1);
+        let e = open_bag(&path, Some("/tf")).unwrap_err().to_string();
+        assert!(e.contains("not sensor_msgs/msg/PointCloud2"), "{e}");
+        let e = open_bag(&path, Some("/nope")).unwrap_err().to_string();
+        assert!(e.contains("/camera/points, /other/points"), "{e}");
+        let not = dir.path().join("x.mcap");
+        std::fs::write(&not, b"SQLite format 3\0").unwrap();
+        let e = open_bag(&not, None).unwrap_err().to_string();
+        assert!(e.contains("not an MCAP file"), "{e}");
+        let empty = tempfile::tempdir().unwrap();
+        let e = open_bag(empty.path(), None).unwrap_err().to_string();
+        assert!(e.contains("no .mcap file"), "{e}");
+    }
+}
