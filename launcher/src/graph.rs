@@ -13,6 +13,8 @@ use crate::episode::StageParams;
 #[serde(rename_all = "snake_case")]
 pub enum Role {
     Pr2sim,
+    /// Recorded clouds in place of the robot (`vantage run --source`).
+    Source,
     Segmenter,
     Registrar,
     Belief,
@@ -21,8 +23,9 @@ pub enum Role {
 }
 
 impl Role {
-    pub const ALL: [Role; 6] = [
+    pub const ALL: [Role; 7] = [
         Role::Pr2sim,
+        Role::Source,
         Role::Segmenter,
         Role::Registrar,
         Role::Belief,
@@ -33,6 +36,7 @@ impl Role {
     pub fn name(self) -> &'static str {
         match self {
             Role::Pr2sim => "pr2sim",
+            Role::Source => "source",
             Role::Segmenter => "segmenter",
             Role::Registrar => "registrar",
             Role::Belief => "belief",
@@ -41,9 +45,16 @@ impl Role {
         }
     }
 
-    /// The stages every run needs; the recorder is optional.
+    /// The stages every run needs; the recorder is optional, and the scans come from one
+    /// robot: pr2sim or a source of recorded clouds.
     pub fn required(self) -> bool {
-        self != Role::Recorder
+        !matches!(self, Role::Recorder) && !self.is_robot()
+    }
+
+    /// Where the scans come from: started last, once every stage listens; its ending with
+    /// success is the end of the run.
+    pub fn is_robot(self) -> bool {
+        matches!(self, Role::Pr2sim | Role::Source)
     }
 }
 
@@ -178,6 +189,12 @@ impl Graph {
                 return Err(invalid(format!("no node with role {}", role.name())));
             }
         }
+        let robots = file.nodes.iter().filter(|n| n.role.is_robot()).count();
+        if robots != 1 {
+            return Err(invalid(format!(
+                "{robots} nodes with role pr2sim or source: a graph has one robot"
+            )));
+        }
         for (i, a) in file.nodes.iter().enumerate() {
             if file.nodes[..i].iter().any(|b| b.name() == a.name()) {
                 return Err(invalid(format!("two nodes are named {}", a.name())));
@@ -201,6 +218,64 @@ impl Graph {
     pub fn has(&self, role: Role) -> bool {
         self.nodes.iter().any(|n| n.role == role)
     }
+
+    /// The node the scans come from.
+    pub fn robot(&self) -> &NodeSpec {
+        self.nodes
+            .iter()
+            .find(|n| n.role.is_robot())
+            .expect("a checked graph has one robot")
+    }
+
+    /// The same graph with recorded clouds in place of its robot (`vantage run --source`):
+    /// the robot's node becomes a `source` node that is never restarted (a source restarted
+    /// would send its views again).
+    pub fn with_source(mut self) -> Self {
+        for n in self.nodes.iter_mut().filter(|n| n.role.is_robot()) {
+            *n = NodeSpec {
+                role: Role::Source,
+                name: None,
+                binary: None,
+                args: Vec::new(),
+                restart: RestartPolicy::Never,
+                ..n.clone()
+            };
+        }
+        self
+    }
+}
+
+/// What the source node of a run on recorded clouds is told (`vantage run --source`).
+#[derive(Clone, Debug)]
+pub struct SourceSettings {
+    /// The file, folder or bag (absolute).
+    pub from: PathBuf,
+    pub topic: Option<String>,
+    pub world_frame: Option<String>,
+    /// Sensor → pipeline frame for every view; `None`: each view's pose from the bag's /tf.
+    pub to_frame: Option<nalgebra::Isometry3<f32>>,
+    /// The target hint in the pipeline's frame.
+    pub hint: cloud::Point,
+}
+
+impl SourceSettings {
+    fn args(&self) -> Vec<String> {
+        let mut args = vec![
+            "--from".into(),
+            self.from.display().to_string(),
+            format!("--hint={},{},{}", self.hint.x, self.hint.y, self.hint.z),
+        ];
+        if let Some(t) = &self.topic {
+            args.extend(["--topic".into(), t.clone()]);
+        }
+        if let Some(f) = &self.world_frame {
+            args.extend(["--world-frame".into(), f.clone()]);
+        }
+        if let Some(p) = &self.to_frame {
+            args.push(format!("--to-frame={}", node::flags::pose_text(p)));
+        }
+        args
+    }
 }
 
 /// What the command line of `vantage run` decides for every node.
@@ -222,6 +297,8 @@ pub struct RunSettings {
     pub metadata: Vec<(String, PathBuf)>,
     /// Where the processes find the derived data (`$VANTAGE_CACHE` by default).
     pub cache: cache::Location,
+    /// Recorded clouds in place of pr2sim's scans.
+    pub source: Option<SourceSettings>,
 }
 
 impl RunSettings {
@@ -235,18 +312,49 @@ impl RunSettings {
         params: StageParams,
         record: Option<PathBuf>,
     ) -> Self {
+        let rig = params.rig_or_of(scene);
+        Self::with_rig(prefix, scene_name, db, seed, params, rig, record)
+    }
+
+    /// The settings of a run on recorded clouds (`vantage run --source`), named `name`; the
+    /// rig is the one the run's first view placed.
+    pub fn on_source(
+        prefix: String,
+        name: &str,
+        db: &world::Database,
+        seed: u64,
+        params: StageParams,
+        record: Option<PathBuf>,
+        run: crate::recorded_run::RecordedRun,
+    ) -> Self {
+        Self {
+            source: Some(run.source),
+            ..Self::with_rig(prefix, name, db, seed, params, run.rig, record)
+        }
+    }
+
+    fn with_rig(
+        prefix: String,
+        name: &str,
+        db: &world::Database,
+        seed: u64,
+        params: StageParams,
+        rig: Rig,
+        record: Option<PathBuf>,
+    ) -> Self {
         Self {
             prefix,
-            scene: scene_name.to_string(),
+            scene: name.to_string(),
             db: db.absolute_origin(),
             db_hash: Some(db.content_hash()),
             class_names: db.objects.iter().map(|o| o.name.clone()).collect(),
             seed,
-            rig: params.rig_or_of(scene),
+            rig,
             params,
             record,
             metadata: Vec::new(),
             cache: cache::Location::from_env(),
+            source: None,
         }
     }
 }
@@ -336,6 +444,11 @@ impl Launch {
                 "--seed".into(),
                 s.seed.to_string(),
             ]),
+            Role::Source => {
+                if let Some(src) = &s.source {
+                    args.extend(src.args());
+                }
+            }
             Role::Segmenter => {}
             Role::Registrar | Role::Belief | Role::Planner => args.extend([
                 "--db".into(),
@@ -422,6 +535,7 @@ mod tests {
             record: None,
             metadata: vec![],
             cache: cache::Location::Off,
+            source: None,
         };
         let text = params_text(&s).unwrap();
         let back: StageParams = toml::from_str(&text).unwrap();

@@ -13,6 +13,7 @@ pub mod osd;
 pub mod perceive;
 pub mod progress;
 pub mod real_view;
+pub mod recorded_run;
 pub mod replay;
 pub mod report;
 pub mod soak;

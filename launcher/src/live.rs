@@ -43,10 +43,10 @@ impl Default for Limits {
 }
 
 /// Per channel, how many subscribers the graph has once every node that reads it (its edges),
-/// the recorder and the launcher's own tap listen — pr2sim aside: it starts once they do.
+/// the recorder and the launcher's own tap listen — the robot aside: it starts once they do.
 fn expected_subscribers(graph: &Graph) -> Vec<(usize, ChannelId)> {
     let in_graph = |node: &str| {
-        (Role::ALL.iter()).any(|&r| r != Role::Pr2sim && r.name() == node && graph.has(r))
+        (Role::ALL.iter()).any(|&r| !r.is_robot() && r.name() == node && graph.has(r))
     };
     ChannelId::ALL
         .iter()
@@ -120,12 +120,14 @@ fn run_text(s: &RunSettings) -> String {
     .expect("plain fields serialise")
 }
 
-/// Runs the graph on one scene to its decision and returns the summary.
+/// Runs the graph to its decision and returns the summary: on a simulated scene (`truth`, the
+/// summary then says whether the grasp is right), or on recorded clouds (`settings.source`:
+/// the run ends once the source has sent its last view and its command came).
 pub fn run_graph(
     graph: &Graph,
     settings: &RunSettings,
     db: &Database,
-    scene: &Scene,
+    truth: Option<&Scene>,
     limits: Limits,
     mut soak: Option<&mut Soak>,
 ) -> Result<Summary> {
@@ -186,7 +188,8 @@ pub fn run_graph(
     // The watch reads the clouds' headers (robot pose, status, primitives), not their points.
     let tap = Tap::open_headers_of_clouds(&services)?;
     let mut sup = Supervisor::new(launches, &dir);
-    let robot = sup.index(Role::Pr2sim).expect("a checked graph has pr2sim");
+    let robot_role = graph.robot().role;
+    let robot = sup.index(robot_role).expect("a checked graph has one robot");
 
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {msg}").expect("a valid template"));
@@ -267,6 +270,7 @@ pub fn run_graph(
     let mut next = "scanning".to_string();
     let mut utility = 0.0;
     let mut ended: Result<()> = Ok(());
+    let mut source_done: Option<Instant> = None;
     // The status line and the children are looked at on the tick when all is quiet.
     let how = tap.watch(Duration::from_millis(200), |messages| {
         for m in messages {
@@ -316,13 +320,21 @@ pub fn run_graph(
         } else if watch.last.is_some() {
             return ControlFlow::Break(());
         }
+        // A source that sent its last view ends by itself once that view's command came; the
+        // tap may see the command a moment after the source did.
+        if robot_role == Role::Source && sup.nodes[robot].state == NodeState::Done {
+            let since = *source_done.get_or_insert_with(Instant::now);
+            if watch.steps_done >= watch.scans() || since.elapsed() > limits.grace {
+                return ControlFlow::Break(());
+            }
+        }
         let failed = sup
             .nodes
             .iter()
             .find(|n| matches!(n.state, NodeState::Failed(_)) && n.role() != Role::Recorder);
         let failure = if let Some(n) = failed {
             Some(anyhow::anyhow!("{} failed: {:?}", n.name(), n.state))
-        } else if sup.nodes[robot].state == NodeState::Done {
+        } else if robot_role == Role::Pr2sim && sup.nodes[robot].state == NodeState::Done {
             Some(anyhow::anyhow!("pr2sim ended before the planner decided"))
         } else if run_started.elapsed() > limits.run {
             Some(anyhow::anyhow!("no decision within {:?}", limits.run))
@@ -392,10 +404,10 @@ pub fn run_graph(
     let _ = std::fs::remove_dir_all(&dir);
 
     let mut summary = watch.summary(&RunContext {
-        scene_name: scene.name.clone(),
+        scene_name: truth.map_or(settings.scene.clone(), |s| s.name.clone()),
         policy: settings.params.planner.policy.name().to_string(),
         seed: settings.seed,
-        truth: Some((scene, db)),
+        truth: truth.map(|s| (s, db)),
         tolerance: settings.params.tolerance,
         q: settings.params.belief.q,
     });

@@ -11,7 +11,6 @@ use std::borrow::Cow;
 
 use cloud::io::{PcdEncoding, PcdFields};
 use cloud::{Point, Primitive};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use pipeline::{BeliefStage, PlanStage, RegisterStage, Scan, Stage};
 use planner::Command;
 use serde::Serialize;
@@ -45,50 +44,6 @@ pub struct PerceiveArgs {
     /// Folder for segments.pcd, perception.json and overlay.png (made if missing).
     #[arg(long)]
     pub out: PathBuf,
-}
-
-fn parse_floats<const N: usize>(text: &str, flag: &str) -> Result<[f32; N]> {
-    let values: Vec<f32> = text
-        .split(',')
-        .map(|v| v.trim().parse::<f32>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("{flag} {text:?}: expected {N} comma-separated numbers"))?;
-    let arr: [f32; N] = values.try_into().map_err(|v: Vec<f32>| {
-        anyhow::anyhow!("{flag} {text:?}: {} numbers, expected {N}", v.len())
-    })?;
-    if arr.iter().any(|v| !v.is_finite()) {
-        bail!("{flag} {text:?}: every number must be finite");
-    }
-    Ok(arr)
-}
-
-/// `x,y,z,qx,qy,qz,qw` as an isometry (the quaternion normalised; a zero one is an error).
-pub fn parse_pose(text: &str) -> Result<Isometry3<f32>> {
-    let [x, y, z, qx, qy, qz, qw] = parse_floats::<7>(text, "--camera-pose")?;
-    let q = Quaternion::new(qw, qx, qy, qz);
-    if q.norm() < 1e-6 {
-        bail!("--camera-pose {text:?}: the quaternion is zero");
-    }
-    Ok(Isometry3::from_parts(
-        Translation3::new(x, y, z),
-        UnitQuaternion::from_quaternion(q),
-    ))
-}
-
-/// A cloud file as points, with its organisation and colour when it has them.
-pub fn read_cloud(path: &Path) -> Result<cloud::io::PcdData> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    match ext.as_str() {
-        "pcd" => Ok(cloud::io::read_pcd(path)?),
-        "ply" => Ok(cloud::io::PcdData::from_points(
-            cloud::io::read_ply(path)?.vertices,
-        )),
-        _ => bail!("{}: expected a .pcd or .ply file", path.display()),
-    }
 }
 
 #[derive(Serialize)]
@@ -232,13 +187,15 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
         Some("segment") => true,
         Some(other) => bail!("--only {other}: expected segment"),
     };
-    let hint_input = Point::from(parse_floats::<3>(&args.hint, "--hint")?);
-    let camera_pose = args.camera_pose.as_deref().map(parse_pose).transpose()?;
+    let hint_input = node::flags::point(&args.hint, "--hint")?;
+    let camera_pose = (args.camera_pose.as_deref())
+        .map(|t| node::flags::pose(t, "--camera-pose"))
+        .transpose()?;
     let params: StageParams = crate::episode::load_stage_params(args.params.as_deref())?;
     let mut timings = Timings::default();
 
     let t = Instant::now();
-    let data = read_cloud(&args.cloud)?;
+    let data = cloud::io::read_cloud(&args.cloud)?;
     timings.read = ms(t);
     let finite = data.points.iter().filter(|p| p.is_finite()).count();
     let file = args.cloud.display().to_string();

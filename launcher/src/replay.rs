@@ -21,7 +21,7 @@ use crate::supervisor::Supervisor;
 /// What a stage reads, in pipeline order (the order the graph publishes them), and what it
 /// writes: its edge of the graph. `None` for a node that is not a stage.
 pub fn io_of(role: Role) -> Option<(Vec<ChannelId>, ChannelId)> {
-    if matches!(role, Role::Pr2sim | Role::Recorder) {
+    if role.is_robot() || role == Role::Recorder {
         return None;
     }
     let e = wire::channels::edge(role.name())?;
@@ -176,6 +176,7 @@ pub fn replay(log: &Log, log_path: &Path, opts: &ReplayOptions) -> Result<Vec<Re
         record: None,
         metadata: Vec::new(),
         cache: cache::Location::from_env(),
+        source: None,
     };
     let spec = NodeSpec {
         role: opts.stage,

@@ -184,7 +184,8 @@ impl Supervisor {
     }
 
     /// Reaps nodes that ended, schedules restarts by their policy, and starts those whose
-    /// backoff has passed. `pr2sim` ending with success is the end of a run, not a failure.
+    /// backoff has passed. The robot (pr2sim, a source) ending with success is the end of a run,
+    /// not a failure.
     pub fn poll(&mut self) -> Vec<Event> {
         let mut events = Vec::new();
         for i in 0..self.nodes.len() {
@@ -192,7 +193,7 @@ impl Supervisor {
             if let Some(child) = node.child.as_mut() {
                 if let Ok(Some(status)) = child.try_wait() {
                     node.child = None;
-                    let done = status.success() && node.role() == Role::Pr2sim;
+                    let done = status.success() && node.role().is_robot();
                     let can_restart = node.spec.restart == RestartPolicy::OnFailure
                         && node.restarts < node.spec.max_restarts;
                     let will_restart = !done && can_restart;

@@ -4,7 +4,9 @@
 //! where the two meet.
 
 pub mod channels;
+pub mod flags;
 pub mod pairing;
+pub mod recorded;
 pub mod runner;
 pub mod wired;
 

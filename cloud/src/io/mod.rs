@@ -65,6 +65,30 @@ impl FileError {
     }
 }
 
+/// The extensions [`read_cloud`] takes.
+pub const CLOUD_EXTENSIONS: [&str; 2] = ["pcd", "ply"];
+
+/// A cloud file — PCD (any encoding) or PLY, by its extension — as points, with its
+/// organisation and colour when it has them.
+pub fn read_cloud(path: &Path) -> Result<PcdData, FileError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "pcd" => read_pcd(path),
+        "ply" => Ok(PcdData::from_points(read_ply(path)?.vertices)),
+        _ => Err(FileError::parse(
+            path,
+            ParseError {
+                at: "its name".into(),
+                what: "expected a .pcd or .ply file".into(),
+            },
+        )),
+    }
+}
+
 pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
     std::fs::read(path).map_err(|e| FileError::io(path, e))
 }

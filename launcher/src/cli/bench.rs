@@ -80,7 +80,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                     &graph,
                     &settings,
                     &db,
-                    &scene,
+                    Some(&scene),
                     launcher::live::Limits::default(),
                     None,
                 )?;

@@ -43,8 +43,25 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 600.0)]
     timeout: f64,
     /// The stage libraries in this process instead of the graph (what `vantage eval` runs).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "source")]
     in_process: bool,
+    /// Recorded real clouds in place of pr2sim, open loop (commands logged, nothing moves): a
+    /// PCD or PLY file, a folder of them (name order), a ROS 2 MCAP bag or a rosbag2 folder.
+    #[arg(long, requires = "hint")]
+    source: Option<PathBuf>,
+    /// With --source: a point on the target, `x,y,z`, in the first cloud's own frame.
+    #[arg(long, allow_hyphen_values = true)]
+    hint: Option<String>,
+    /// With --source: sensor → a z-up world frame for every cloud, `x,y,z,qx,qy,qz,qw`
+    /// (default: the bag's /tf, else the table frame of the first cloud).
+    #[arg(long, allow_hyphen_values = true)]
+    camera_pose: Option<String>,
+    /// With a bag: its PointCloud2 topic (needed when it has several).
+    #[arg(long)]
+    topic: Option<String>,
+    /// With a bag: the /tf frame to run in (default: the top of the cloud frame's tree).
+    #[arg(long)]
+    world_frame: Option<String>,
 }
 
 /// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
@@ -71,6 +88,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         pipeline::Parts::NONE
     };
     let (db, derived) = launcher::open::derived(&args.world.db, &params, parts)?;
+    if args.source.is_some() {
+        return run_recorded(&args, &graph, params, &db);
+    }
     let scene = Scene::resolve(&args.world.scene, &db)?;
     let s = if args.in_process {
         let policy = params.planner.policy;
@@ -82,27 +102,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         s
     } else {
-        let record = (!args.no_record).then(|| {
-            args.record.clone().unwrap_or_else(|| {
-                PathBuf::from(format!(
-                    "runs/{}-{}-seed{}.mcap",
-                    scene.name,
-                    params.planner.policy.name(),
-                    args.seed
-                ))
-            })
-        });
-        if let Some(r) = record.as_ref().filter(|r| r.exists()) {
-            // The path the user asked for: an earlier run's log there is replaced (a restarted
-            // recorder, by contrast, never overwrites the log it was writing).
-            std::fs::remove_file(r).with_context(|| format!("replacing {}", r.display()))?;
-        }
-        if let Some(dir) = record.as_ref().and_then(|r| r.parent()) {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("creating {}", dir.display()))?;
-            }
-        }
+        let record = record_path(&args, &scene.name, &params)?;
         let prefix = args.prefix.clone().unwrap_or_else(|| graph.prefix.clone());
         let settings = graph_settings(
             prefix,
@@ -117,7 +117,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             run: std::time::Duration::from_secs_f64(args.timeout),
             ..Default::default()
         };
-        let s = launcher::live::run_graph(&graph, &settings, &db, &scene, limits, None)?;
+        let s = launcher::live::run_graph(&graph, &settings, &db, Some(&scene), limits, None)?;
         if let Some(r) = &record {
             println!("recorded the run to {}", r.display());
         }
@@ -146,6 +146,110 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     if s.outcome != Outcome::Grasp {
         bail!("the run ended without a grasp");
+    }
+    Ok(())
+}
+
+/// Where the log goes (`runs/NAME-POLICY-seedN.mcap` unless told), made ready: an earlier
+/// run's log at the path the user asked for is replaced (a restarted recorder, by contrast,
+/// never overwrites the log it was writing). `None` with `--no-record`.
+fn record_path(
+    args: &RunArgs,
+    name: &str,
+    params: &launcher::episode::StageParams,
+) -> Result<Option<PathBuf>> {
+    if args.no_record {
+        return Ok(None);
+    }
+    let record = args.record.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/{name}-{}-seed{}.mcap",
+            params.planner.policy.name(),
+            args.seed
+        ))
+    });
+    if record.exists() {
+        std::fs::remove_file(&record).with_context(|| format!("replacing {}", record.display()))?;
+    }
+    if let Some(dir) = record.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    Ok(Some(record))
+}
+
+/// `--source`: the graph on recorded clouds, open loop; it succeeds once every view was
+/// answered (or the planner decided), whatever it decided — there is no truth to check.
+fn run_recorded(
+    args: &RunArgs,
+    graph: &launcher::graph::Graph,
+    mut params: launcher::episode::StageParams,
+    db: &world::Database,
+) -> Result<()> {
+    let from = args.source.as_deref().expect("--source");
+    let hint = node::flags::point(args.hint.as_deref().expect("clap requires it"), "--hint")?;
+    let camera_pose = (args.camera_pose.as_deref())
+        .map(|t| node::flags::pose(t, "--camera-pose"))
+        .transpose()?;
+    let run = launcher::recorded_run::plan(
+        from,
+        args.topic.as_deref(),
+        args.world_frame.as_deref(),
+        hint,
+        camera_pose,
+        &params.frame,
+    )?;
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "source: {} — the pipeline's frame: {:?}; the hint there ({:.3}, {:.3}, {:.3})",
+        run.describe, run.frame, run.source.hint.x, run.source.hint.y, run.source.hint.z
+    );
+    params.rig = Some(run.rig);
+    let stem = from
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("clouds")
+        .to_string();
+    let name = format!("source-{stem}");
+    let record = record_path(args, &name, &params)?;
+    let prefix = args.prefix.clone().unwrap_or_else(|| graph.prefix.clone());
+    let settings = launcher::graph::RunSettings::on_source(
+        prefix,
+        &name,
+        db,
+        args.seed,
+        params,
+        record.clone(),
+        run,
+    );
+    let limits = launcher::live::Limits {
+        run: std::time::Duration::from_secs_f64(args.timeout),
+        ..Default::default()
+    };
+    let graph = graph.clone().with_source();
+    let s = launcher::live::run_graph(&graph, &settings, db, None, limits, None)?;
+    if let Some(r) = &record {
+        println!("recorded the run to {}", r.display());
+    }
+    let last = match &s.decision {
+        Some(d) => format!(
+            "grasp {} at ({:.3}, {:.3}, {:+.2}), confidence {:.2}",
+            d.class, d.x, d.y, d.yaw, d.confidence
+        ),
+        None => s
+            .why
+            .clone()
+            .unwrap_or_else(|| "the planner would look again".into()),
+    };
+    println!("open loop on {} view(s): {last}", s.observations);
+    if let Some(path) = &args.summary {
+        std::fs::write(path, serde_json::to_string_pretty(&s)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote the summary to {}", path.display());
+    }
+    if s.observations == 0 {
+        bail!("no view was answered");
     }
     Ok(())
 }

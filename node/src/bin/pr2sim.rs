@@ -16,11 +16,12 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use clap::Parser;
 use cloud::Point;
-use node::channels::{self, CommandChannel, Input, ScanChannel};
+use node::channels::command::decision;
+use node::channels::{self, ScanChannel};
 use node::{Context, NodeArgs};
 use pipeline::{Decision, Scan};
 use planner::Command;
-use wire::messages::{CommandHeader, ScanHeader, Stamp, WirePoint, SCHEMA_VERSION};
+use wire::messages::{CommandHeader, ScanHeader, Stamp, WirePoint};
 use wire::services::{COMMAND, SCAN};
 use wire::{Inbox, Outbox, Services};
 use world::{Database, RobotPose, Scene, SimWorld};
@@ -52,11 +53,6 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     wire::stage::exit_code("pr2sim", run(&args))
-}
-
-/// A command, decoded; `None` for one of another schema.
-fn decision(h: &CommandHeader, payload: &[u8]) -> Option<Decision> {
-    (h.stamp.schema_version == SCHEMA_VERSION).then(|| CommandChannel::decode(h, payload))
 }
 
 fn run(args: &Args) -> Result<()> {

@@ -136,3 +136,9 @@ impl Input for CommandChannel {
         d
     }
 }
+
+/// A command as a robot takes it: decoded when it has this build's schema, `None` otherwise.
+pub fn decision(h: &CommandHeader, payload: &[u8]) -> Option<Decision> {
+    (h.stamp.schema_version == wire::messages::SCHEMA_VERSION)
+        .then(|| CommandChannel::decode(h, payload))
+}

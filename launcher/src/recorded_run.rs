@@ -1,0 +1,129 @@
+//! `vantage run --source`: a run on recorded clouds set up before any process starts — the
+//! source opened and its first view read, the hint checked against it, the frame the pipeline
+//! runs in chosen, and the rig (the planner's base circle) placed through the first view's
+//! sensor.
+//!
+//! The frame, in order: `--camera-pose` (sensor → a z-up world, the same for every view); else
+//! the bag's /tf when it places the first cloud (each view then at its own pose, in the tf
+//! tree's root); else the table frame of the first view's dominant plane, kept for every view
+//! (a camera that stood still: a folder of frames from a tripod). The hint is in the first
+//! view's own frame, as `vantage perceive` takes it.
+
+use std::path::Path;
+
+use anyhow::{bail, Context as _, Result};
+use cloud::Point;
+use nalgebra::{Isometry3, Point3, Vector3};
+use node::recorded::Recorded;
+use segmenter::FrameParams;
+use world::Rig;
+
+use crate::graph::SourceSettings;
+use crate::real_view::{frame_view, nearest_to, FrameSource, HINT_REACH};
+
+/// Where the pipeline's frame comes from in a run on recorded clouds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunFrame {
+    CameraPose,
+    /// The bag's /tf, in this root frame.
+    Tf(String),
+    TablePlane,
+}
+
+/// A run on recorded clouds, ready to start.
+pub struct RecordedRun {
+    pub source: SourceSettings,
+    pub rig: Rig,
+    pub frame: RunFrame,
+    pub views: usize,
+    /// What was opened, for a person.
+    pub describe: String,
+    /// A warning for the user (a world frame whose z is not up, …).
+    pub warnings: Vec<String>,
+}
+
+/// How far (°) the table's normal may lean from the world's z before the frame is suspect.
+const MAX_TABLE_TILT_DEG: f32 = 20.0;
+
+/// Opens `from`, reads its first view and settles the frame, the hint and the rig.
+pub fn plan(
+    from: &Path,
+    topic: Option<&str>,
+    world_frame: Option<&str>,
+    hint_input: Point,
+    camera_pose: Option<Isometry3<f32>>,
+    frame_params: &FrameParams,
+) -> Result<RecordedRun> {
+    let from = std::path::absolute(from).with_context(|| from.display().to_string())?;
+    let recorded = Recorded::open(&from, topic, world_frame)?;
+    let first = recorded.view(0)?;
+    let Some((_, gap)) = nearest_to(&first.points, &hint_input) else {
+        bail!("{}: no finite point", first.name);
+    };
+    if gap > HINT_REACH {
+        bail!(
+            "--hint {:.3},{:.3},{:.3} is {gap:.2} m from the nearest point of {} (at most {HINT_REACH} m): \
+             is it in that cloud's own frame and in metres?",
+            hint_input.x,
+            hint_input.y,
+            hint_input.z,
+            first.name
+        );
+    }
+    let (pose, frame) = match (camera_pose, &first.pose) {
+        (Some(p), _) => (Some(p), RunFrame::CameraPose),
+        (None, Some((root, p))) => (Some(*p), RunFrame::Tf(root.clone())),
+        (None, None) => {
+            if let Some(why) = &first.no_pose {
+                bail!("{}: its pose from /tf: {why}", first.name);
+            }
+            (None, RunFrame::TablePlane)
+        }
+    };
+    let view = frame_view(&first.points, hint_input, pose, frame_params)
+        .with_context(|| first.name.clone())?;
+    let mut warnings = Vec::new();
+    // The table in the pipeline's frame: its height under the frame's origin for the rig, and
+    // its tilt, which says whether the world frame has z up.
+    let table_height = match view.source {
+        FrameSource::TablePlane => 0.0,
+        FrameSource::CameraPose => {
+            let (to_table, _) = segmenter::table_frame(&first.points, frame_params)
+                .map_err(|e| anyhow::anyhow!("{}: finding the table plane: {e}", first.name))?;
+            let table_to_frame = view.to_frame * to_table.inverse();
+            let normal = table_to_frame * Vector3::z();
+            let tilt = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
+            if tilt > MAX_TABLE_TILT_DEG {
+                warnings.push(format!(
+                    "the table's normal is {tilt:.0}° from the world frame's z: the stages want z up \
+                     (a camera pose or /tf root whose z is not up gives wrong primitives and views)"
+                ));
+            }
+            (table_to_frame * Point3::origin()).z
+        }
+    };
+    let sensor = view.sensor;
+    let rig = Rig {
+        radius: sensor.x.hypot(sensor.y),
+        head_height: sensor.z,
+        table_height,
+    };
+    let fixed = match frame {
+        RunFrame::Tf(_) => None,
+        _ => Some(view.to_frame),
+    };
+    Ok(RecordedRun {
+        source: SourceSettings {
+            from,
+            topic: topic.map(str::to_string),
+            world_frame: world_frame.map(str::to_string),
+            to_frame: fixed,
+            hint: view.hint,
+        },
+        rig,
+        frame,
+        views: recorded.len(),
+        describe: recorded.describe(),
+        warnings,
+    })
+}
