@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs what the build and the reports need beyond the Rust toolchain: libclang, for the
 # bindgen step of iceoryx2's POSIX layer, and a TrueType font (DejaVu) for the text of
-# `vantage report`'s plots. Safe to run again; installs only what is missing.
+# `vantage report`'s plots; and for the tests, the `rosbags` Python package, which writes the
+# ROS 2 bag that `vantage run --source` is tested on (tests/tests/source.rs). Safe to run
+# again; installs only what is missing.
 set -euo pipefail
 missing=()
 if ! ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 && ! ls /usr/lib/*/libclang*.so* >/dev/null 2>&1; then
@@ -15,4 +17,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+if ! python3 -c "import rosbags.rosbag2, numpy" >/dev/null 2>&1; then
+  python3 -m pip install -q rosbags
 fi

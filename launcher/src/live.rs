@@ -45,9 +45,8 @@ impl Default for Limits {
 /// Per channel, how many subscribers the graph has once every node that reads it (its edges),
 /// the recorder and the launcher's own tap listen — the robot aside: it starts once they do.
 fn expected_subscribers(graph: &Graph) -> Vec<(usize, ChannelId)> {
-    let in_graph = |node: &str| {
-        (Role::ALL.iter()).any(|&r| !r.is_robot() && r.name() == node && graph.has(r))
-    };
+    let in_graph =
+        |node: &str| (Role::ALL.iter()).any(|&r| !r.is_robot() && r.name() == node && graph.has(r));
     ChannelId::ALL
         .iter()
         .map(|&c| {
@@ -189,7 +188,9 @@ pub fn run_graph(
     let tap = Tap::open_headers_of_clouds(&services)?;
     let mut sup = Supervisor::new(launches, &dir);
     let robot_role = graph.robot().role;
-    let robot = sup.index(robot_role).expect("a checked graph has one robot");
+    let robot = sup
+        .index(robot_role)
+        .expect("a checked graph has one robot");
 
     let bar = ProgressBar::new_spinner();
     bar.set_style(ProgressStyle::with_template("{spinner} {msg}").expect("a valid template"));

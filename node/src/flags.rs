@@ -53,7 +53,10 @@ mod tests {
     fn points_and_poses_read_back_and_bad_text_says_why() {
         let p = pose("0.1,-2,3,0,0,0.3826834,0.9238795", "--p").unwrap();
         assert_eq!(pose(&pose_text(&p), "--p").unwrap(), p);
-        assert_eq!(point("1, 2,3", "--hint").unwrap(), Point::new(1.0, 2.0, 3.0));
+        assert_eq!(
+            point("1, 2,3", "--hint").unwrap(),
+            Point::new(1.0, 2.0, 3.0)
+        );
         let e = point("1,2", "--hint").unwrap_err().to_string();
         assert!(e.contains("--hint") && e.contains("2 numbers"), "{e}");
         assert!(point("1,2,nan", "--hint").is_err());

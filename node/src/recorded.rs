@@ -77,9 +77,9 @@ impl Recorded {
             .with_context(|| format!("reading {}", path.display()))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| {
-                p.extension()
-                    .and_then(|e| e.to_str())
-                    .is_some_and(|e| cloud::io::CLOUD_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+                p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+                    cloud::io::CLOUD_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str())
+                })
             })
             .collect();
         files.sort();
@@ -138,8 +138,16 @@ impl Recorded {
             }
             Recorded::Bag { bag, world_frame } => {
                 let c = bag.clouds.get(i).context("no such view")?;
-                let name = format!("{} cloud {} (stamp {} ns)", bag.cloud_topic, i + 1, c.stamp_ns);
-                let points = c.message.xyz().map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+                let name = format!(
+                    "{} cloud {} (stamp {} ns)",
+                    bag.cloud_topic,
+                    i + 1,
+                    c.stamp_ns
+                );
+                let points = c
+                    .message
+                    .xyz()
+                    .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
                 let (pose, no_pose) =
                     match bag.tf.lookup(c.frame(), world_frame.as_deref(), c.stamp_ns) {
                         // A frame that is its own root: /tf does not place it anywhere.

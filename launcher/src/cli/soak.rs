@@ -74,7 +74,14 @@ pub fn soak(args: SoakArgs) -> Result<()> {
         scene.name, args.rate, args.duration, args.window
     );
     let mut soak = launcher::soak::Soak::new(duration, window);
-    launcher::live::run_graph(&graph, &settings, &db, Some(&scene), limits, Some(&mut soak))?;
+    launcher::live::run_graph(
+        &graph,
+        &settings,
+        &db,
+        Some(&scene),
+        limits,
+        Some(&mut soak),
+    )?;
     let verdict = launcher::soak::report(&soak.windows, args.rate);
     print!("{verdict}");
     if let Some(path) = &args.json {

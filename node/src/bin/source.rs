@@ -68,7 +68,11 @@ fn run(args: &Args) -> Result<()> {
     let fixed = (args.to_frame.as_deref())
         .map(|t| node::flags::pose(t, "--to-frame"))
         .transpose()?;
-    let recorded = Recorded::open(&args.from, args.topic.as_deref(), args.world_frame.as_deref())?;
+    let recorded = Recorded::open(
+        &args.from,
+        args.topic.as_deref(),
+        args.world_frame.as_deref(),
+    )?;
     let rig = ctx.params.rig;
     let services = Services::new(&ctx.args.prefix)?;
     let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;

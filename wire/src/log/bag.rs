@@ -3,9 +3,10 @@
 //! topic, and `/tf` and `/tf_static` as a [`TfTree`].
 //!
 //! The whole bag is read at open (the clouds stay as their decoded messages, so memory is
-//! about the size of the cloud topic in the bag). Chunks must be uncompressed: this build's
-//! MCAP reader has no zstd or lz4 (`ros2 bag record -s mcap --storage-preset-profile fastwrite`
-//! and rosbags' default writer leave chunks uncompressed).
+//! about the size of the cloud topic in the bag). Chunks may be uncompressed or zstd (what
+//! `ros2 bag record -s mcap` and rosbags write); lz4 chunks are refused with the reason. Every
+//! length is checked before the mcap crate parses a record (as for our own logs), a zstd
+//! chunk's records after it is opened.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -142,7 +143,10 @@ pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
             if !is_type(&info.schema, "sensor_msgs", "PointCloud2") {
                 return Err(bag_error(
                     path,
-                    format!("topic {t} carries {}, not sensor_msgs/msg/PointCloud2", info.schema),
+                    format!(
+                        "topic {t} carries {}, not sensor_msgs/msg/PointCloud2",
+                        info.schema
+                    ),
                 ));
             }
             t.to_string()
@@ -208,79 +212,164 @@ fn read_file(
              `ros2 bag convert` or rosbags-convert)",
         ));
     }
-    let (sane, why) = super::file::sane_prefix(&bytes);
-    let records = mcap::read::ChunkFlattener::new(&bytes[..sane])
-        .map_err(|e| bag_error(file, e.to_string()))?;
-    // Channel id → (topic, schema name, encoding); schema id → name.
+    // Channel id → topic; schema id → name.
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    for record in records {
-        let record = match record {
-            Ok(r) => r,
-            Err(mcap::McapError::UnsupportedCompression(c)) => {
-                return Err(bag_error(
-                    file,
-                    format!(
-                        "its chunks are compressed with {c}, which this build does not read; \
-                         record with uncompressed chunks, or rewrite the bag without compression \
-                         (e.g. `mcap convert`, or rosbags' Writer with its default compression)"
-                    ),
-                ))
+    let cut = each_record(&bytes, &mut |record| match record {
+        Record::Schema { header, .. } => {
+            schemas.insert(header.id, header.name);
+        }
+        Record::Channel(c) => {
+            let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+            bag.topics.entry(c.topic.clone()).or_insert(TopicInfo {
+                schema,
+                encoding: c.message_encoding,
+                messages: 0,
+            });
+            channels.insert(c.id, c.topic);
+        }
+        Record::Message { header, data } => {
+            let Some(name) = channels.get(&header.channel_id) else {
+                bag.dropped.push(format!(
+                    "a message on channel {} that no channel record names",
+                    header.channel_id
+                ));
+                return;
+            };
+            let info = bag.topics.get_mut(name).expect("every channel is a topic");
+            info.messages += 1;
+            if info.encoding != "cdr" {
+                return;
             }
+            let is_tf = name == "/tf" || name == "/tf_static";
+            if is_tf && is_type(&info.schema, "tf2_msgs", "TFMessage") {
+                take_tf(name, &data, header.log_time, bag);
+            } else if is_type(&info.schema, "sensor_msgs", "PointCloud2")
+                && topic.is_none_or(|t| t == name)
+            {
+                match ros::decode::<PointCloud2>(&data) {
+                    Ok(message) => clouds.entry(name.clone()).or_default().push(BagCloud {
+                        log_time_ns: header.log_time,
+                        stamp_ns: message.header.stamp.ns(),
+                        message,
+                    }),
+                    Err(e) => bag.dropped.push(format!(
+                        "{name} at log time {} ns: not a PointCloud2 ({e})",
+                        header.log_time
+                    )),
+                }
+            }
+        }
+        _ => {}
+    })
+    .map_err(|what| bag_error(file, what))?;
+    if cut.is_some() {
+        bag.cut_short = cut;
+    }
+    Ok(())
+}
+
+/// The most a chunk may hold uncompressed (its header says how much; a corrupt one could ask
+/// for anything).
+const MAX_CHUNK_BYTES: u64 = 1 << 32;
+
+/// Every record of an MCAP file, in order, chunks opened (uncompressed or zstd), every length
+/// checked before the mcap crate parses a record. Returns why reading stopped early for a file
+/// cut short or damaged part way (what was before it is read); an error for a chunk that
+/// cannot be opened at all.
+fn each_record(bytes: &[u8], f: &mut dyn FnMut(Record<'_>)) -> Result<Option<String>, String> {
+    let (sane, mut why) = super::file::sane_prefix(bytes);
+    let records_of = |b: &[u8], f: &mut dyn FnMut(Record<'_>)| -> Result<(), String> {
+        let mut at = 0;
+        while at + 9 <= b.len() {
+            let Some(body) = record_body(b, at) else {
+                return Err(format!("a record at byte {at} runs past its chunk"));
+            };
+            match mcap::read::parse_record(b[at], body) {
+                Ok(r) => f(r),
+                Err(e) => return Err(format!("a record at byte {at}: {e}")),
+            }
+            at += 9 + body.len();
+        }
+        Ok(())
+    };
+    let top = &bytes[mcap::MAGIC.len().min(sane)..sane];
+    let mut at = 0;
+    while at + 9 <= top.len() {
+        let op = top[at];
+        // The end of a chunk cut short (a recorder that died): its whole records are lost.
+        let Some(body) = record_body(top, at) else {
+            why.get_or_insert_with(|| format!("byte {at}: a chunk cut short"));
+            break;
+        };
+        at += 9 + body.len();
+        if op != 0x06 {
+            match mcap::read::parse_record(op, body) {
+                Ok(r) => f(r),
+                Err(e) => {
+                    why.get_or_insert(e.to_string());
+                    break;
+                }
+            }
+            continue;
+        }
+        let (header, data) = match mcap::read::parse_record(op, body) {
+            Ok(Record::Chunk { header, data }) => (header, data),
+            Ok(_) => unreachable!("opcode 0x06 is a chunk"),
             Err(e) => {
-                bag.cut_short = Some(why.clone().unwrap_or_else(|| e.to_string()));
+                why.get_or_insert(e.to_string());
                 break;
             }
         };
-        match record {
-            Record::Schema { header, .. } => {
-                schemas.insert(header.id, header.name);
-            }
-            Record::Channel(c) => {
-                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                bag.topics.entry(c.topic.clone()).or_insert(TopicInfo {
-                    schema,
-                    encoding: c.message_encoding,
-                    messages: 0,
-                });
-                channels.insert(c.id, c.topic);
-            }
-            Record::Message { header, data } => {
-                let Some(name) = channels.get(&header.channel_id) else {
-                    bag.dropped.push(format!(
-                        "a message on channel {} that no channel record names",
-                        header.channel_id
+        let opened;
+        let records: &[u8] = match header.compression.as_str() {
+            "" => &data,
+            "zstd" => {
+                if header.uncompressed_size > MAX_CHUNK_BYTES {
+                    return Err(format!(
+                        "a chunk says it holds {} bytes uncompressed (at most {MAX_CHUNK_BYTES})",
+                        header.uncompressed_size
                     ));
-                    continue;
-                };
-                let info = bag.topics.get_mut(name).expect("every channel is a topic");
-                info.messages += 1;
-                if info.encoding != "cdr" {
-                    continue;
                 }
-                let is_tf = name == "/tf" || name == "/tf_static";
-                if is_tf && is_type(&info.schema, "tf2_msgs", "TFMessage") {
-                    take_tf(name, &data, header.log_time, bag);
-                } else if is_type(&info.schema, "sensor_msgs", "PointCloud2")
-                    && topic.is_none_or(|t| t == name)
-                {
-                    match ros::decode::<PointCloud2>(&data) {
-                        Ok(message) => clouds.entry(name.clone()).or_default().push(BagCloud {
-                            log_time_ns: header.log_time,
-                            stamp_ns: message.header.stamp.ns(),
-                            message,
-                        }),
-                        Err(e) => bag.dropped.push(format!(
-                            "{name} at log time {} ns: not a PointCloud2 ({e})",
-                            header.log_time
-                        )),
-                    }
-                }
+                opened = unzstd(&data, header.uncompressed_size)?;
+                super::file::records_fit(&opened, 0).map_err(|e| format!("a zstd chunk: {e}"))?;
+                &opened
             }
-            _ => {}
-        }
+            other => {
+                return Err(format!(
+                    "its chunks are compressed with {other}, which this build does not read \
+                     (it reads uncompressed and zstd chunks)"
+                ))
+            }
+        };
+        records_of(records, f)?;
     }
-    Ok(())
+    Ok(why)
+}
+
+/// The body of the record at `at` (opcode, u64 length, body), if it is all there.
+fn record_body(b: &[u8], at: usize) -> Option<&[u8]> {
+    let len = u64::from_le_bytes(b.get(at + 1..at + 9)?.try_into().ok()?);
+    b.get(at + 9..(at + 9).checked_add(usize::try_from(len).ok()?)?)
+}
+
+/// A zstd chunk's records, which must come to exactly `size` bytes.
+fn unzstd(data: &[u8], size: u64) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let decoder =
+        ruzstd::decoding::StreamingDecoder::new(data).map_err(|e| format!("a zstd chunk: {e}"))?;
+    let mut out = Vec::with_capacity(size.min(1 << 26) as usize);
+    decoder
+        .take(size + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("a zstd chunk: {e}"))?;
+    if out.len() as u64 != size {
+        return Err(format!(
+            "a zstd chunk holds {} bytes, its header says {size}",
+            out.len()
+        ));
+    }
+    Ok(out)
 }
 
 fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
@@ -288,7 +377,8 @@ fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
         Ok(m) => {
             for t in &m.transforms {
                 if let Err(e) = bag.tf.insert(t, topic == "/tf_static") {
-                    bag.dropped.push(format!("{topic} at log time {log_time} ns: {e}"));
+                    bag.dropped
+                        .push(format!("{topic} at log time {log_time} ns: {e}"));
                 }
             }
         }
@@ -301,7 +391,7 @@ fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::log::ros::{Header, Pose, PointField, Quaternion, Time, TransformStamped, Vec3};
+    use crate::log::ros::{Header, PointField, Pose, Quaternion, Time, TransformStamped, Vec3};
 
     fn cloud(t_ns: u64, frame: &str, pts: &[[f32; 3]]) -> PointCloud2 {
         let field = |name: &str, offset| PointField {
@@ -358,7 +448,9 @@ mod tests {
         let pc = w
             .add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", b"")
             .unwrap();
-        let tf = w.add_schema("tf2_msgs/msg/TFMessage", "ros2msg", b"").unwrap();
+        let tf = w
+            .add_schema("tf2_msgs/msg/TFMessage", "ros2msg", b"")
+            .unwrap();
         let points = w
             .add_channel(pc, "/camera/points", "cdr", &BTreeMap::new())
             .unwrap();
@@ -381,8 +473,16 @@ mod tests {
         put(fixed, 0, ros::encode(&up("base", "camera", 0, 1.0)));
         put(dynamic, 0, ros::encode(&up("odom", "base", 0, 0.0)));
         put(dynamic, 2_000, ros::encode(&up("odom", "base", 2_000, 0.5)));
-        put(points, 1_000, ros::encode(&cloud(1_000, "/camera", &[[1.0, 2.0, 3.0]])));
-        put(points, 3_000, ros::encode(&cloud(3_000, "camera", &[[0.0; 3]; 2])));
+        put(
+            points,
+            1_000,
+            ros::encode(&cloud(1_000, "/camera", &[[1.0, 2.0, 3.0]])),
+        );
+        put(
+            points,
+            3_000,
+            ros::encode(&cloud(3_000, "camera", &[[0.0; 3]; 2])),
+        );
         put(points, 4_000, b"\x00\x01\x00\x00garbage".to_vec());
         put(dynamic, 4_000, b"\x00\x01\x00\x00".to_vec());
         if extra_cloud_topic {
@@ -416,7 +516,10 @@ mod tests {
             assert_eq!(bag.dropped.len(), 2, "{:?}", bag.dropped);
             let c = &bag.clouds[0];
             assert_eq!((c.frame(), c.stamp_ns), ("camera", 1_000));
-            assert_eq!(c.message.xyz().unwrap()[0], cloud::Point::new(1.0, 2.0, 3.0));
+            assert_eq!(
+                c.message.xyz().unwrap()[0],
+                cloud::Point::new(1.0, 2.0, 3.0)
+            );
             // Half way between the two samples of odom → base, then 1 m up to the camera.
             let (root, pose) = bag.tf.lookup(c.frame(), None, c.stamp_ns).unwrap();
             assert_eq!(root, "odom");
@@ -430,8 +533,14 @@ mod tests {
         let path = dir.path().join("two.mcap");
         write_bag(&path, true);
         let e = open_bag(&path, None).unwrap_err().to_string();
-        assert!(e.contains("2 PointCloud2 topics") && e.contains("--topic"), "{e}");
-        assert_eq!(open_bag(&path, Some("/other/points")).unwrap().clouds.len(), 1);
+        assert!(
+            e.contains("2 PointCloud2 topics") && e.contains("--topic"),
+            "{e}"
+        );
+        assert_eq!(
+            open_bag(&path, Some("/other/points")).unwrap().clouds.len(),
+            1
+        );
         let e = open_bag(&path, Some("/tf")).unwrap_err().to_string();
         assert!(e.contains("not sensor_msgs/msg/PointCloud2"), "{e}");
         let e = open_bag(&path, Some("/nope")).unwrap_err().to_string();
@@ -443,5 +552,24 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         let e = open_bag(empty.path(), None).unwrap_err().to_string();
         assert!(e.contains("no .mcap file"), "{e}");
+    }
+
+    /// A bag cut anywhere or with a byte flipped anywhere reads what it can or says why; it
+    /// never panics.
+    #[test]
+    fn a_damaged_bag_is_an_error_or_a_shorter_bag_never_a_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bag.mcap");
+        write_bag(&path, false);
+        let whole = std::fs::read(&path).unwrap();
+        let damaged = dir.path().join("damaged.mcap");
+        for cut in (0..whole.len()).step_by(7) {
+            std::fs::write(&damaged, &whole[..cut]).unwrap();
+            let _ = open_bag(&damaged, None);
+            let mut flipped = whole.clone();
+            flipped[cut] ^= 0xff;
+            std::fs::write(&damaged, &flipped).unwrap();
+            let _ = open_bag(&damaged, None);
+        }
     }
 }

@@ -312,6 +312,38 @@ fn partial_chunk(
     (at > 0).then_some(base + start + at)
 }
 
+/// Whether every record in `b` (the records of a chunk; `base` is where `b` starts in the
+/// file, for the message) has a declared length inside `b`, every length inside it fitting the
+/// record, and no chunk inside; the error names the first that does not.
+pub(crate) fn records_fit(b: &[u8], base: usize) -> Result<(), String> {
+    let u64_at = |b: &[u8], at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
+    };
+    let mut at = 0usize;
+    while at < b.len() {
+        let len =
+            u64_at(b, at + 1).ok_or(format!("byte {}: a record header cut short", base + at))?;
+        let room = (b.len() - at - 9) as u64;
+        if b.len() - at < 9 || len > room {
+            return Err(format!(
+                "byte {}: a record declares {len} bytes, {room} follow",
+                base + at
+            ));
+        }
+        // The spec puts chunks at the top level only; the mcap crate would parse a chunk's
+        // header inside one unchecked (it asked for 4 GiB for the compression string of a
+        // nested chunk: found by the mcap fuzz target).
+        if b[at] == 0x06 {
+            return Err(format!("byte {}: a chunk inside a chunk", base + at));
+        }
+        if !body_fits(b[at], &b[at + 9..at + 9 + len as usize]) {
+            return Err(format!("byte {}: a corrupt record", base + at));
+        }
+        at += 9 + len as usize;
+    }
+    Ok(())
+}
+
 /// The longest prefix of an MCAP file whose records (and, in an uncompressed chunk, the
 /// records inside it) all fit in the bytes there are, with every length inside each record
 /// fitting the record, and why it ends early. The mcap crate trusts declared lengths (it
@@ -323,32 +355,6 @@ pub(crate) fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     };
     let u32_at = |b: &[u8], at: usize| -> Option<u32> {
         Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
-    };
-    // Every record's declared length fits in `b`; `None` names the first that does not.
-    let walk = |b: &[u8], base: usize| -> Result<(), String> {
-        let mut at = 0usize;
-        while at < b.len() {
-            let len = u64_at(b, at + 1)
-                .ok_or(format!("byte {}: a record header cut short", base + at))?;
-            let room = (b.len() - at - 9) as u64;
-            if b.len() - at < 9 || len > room {
-                return Err(format!(
-                    "byte {}: a record declares {len} bytes, {room} follow",
-                    base + at
-                ));
-            }
-            // The spec puts chunks at the top level only; the mcap crate would parse a chunk's
-            // header inside one unchecked (it asked for 4 GiB for the compression string of a
-            // nested chunk: found by the mcap fuzz target).
-            if b[at] == 0x06 {
-                return Err(format!("byte {}: a chunk inside a chunk", base + at));
-            }
-            if !body_fits(b[at], &b[at + 9..at + 9 + len as usize]) {
-                return Err(format!("byte {}: a corrupt record", base + at));
-            }
-            at += 9 + len as usize;
-        }
-        Ok(())
     };
     // The size of the whole, sound record at the start of `b`, if there is one.
     let walk_one = |b: &[u8]| -> Option<usize> {
@@ -393,7 +399,7 @@ pub(crate) fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
             });
             match inner {
                 Some((false, records, base)) => {
-                    if let Err(why) = walk(records, base) {
+                    if let Err(why) = records_fit(records, base) {
                         return (at, Some(why));
                     }
                 }

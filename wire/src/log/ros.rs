@@ -465,7 +465,12 @@ mod tests {
     /// padding at their end; the same points as float64 big endian.
     #[test]
     fn a_cloud_of_any_layout_gives_its_points() {
-        let pts = [[1.0f32, 2.0, 3.0], [f32::NAN, 0.5, -0.25], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]];
+        let pts = [
+            [1.0f32, 2.0, 3.0],
+            [f32::NAN, 0.5, -0.25],
+            [4.0, 5.0, 6.0],
+            [7.0, 8.0, 9.0],
+        ];
         let field = |name: &str, offset, datatype| PointField {
             name: name.into(),
             offset,
@@ -518,7 +523,11 @@ mod tests {
         let c64 = PointCloud2 {
             height: 1,
             width: 4,
-            fields: vec![field("z", 0, FLOAT64), field("x", 8, FLOAT64), field("y", 16, FLOAT64)],
+            fields: vec![
+                field("z", 0, FLOAT64),
+                field("x", 8, FLOAT64),
+                field("y", 16, FLOAT64),
+            ],
             is_bigendian: true,
             point_step: 24,
             row_step: 96,
@@ -539,7 +548,11 @@ mod tests {
         };
         assert!(no_z.xyz().unwrap_err().contains("no `z` field"));
         let ints = PointCloud2 {
-            fields: vec![field("x", 0, UINT32), field("y", 4, FLOAT32), field("z", 8, FLOAT32)],
+            fields: vec![
+                field("x", 0, UINT32),
+                field("y", 4, FLOAT32),
+                field("z", 8, FLOAT32),
+            ],
             ..c.clone()
         };
         assert!(ints.xyz().unwrap_err().contains("datatype 6"));

@@ -73,7 +73,10 @@ impl TfTree {
     /// Takes one transform of `/tf` (`is_static` false) or `/tf_static`. A transform that is no
     /// rigid motion (non-finite, a zero quaternion) or names no frame is refused with the reason.
     pub fn insert(&mut self, t: &TransformStamped, is_static: bool) -> Result<(), String> {
-        let (parent, child) = (frame_name(&t.header.frame_id), frame_name(&t.child_frame_id));
+        let (parent, child) = (
+            frame_name(&t.header.frame_id),
+            frame_name(&t.child_frame_id),
+        );
         if parent.is_empty() || child.is_empty() || parent == child {
             return Err(format!(
                 "a transform `{}` → `{}` names no two frames",
@@ -237,7 +240,10 @@ mod tests {
         let (root, pose) = t.lookup("camera", None, 500_000_000).unwrap();
         assert_eq!(root, "odom");
         let p = pose * nalgebra::Point3::new(1.0, 0.0, 0.0);
-        assert!((p - nalgebra::Point3::new(0.5, 1.0, 1.0)).norm() < 1e-9, "{p}");
+        assert!(
+            (p - nalgebra::Point3::new(0.5, 1.0, 1.0)).norm() < 1e-9,
+            "{p}"
+        );
         // Up to base_link only.
         let (root, pose) = t.lookup("camera", Some("base_link"), 0).unwrap();
         assert_eq!(root, "base_link");
@@ -250,10 +256,7 @@ mod tests {
         // A root that is not above the frame; a frame nobody published.
         let e = t.lookup("base_link", Some("camera"), 0).unwrap_err();
         assert!(matches!(e, TfError::NotAbove { .. }), "{e}");
-        assert!(matches!(
-            t.lookup("map", None, 0),
-            Err(TfError::Unknown(_))
-        ));
+        assert!(matches!(t.lookup("map", None, 0), Err(TfError::Unknown(_))));
         // The root itself.
         assert_eq!(t.lookup("odom", None, 0).unwrap().0, "odom");
     }
