@@ -20,10 +20,12 @@ pub enum Role {
     Belief,
     Planner,
     Recorder,
+    /// The live view for Foxglove (`vantage run|soak --live`).
+    Bridge,
 }
 
 impl Role {
-    pub const ALL: [Role; 7] = [
+    pub const ALL: [Role; 8] = [
         Role::Pr2sim,
         Role::Source,
         Role::Segmenter,
@@ -31,6 +33,7 @@ impl Role {
         Role::Belief,
         Role::Planner,
         Role::Recorder,
+        Role::Bridge,
     ];
 
     pub fn name(self) -> &'static str {
@@ -42,13 +45,19 @@ impl Role {
             Role::Belief => "belief",
             Role::Planner => "planner",
             Role::Recorder => "recorder",
+            Role::Bridge => "bridge",
         }
     }
 
-    /// The stages every run needs; the recorder is optional, and the scans come from one
-    /// robot: pr2sim or a source of recorded clouds.
+    /// The stages every run needs; the recorder and the bridge are optional, and the scans
+    /// come from one robot: pr2sim or a source of recorded clouds.
     pub fn required(self) -> bool {
-        !matches!(self, Role::Recorder) && !self.is_robot()
+        !matches!(self, Role::Recorder | Role::Bridge) && !self.is_robot()
+    }
+
+    /// A node that reads every channel and writes none (the recorder, the bridge).
+    pub fn watches_all(self) -> bool {
+        matches!(self, Role::Recorder | Role::Bridge)
     }
 
     /// Where the scans come from: started last, once every stage listens; its ending with
@@ -225,6 +234,26 @@ impl Graph {
             .iter()
             .find(|n| n.role.is_robot())
             .expect("a checked graph has one robot")
+    }
+
+    /// The same graph with the live view (`vantage run|soak --live ADDR`): a bridge node serving
+    /// on `addr`, restarted if it fails (a client cannot make it fail, a port taken can).
+    pub fn with_live(mut self, addr: &str) -> Self {
+        self.nodes.retain(|n| n.role != Role::Bridge);
+        self.nodes.insert(
+            0,
+            NodeSpec {
+                role: Role::Bridge,
+                name: None,
+                binary: None,
+                args: vec!["--live".into(), addr.into()],
+                restart: RestartPolicy::OnFailure,
+                max_restarts: default_max_restarts(),
+                backoff_ms: default_backoff_ms(),
+                max_backoff_ms: default_max_backoff_ms(),
+            },
+        );
+        self
     }
 
     /// The same graph with recorded clouds in place of its robot (`vantage run --source`):
@@ -432,7 +461,7 @@ impl Launch {
     ) -> Launch {
         let program = find_binary(node.binary.as_deref().unwrap_or(node.role.name()));
         let mut args: Vec<String> = vec!["--prefix".into(), s.prefix.clone()];
-        if let Some(f) = params_file.as_ref().filter(|_| node.role != Role::Recorder) {
+        if let Some(f) = params_file.as_ref().filter(|_| !node.role.watches_all()) {
             args.extend(["--params".into(), f.display().to_string()]);
         }
         match node.role {
@@ -457,6 +486,9 @@ impl Launch {
                 "--state".into(),
                 dir.join("state").join(node.name()).display().to_string(),
             ]),
+            Role::Bridge => {
+                args.extend(["--class-names".into(), s.class_names.join(",")]);
+            }
             Role::Recorder => {
                 let out = s.record.clone().unwrap_or_else(|| dir.join("run.mcap"));
                 args.extend([

@@ -51,7 +51,8 @@ fn expected_subscribers(graph: &Graph) -> Vec<(usize, ChannelId)> {
         .iter()
         .map(|&c| {
             let readers = wire::channels::readers(c).filter(|n| in_graph(n)).count();
-            (readers + usize::from(graph.has(Role::Recorder)) + 1, c)
+            let watchers = graph.nodes.iter().filter(|n| n.role.watches_all()).count();
+            (readers + watchers + 1, c)
         })
         .collect()
 }
@@ -170,7 +171,7 @@ pub fn run_graph(
         .nodes
         .iter()
         .map(|n| {
-            let f = (n.role != Role::Recorder).then(|| params_file.clone());
+            let f = (!n.role.watches_all()).then(|| params_file.clone());
             (n.clone(), Launch::of(n, &settings, f, &dir))
         })
         .collect();
@@ -332,7 +333,7 @@ pub fn run_graph(
         let failed = sup
             .nodes
             .iter()
-            .find(|n| matches!(n.state, NodeState::Failed(_)) && n.role() != Role::Recorder);
+            .find(|n| matches!(n.state, NodeState::Failed(_)) && !n.role().watches_all());
         let failure = if let Some(n) = failed {
             Some(anyhow::anyhow!("{} failed: {:?}", n.name(), n.state))
         } else if robot_role == Role::Pr2sim && sup.nodes[robot].state == NodeState::Done {

@@ -262,12 +262,12 @@ impl Supervisor {
         }
     }
 
-    /// Stops every node: the robot, the stages, then the recorder, so that it logs to the end.
+    /// Stops every node: the robot, the stages, then those that watch every channel (the
+    /// recorder, the bridge), so that they see the run to its end.
     pub fn stop_all(&mut self, grace: Duration) {
-        let mut order: Vec<usize> = (0..self.nodes.len())
-            .filter(|&i| self.nodes[i].role() != Role::Recorder)
-            .collect();
-        order.extend(self.index(Role::Recorder));
+        let (mut order, watchers): (Vec<usize>, Vec<usize>) =
+            (0..self.nodes.len()).partition(|&i| !self.nodes[i].role().watches_all());
+        order.extend(watchers);
         self.stop(&order, grace);
     }
 }

@@ -22,7 +22,7 @@ pub struct ServiceSpec {
     pub name: &'static str,
     /// Payload elements the publisher's first segment holds; it grows by powers of two.
     pub initial_slice_len: usize,
-    /// The stages that read it, plus the recorder and the launcher (a spare where it fits).
+    /// The stages that read it, plus the recorder, the bridge and the launcher.
     pub max_subscribers: usize,
     /// Samples a subscriber may hold unread; the pipeline runs in lockstep, so two suffice.
     /// A subscriber holds at most one sample at a time (every reader copies what it keeps).
@@ -41,8 +41,8 @@ pub const SCAN: ServiceSpec = ServiceSpec {
 pub const SEGMENTS: ServiceSpec = ServiceSpec {
     name: "segments",
     initial_slice_len: SCAN_POINTS,
-    // registrar, belief, planner, recorder, launcher.
-    max_subscribers: 5,
+    // registrar, belief, planner, recorder, bridge, launcher.
+    max_subscribers: 6,
     buffer: 2,
 };
 pub const REGISTRATIONS: ServiceSpec = ServiceSpec {

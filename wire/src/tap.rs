@@ -187,3 +187,98 @@ impl Tap {
         }
     }
 }
+
+/// Per channel: messages received, dropped because a bounded queue was full, and missed (a
+/// gap in seq: a sample never seen). Whoever copies the graph's messages out (the recorder, the
+/// bridge) counts with it and says what it lost.
+#[derive(Clone, Debug, Default)]
+pub struct Counts {
+    pub received: [u64; ChannelId::ALL.len()],
+    pub dropped: [u64; ChannelId::ALL.len()],
+    pub missed: [u64; ChannelId::ALL.len()],
+    last_seq: [u64; ChannelId::ALL.len()],
+}
+
+impl Counts {
+    /// Counts `m` as received (and any seqs it skipped as missed).
+    pub fn receive(&mut self, m: &LogMessage) {
+        let k = m.channel().index();
+        let seq = m.stamp().seq;
+        self.received[k] += 1;
+        if self.last_seq[k] != 0 && seq > self.last_seq[k] + 1 {
+            self.missed[k] += seq - self.last_seq[k] - 1;
+        }
+        self.last_seq[k] = self.last_seq[k].max(seq);
+    }
+
+    /// As `NAME.received`, `NAME.dropped`, `NAME.missed` per channel (the log's metadata).
+    pub fn metadata(&self) -> std::collections::BTreeMap<String, String> {
+        let mut m = std::collections::BTreeMap::new();
+        for (i, s) in ChannelId::ALL.iter().map(|c| c.name()).enumerate() {
+            m.insert(format!("{s}.received"), self.received[i].to_string());
+            m.insert(format!("{s}.dropped"), self.dropped[i].to_string());
+            m.insert(format!("{s}.missed"), self.missed[i].to_string());
+        }
+        m
+    }
+
+    pub fn any_lost(&self) -> bool {
+        self.dropped.iter().chain(&self.missed).any(|&n| n > 0)
+    }
+
+    /// One line for a person: `scan 12 (dropped 0, missed 0), …`, and a warning when any was lost.
+    pub fn line(&self) -> String {
+        let each: Vec<String> = ChannelId::ALL
+            .iter()
+            .map(|c| (c.index(), c.name()))
+            .map(|(i, s)| {
+                format!(
+                    "{s} {} (dropped {}, missed {})",
+                    self.received[i], self.dropped[i], self.missed[i]
+                )
+            })
+            .collect();
+        let lost = if self.any_lost() { " — MESSAGES LOST" } else { "" };
+        format!("{}{lost}", each.join(", "))
+    }
+}
+
+/// What [`relay`] did: the worker's result, the counts, and how the watch ended.
+pub struct Relayed<W> {
+    pub worker: std::thread::Result<W>,
+    pub counts: Counts,
+    pub watched: Result<Ended, ServiceError>,
+}
+
+/// Every message of the tap, stamped with the monotonic time it was copied out, handed to
+/// `worker` on its own thread through a queue of `queue` messages, until SIGINT or SIGTERM:
+/// the pipeline never waits for the worker (a full queue drops the message and counts it).
+/// The worker ends when the queue closes.
+pub fn relay<W: Send + 'static>(
+    tap: &Tap,
+    queue: usize,
+    tick: std::time::Duration,
+    worker: impl FnOnce(std::sync::mpsc::Receiver<(u64, LogMessage)>) -> W + Send + 'static,
+) -> Relayed<W> {
+    use std::sync::mpsc::{sync_channel, TrySendError};
+    let (tx, rx) = sync_channel::<(u64, LogMessage)>(queue.max(1));
+    let working = std::thread::spawn(move || worker(rx));
+    let mut counts = Counts::default();
+    let watched = tap.watch(tick, |messages| {
+        for m in messages {
+            counts.receive(&m);
+            let k = m.channel().index();
+            if let Err(TrySendError::Full(_)) = tx.try_send((crate::services::monotonic_ns(), m))
+            {
+                counts.dropped[k] += 1;
+            }
+        }
+        std::ops::ControlFlow::Continue(())
+    });
+    drop(tx);
+    Relayed {
+        worker: working.join(),
+        counts,
+        watched,
+    }
+}

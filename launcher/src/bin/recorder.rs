@@ -4,17 +4,15 @@
 //! `--flush-ms`, so a crash loses about that much. Drops are counted, printed at exit and
 //! written into the log's `recorder` metadata, never silent.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::mpsc::{sync_channel, RecvTimeoutError, TrySendError};
+use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use std::ops::ControlFlow;
-use wire::log::{LogMessage, LogWriter};
-use wire::services::monotonic_ns;
+use wire::log::LogWriter;
+use wire::tap::relay;
 use wire::{Services, Tap};
 
 #[derive(Parser)]
@@ -45,34 +43,6 @@ struct Args {
 
 fn main() -> ExitCode {
     wire::stage::exit_code("recorder", run(Args::parse()))
-}
-
-use wire::ChannelId;
-
-/// Per service: received, dropped because the queue was full, and missed (a gap in seq: a
-/// sample the recorder never saw).
-#[derive(Default)]
-struct Counters {
-    received: [u64; ChannelId::ALL.len()],
-    dropped: [u64; ChannelId::ALL.len()],
-    missed: [u64; ChannelId::ALL.len()],
-    last_seq: [u64; ChannelId::ALL.len()],
-}
-
-impl Counters {
-    fn metadata(&self) -> BTreeMap<String, String> {
-        let mut m = BTreeMap::new();
-        for (i, s) in ChannelId::ALL.iter().map(|c| c.name()).enumerate() {
-            m.insert(format!("{s}.received"), self.received[i].to_string());
-            m.insert(format!("{s}.dropped"), self.dropped[i].to_string());
-            m.insert(format!("{s}.missed"), self.missed[i].to_string());
-        }
-        m
-    }
-
-    fn any_lost(&self) -> bool {
-        self.dropped.iter().chain(&self.missed).any(|&n| n > 0)
-    }
 }
 
 /// `path`, or the first of `STEM.1.mcap`, `STEM.2.mcap`, … that does not exist: a log is never
@@ -137,70 +107,36 @@ fn run(args: Args) -> Result<()> {
     writer.flush()?;
 
     let tap = Tap::open(&services)?;
-
-    let (tx, rx) = sync_channel::<(u64, LogMessage)>(args.queue.max(1));
     let flush_every = Duration::from_millis(args.flush_ms.max(1));
-    let writing = std::thread::spawn(move || -> Result<LogWriter> {
-        let mut last_flush = Instant::now();
-        loop {
-            match rx.recv_timeout(flush_every) {
-                Ok((t, m)) => writer.write(&m, t)?,
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return Ok(writer),
-            }
-            if last_flush.elapsed() >= flush_every {
-                writer.flush()?;
-                last_flush = Instant::now();
-            }
-        }
-    });
-
-    let mut counters = Counters::default();
-    let mut push = |m: LogMessage| {
-        let k = m.channel().index();
-        let seq = m.stamp().seq;
-        counters.received[k] += 1;
-        if counters.last_seq[k] != 0 && seq > counters.last_seq[k] + 1 {
-            counters.missed[k] += seq - counters.last_seq[k] - 1;
-        }
-        counters.last_seq[k] = counters.last_seq[k].max(seq);
-        if let Err(TrySendError::Full(_)) = tx.try_send((monotonic_ns(), m)) {
-            counters.dropped[k] += 1;
-        }
-    };
     // Until SIGINT or SIGTERM; the tick only keeps the wait short.
-    let watched = tap.watch(Duration::from_millis(500), |messages| {
-        messages.into_iter().for_each(&mut push);
-        ControlFlow::Continue(())
-    });
-    drop(tx);
-    let mut writer = writing
-        .join()
+    let relayed = relay(
+        &tap,
+        args.queue,
+        Duration::from_millis(500),
+        move |rx| -> Result<LogWriter> {
+            let mut last_flush = Instant::now();
+            loop {
+                match rx.recv_timeout(flush_every) {
+                    Ok((t, m)) => writer.write(&m, t)?,
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return Ok(writer),
+                }
+                if last_flush.elapsed() >= flush_every {
+                    writer.flush()?;
+                    last_flush = Instant::now();
+                }
+            }
+        },
+    );
+    let mut writer = relayed
+        .worker
         .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
     for m in &args.meta_at_exit {
         keep_file(&mut writer, m, false)?;
     }
-    writer.metadata("recorder", counters.metadata())?;
+    writer.metadata("recorder", relayed.counts.metadata())?;
     writer.finish()?;
-    let line: Vec<String> = ChannelId::ALL
-        .iter()
-        .map(|c| (c.index(), c.name()))
-        .map(|(i, s)| {
-            format!(
-                "{s} {} (dropped {}, missed {})",
-                counters.received[i], counters.dropped[i], counters.missed[i]
-            )
-        })
-        .collect();
-    eprintln!(
-        "recorder: {}{}",
-        line.join(", "),
-        if counters.any_lost() {
-            " — MESSAGES LOST"
-        } else {
-            ""
-        }
-    );
-    watched?;
+    eprintln!("recorder: {}", relayed.counts.line());
+    relayed.watched?;
     Ok(())
 }

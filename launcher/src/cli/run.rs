@@ -7,7 +7,7 @@ use clap::Args;
 use launcher::episode::Stages;
 use launcher::summary::Outcome;
 
-use super::shared::{graph_settings, WorldArgs};
+use super::shared::{graph_settings, LiveArgs, WorldArgs};
 use world::Scene;
 
 #[derive(Args)]
@@ -62,12 +62,17 @@ pub struct RunArgs {
     /// With a bag: the /tf frame to run in (default: the top of the cloud frame's tree).
     #[arg(long)]
     world_frame: Option<String>,
+    #[command(flatten)]
+    live: LiveArgs,
 }
 
 /// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
 /// libraries in this process — each observation printed, the summary written.
 pub fn run(args: RunArgs) -> Result<()> {
-    let mut graph = launcher::open::graph(args.graph.as_deref())?;
+    if args.in_process && args.live.live.is_some() {
+        bail!("--live serves the graph of processes; it has no meaning with --in-process");
+    }
+    let mut graph = args.live.apply(launcher::open::graph(args.graph.as_deref())?);
     if args.no_record {
         graph
             .nodes

@@ -16,6 +16,25 @@ pub struct WorldArgs {
     pub db: String,
 }
 
+/// `--live [ADDR]`: the run served to Foxglove while it goes on (a bridge node in the graph).
+#[derive(Args)]
+pub struct LiveArgs {
+    /// Serve every channel live over the Foxglove WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765), as the log has them.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+}
+
+impl LiveArgs {
+    /// The graph, with the bridge when asked.
+    pub fn apply(&self, graph: launcher::graph::Graph) -> launcher::graph::Graph {
+        match &self.live {
+            Some(addr) => graph.with_live(addr),
+            None => graph,
+        }
+    }
+}
+
 /// A graph run's settings for a scene and database the user named.
 pub fn graph_settings(
     prefix: String,

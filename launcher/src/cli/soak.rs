@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use super::shared::{graph_settings, open_world, WorldArgs};
+use super::shared::{graph_settings, open_world, LiveArgs, WorldArgs};
 
 #[derive(Args)]
 pub struct SoakArgs {
@@ -31,6 +31,8 @@ pub struct SoakArgs {
     /// Write the windows and the verdict as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    #[command(flatten)]
+    live: LiveArgs,
 }
 
 pub fn soak(args: SoakArgs) -> Result<()> {
@@ -44,7 +46,7 @@ pub fn soak(args: SoakArgs) -> Result<()> {
     let duration = secs("duration", args.duration)?;
     let window = secs("window", args.window)?;
     secs("rate", args.rate)?;
-    let mut graph = launcher::open::graph(args.graph.as_deref())?;
+    let mut graph = args.live.apply(launcher::open::graph(args.graph.as_deref())?);
     if args.record.is_none() {
         graph
             .nodes

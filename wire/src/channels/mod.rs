@@ -134,8 +134,8 @@ mod tests {
             assert_eq!(ChannelId::ALL[c.index()], c);
             assert_eq!(EDGES.iter().filter(|e| e.writes == c).count(), 1, "{c:?}");
             assert!(readers(c).count() >= 1, "{c:?}");
-            // Its readers, the recorder and the launcher fit in the service.
-            assert!(readers(c).count() + 2 <= c.spec().max_subscribers, "{c:?}");
+            // Its readers, the recorder, the bridge and the launcher fit in the service.
+            assert!(readers(c).count() + 3 <= c.spec().max_subscribers, "{c:?}");
         }
     }
 }
