@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Installs what the build and the reports need beyond the Rust toolchain: libclang, for the
 # bindgen step of iceoryx2's POSIX layer, and a TrueType font (DejaVu) for the text of
-# `vantage report`'s plots; and for the tests, the `rosbags` Python package, which writes the
-# ROS 2 bag that `vantage run --source` is tested on (tests/tests/source.rs). Safe to run
-# again; installs only what is missing.
+# `vantage report`'s plots; and for the tests, Python packages no one here wrote: `rosbags`
+# writes the ROS 2 bag that `vantage run --source` is tested on (tests/tests/source.rs),
+# `websockets` and `mcap-ros2-support` make the Foxglove client of the live view's test
+# (tests/tests/live.rs) and read the log in CI. Safe to run again; installs only what is missing.
 set -euo pipefail
 missing=()
 if ! ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 && ! ls /usr/lib/*/libclang*.so* >/dev/null 2>&1; then
@@ -18,6 +19,6 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
-if ! python3 -c "import rosbags.rosbag2, numpy" >/dev/null 2>&1; then
-  python3 -m pip install -q rosbags
+if ! python3 -c "import rosbags.rosbag2, numpy, websockets, mcap_ros2" >/dev/null 2>&1; then
+  python3 -m pip install -q rosbags websockets mcap-ros2-support
 fi

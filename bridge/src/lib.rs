@@ -10,7 +10,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use foxglove::websocket::ServerListener;
-use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
+use foxglove::{
+    Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
+};
 use wire::log::codec::{Encoder, TOPICS};
 use wire::log::ros::{schema, schema_name};
 use wire::log::LogMessage;

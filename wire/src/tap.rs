@@ -238,7 +238,11 @@ impl Counts {
                 )
             })
             .collect();
-        let lost = if self.any_lost() { " — MESSAGES LOST" } else { "" };
+        let lost = if self.any_lost() {
+            " — MESSAGES LOST"
+        } else {
+            ""
+        };
         format!("{}{lost}", each.join(", "))
     }
 }
@@ -268,8 +272,7 @@ pub fn relay<W: Send + 'static>(
         for m in messages {
             counts.receive(&m);
             let k = m.channel().index();
-            if let Err(TrySendError::Full(_)) = tx.try_send((crate::services::monotonic_ns(), m))
-            {
+            if let Err(TrySendError::Full(_)) = tx.try_send((crate::services::monotonic_ns(), m)) {
                 counts.dropped[k] += 1;
             }
         }

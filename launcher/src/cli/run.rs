@@ -72,7 +72,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     if args.in_process && args.live.live.is_some() {
         bail!("--live serves the graph of processes; it has no meaning with --in-process");
     }
-    let mut graph = args.live.apply(launcher::open::graph(args.graph.as_deref())?);
+    let mut graph = args
+        .live
+        .apply(launcher::open::graph(args.graph.as_deref())?);
     if args.no_record {
         graph
             .nodes

@@ -46,7 +46,9 @@ pub fn soak(args: SoakArgs) -> Result<()> {
     let duration = secs("duration", args.duration)?;
     let window = secs("window", args.window)?;
     secs("rate", args.rate)?;
-    let mut graph = args.live.apply(launcher::open::graph(args.graph.as_deref())?);
+    let mut graph = args
+        .live
+        .apply(launcher::open::graph(args.graph.as_deref())?);
     if args.record.is_none() {
         graph
             .nodes
