@@ -76,7 +76,7 @@ async def run(url, seconds, want, stall):
                 break
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=deadline - time.monotonic())
-            except asyncio.TimeoutError:
+            except (asyncio.TimeoutError, websockets.ConnectionClosed):
                 break
             if isinstance(raw, str):
                 msg = json.loads(raw)

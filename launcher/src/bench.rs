@@ -163,6 +163,28 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:.digits$}"))
 }
 
+/// The decision cycle without and with a live-view client, side by side (the same scenes, run
+/// in turn), and the bridge's cost.
+pub fn live_table(plain: &GraphBench, live: &GraphBench) -> String {
+    let (a, b) = (&plain.decision_cycle_ms, &live.decision_cycle_ms);
+    let bridge = live.others.iter().find(|(n, _)| n == "bridge");
+    format!(
+        "live view (a Foxglove client subscribed to every channel), decision cycle:\n\
+         {:<18} {:>4} {:>9} {:>9} {:>9}\n\
+         {:<18} {:>4} {:>9.1} {:>9.1} {:>9.1}\n\
+         {:<18} {:>4} {:>9.1} {:>9.1} {:>9.1}\n\
+         p50 with / without: {:.3} (goal ≤ 1.05){}\n",
+        "", "n", "p50 ms", "p90 ms", "p99 ms",
+        "without", a.n, a.p50, a.p90, a.p99,
+        "with a client", b.n, b.p50, b.p90, b.p99,
+        b.p50 / a.p50,
+        bridge.map_or(String::new(), |(_, u)| format!(
+            "; bridge {:.2} CPU s, peak {:.0} MiB",
+            u.cpu_s, u.peak_mib
+        ))
+    )
+}
+
 pub fn graph_table(b: &GraphBench) -> String {
     let mut s = format!(
         "{} logs, {} observations; latency = input published → output published\n\

@@ -25,6 +25,32 @@ pub struct BenchArgs {
     /// Write the figures as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// The Python that runs the live-view client (it needs `websockets` and
+    /// `mcap-ros2-support`); each scene then runs a second time with `--live` and a client.
+    #[arg(long, default_value = "python3")]
+    live_client: String,
+    /// The client it runs (a Foxglove WebSocket client that subscribes to every channel).
+    #[arg(long, default_value = "scripts/foxglove_client.py")]
+    live_script: PathBuf,
+}
+
+/// The Python for the live client, if it has what the client imports.
+fn live_client(python: &str) -> Result<String, String> {
+    let ok = std::process::Command::new(python)
+        .args(["-c", "import websockets, mcap_ros2"])
+        .output()
+        .map_err(|e| format!("{python}: {e}"))?;
+    if ok.status.success() {
+        Ok(python.to_string())
+    } else {
+        Err(format!(
+            "{python} lacks websockets or mcap-ros2-support (`{python} -m pip install websockets mcap-ros2-support`)"
+        ))
+    }
+}
+
+fn free_port() -> Result<u16> {
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
 #[derive(Subcommand)]
@@ -52,6 +78,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     } else {
         let dir = std::env::temp_dir().join(format!("vantage-bench-runs-{}", std::process::id()));
         let mut startup = None;
+        let mut live_paths = Vec::new();
         let paths = if args.log.is_empty() {
             std::fs::create_dir_all(&dir)?;
             eprintln!(
@@ -60,31 +87,69 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             startup = Some(launcher::bench::startup_bench(&dir, STARTUP_REPEATS)?);
             let graph = launcher::graph::Graph::builtin();
             let db = Database::builtin();
+            let client = live_client(&args.live_client);
+            if let Err(why) = &client {
+                eprintln!("no live-view rows: {why}");
+            }
             let mut paths = Vec::new();
             for name in world::BUILTIN_SCENES {
                 let scene = Scene::resolve(name, &db)?;
-                let path = dir.join(format!("{name}.mcap"));
-                eprintln!("running the graph on {name} …");
-                let mut settings = launcher::graph::RunSettings::new(
-                    format!("vantage-bench-{}", std::process::id()),
-                    name,
-                    &db,
-                    &scene,
-                    0,
-                    graph.params.clone(),
-                    Some(path.clone()),
-                );
-                // The cache the startup runs built: the stages as a user's second run has them.
-                settings.cache = cache::Location::Dir(dir.join("cache"));
-                launcher::live::run_graph(
-                    &graph,
-                    &settings,
-                    &db,
-                    Some(&scene),
-                    launcher::live::Limits::default(),
-                    None,
-                )?;
-                paths.push(path);
+                // Each scene plain, then with the live view and a client: side by side, in
+                // turn, so that the host's drift hits both alike.
+                for live in [false, true] {
+                    if live && client.is_err() {
+                        continue;
+                    }
+                    let tag = if live { "-live" } else { "" };
+                    let path = dir.join(format!("{name}{tag}.mcap"));
+                    eprintln!("running the graph on {name}{} …", if live { " with a live client" } else { "" });
+                    let mut settings = launcher::graph::RunSettings::new(
+                        format!("vantage-bench-{}", std::process::id()),
+                        name,
+                        &db,
+                        &scene,
+                        0,
+                        graph.params.clone(),
+                        Some(path.clone()),
+                    );
+                    // The cache the startup runs built: the stages as a user's second run has
+                    // them.
+                    settings.cache = cache::Location::Dir(dir.join("cache"));
+                    let (graph, mut watcher) = match (live, &client) {
+                        (true, Ok(python)) => {
+                            let port = free_port()?;
+                            let url = format!("ws://127.0.0.1:{port}");
+                            let child = std::process::Command::new(python)
+                                .arg(&args.live_script)
+                                .arg(&url)
+                                .args(["--seconds", "600"])
+                                .stdout(std::process::Stdio::null())
+                                .stderr(std::process::Stdio::null())
+                                .spawn()
+                                .with_context(|| format!("starting {}", args.live_script.display()))?;
+                            (graph.clone().with_live(&format!("127.0.0.1:{port}")), Some(child))
+                        }
+                        _ => (graph.clone(), None),
+                    };
+                    let ran = launcher::live::run_graph(
+                        &graph,
+                        &settings,
+                        &db,
+                        Some(&scene),
+                        launcher::live::Limits::default(),
+                        None,
+                    );
+                    if let Some(c) = watcher.as_mut() {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                    }
+                    ran?;
+                    if live {
+                        live_paths.push(path);
+                    } else {
+                        paths.push(path);
+                    }
+                }
             }
             paths
         } else {
@@ -96,11 +161,22 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             .collect::<Result<Vec<_>, _>>()?;
         let b = launcher::bench::from_logs(&logs);
         print!("{}", launcher::bench::graph_table(&b));
+        let live = if live_paths.is_empty() {
+            None
+        } else {
+            let logs = live_paths
+                .iter()
+                .map(|p| wire::log::read_log(p))
+                .collect::<Result<Vec<_>, _>>()?;
+            let l = launcher::bench::from_logs(&logs);
+            print!("{}", launcher::bench::live_table(&b, &l));
+            Some(l)
+        };
         if let Some(rows) = &startup {
             print!("{}", launcher::bench::startup_table(rows));
         }
         let _ = std::fs::remove_dir_all(&dir);
-        serde_json::to_string_pretty(&serde_json::json!({ "graph": b, "startup": startup }))?
+        serde_json::to_string_pretty(&serde_json::json!({ "graph": b, "live": live, "startup": startup }))?
     };
     if let Some(path) = &args.json {
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
