@@ -7,7 +7,9 @@ messages received and decoded and what the first one held.
     python3 scripts/foxglove_client.py ws://127.0.0.1:8765 [--seconds 60]
                                        [--want /vantage/scan,/vantage/command] [--stall S]
 
-It ends once every wanted topic has decoded a message (or after --seconds). With --stall S it
+It ends once every wanted topic has decoded a message (or after --seconds, or when the server
+closes). It decodes the first message of each topic and receives the rest (--decode-all: every
+one; Python takes a core for a while on each 300k-point cloud). With --stall S it
 subscribes and then reads nothing for S seconds, as a slow or frozen client would, before it
 reads on: the server must neither block the pipeline nor fall over.
 """
@@ -53,7 +55,7 @@ def describe(topic, msg):
     return out
 
 
-async def run(url, seconds, want, stall):
+async def run(url, seconds, want, stall, decode_all):
     deadline = time.monotonic() + seconds
     # The server may still be starting.
     while True:
@@ -109,6 +111,12 @@ async def run(url, seconds, want, stall):
             topic, decoder = subscriptions[sub]
             t = topics[topic]
             t["received"] += 1
+            t["bytes"] = t.get("bytes", 0) + len(raw) - 13
+            # Decoding a 300k-point cloud in Python takes a core for a while: the first of each
+            # topic proves the schema and encoding; the rest are received and counted, as a
+            # viewer in native code would take them (--decode-all decodes every one).
+            if t["decoded"] > 0 and not decode_all:
+                continue
             try:
                 decoded = decoder(raw[13:])
             except Exception as e:  # noqa: BLE001 - every failure is reported, none hidden
@@ -125,9 +133,10 @@ def main():
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--want", default="")
     ap.add_argument("--stall", type=float, default=0.0)
+    ap.add_argument("--decode-all", action="store_true")
     args = ap.parse_args()
     want = [t for t in args.want.split(",") if t]
-    result = asyncio.run(run(args.url, args.seconds, want, args.stall))
+    result = asyncio.run(run(args.url, args.seconds, want, args.stall, args.decode_all))
     json.dump(result, sys.stdout, indent=1)
     print()
     missing = [t for t in want if result["topics"].get(t, {}).get("decoded", 0) == 0]

@@ -77,6 +77,12 @@ impl Live {
     /// Sends one message of the graph to every client subscribed to its topics; it never
     /// waits for a client.
     pub fn publish(&mut self, m: &LogMessage, log_time_ns: u64) {
+        // Nobody subscribed: nothing to encode (a cloud's CDR is megabytes). The encoder's one
+        // memory, the table height for the hypothesis markers, is then a cycle late at most
+        // for a client that comes.
+        if !self.channels.values().any(|c| c.has_sinks()) {
+            return;
+        }
         for (topic, bytes) in self.encoder.encode(m) {
             if let Some(c) = self.channels.get(topic.name) {
                 c.log_with_meta(

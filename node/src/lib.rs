@@ -7,6 +7,7 @@ pub mod channels;
 pub mod flags;
 pub mod pairing;
 pub mod recorded;
+pub mod robot;
 pub mod runner;
 pub mod wired;
 

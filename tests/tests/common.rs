@@ -116,3 +116,19 @@ pub fn check_png(path: &std::path::Path, size: (u32, u32)) {
         colours.len()
     );
 }
+
+/// `vantage ARGS` (the binary beside this test), its output shown on stderr for a failing test.
+pub fn vantage<S: AsRef<str>>(args: &[S]) -> std::process::Output {
+    let args: Vec<&str> = args.iter().map(AsRef::as_ref).collect();
+    let out = std::process::Command::new(binary("vantage"))
+        .args(&args)
+        .output()
+        .unwrap();
+    eprintln!(
+        "vantage {}:\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}

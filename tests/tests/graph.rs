@@ -8,27 +8,16 @@
 //! `cargo test --workspace` builds them.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
 
-use common::{binary, check_png};
+use common::{binary, check_png, vantage};
 use launcher::episode::{run_episode, StageParams, Stages};
 use launcher::summary::{ActionRecord, Summary};
 use planner::Policy;
 use wire::log::codec::TOPICS;
 use world::{builtin_scene, Database};
-
-fn vantage(args: &[&str]) -> Output {
-    let out = Command::new(binary("vantage")).args(args).output().unwrap();
-    eprintln!(
-        "vantage {}:\n{}{}",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn moves(s: &Summary) -> Vec<(f32, f32)> {
     s.steps

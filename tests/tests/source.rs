@@ -6,25 +6,14 @@
 //! The frame is OSD learn20 (data/osd: a real Kinect frame, labelled by hand; BSD-3).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 mod common;
 
-use common::binary;
+use common::vantage;
 use launcher::summary::Summary;
 use wire::log::LogMessage;
 use wire::messages::LABEL_TARGET;
-
-fn vantage(args: &[String]) -> Output {
-    let out = Command::new(binary("vantage")).args(args).output().unwrap();
-    eprintln!(
-        "vantage {}:\n{}{}",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 fn learn20() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd/learn20.pcd")

@@ -50,7 +50,9 @@ fn live_client(python: &str) -> Result<String, String> {
 }
 
 fn free_port() -> Result<u16> {
-    Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
+    Ok(std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port())
 }
 
 #[derive(Subcommand)]
@@ -102,7 +104,10 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                     }
                     let tag = if live { "-live" } else { "" };
                     let path = dir.join(format!("{name}{tag}.mcap"));
-                    eprintln!("running the graph on {name}{} …", if live { " with a live client" } else { "" });
+                    eprintln!(
+                        "running the graph on {name}{} …",
+                        if live { " with a live client" } else { "" }
+                    );
                     let mut settings = launcher::graph::RunSettings::new(
                         format!("vantage-bench-{}", std::process::id()),
                         name,
@@ -126,8 +131,16 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                                 .stdout(std::process::Stdio::null())
                                 .stderr(std::process::Stdio::null())
                                 .spawn()
-                                .with_context(|| format!("starting {}", args.live_script.display()))?;
-                            (graph.clone().with_live(&format!("127.0.0.1:{port}")), Some(child))
+                                .with_context(|| {
+                                    format!("starting {}", args.live_script.display())
+                                })?;
+                            // Its imports done before the graph starts: the start of a
+                            // client is not what is measured.
+                            std::thread::sleep(std::time::Duration::from_millis(1500));
+                            (
+                                graph.clone().with_live(&format!("127.0.0.1:{port}")),
+                                Some(child),
+                            )
                         }
                         _ => (graph.clone(), None),
                     };
@@ -176,7 +189,9 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             print!("{}", launcher::bench::startup_table(rows));
         }
         let _ = std::fs::remove_dir_all(&dir);
-        serde_json::to_string_pretty(&serde_json::json!({ "graph": b, "live": live, "startup": startup }))?
+        serde_json::to_string_pretty(
+            &serde_json::json!({ "graph": b, "live": live, "startup": startup }),
+        )?
     };
     if let Some(path) = &args.json {
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;

@@ -22,7 +22,6 @@ use node::{Context, NodeArgs};
 use pipeline::{Decision, Scan};
 use planner::Command;
 use wire::messages::{CommandHeader, ScanHeader, Stamp, WirePoint};
-use wire::services::{COMMAND, SCAN};
 use wire::{Inbox, Outbox, Services};
 use world::{Database, RobotPose, Scene, SimWorld};
 
@@ -62,17 +61,8 @@ fn run(args: &Args) -> Result<()> {
     let sim = SimWorld::new(&scene, &db, ctx.params.pr2.clone())?;
     let mut hint = scene.target_hint(&db);
     let services = Services::new(&ctx.args.prefix)?;
-    let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
-    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
-    let deadline = Instant::now() + Duration::from_secs_f64(args.wait.max(0.0));
-    while scans.subscribers() == 0 {
-        anyhow::ensure!(
-            Instant::now() < deadline,
-            "nobody subscribed to the scans within {} s",
-            args.wait
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let node::robot::RobotPorts { scans, commands } =
+        node::robot::RobotPorts::open(&services, args.wait)?;
     let mut robot = RobotPose {
         theta: scene.robot.theta,
         torso: scene.robot.torso,

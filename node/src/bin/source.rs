@@ -23,9 +23,8 @@ use node::recorded::Recorded;
 use node::{Context, NodeArgs};
 use pipeline::Scan;
 use planner::Command;
-use wire::messages::{CommandHeader, ScanHeader, Stamp, WirePoint};
-use wire::services::{COMMAND, SCAN};
-use wire::{Inbox, Outbox, Services};
+use wire::messages::{CommandHeader, Stamp};
+use wire::{Inbox, Services};
 use world::RobotPose;
 
 #[derive(Parser)]
@@ -75,17 +74,8 @@ fn run(args: &Args) -> Result<()> {
     )?;
     let rig = ctx.params.rig;
     let services = Services::new(&ctx.args.prefix)?;
-    let scans = Outbox::<WirePoint, ScanHeader>::open(&services, &SCAN)?;
-    let commands = Inbox::<u8, CommandHeader>::open(&services, &COMMAND)?;
-    let deadline = Instant::now() + Duration::from_secs_f64(args.wait.max(0.0));
-    while scans.subscribers() == 0 {
-        anyhow::ensure!(
-            Instant::now() < deadline,
-            "nobody subscribed to the scans within {} s",
-            args.wait
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let node::robot::RobotPorts { scans, commands } =
+        node::robot::RobotPorts::open(&services, args.wait)?;
     println!("source: {}", recorded.describe());
     let (mut sent, mut skipped) = (0u64, 0usize);
     for i in 0..recorded.len() {
