@@ -1,10 +1,14 @@
 //! The graph seen from outside while it runs: every channel of the MCAP log (the same topics,
 //! `ros2msg` schemas and CDR encodings, `/tf` included) served live over the Foxglove WebSocket
-//! protocol, so that Foxglove shows a live run as it shows its log.
+//! protocol ([`Live`]), so that Foxglove shows a live run as it shows its log, and published as
+//! ROS 2 topics over DDS ([`ros2::Ros2Out`]).
 //!
 //! A slow client never slows the pipeline: the process copies each sample out of shared memory
-//! into a bounded queue (full: dropped and counted, `wire::tap::relay`), and the server keeps a
-//! bounded backlog per client, dropping the oldest message when it is full.
+//! into a bounded queue (full: dropped and counted, `wire::tap::relay`); the WebSocket server
+//! keeps a bounded backlog per client, dropping the oldest message when it is full; a DDS write
+//! that a slow reliable reader holds up is dropped after a few milliseconds and counted.
+
+pub mod ros2;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -13,7 +17,7 @@ use foxglove::websocket::ServerListener;
 use foxglove::{
     Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
 };
-use wire::log::codec::{Encoder, TOPICS};
+use wire::log::codec::{Encoder, Topic, TOPICS};
 use wire::log::ros::{schema, schema_name};
 use wire::log::LogMessage;
 
@@ -25,14 +29,12 @@ pub const CLIENT_BACKLOG: usize = 256;
 pub struct Live {
     server: WebSocketServerHandle,
     channels: BTreeMap<&'static str, Arc<RawChannel>>,
-    encoder: Encoder,
     _context: Arc<Context>,
 }
 
 impl Live {
-    /// Serves on `host:port` (port 0: any free one) the log's topics, naming classes with
-    /// `class_names`.
-    pub fn start(host: &str, port: u16, class_names: Vec<String>) -> anyhow::Result<Self> {
+    /// Serves on `host:port` (port 0: any free one) the log's topics.
+    pub fn start(host: &str, port: u16) -> anyhow::Result<Self> {
         let context = Context::new();
         let mut channels = BTreeMap::new();
         for topic in TOPICS {
@@ -59,7 +61,6 @@ impl Live {
         Ok(Self {
             server,
             channels,
-            encoder: Encoder::new(class_names),
             _context: context,
         })
     }
@@ -74,24 +75,20 @@ impl Live {
         self.server.client_count()
     }
 
-    /// Sends one message of the graph to every client subscribed to its topics; it never
-    /// waits for a client.
-    pub fn publish(&mut self, m: &LogMessage, log_time_ns: u64) {
-        // Nobody subscribed: nothing to encode (a cloud's CDR is megabytes). The encoder's one
-        // memory, the table height for the hypothesis markers, is then a cycle late at most
-        // for a client that comes.
-        if !self.channels.values().any(|c| c.has_sinks()) {
-            return;
-        }
-        for (topic, bytes) in self.encoder.encode(m) {
-            if let Some(c) = self.channels.get(topic.name) {
-                c.log_with_meta(
-                    &bytes,
-                    PartialMetadata {
-                        log_time: Some(log_time_ns),
-                    },
-                );
-            }
+    /// Whether any client subscribed to any topic.
+    pub fn wanted(&self) -> bool {
+        self.channels.values().any(|c| c.has_sinks())
+    }
+
+    /// Sends one record to every client subscribed to its topic; it never waits for a client.
+    pub fn publish(&self, topic: &Topic, cdr: &[u8], log_time_ns: u64) {
+        if let Some(c) = self.channels.get(topic.name) {
+            c.log_with_meta(
+                cdr,
+                PartialMetadata {
+                    log_time: Some(log_time_ns),
+                },
+            );
         }
     }
 
@@ -104,3 +101,39 @@ impl Live {
 /// The server's events are not the pipeline's business.
 struct Quiet;
 impl ServerListener for Quiet {}
+
+/// The graph's messages, encoded once as the log's records, to the live view and to DDS.
+pub struct Bridge {
+    encoder: Encoder,
+    pub live: Option<Live>,
+    pub ros2: Option<ros2::Ros2Out>,
+}
+
+impl Bridge {
+    /// `class_names` name classes in the markers.
+    pub fn new(class_names: Vec<String>, live: Option<Live>, ros2: Option<ros2::Ros2Out>) -> Self {
+        Self {
+            encoder: Encoder::new(class_names),
+            live,
+            ros2,
+        }
+    }
+
+    /// Publishes one message of the graph on every sink. With no live client subscribed and no
+    /// DDS, nothing is encoded (a cloud's CDR is megabytes); the encoder's one memory, the table
+    /// height for the hypothesis markers, is then a cycle late at most for a client that comes.
+    pub fn publish(&mut self, m: &LogMessage, log_time_ns: u64) {
+        let live = self.live.as_ref().filter(|l| l.wanted());
+        if live.is_none() && self.ros2.is_none() {
+            return;
+        }
+        for (topic, cdr) in self.encoder.encode(m) {
+            if let Some(l) = live {
+                l.publish(&topic, &cdr, log_time_ns);
+            }
+            if let Some(r) = self.ros2.as_mut() {
+                r.publish(&topic, &cdr);
+            }
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! The `bridge` process: the graph's channels served live to Foxglove (`vantage run|soak
-//! --live`). It reads every channel as the recorder does and writes none; the stages know
-//! nothing of it.
+//! --live`) and published as ROS 2 topics over DDS (`--ros2`). It reads every channel as the
+//! recorder does and writes none; the stages know nothing of it.
 
 use std::process::ExitCode;
 use std::sync::mpsc::RecvTimeoutError;
@@ -12,17 +12,20 @@ use wire::tap::relay;
 use wire::{Services, Tap};
 
 #[derive(Parser)]
-#[command(about = "Serves the graph's channels live over the Foxglove WebSocket protocol")]
+#[command(about = "The graph's channels live to Foxglove (WebSocket) and to ROS 2 (DDS)")]
 struct Args {
     #[arg(long, default_value = "vantage")]
     prefix: String,
-    /// HOST:PORT to serve on (port 0: any free one, printed).
-    #[arg(long, default_value = "127.0.0.1:8765")]
-    live: String,
+    /// Serve the Foxglove WebSocket protocol on HOST:PORT (port 0: any free one, printed).
+    #[arg(long)]
+    live: Option<String>,
+    /// Publish every channel as a ROS 2 topic over DDS, on the domain ROS_DOMAIN_ID names.
+    #[arg(long)]
+    ros2: bool,
     /// The database's class names, comma-separated, in order (they name classes in markers).
     #[arg(long, default_value = "", value_delimiter = ',')]
     class_names: Vec<String>,
-    /// Messages held between the graph and the server; more are dropped and counted.
+    /// Messages held between the graph and the sinks; more are dropped and counted.
     #[arg(long, default_value_t = 64)]
     queue: usize,
 }
@@ -32,41 +35,64 @@ fn main() -> ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    anyhow::ensure!(
+        args.live.is_some() || args.ros2,
+        "nothing to bridge: give --live HOST:PORT, --ros2, or both"
+    );
     let services = Services::new(&args.prefix)?;
     let _ = services.node.wait(Duration::ZERO);
-    let (host, port) = args
-        .live
-        .rsplit_once(':')
-        .and_then(|(h, p)| Some((h.trim_matches(['[', ']']), p.parse::<u16>().ok()?)))
-        .with_context(|| format!("--live {:?}: expected HOST:PORT", args.live))?;
+    let live = match &args.live {
+        Some(addr) => {
+            let (host, port) = addr
+                .rsplit_once(':')
+                .and_then(|(h, p)| Some((h.trim_matches(['[', ']']), p.parse::<u16>().ok()?)))
+                .with_context(|| format!("--live {addr:?}: expected HOST:PORT"))?;
+            let live = bridge::Live::start(host, port)?;
+            println!(
+                "bridge: serving the live view on ws://{host}:{} (Foxglove: open a connection to it)",
+                live.port()
+            );
+            Some(live)
+        }
+        None => None,
+    };
+    let ros2 = if args.ros2 {
+        let out = bridge::ros2::Ros2Out::start(bridge::ros2::domain_from_env()?)?;
+        println!(
+            "bridge: publishing every channel as ROS 2 topics (rt/vantage/…) on DDS domain {}",
+            out.domain
+        );
+        Some(out)
+    } else {
+        None
+    };
     let names = args
         .class_names
         .into_iter()
         .filter(|n| !n.is_empty())
         .collect();
-    let mut live = bridge::Live::start(host, port, names)?;
-    println!(
-        "bridge: serving the live view on ws://{host}:{} (Foxglove: open a connection to it)",
-        live.port()
-    );
+    let mut bridge = bridge::Bridge::new(names, live, ros2);
     let tap = Tap::open(&services)?;
     let relayed = relay(&tap, args.queue, Duration::from_millis(500), move |rx| {
         loop {
             match rx.recv_timeout(Duration::from_millis(500)) {
-                Ok((t, m)) => live.publish(&m, t),
+                Ok((t, m)) => bridge.publish(&m, t),
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
         }
-        let clients = live.clients();
-        live.stop();
-        clients
+        let clients = bridge.live.as_ref().map_or(0, |l| l.clients());
+        let failed = bridge.ros2.as_ref().map_or(0, |r| r.failed);
+        if let Some(l) = bridge.live.take() {
+            l.stop();
+        }
+        (clients, failed)
     });
-    let clients = relayed
+    let (clients, failed) = relayed
         .worker
-        .map_err(|_| anyhow::anyhow!("the server thread panicked"))?;
+        .map_err(|_| anyhow::anyhow!("the bridge's thread panicked"))?;
     eprintln!(
-        "bridge: {} ({clients} client(s) at the end)",
+        "bridge: {} ({clients} live client(s) at the end, {failed} DDS writes dropped)",
         relayed.counts.line()
     );
     relayed.watched?;

@@ -236,23 +236,45 @@ impl Graph {
             .expect("a checked graph has one robot")
     }
 
-    /// The same graph with the live view (`vantage run|soak --live ADDR`): a bridge node serving
-    /// on `addr`, restarted if it fails (a client cannot make it fail, a port taken can).
+    /// The bridge node, added (restarted if it fails: a client cannot make it fail, a port
+    /// taken can) when the graph has none.
+    fn bridge(&mut self) -> &mut NodeSpec {
+        if !self.has(Role::Bridge) {
+            self.nodes.insert(
+                0,
+                NodeSpec {
+                    role: Role::Bridge,
+                    name: None,
+                    binary: None,
+                    args: Vec::new(),
+                    restart: RestartPolicy::OnFailure,
+                    max_restarts: default_max_restarts(),
+                    backoff_ms: default_backoff_ms(),
+                    max_backoff_ms: default_max_backoff_ms(),
+                },
+            );
+        }
+        let i = self.nodes.iter().position(|n| n.role == Role::Bridge);
+        &mut self.nodes[i.expect("just added")]
+    }
+
+    /// The same graph with the live view (`vantage run|soak --live ADDR`): the bridge serves
+    /// the Foxglove WebSocket protocol on `addr` (the last address given).
     pub fn with_live(mut self, addr: &str) -> Self {
-        self.nodes.retain(|n| n.role != Role::Bridge);
-        self.nodes.insert(
-            0,
-            NodeSpec {
-                role: Role::Bridge,
-                name: None,
-                binary: None,
-                args: vec!["--live".into(), addr.into()],
-                restart: RestartPolicy::OnFailure,
-                max_restarts: default_max_restarts(),
-                backoff_ms: default_backoff_ms(),
-                max_backoff_ms: default_max_backoff_ms(),
-            },
-        );
+        let b = self.bridge();
+        if let Some(i) = b.args.iter().position(|a| a == "--live") {
+            b.args.drain(i..(i + 2).min(b.args.len()));
+        }
+        b.args.extend(["--live".to_string(), addr.to_string()]);
+        self
+    }
+
+    /// The same graph with every channel published as ROS 2 topics over DDS (`--ros2`).
+    pub fn with_ros2(mut self) -> Self {
+        let b = self.bridge();
+        if !b.args.iter().any(|a| a == "--ros2") {
+            b.args.push("--ros2".into());
+        }
         self
     }
 
@@ -524,9 +546,31 @@ mod tests {
     fn the_builtin_graph_has_every_stage() {
         let g = Graph::builtin();
         for role in Role::ALL {
-            assert!(g.has(role), "{}", role.name());
+            // The simulated robot and the recorder; a source and the bridge only when asked.
+            let wanted = !matches!(role, Role::Source | Role::Bridge);
+            assert_eq!(g.has(role), wanted, "{}", role.name());
         }
         assert_eq!(g.prefix, "vantage");
+        assert_eq!(g.robot().role, Role::Pr2sim);
+        // --source puts a source in the robot's place; --live adds the bridge, once.
+        let g = (g.with_source().with_live("127.0.0.1:1").with_ros2())
+            .with_live("127.0.0.1:2")
+            .with_ros2();
+        assert_eq!(g.robot().role, Role::Source);
+        assert!(!g.has(Role::Pr2sim));
+        let bridges: Vec<_> = g.nodes.iter().filter(|n| n.role == Role::Bridge).collect();
+        assert_eq!(bridges.len(), 1);
+        assert_eq!(bridges[0].args, ["--ros2", "--live", "127.0.0.1:2"]);
+    }
+
+    #[test]
+    fn a_graph_has_one_robot() {
+        let two = format!("{BUILTIN}\n[[node]]\nrole = \"source\"\n");
+        let e = Graph::parse(&two, "g.toml").unwrap_err().to_string();
+        assert!(e.contains("one robot"), "{e}");
+        let none = BUILTIN.replace("role = \"pr2sim\"", "role = \"bridge\"");
+        let e = Graph::parse(&none, "g.toml").unwrap_err().to_string();
+        assert!(e.contains("0 nodes with role pr2sim or source"), "{e}");
     }
 
     #[test]

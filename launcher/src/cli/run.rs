@@ -69,8 +69,10 @@ pub struct RunArgs {
 /// The closed loop on one scene — the graph of processes, or with `--in-process` the stage
 /// libraries in this process — each observation printed, the summary written.
 pub fn run(args: RunArgs) -> Result<()> {
-    if args.in_process && args.live.live.is_some() {
-        bail!("--live serves the graph of processes; it has no meaning with --in-process");
+    if args.in_process && args.live.any() {
+        bail!(
+            "--live and --ros2 serve the graph of processes; they mean nothing with --in-process"
+        );
     }
     let mut graph = args
         .live

@@ -16,22 +16,34 @@ pub struct WorldArgs {
     pub db: String,
 }
 
-/// `--live [ADDR]`: the run served to Foxglove while it goes on (a bridge node in the graph).
+/// `--live [ADDR]`, `--ros2`: the run seen from outside while it goes on (a bridge node in the
+/// graph).
 #[derive(Args)]
 pub struct LiveArgs {
     /// Serve every channel live over the Foxglove WebSocket protocol on ADDR (default
     /// 127.0.0.1:8765), as the log has them.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
     pub live: Option<String>,
+    /// Publish every channel as ROS 2 topics over DDS (rt/vantage/…, on the domain
+    /// ROS_DOMAIN_ID names, default 0).
+    #[arg(long)]
+    pub ros2: bool,
 }
 
 impl LiveArgs {
     /// The graph, with the bridge when asked.
-    pub fn apply(&self, graph: launcher::graph::Graph) -> launcher::graph::Graph {
-        match &self.live {
-            Some(addr) => graph.with_live(addr),
-            None => graph,
+    pub fn apply(&self, mut graph: launcher::graph::Graph) -> launcher::graph::Graph {
+        if let Some(addr) = &self.live {
+            graph = graph.with_live(addr);
         }
+        if self.ros2 {
+            graph = graph.with_ros2();
+        }
+        graph
+    }
+
+    pub fn any(&self) -> bool {
+        self.live.is_some() || self.ros2
     }
 }
 
