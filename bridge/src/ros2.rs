@@ -12,14 +12,14 @@ use rustdds::bytes::Bytes;
 use rustdds::no_key::{DataWriter, SerializerAdapter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
-    DomainParticipant, DomainParticipantBuilder, QosPolicyBuilder, RepresentationIdentifier,
-    TopicKind,
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder,
+    RepresentationIdentifier, TopicKind,
 };
 use wire::log::codec::{Topic, TOPICS};
 
 /// One message's CDR body: the log's record without its 4-byte encapsulation header, which
 /// RustDDS writes itself from [`RawCdr::output_encoding`].
-pub struct Cdr(Bytes);
+pub struct Cdr(pub Bytes);
 
 /// Hands RustDDS bytes already in CDR (the log's encoder made them).
 pub struct RawCdr;
@@ -77,18 +77,23 @@ pub struct Ros2Out {
 /// own queue is in front of it: the pipeline never waits on this.
 const MAX_BLOCKING_MS: u64 = 20;
 
+/// The QoS of every topic: what a default ROS 2 subscriber matches.
+pub fn ros2_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(MAX_BLOCKING_MS as i64),
+        })
+        .history(History::KeepLast { depth: 10 })
+        .durability(Durability::Volatile)
+        .build()
+}
+
 impl Ros2Out {
     pub fn start(domain: u16) -> Result<Self> {
         let participant = DomainParticipantBuilder::new(domain)
             .build()
             .map_err(|e| anyhow::anyhow!("DDS domain {domain}: {e:?}"))?;
-        let qos = QosPolicyBuilder::new()
-            .reliability(Reliability::Reliable {
-                max_blocking_time: rustdds::Duration::from_millis(MAX_BLOCKING_MS as i64),
-            })
-            .history(History::KeepLast { depth: 10 })
-            .durability(Durability::Volatile)
-            .build();
+        let qos = ros2_qos();
         let publisher = participant
             .create_publisher(&qos)
             .map_err(|e| anyhow::anyhow!("a DDS publisher: {e:?}"))?;

@@ -1,0 +1,149 @@
+//! How long a 300k-point scan takes from the bridge's DDS writer to a DDS subscriber in another
+//! process on this machine: the writer is the bridge's (`bridge::ros2`, the log's CDR of a
+//! `sensor_msgs/PointCloud2`, reliable, keep last 10), the reader RustDDS's own in a child
+//! process; latency = receive time − the header's stamp (both CLOCK_MONOTONIC).
+//!
+//!     cargo run --release -p bridge --example dds_latency [-- --points 300000 --count 50]
+
+use std::time::{Duration, Instant};
+
+use rustdds::bytes::Bytes;
+use rustdds::{DomainParticipantBuilder, TopicKind};
+use wire::log::ros::{self, Header, PointCloud2, PointField, Time};
+
+const TOPIC: &str = "/vantage/bench/scan";
+const TYPE: &str = "sensor_msgs/PointCloud2";
+
+fn now_ns() -> u64 {
+    wire::services::monotonic_ns()
+}
+
+fn arg(name: &str, default: usize) -> usize {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn domain() -> u16 {
+    bridge::ros2::domain_from_env().unwrap_or(0)
+}
+
+fn subscribe(count: usize) {
+    let dp = DomainParticipantBuilder::new(domain()).build().unwrap();
+    let qos = bridge::ros2::ros2_qos();
+    let topic = dp
+        .create_topic(
+            bridge::ros2::dds_topic(TOPIC),
+            bridge::ros2::dds_type(TYPE),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let sub = dp.create_subscriber(&qos).unwrap();
+    let mut reader = sub
+        .create_datareader_no_key_cdr::<PointCloud2>(&topic, None)
+        .unwrap();
+    let mut latencies = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while latencies.len() < count && Instant::now() < deadline {
+        match reader.take_next_sample() {
+            Ok(Some(s)) => {
+                let m = s.into_value();
+                let at = now_ns();
+                latencies.push((at.saturating_sub(m.header.stamp.ns())) as f64 / 1e6);
+                assert_eq!(m.data.len(), (m.width * m.point_step) as usize);
+            }
+            _ => std::thread::sleep(Duration::from_micros(200)),
+        }
+    }
+    let text: Vec<String> = latencies.iter().map(|l| format!("{l:.3}")).collect();
+    println!("{}", text.join(" "));
+}
+
+fn main() {
+    let points = arg("--points", 300_000);
+    let count = arg("--count", 50);
+    if std::env::args().any(|a| a == "--subscribe") {
+        subscribe(count);
+        return;
+    }
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--subscribe", "--count", &count.to_string()])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let dp = DomainParticipantBuilder::new(domain()).build().unwrap();
+    let qos = bridge::ros2::ros2_qos();
+    let topic = dp
+        .create_topic(
+            bridge::ros2::dds_topic(TOPIC),
+            bridge::ros2::dds_type(TYPE),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .unwrap();
+    let publisher = dp.create_publisher(&qos).unwrap();
+    let writer = publisher
+        .create_datawriter_no_key::<bridge::ros2::Cdr, bridge::ros2::RawCdr>(&topic, None)
+        .unwrap();
+    // Discovery first.
+    std::thread::sleep(Duration::from_secs(3));
+    let field = |name: &str, offset| PointField {
+        name: name.into(),
+        offset,
+        datatype: ros::FLOAT32,
+        count: 1,
+    };
+    let data: Vec<u8> = (0..points * 3)
+        .flat_map(|i| (i as f32).to_le_bytes())
+        .collect();
+    let mut write_ms = Vec::new();
+    for _ in 0..count {
+        let cloud = PointCloud2 {
+            header: Header {
+                stamp: Time::from_ns(now_ns()),
+                frame_id: "world".into(),
+            },
+            height: 1,
+            width: points as u32,
+            fields: vec![field("x", 0), field("y", 4), field("z", 8)],
+            is_bigendian: false,
+            point_step: 12,
+            row_step: 12 * points as u32,
+            data: data.clone(),
+            is_dense: true,
+        };
+        // As the bridge does: the log's CDR, its encapsulation header left to RustDDS.
+        let t = Instant::now();
+        let cdr = ros::encode(&cloud);
+        let _ = writer.write(bridge::ros2::Cdr(Bytes::copy_from_slice(&cdr[4..])), None);
+        write_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let out = child.wait_with_output().unwrap();
+    let mut lat: Vec<f64> = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    lat.sort_by(f64::total_cmp);
+    write_ms.sort_by(f64::total_cmp);
+    let q = |v: &[f64], p: f64| {
+        v.get(((v.len() as f64 - 1.0) * p).round() as usize)
+            .copied()
+    };
+    println!(
+        "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received by a RustDDS reader in another process",
+        (points * 12) as f64 / 1e6,
+        lat.len()
+    );
+    println!(
+        "latency (stamp → taken): p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal p50 < 20 ms); encode + write p50 {:.1} ms",
+        q(&lat, 0.5).unwrap_or(f64::NAN),
+        q(&lat, 0.9).unwrap_or(f64::NAN),
+        lat.last().copied().unwrap_or(f64::NAN),
+        q(&write_ms, 0.5).unwrap_or(f64::NAN)
+    );
+}
