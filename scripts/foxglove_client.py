@@ -8,8 +8,9 @@ messages received and decoded and what the first one held.
                                        [--want /vantage/scan,/vantage/command] [--stall S]
 
 It ends once every wanted topic has decoded a message (or after --seconds, or when the server
-closes). It decodes the first message of each topic and receives the rest (--decode-all: every
-one; Python takes a core for a while on each 300k-point cloud). With --stall S it
+closes). It decodes the first message of each topic and receives the rest (--decode all: every
+one; Python takes a core for a while on each 300k-point cloud; --decode none: receives and
+counts only, as `vantage bench` runs it, so that Python's decoding is not what is measured). With --stall S it
 subscribes and then reads nothing for S seconds, as a slow or frozen client would, before it
 reads on: the server must neither block the pipeline nor fall over.
 """
@@ -55,7 +56,7 @@ def describe(topic, msg):
     return out
 
 
-async def run(url, seconds, want, stall, decode_all):
+async def run(url, seconds, want, stall, decode):
     deadline = time.monotonic() + seconds
     # The server may still be starting.
     while True:
@@ -115,7 +116,7 @@ async def run(url, seconds, want, stall, decode_all):
             # Decoding a 300k-point cloud in Python takes a core for a while: the first of each
             # topic proves the schema and encoding; the rest are received and counted, as a
             # viewer in native code would take them (--decode-all decodes every one).
-            if t["decoded"] > 0 and not decode_all:
+            if decode == "none" or (t["decoded"] > 0 and decode == "first"):
                 continue
             try:
                 decoded = decoder(raw[13:])
@@ -133,10 +134,11 @@ def main():
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--want", default="")
     ap.add_argument("--stall", type=float, default=0.0)
-    ap.add_argument("--decode-all", action="store_true")
+    ap.add_argument("--decode", choices=["first", "all", "none"], default="first",
+                    help="which messages of each topic to decode (default: the first)")
     args = ap.parse_args()
     want = [t for t in args.want.split(",") if t]
-    result = asyncio.run(run(args.url, args.seconds, want, args.stall, args.decode_all))
+    result = asyncio.run(run(args.url, args.seconds, want, args.stall, args.decode))
     json.dump(result, sys.stdout, indent=1)
     print()
     missing = [t for t in want if result["topics"].get(t, {}).get("decoded", 0) == 0]

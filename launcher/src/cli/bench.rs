@@ -127,7 +127,9 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                             let child = std::process::Command::new(python)
                                 .arg(&args.live_script)
                                 .arg(&url)
-                                .args(["--seconds", "600"])
+                                // Received, not decoded: Python's decoding of a cloud (a core
+                                // for a while) is not what a viewer costs the robot.
+                                .args(["--seconds", "600", "--decode", "none"])
                                 .stdout(std::process::Stdio::null())
                                 .stderr(std::process::Stdio::null())
                                 .spawn()
