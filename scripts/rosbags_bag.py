@@ -6,9 +6,10 @@ organised clouds kept organised), with the camera placed by /tf_static (world �
 /tf (base_link → FRAME, a sample before and after the clouds).
 
     python3 scripts/rosbags_bag.py OUT_DIR --pose x,y,z,qx,qy,qz,qw [--topic T] [--frame F]
-                                   [--compress] A.pcd [B.pcd ...]
+                                   [--compress] [--rise M] A.pcd [B.pcd ...]
 
---pose is the camera's pose in `world` (sensor → world). The tests use it to check that
+--pose is the camera's pose in `world` (sensor → world), halfway between the two /tf samples;
+with --rise the camera is M metres higher at the second than at the first. The tests use it to check that
 `vantage run --source OUT_DIR` reads a third party's bag and its transforms.
 """
 
@@ -103,6 +104,8 @@ def main():
     ap.add_argument("--topic", default="/camera/depth_registered/points")
     ap.add_argument("--frame", default="camera_rgb_optical_frame")
     ap.add_argument("--compress", action="store_true", help="zstd chunks")
+    ap.add_argument("--rise", type=float, default=0.0,
+                    help="metres the camera rises between the two /tf samples")
     args = ap.parse_args()
     x, y, z, qx, qy, qz, qw = (float(v) for v in args.pose.split(","))
     # world → base_link: 0.5 m along x; base_link → camera: the rest of the pose (the rotation
@@ -123,9 +126,12 @@ def main():
             transform("world", "base_link", start, base, (0, 0, 0, 1)), tf_t))
         camera = (x - base[0], y - base[1], z - base[2])
         end = start + period * (len(args.pcds) + 1)
-        for t in (start, end):
+        # The camera rises --rise metres from the first /tf sample to the last, so that each
+        # cloud's pose is an interpolation: cloud k (from 1) of n is at k/(n+1) of the way.
+        for t, dz in ((start, -args.rise / 2), (end, args.rise / 2)):
+            at = (camera[0], camera[1], camera[2] + dz)
             w.write(dynamic, t, TS.serialize_cdr(
-                transform("base_link", args.frame, t, camera, (qx, qy, qz, qw)), tf_t))
+                transform("base_link", args.frame, t, at, (qx, qy, qz, qw)), tf_t))
         for k, path in enumerate(args.pcds):
             t = start + period * (k + 1)
             w.write(clouds, t, TS.serialize_cdr(cloud_message(path, args.frame, t), cloud_t))

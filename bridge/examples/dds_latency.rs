@@ -31,7 +31,12 @@ fn domain() -> u16 {
     bridge::ros2::domain_from_env().unwrap_or(0)
 }
 
-fn subscribe(count: usize) {
+/// A participant on the domain, the bridge's QoS, and the benchmark's topic.
+fn bench_topic() -> (
+    rustdds::DomainParticipant,
+    rustdds::QosPolicies,
+    rustdds::Topic,
+) {
     let dp = DomainParticipantBuilder::new(domain()).build().unwrap();
     let qos = bridge::ros2::ros2_qos();
     let topic = dp
@@ -42,6 +47,11 @@ fn subscribe(count: usize) {
             TopicKind::NoKey,
         )
         .unwrap();
+    (dp, qos, topic)
+}
+
+fn subscribe(count: usize) {
+    let (dp, qos, topic) = bench_topic();
     let sub = dp.create_subscriber(&qos).unwrap();
     let mut reader = sub
         .create_datareader_no_key_cdr::<PointCloud2>(&topic, None)
@@ -75,16 +85,7 @@ fn main() {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let dp = DomainParticipantBuilder::new(domain()).build().unwrap();
-    let qos = bridge::ros2::ros2_qos();
-    let topic = dp
-        .create_topic(
-            bridge::ros2::dds_topic(TOPIC),
-            bridge::ros2::dds_type(TYPE),
-            &qos,
-            TopicKind::NoKey,
-        )
-        .unwrap();
+    let (dp, qos, topic) = bench_topic();
     let publisher = dp.create_publisher(&qos).unwrap();
     let writer = publisher
         .create_datawriter_no_key::<bridge::ros2::Cdr, bridge::ros2::RawCdr>(&topic, None)

@@ -45,6 +45,10 @@ pub struct RecordedRun {
 /// How far (°) the table's normal may lean from the world's z before the frame is suspect.
 const MAX_TABLE_TILT_DEG: f32 = 20.0;
 
+/// How far (m) the table's centre may be from the frame's origin, about the simulator's table
+/// half-size, before the planner's base circle is said to be off.
+const MAX_TABLE_OFFSET: f32 = 0.5;
+
 /// Opens `from`, reads its first view and settles the frame, the hint and the rig.
 pub fn plan(
     from: &Path,
@@ -83,8 +87,11 @@ pub fn plan(
     let view = frame_view(&first.points, hint_input, pose, frame_params)
         .with_context(|| first.name.clone())?;
     let mut warnings = Vec::new();
-    // The table in the pipeline's frame: its height under the frame's origin for the rig, and
-    // its tilt, which says whether the world frame has z up.
+    // The table in the pipeline's frame: its height for the rig; its tilt, which says whether
+    // the world frame has z up; and its centre's distance from the origin, about which the
+    // planner's base circle is centred, as the simulator's is about the table's centre (a
+    // /tf root such as `map` far from the table makes the proposed views meaningless; they are
+    // only logged here).
     let table_height = match view.source {
         FrameSource::TablePlane => 0.0,
         FrameSource::CameraPose => {
@@ -99,7 +106,16 @@ pub fn plan(
                      (a camera pose or /tf root whose z is not up gives wrong primitives and views)"
                 ));
             }
-            (table_to_frame * Point3::origin()).z
+            let centre = table_to_frame * Point3::origin();
+            let off = centre.x.hypot(centre.y);
+            if off > MAX_TABLE_OFFSET {
+                warnings.push(format!(
+                    "the table's centre is {off:.2} m from the world frame's origin: the planner's \
+                     base circle is centred on the origin, so the views it proposes are off (they \
+                     are logged, nothing moves); a frame with its origin under the table fixes it"
+                ));
+            }
+            centre.z
         }
     };
     let sensor = view.sensor;

@@ -21,6 +21,14 @@ pub fn floats<const N: usize>(text: &str, flag: &str) -> Result<[f32; N]> {
     Ok(arr)
 }
 
+/// A span of time given in seconds: finite and not negative, at most a day.
+pub fn seconds(value: f64, flag: &str) -> Result<std::time::Duration> {
+    if !value.is_finite() || !(0.0..=86_400.0).contains(&value) {
+        bail!("{flag} {value}: expected seconds, 0 … 86400");
+    }
+    Ok(std::time::Duration::from_secs_f64(value))
+}
+
 /// `x,y,z`.
 pub fn point(text: &str, flag: &str) -> Result<Point> {
     Ok(Point::from(floats::<3>(text, flag)?))
@@ -63,5 +71,7 @@ mod tests {
         assert!(point("a,b,c", "--hint").is_err());
         let e = pose("0,0,0,0,0,0,0", "--p").unwrap_err().to_string();
         assert!(e.contains("zero"), "{e}");
+        assert!(seconds(f64::INFINITY, "--wait").is_err() && seconds(-1.0, "--wait").is_err());
+        assert_eq!(seconds(1.5, "--wait").unwrap().as_millis(), 1500);
     }
 }

@@ -20,7 +20,7 @@ impl RobotPorts {
     pub fn open(services: &Services, wait_s: f64) -> Result<Self> {
         let scans = Outbox::<WirePoint, ScanHeader>::open(services, &SCAN)?;
         let commands = Inbox::<u8, CommandHeader>::open(services, &COMMAND)?;
-        let deadline = Instant::now() + Duration::from_secs_f64(wait_s.max(0.0));
+        let deadline = Instant::now() + crate::flags::seconds(wait_s, "--wait")?;
         while scans.subscribers() == 0 {
             anyhow::ensure!(
                 Instant::now() < deadline,

@@ -86,8 +86,14 @@ fn a_foxglove_client_decodes_every_channel_of_a_live_soak() {
     assert!(soaked.status.success());
     let frozen = frozen.wait_with_output().unwrap();
     eprintln!(
-        "frozen client:\n{}",
+        "frozen client:\n{}\n{}",
+        String::from_utf8_lossy(&frozen.stdout),
         String::from_utf8_lossy(&frozen.stderr)
+    );
+    // It did subscribe and, once it read on, got every channel: it stalled a live server.
+    assert!(
+        frozen.status.success(),
+        "the frozen client never got every channel"
     );
     // The pipeline kept its pace with a client that read nothing for 15 s: scans answered in
     // every window as in the others.

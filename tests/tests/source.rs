@@ -172,21 +172,26 @@ fn a_ros2_bag_written_by_rosbags_feeds_the_graph_with_its_tf() {
         );
         bag
     };
-    let bag = write_bag("bag", &[]);
+    // The camera rises 3 cm from the first /tf sample to the last: each cloud's pose is an
+    // interpolation (cloud k of 2 at k/3 of the way: 1 cm below, 1 cm above the pose given).
+    let rise = 0.03f32;
+    let bag = write_bag("bag", &["--rise", "0.03"]);
     // The same bag with zstd chunks (as `ros2 bag record -s mcap` may write them) gives the
     // same segments.
-    let zstd = write_bag("zstd", &["--compress"]);
+    let zstd = write_bag("zstd", &["--compress", "--rise", "0.03"]);
     let (_, zstd_log) = run_source(dir.path(), &zstd, &[]);
     let (s, log) = run_source(dir.path(), &bag, &[]);
     assert_eq!(target_sizes(&zstd_log), target_sizes(&log));
     assert!(s.observations >= 1, "{s:?}");
     // The sensor where /tf put it (world → base_link → camera, interpolated), in `world`.
-    for m in log.of("scan") {
+    for (k, m) in log.of("scan").enumerate() {
         let LogMessage::Scan(scan) = m else {
             unreachable!()
         };
         let recorded = nalgebra::Isometry3::from(scan.header.sensor_pose);
-        let gap = (recorded.translation.vector - t).norm();
+        let between = (k + 1) as f32 / 3.0;
+        let want = t + nalgebra::Vector3::z() * rise * (between - 0.5);
+        let gap = (recorded.translation.vector - want).norm();
         let turn = recorded.rotation.angle_to(&pose.rotation);
         assert!(gap < 1e-4 && turn < 1e-4, "sensor {recorded} vs {pose}");
         assert_eq!(scan.payload.len(), 640 * 480);

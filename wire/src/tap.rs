@@ -257,7 +257,7 @@ pub struct Relayed<W> {
 /// Every message of the tap, stamped with the monotonic time it was copied out, handed to
 /// `worker` on its own thread through a queue of `queue` messages, until SIGINT or SIGTERM:
 /// the pipeline never waits for the worker (a full queue drops the message and counts it).
-/// The worker ends when the queue closes.
+/// The worker ends when the queue closes; if it ends first (an error), the relay stops.
 pub fn relay<W: Send + 'static>(
     tap: &Tap,
     queue: usize,
@@ -272,8 +272,15 @@ pub fn relay<W: Send + 'static>(
         for m in messages {
             counts.receive(&m);
             let k = m.channel().index();
-            if let Err(TrySendError::Full(_)) = tx.try_send((crate::services::monotonic_ns(), m)) {
-                counts.dropped[k] += 1;
+            match tx.try_send((crate::services::monotonic_ns(), m)) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) => counts.dropped[k] += 1,
+                // The worker ended (a write failed, it panicked): what comes is lost, so the
+                // relay ends too and the caller reports the worker's error.
+                Err(TrySendError::Disconnected(_)) => {
+                    counts.dropped[k] += 1;
+                    return std::ops::ControlFlow::Break(());
+                }
             }
         }
         std::ops::ControlFlow::Continue(())

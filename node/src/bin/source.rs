@@ -163,7 +163,7 @@ fn answer(
     seq: u64,
     within: f64,
 ) -> Result<Answer> {
-    let until = Instant::now() + Duration::from_secs_f64(within.max(0.0));
+    let until = Instant::now() + node::flags::seconds(within, "--answer-within")?;
     while Instant::now() < until {
         if services.node.wait(Duration::ZERO).is_err() {
             return Ok(Answer::Stopped);

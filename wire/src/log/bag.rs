@@ -2,8 +2,9 @@
 //! `metadata.yaml`) — read for its clouds: the messages of one `sensor_msgs/PointCloud2`
 //! topic, and `/tf` and `/tf_static` as a [`TfTree`].
 //!
-//! The whole bag is read at open (the clouds stay as their decoded messages, so memory is
-//! about the size of the cloud topic in the bag). Chunks may be uncompressed or zstd (what
+//! The bag is read at open; only the chosen topic's clouds are kept (as decoded messages, about
+//! their size in the bag), and each file is read into memory while it is read (without
+//! `--topic`, twice: once to list the topics, once for the clouds). Chunks may be uncompressed or zstd (what
 //! `ros2 bag record -s mcap` and rosbags write); lz4 chunks are refused with the reason. Every
 //! length is checked before the mcap crate parses a record (as for our own logs), a zstd
 //! chunk's records after it is opened.
@@ -117,11 +118,16 @@ pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
         dropped: Vec::new(),
         cut_short: None,
     };
-    // Clouds of every PointCloud2 topic until the one wanted is known (a bag lists its
-    // channels before their messages, but a topic is chosen only once all are seen).
+    // Without a topic named, a first pass lists the topics (and reads /tf) keeping no cloud, so
+    // that only the chosen topic's clouds are ever held; the second pass keeps those.
     let mut clouds: BTreeMap<String, Vec<BagCloud>> = BTreeMap::new();
+    let first = if topic.is_none() {
+        Keep::Nothing
+    } else {
+        Keep::Everything
+    };
     for file in &files {
-        read_file(file, topic, &mut bag, &mut clouds)?;
+        read_file(file, topic, first, &mut bag, &mut clouds)?;
     }
     let cloud_topics: Vec<&String> = bag
         .topics
@@ -174,6 +180,12 @@ pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
             }
         },
     };
+    if topic.is_none() {
+        // The second pass: the chosen topic's clouds (the transforms are already in).
+        for file in &files {
+            read_file(file, Some(&chosen), Keep::Clouds, &mut bag, &mut clouds)?;
+        }
+    }
     let mut chosen_clouds = clouds.remove(&chosen).unwrap_or_default();
     chosen_clouds.sort_by_key(|c| c.log_time_ns);
     if chosen_clouds.is_empty() {
@@ -198,9 +210,21 @@ fn list<S: AsRef<str>>(names: &[S]) -> String {
         .join(", ")
 }
 
+/// What a pass over a file keeps.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Keep {
+    /// Topics and transforms only.
+    Nothing,
+    /// The clouds of the topic asked for only (topics and transforms were read before).
+    Clouds,
+    /// Topics, transforms and the clouds of the topic asked for.
+    Everything,
+}
+
 fn read_file(
     file: &Path,
     topic: Option<&str>,
+    keep: Keep,
     bag: &mut Bag,
     clouds: &mut BTreeMap<String, Vec<BagCloud>>,
 ) -> Result<(), BagError> {
@@ -228,6 +252,20 @@ fn read_file(
             });
             channels.insert(c.id, c.topic);
         }
+        // The second pass: only the clouds (topics were counted, transforms taken, before).
+        Record::Message { header, data } if keep == Keep::Clouds => {
+            // Others are passed over here, not counted again below.
+            let ours = channels.get(&header.channel_id).map(String::as_str) == topic;
+            if ours {
+                take_cloud(
+                    topic.unwrap_or_default(),
+                    &data,
+                    header.log_time,
+                    bag,
+                    clouds,
+                );
+            }
+        }
         Record::Message { header, data } => {
             let Some(name) = channels.get(&header.channel_id) else {
                 bag.dropped.push(format!(
@@ -244,20 +282,12 @@ fn read_file(
             let is_tf = name == "/tf" || name == "/tf_static";
             if is_tf && is_type(&info.schema, "tf2_msgs", "TFMessage") {
                 take_tf(name, &data, header.log_time, bag);
-            } else if is_type(&info.schema, "sensor_msgs", "PointCloud2")
-                && topic.is_none_or(|t| t == name)
+            } else if keep == Keep::Everything
+                && is_type(&info.schema, "sensor_msgs", "PointCloud2")
+                && topic == Some(name.as_str())
             {
-                match ros::decode::<PointCloud2>(&data) {
-                    Ok(message) => clouds.entry(name.clone()).or_default().push(BagCloud {
-                        log_time_ns: header.log_time,
-                        stamp_ns: message.header.stamp.ns(),
-                        message,
-                    }),
-                    Err(e) => bag.dropped.push(format!(
-                        "{name} at log time {} ns: not a PointCloud2 ({e})",
-                        header.log_time
-                    )),
-                }
+                let name = name.clone();
+                take_cloud(&name, &data, header.log_time, bag, clouds);
             }
         }
         _ => {}
@@ -270,8 +300,8 @@ fn read_file(
 }
 
 /// The most a chunk may hold uncompressed (its header says how much; a corrupt one could ask
-/// for anything).
-const MAX_CHUNK_BYTES: u64 = 1 << 32;
+/// for anything). Recorders write chunks of a few MB; a single 4K depth cloud is ~30 MB.
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
 
 /// Every record of an MCAP file, in order, chunks opened (uncompressed or zstd), every length
 /// checked before the mcap crate parses a record. Returns why reading stopped early for a file
@@ -370,6 +400,25 @@ fn unzstd(data: &[u8], size: u64) -> Result<Vec<u8>, String> {
         ));
     }
     Ok(out)
+}
+
+fn take_cloud(
+    topic: &str,
+    data: &[u8],
+    log_time: u64,
+    bag: &mut Bag,
+    clouds: &mut BTreeMap<String, Vec<BagCloud>>,
+) {
+    match ros::decode::<PointCloud2>(data) {
+        Ok(message) => clouds.entry(topic.to_string()).or_default().push(BagCloud {
+            log_time_ns: log_time,
+            stamp_ns: message.header.stamp.ns(),
+            message,
+        }),
+        Err(e) => bag.dropped.push(format!(
+            "{topic} at log time {log_time} ns: not a PointCloud2 ({e})"
+        )),
+    }
 }
 
 fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
@@ -567,6 +616,73 @@ mod tests {
             std::fs::write(&damaged, &whole[..cut]).unwrap();
             let _ = open_bag(&damaged, None);
             let mut flipped = whole.clone();
+            flipped[cut] ^= 0xff;
+            std::fs::write(&damaged, &flipped).unwrap();
+            let _ = open_bag(&damaged, None);
+        }
+    }
+
+    /// The same bag with every chunk's records zstd-compressed, as a ROS 2 recorder writes them
+    /// (the summary's offsets are left stale: this reader does not use them).
+    fn zstd_of(whole: &[u8]) -> Vec<u8> {
+        let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+        let mut out = mcap::MAGIC.to_vec();
+        let mut at = mcap::MAGIC.len();
+        while at + 9 <= whole.len() {
+            let (op, len) = (whole[at], u64_at(whole, at + 1) as usize);
+            let body = &whole[at + 9..at + 9 + len];
+            at += 9 + len;
+            if op != 0x06 {
+                out.push(op);
+                out.extend_from_slice(&(len as u64).to_le_bytes());
+                out.extend_from_slice(body);
+                continue;
+            }
+            // start, end, uncompressed size, crc, compression (empty), records length, records.
+            let name_len = u32::from_le_bytes(body[28..32].try_into().unwrap()) as usize;
+            assert_eq!(name_len, 0);
+            let records = &body[40..];
+            let packed = ruzstd::encoding::compress_to_vec(
+                records,
+                ruzstd::encoding::CompressionLevel::Fastest,
+            );
+            let mut chunk = body[..24].to_vec();
+            chunk.extend_from_slice(&0u32.to_le_bytes());
+            chunk.extend_from_slice(&4u32.to_le_bytes());
+            chunk.extend_from_slice(b"zstd");
+            chunk.extend_from_slice(&(packed.len() as u64).to_le_bytes());
+            chunk.extend_from_slice(&packed);
+            out.push(0x06);
+            out.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+            out.extend_from_slice(&chunk);
+        }
+        out.extend_from_slice(&whole[at..]);
+        out
+    }
+
+    #[test]
+    fn a_zstd_bag_reads_as_the_plain_one_and_damage_never_panics() {
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain.mcap");
+        write_bag(&plain, false);
+        let whole = std::fs::read(&plain).unwrap();
+        let packed = zstd_of(&whole);
+        assert!(packed.windows(4).any(|w| w == b"zstd"));
+        let zstd = dir.path().join("zstd.mcap");
+        std::fs::write(&zstd, &packed).unwrap();
+        let (a, b) = (
+            open_bag(&plain, None).unwrap(),
+            open_bag(&zstd, None).unwrap(),
+        );
+        assert_eq!(a.clouds.len(), b.clouds.len());
+        for (x, y) in a.clouds.iter().zip(&b.clouds) {
+            assert_eq!(x.message, y.message);
+        }
+        let damaged = dir.path().join("damaged.mcap");
+        for cut in (0..packed.len()).step_by(5) {
+            std::fs::write(&damaged, &packed[..cut]).unwrap();
+            let _ = open_bag(&damaged, None);
+            let mut flipped = packed.clone();
             flipped[cut] ^= 0xff;
             std::fs::write(&damaged, &flipped).unwrap();
             let _ = open_bag(&damaged, None);
