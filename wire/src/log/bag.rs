@@ -109,6 +109,35 @@ pub fn bag_files(path: &Path) -> Result<Vec<PathBuf>, BagError> {
 /// Reads a bag for the clouds of `topic`, or of its only PointCloud2 topic when `None`.
 pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
     let files = bag_files(path)?;
+    bag_of(path, files, topic, &|file, topic, keep, bag, clouds| {
+        read_file(file, topic, keep, bag, clouds)
+    })
+}
+
+/// A bag of one MCAP file's bytes already in memory (what the fuzz target reads).
+pub fn parse_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, BagError> {
+    let name = Path::new("in memory");
+    bag_of(name, vec![name.into()], topic, &|file, topic, keep, bag, clouds| {
+        read_bytes(file, bytes, topic, keep, bag, clouds)
+    })
+}
+
+/// Reads one file of a bag into it, keeping what `Keep` says.
+type ReadOne<'a> = dyn Fn(
+        &Path,
+        Option<&str>,
+        Keep,
+        &mut Bag,
+        &mut BTreeMap<String, Vec<BagCloud>>,
+    ) -> Result<(), BagError>
+    + 'a;
+
+fn bag_of(
+    path: &Path,
+    files: Vec<PathBuf>,
+    topic: Option<&str>,
+    read_file: &ReadOne<'_>,
+) -> Result<Bag, BagError> {
     let mut bag = Bag {
         files: files.clone(),
         topics: BTreeMap::new(),
@@ -229,7 +258,19 @@ fn read_file(
     clouds: &mut BTreeMap<String, Vec<BagCloud>>,
 ) -> Result<(), BagError> {
     let bytes = std::fs::read(file).map_err(|e| bag_error(file, e.to_string()))?;
-    if !super::file::is_mcap(&bytes) {
+    read_bytes(file, &bytes, topic, keep, bag, clouds)
+}
+
+/// One MCAP file's bytes (`file` names it in errors) into the bag.
+fn read_bytes(
+    file: &Path,
+    bytes: &[u8],
+    topic: Option<&str>,
+    keep: Keep,
+    bag: &mut Bag,
+    clouds: &mut BTreeMap<String, Vec<BagCloud>>,
+) -> Result<(), BagError> {
+    if !super::file::is_mcap(bytes) {
         return Err(bag_error(
             file,
             "not an MCAP file (a ROS 2 bag in the sqlite3 format can be turned into one with \
@@ -239,7 +280,7 @@ fn read_file(
     // Channel id → topic; schema id → name.
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, String> = BTreeMap::new();
-    let cut = each_record(&bytes, &mut |record| match record {
+    let cut = each_record(bytes, &mut |record| match record {
         Record::Schema { header, .. } => {
             schemas.insert(header.id, header.name);
         }
