@@ -117,9 +117,12 @@ pub fn open_bag(path: &Path, topic: Option<&str>) -> Result<Bag, BagError> {
 /// A bag of one MCAP file's bytes already in memory (what the fuzz target reads).
 pub fn parse_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, BagError> {
     let name = Path::new("in memory");
-    bag_of(name, vec![name.into()], topic, &|file, topic, keep, bag, clouds| {
-        read_bytes(file, bytes, topic, keep, bag, clouds)
-    })
+    bag_of(
+        name,
+        vec![name.into()],
+        topic,
+        &|file, topic, keep, bag, clouds| read_bytes(file, bytes, topic, keep, bag, clouds),
+    )
 }
 
 /// Reads one file of a bag into it, keeping what `Keep` says.
