@@ -124,15 +124,17 @@ pub fn plan(
         head_height: sensor.z,
         table_height,
     };
-    let fixed = match frame {
-        RunFrame::Tf(_) => None,
-        _ => Some(view.to_frame),
+    // With /tf, the source looks every cloud up in the root found here: a tree that later grows
+    // a frame above it (a `map` over `odom`) must not move the run into another frame.
+    let (fixed, world_frame) = match &frame {
+        RunFrame::Tf(root) => (None, Some(root.clone())),
+        _ => (Some(view.to_frame), world_frame.map(str::to_string)),
     };
     Ok(RecordedRun {
         source: SourceSettings {
             from,
             topic: topic.map(str::to_string),
-            world_frame: world_frame.map(str::to_string),
+            world_frame,
             to_frame: fixed,
             hint: view.hint,
         },
