@@ -56,10 +56,19 @@ fn a_foxglove_client_decodes_every_channel_of_a_live_soak() {
     let read = reader.wait_with_output().unwrap();
     let out = String::from_utf8_lossy(&read.stdout);
     eprintln!("client:\n{out}\n{}", String::from_utf8_lossy(&read.stderr));
-    assert!(
-        read.status.success(),
-        "the client did not decode every channel"
-    );
+    if !read.status.success() {
+        // Say why: a soak that failed to start (the bridge missing, the port taken) leaves
+        // the client retrying its connection to the end.
+        let mut soak = soak;
+        let _ = soak.kill();
+        let soaked = soak.wait_with_output().unwrap();
+        panic!(
+            "the client did not decode every channel; the soak ({}) printed:\n{}\n{}",
+            soaked.status,
+            String::from_utf8_lossy(&soaked.stdout),
+            String::from_utf8_lossy(&soaked.stderr)
+        );
+    }
     let got: serde_json::Value = serde_json::from_str(&out).unwrap();
     for topic in WANT.split(',') {
         let t = &got["topics"][topic];
