@@ -15,48 +15,14 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass
 
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import int32, sequence, uint8, uint32
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class PointField(IdlStruct, typename="sensor_msgs::msg::dds_::PointField_"):
-    name: str
-    offset: uint32
-    datatype: uint8
-    count: uint32
-
-
-@dataclass
-class PointCloud2(IdlStruct, typename="sensor_msgs::msg::dds_::PointCloud2_"):
-    header: Header
-    height: uint32
-    width: uint32
-    fields: sequence[PointField]
-    is_bigendian: bool
-    point_step: uint32
-    row_step: uint32
-    data: sequence[uint8]
-    is_dense: bool
+from ros2_types import PointCloud2, dds_topic
 
 
 def main():
@@ -74,7 +40,7 @@ def main():
     )
     readers = {}
     for name in args.topics:
-        topic = Topic(dp, "rt/" + name.lstrip("/"), PointCloud2, qos=qos)
+        topic = Topic(dp, dds_topic(name), PointCloud2, qos=qos)
         readers[name] = DataReader(dp, topic, qos=qos)
     got = {name: {"taken": 0, "latency_ms": []} for name in args.topics}
     deadline = time.monotonic() + args.seconds

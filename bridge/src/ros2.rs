@@ -9,7 +9,7 @@ use std::convert::Infallible;
 
 use anyhow::{bail, Context as _, Result};
 use rustdds::bytes::Bytes;
-use rustdds::no_key::{DataWriter, SerializerAdapter};
+use rustdds::no_key::{self, DataWriter, SerializerAdapter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
     DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder,
@@ -88,17 +88,27 @@ pub fn ros2_qos() -> QosPolicies {
         .build()
 }
 
+fn participant(domain: u16) -> Result<DomainParticipant> {
+    DomainParticipantBuilder::new(domain)
+        .build()
+        .map_err(|e| anyhow::anyhow!("DDS domain {domain}: {e:?}"))
+}
+
 impl Ros2Out {
+    /// Every log topic on `domain`.
     pub fn start(domain: u16) -> Result<Self> {
-        let participant = DomainParticipantBuilder::new(domain)
-            .build()
-            .map_err(|e| anyhow::anyhow!("DDS domain {domain}: {e:?}"))?;
+        Self::start_topics(domain, TOPICS)
+    }
+
+    /// `topics` only on `domain`.
+    pub fn start_topics(domain: u16, topics: &[Topic]) -> Result<Self> {
+        let participant = participant(domain)?;
         let qos = ros2_qos();
         let publisher = participant
             .create_publisher(&qos)
             .map_err(|e| anyhow::anyhow!("a DDS publisher: {e:?}"))?;
         let mut writers = BTreeMap::new();
-        for &Topic { name, ty } in TOPICS {
+        for &Topic { name, ty } in topics {
             let topic = participant
                 .create_topic(dds_topic(name), dds_type(ty), &qos, TopicKind::NoKey)
                 .map_err(|e| anyhow::anyhow!("DDS topic {}: {e:?}", dds_topic(name)))?;
@@ -122,6 +132,164 @@ impl Ros2Out {
         };
         if w.write(Cdr(Bytes::copy_from_slice(body)), None).is_err() {
             self.failed += 1;
+        }
+    }
+}
+
+/// One sample as it came: its CDR with the 4-byte encapsulation header put back (the decoders
+/// of the log read it so), whatever type it claims to be.
+pub struct RawSample(pub Vec<u8>);
+
+/// Takes a sample's bytes as they are; deciding what they hold is `wire::log::ros_in`'s job,
+/// where every length is checked.
+pub struct RawCdrIn;
+
+#[derive(Clone)]
+pub struct RawDecoder;
+
+impl<'de> no_key::Decode<'de, RawSample> for RawDecoder {
+    type Error = Infallible;
+
+    fn decode_bytes(
+        self,
+        input: &'de [u8],
+        encoding: RepresentationIdentifier,
+    ) -> Result<RawSample, Infallible> {
+        // Little endian is the only one read; a big-endian sample keeps its header so that the
+        // decoder says so.
+        let head = if encoding == RepresentationIdentifier::CDR_LE {
+            [0, 1, 0, 0]
+        } else {
+            [0, 0, 0, 0]
+        };
+        let mut bytes = Vec::with_capacity(4 + input.len());
+        bytes.extend_from_slice(&head);
+        bytes.extend_from_slice(input);
+        Ok(RawSample(bytes))
+    }
+}
+
+impl no_key::DeserializerAdapter<RawSample> for RawCdrIn {
+    type Error = Infallible;
+    type Decoded = RawSample;
+
+    fn supported_encodings() -> &'static [RepresentationIdentifier] {
+        &[
+            RepresentationIdentifier::CDR_LE,
+            RepresentationIdentifier::CDR_BE,
+        ]
+    }
+
+    fn transform_decoded(decoded: RawSample) -> RawSample {
+        decoded
+    }
+}
+
+impl no_key::DefaultDecoder<RawSample> for RawCdrIn {
+    type Decoder = RawDecoder;
+    const DECODER: RawDecoder = RawDecoder;
+}
+
+/// How many clouds and transforms a reader holds before the oldest go: a pipeline slower than
+/// the camera wants the newest cloud, not a backlog.
+const CLOUD_DEPTH: i32 = 2;
+const TF_DEPTH: i32 = 100;
+
+/// A PointCloud2 topic and the transform tree (`/tf`, `/tf_static`) read off DDS.
+///
+/// QoS: clouds and `/tf` best effort (it matches a reliable writer and a camera driver's best
+/// effort one alike), keep last; `/tf_static` reliable and transient local, as tf2's static
+/// broadcaster latches it, so that transforms sent before this reader existed still come.
+pub struct Ros2In {
+    _participant: DomainParticipant,
+    clouds: no_key::DataReader<RawSample, RawCdrIn>,
+    tf: no_key::DataReader<RawSample, RawCdrIn>,
+    tf_static: no_key::DataReader<RawSample, RawCdrIn>,
+    pub topic: String,
+    pub domain: u16,
+    /// Reads that failed inside DDS (the sample never reached us).
+    pub failed: u64,
+}
+
+impl Ros2In {
+    /// Subscribes to `topic` (a ROS 2 name, `/camera/depth/points`) and the transforms.
+    pub fn open(domain: u16, topic: &str) -> Result<Self> {
+        if !topic.starts_with('/') || topic.len() < 2 || topic.contains(char::is_whitespace) {
+            bail!("ROS 2 topic {topic:?}: expected an absolute name such as /camera/depth/points");
+        }
+        let participant = participant(domain)?;
+        let keep = |depth| {
+            QosPolicyBuilder::new()
+                .reliability(Reliability::BestEffort)
+                .history(History::KeepLast { depth })
+                .durability(Durability::Volatile)
+                .build()
+        };
+        let latched = QosPolicyBuilder::new()
+            .reliability(Reliability::Reliable {
+                max_blocking_time: rustdds::Duration::from_millis(MAX_BLOCKING_MS as i64),
+            })
+            .history(History::KeepLast { depth: TF_DEPTH })
+            .durability(Durability::TransientLocal)
+            .build();
+        let subscriber = participant
+            .create_subscriber(&keep(CLOUD_DEPTH))
+            .map_err(|e| anyhow::anyhow!("a DDS subscriber: {e:?}"))?;
+        let reader = |name: &str, ty: &str, qos: QosPolicies| {
+            let t = participant
+                .create_topic(dds_topic(name), dds_type(ty), &qos, TopicKind::NoKey)
+                .map_err(|e| anyhow::anyhow!("DDS topic {}: {e:?}", dds_topic(name)))?;
+            subscriber
+                .create_datareader_no_key::<RawSample, RawCdrIn>(&t, Some(qos))
+                .map_err(|e| anyhow::anyhow!("a DDS reader on {}: {e:?}", dds_topic(name)))
+        };
+        let clouds = reader(topic, "sensor_msgs/PointCloud2", keep(CLOUD_DEPTH))?;
+        let tf = reader("/tf", "tf2_msgs/TFMessage", keep(TF_DEPTH))?;
+        let tf_static = reader("/tf_static", "tf2_msgs/TFMessage", latched)?;
+        Ok(Self {
+            _participant: participant,
+            clouds,
+            tf,
+            tf_static,
+            topic: topic.into(),
+            domain,
+            failed: 0,
+        })
+    }
+
+    /// The newest cloud waiting, and how many older ones it replaces.
+    pub fn newest_cloud(&mut self) -> (Option<RawSample>, u64) {
+        let (mut newest, mut passed) = (None, 0);
+        while let Some(s) = take(&mut self.clouds, &mut self.failed) {
+            passed += u64::from(newest.is_some());
+            newest = Some(s);
+        }
+        (newest, passed)
+    }
+
+    /// The transforms that came since the last call, each with whether it is static.
+    pub fn transforms(&mut self) -> Vec<(RawSample, bool)> {
+        let mut out = Vec::new();
+        while let Some(s) = take(&mut self.tf_static, &mut self.failed) {
+            out.push((s, true));
+        }
+        while let Some(s) = take(&mut self.tf, &mut self.failed) {
+            out.push((s, false));
+        }
+        out
+    }
+}
+
+fn take(
+    reader: &mut no_key::DataReader<RawSample, RawCdrIn>,
+    failed: &mut u64,
+) -> Option<RawSample> {
+    match reader.take_next_sample() {
+        Ok(s) => s.map(|s| s.into_value()),
+        Err(_) => {
+            // Counted; the next call tries again (a persistent error must not spin here).
+            *failed += 1;
+            None
         }
     }
 }

@@ -278,19 +278,23 @@ impl Graph {
         self
     }
 
-    /// The same graph with recorded clouds in place of its robot (`vantage run --source`):
-    /// the robot's node becomes a `source` node that is never restarted (a source restarted
-    /// would send its views again).
-    pub fn with_source(mut self) -> Self {
+    /// The same graph with real clouds in place of its robot (`vantage run --source`): the
+    /// robot's node becomes a source node (`source` for recorded clouds, the bridge crate's
+    /// `ros2source` for a ROS 2 topic) that is never restarted (a source restarted would send
+    /// its views again). A ROS 2 source also publishes every channel on ROS 2 (`--ros2`).
+    pub fn with_source(mut self, source: &SourceSettings) -> Self {
         for n in self.nodes.iter_mut().filter(|n| n.role.is_robot()) {
             *n = NodeSpec {
                 role: Role::Source,
                 name: None,
-                binary: None,
+                binary: source.ros2.map(|_| "ros2source".to_string()),
                 args: Vec::new(),
                 restart: RestartPolicy::Never,
                 ..n.clone()
             };
+        }
+        if source.ros2.is_some() {
+            self = self.with_ros2();
         }
         self
     }
@@ -299,7 +303,8 @@ impl Graph {
 /// What the source node of a run on recorded clouds is told (`vantage run --source`).
 #[derive(Clone, Debug)]
 pub struct SourceSettings {
-    /// The file, folder or bag (absolute).
+    /// The file, folder or bag (absolute); for a ROS 2 topic, the bag of its first cloud that
+    /// the run was planned on.
     pub from: PathBuf,
     pub topic: Option<String>,
     pub world_frame: Option<String>,
@@ -307,15 +312,27 @@ pub struct SourceSettings {
     pub to_frame: Option<nalgebra::Isometry3<f32>>,
     /// The target hint in the pipeline's frame.
     pub hint: cloud::Point,
+    /// Scans live from the ROS 2 topic `topic` over DDS (`--source ros2:TOPIC`), not from `from`.
+    pub ros2: Option<Ros2Source>,
+}
+
+/// A run on a ROS 2 topic.
+#[derive(Clone, Copy, Debug)]
+pub struct Ros2Source {
+    /// End after this many views were answered (0: when the planner decides).
+    pub views: u64,
 }
 
 impl SourceSettings {
     fn args(&self) -> Vec<String> {
-        let mut args = vec![
-            "--from".into(),
-            self.from.display().to_string(),
-            format!("--hint={},{},{}", self.hint.x, self.hint.y, self.hint.z),
-        ];
+        let mut args = match self.ros2 {
+            Some(r) => vec!["--views".into(), r.views.to_string()],
+            None => vec!["--from".into(), self.from.display().to_string()],
+        };
+        args.push(format!(
+            "--hint={},{},{}",
+            self.hint.x, self.hint.y, self.hint.z
+        ));
         if let Some(t) = &self.topic {
             args.extend(["--topic".into(), t.clone()]);
         }
@@ -553,14 +570,39 @@ mod tests {
         assert_eq!(g.prefix, "vantage");
         assert_eq!(g.robot().role, Role::Pr2sim);
         // --source puts a source in the robot's place; --live adds the bridge, once.
-        let g = (g.with_source().with_live("127.0.0.1:1").with_ros2())
-            .with_live("127.0.0.1:2")
-            .with_ros2();
-        assert_eq!(g.robot().role, Role::Source);
-        assert!(!g.has(Role::Pr2sim));
-        let bridges: Vec<_> = g.nodes.iter().filter(|n| n.role == Role::Bridge).collect();
+        let mut recorded = SourceSettings {
+            from: "/data/bag".into(),
+            topic: None,
+            world_frame: None,
+            to_frame: None,
+            hint: cloud::Point::new(0.0, 0.0, 0.0),
+            ros2: None,
+        };
+        let g2 = (g
+            .clone()
+            .with_source(&recorded)
+            .with_live("127.0.0.1:1")
+            .with_ros2())
+        .with_live("127.0.0.1:2")
+        .with_ros2();
+        assert_eq!(g2.robot().role, Role::Source);
+        assert_eq!(g2.robot().binary, None);
+        assert!(!g2.has(Role::Pr2sim));
+        let bridges: Vec<_> = g2.nodes.iter().filter(|n| n.role == Role::Bridge).collect();
         assert_eq!(bridges.len(), 1);
         assert_eq!(bridges[0].args, ["--ros2", "--live", "127.0.0.1:2"]);
+        assert_eq!(recorded.args()[..2], ["--from", "/data/bag"]);
+        // A ROS 2 topic: the bridge crate's source, and every channel out on ROS 2.
+        recorded.ros2 = Some(Ros2Source { views: 3 });
+        recorded.topic = Some("/camera/points".into());
+        let g3 = g.with_source(&recorded);
+        assert_eq!(g3.robot().binary.as_deref(), Some("ros2source"));
+        let bridge = g3.nodes.iter().find(|n| n.role == Role::Bridge).unwrap();
+        assert_eq!(bridge.args, ["--ros2"]);
+        let args = recorded.args();
+        assert_eq!(args[..2], ["--views", "3"]);
+        assert!(!args.iter().any(|a| a == "--from"), "{args:?}");
+        assert!(args.windows(2).any(|w| w == ["--topic", "/camera/points"]));
     }
 
     #[test]

@@ -49,6 +49,37 @@ const MAX_TABLE_TILT_DEG: f32 = 20.0;
 /// half-size, before the planner's base circle is said to be off.
 const MAX_TABLE_OFFSET: f32 = 0.5;
 
+/// `--source ros2:TOPIC`: the topic's name, when `source` names one.
+pub fn ros2_topic(source: &Path) -> Option<&str> {
+    source.to_str()?.strip_prefix("ros2:")
+}
+
+/// Takes the first usable cloud of the ROS 2 topic `topic` and the transforms heard with it
+/// into the bag `out` (the bridge crate's `ros2source --probe`: the launcher itself speaks no
+/// DDS), waiting at most `wait_s` for it; the run is then planned on that bag with [`plan`].
+pub fn probe_ros2(topic: &str, out: &Path, world_frame: Option<&str>, wait_s: f64) -> Result<()> {
+    let program = crate::graph::find_binary("ros2source");
+    if !program.exists() {
+        bail!(
+            "{} is not built (cargo build --release --workspace builds every binary)",
+            program.display()
+        );
+    }
+    let mut cmd = std::process::Command::new(&program);
+    cmd.args(["--topic", topic, "--wait", &wait_s.to_string(), "--probe"])
+        .arg(out);
+    if let Some(f) = world_frame {
+        cmd.args(["--world-frame", f]);
+    }
+    let status = cmd
+        .status()
+        .with_context(|| format!("starting {}", program.display()))?;
+    if !status.success() {
+        bail!("no first cloud from ROS 2 topic {topic} (ros2source said why above)");
+    }
+    Ok(())
+}
+
 /// Opens `from`, reads its first view and settles the frame, the hint and the rig.
 pub fn plan(
     from: &Path,
@@ -137,6 +168,7 @@ pub fn plan(
             world_frame,
             to_frame: fixed,
             hint: view.hint,
+            ros2: None,
         },
         rig,
         frame,

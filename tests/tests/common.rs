@@ -119,9 +119,15 @@ pub fn check_png(path: &std::path::Path, size: (u32, u32)) {
 
 /// `vantage ARGS` (the binary beside this test), its output shown on stderr for a failing test.
 pub fn vantage<S: AsRef<str>>(args: &[S]) -> std::process::Output {
+    vantage_with(args, &[])
+}
+
+/// [`vantage`] with environment variables set for it (`ROS_DOMAIN_ID`, …).
+pub fn vantage_with<S: AsRef<str>>(args: &[S], env: &[(&str, &str)]) -> std::process::Output {
     let args: Vec<&str> = args.iter().map(AsRef::as_ref).collect();
     let out = std::process::Command::new(binary("vantage"))
         .args(&args)
+        .envs(env.iter().copied())
         .output()
         .unwrap();
     eprintln!(

@@ -1,7 +1,9 @@
-//! `vantage run --source`: the graph fed by recorded real clouds instead of pr2sim — a folder of
-//! PCD files, and a ROS 2 bag that the `rosbags` Python package wrote (a recorder nobody here
-//! wrote), with the camera placed by its /tf and /tf_static. Open loop: the run is recorded, its
-//! stages replay, and each view is segmented as `vantage perceive` segments that frame.
+//! `vantage run --source`: the graph fed by real clouds instead of pr2sim — a folder of PCD
+//! files, a ROS 2 bag that the `rosbags` Python package wrote (a recorder nobody here wrote),
+//! with the camera placed by its /tf and /tf_static, and a ROS 2 topic that Eclipse Cyclone
+//! DDS's Python binding publishes (a DDS nobody here wrote), which hears the answers back. Open
+//! loop: the run is recorded, its stages replay, and each view is segmented as `vantage
+//! perceive` segments that frame.
 //!
 //! The frame is OSD learn20 (data/osd: a real Kinect frame, labelled by hand; BSD-3).
 
@@ -10,7 +12,7 @@ use std::process::Command;
 
 mod common;
 
-use common::vantage;
+use common::{vantage, vantage_with};
 use launcher::summary::Summary;
 use wire::log::LogMessage;
 use wire::messages::LABEL_TARGET;
@@ -38,15 +40,64 @@ fn perceived(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("perception.json")).unwrap()).unwrap()
 }
 
+/// The table frame `vantage perceive` found in learn20, as the camera's pose in a z-up world.
+fn table_pose(report: &serde_json::Value) -> nalgebra::Isometry3<f32> {
+    let m: Vec<Vec<f32>> =
+        serde_json::from_value(report["frame"]["input_to_frame"].clone()).unwrap();
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]),
+        nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::from_fn(|r, c| m[r][c])),
+    )
+}
+
+/// `--pose=x,y,z,qx,qy,qz,qw` as the Python scripts take it.
+fn pose_flag(pose: &nalgebra::Isometry3<f32>) -> String {
+    let (t, q) = (pose.translation.vector, pose.rotation.quaternion());
+    format!(
+        "--pose={},{},{},{},{},{},{}",
+        t.x, t.y, t.z, q.i, q.j, q.k, q.w
+    )
+}
+
+/// learn20 as PCL's binary PCD, for the Python scripts (they read no LZF).
+fn binary_learn20(dir: &Path) -> PathBuf {
+    let data = cloud::io::read_pcd(&learn20()).unwrap();
+    let plain = dir.join("learn20-binary.pcd");
+    cloud::io::write_pcd_fields(
+        &plain,
+        &cloud::io::PcdFields {
+            points: &data.points,
+            width: data.width,
+            height: data.height,
+            colors: data.colors.as_deref(),
+            u32_fields: &[],
+        },
+        cloud::io::PcdEncoding::Binary,
+    )
+    .unwrap();
+    plain
+}
+
 /// `vantage run --source …` recorded to `dir/run.mcap`; its summary and log.
 fn run_source(dir: &Path, source: &Path, extra: &[&str]) -> (Summary, wire::log::Log) {
+    run_source_with(dir, source, HINT, extra, &[])
+}
+
+/// [`run_source`] with environment variables for `vantage`.
+fn run_source_with(
+    dir: &Path,
+    source: &Path,
+    hint: &str,
+    extra: &[&str],
+    env: &[(&str, &str)],
+) -> (Summary, wire::log::Log) {
     let log = dir.join("run.mcap");
     let summary = dir.join("summary.json");
     let mut args = vec![
         "run".to_string(),
         "--source".into(),
         source.display().to_string(),
-        HINT.into(),
+        hint.into(),
         "--prefix".into(),
         // Per test: the tests of this file run at once in one process.
         format!(
@@ -60,7 +111,7 @@ fn run_source(dir: &Path, source: &Path, extra: &[&str]) -> (Summary, wire::log:
         summary.display().to_string(),
     ];
     args.extend(extra.iter().map(|s| s.to_string()));
-    let o = vantage(&args);
+    let o = vantage_with(&args, env);
     assert!(o.status.success(), "vantage run --source failed");
     let s: Summary = serde_json::from_slice(&std::fs::read(&summary).unwrap()).unwrap();
     (s, wire::log::read_log(&log).unwrap())
@@ -128,38 +179,16 @@ fn a_ros2_bag_written_by_rosbags_feeds_the_graph_with_its_tf() {
     let report = perceived(dir.path());
     // The table frame perceive found, as the camera's pose in a z-up world: the bag's /tf then
     // places the camera there, and the pipeline runs in the bag's `world`.
-    let m: Vec<Vec<f32>> =
-        serde_json::from_value(report["frame"]["input_to_frame"].clone()).unwrap();
-    let pose = nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]),
-        nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::from_fn(|r, c| m[r][c])),
-    );
-    let (t, q) = (pose.translation.vector, pose.rotation.quaternion());
-    // PCL's binary PCD for the script (it reads no LZF).
-    let data = cloud::io::read_pcd(&learn20()).unwrap();
-    let plain = dir.path().join("learn20-binary.pcd");
-    cloud::io::write_pcd_fields(
-        &plain,
-        &cloud::io::PcdFields {
-            points: &data.points,
-            width: data.width,
-            height: data.height,
-            colors: data.colors.as_deref(),
-            u32_fields: &[],
-        },
-        cloud::io::PcdEncoding::Binary,
-    )
-    .unwrap();
+    let pose = table_pose(&report);
+    let t = pose.translation.vector;
+    let plain = binary_learn20(dir.path());
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/rosbags_bag.py");
     let write_bag = |name: &str, extra: &[&str]| {
         let bag = dir.path().join(name);
         let o = Command::new("python3")
             .arg(&script)
             .arg(&bag)
-            .arg(format!(
-                "--pose={},{},{},{},{},{},{}",
-                t.x, t.y, t.z, q.i, q.j, q.k, q.w
-            ))
+            .arg(pose_flag(&pose))
             .args(extra)
             .args([&plain, &plain])
             .output()
@@ -230,4 +259,145 @@ fn a_ros2_bag_written_by_rosbags_feeds_the_graph_with_its_tf() {
     ]);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && e.contains("own frame"), "{e}");
+}
+
+/// `vantage run --source ros2:TOPIC`: Cyclone DDS (`scripts/ros2_camera.py`) publishes a cloud
+/// in the camera's frame as a driver would (best effort), with the camera's pose latched on
+/// /tf_static; the graph takes it off DDS, segments it, and answers on ROS 2 — the segments and
+/// the command (through the bridge) and the next view as a PoseStamped goal — all heard by the
+/// same Cyclone participant. The cloud is pr2sim's first view of scene 1 (a scene the planner
+/// must look around in, so that it asks for a next view), taken into the camera's frame.
+#[test]
+fn a_ros2_topic_published_by_cyclone_dds_feeds_the_graph_and_hears_its_answers() {
+    use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
+    let dir = tempfile::tempdir().unwrap();
+    let db = Database::builtin();
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let scan = sim.scan(
+        RobotPose {
+            theta: scene.robot.theta,
+            torso: scene.robot.torso,
+        },
+        0,
+    );
+    let pose = scan.sensor_pose;
+    let to_camera = pose.inverse();
+    let points = segmenter::transform_points(&scan.points, &to_camera);
+    let pcd = dir.path().join("scene1-camera.pcd");
+    cloud::io::write_pcd_fields(
+        &pcd,
+        &cloud::io::PcdFields {
+            points: &points,
+            width: points.len(),
+            height: 1,
+            colors: None,
+            u32_fields: &[],
+        },
+        cloud::io::PcdEncoding::Binary,
+    )
+    .unwrap();
+    let hint = segmenter::transform_points(&[scene.target_hint(&db)], &to_camera)[0];
+    let want_target = segmenter::segment(
+        &segmenter::SegmenterInput {
+            points: &scan.points,
+            sensor: cloud::Point::from(pose.translation.vector),
+            hint: scene.target_hint(&db),
+        },
+        &segmenter::SegmenterParams::default(),
+    )
+    .unwrap()
+    .target
+    .len();
+
+    // A domain of its own, apart from the soak test's.
+    let domain = (std::process::id() % 90 + 110).to_string();
+    let topic = "/camera/depth_registered/points";
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/ros2_camera.py");
+    let camera = Command::new("python3")
+        .arg(&script)
+        .arg(&pcd)
+        .arg(pose_flag(&pose))
+        .args(["--topic", topic, "--rate", "2", "--seconds", "150"])
+        .env("ROS_DOMAIN_ID", &domain)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut camera = wire::stage::ChildGuard(camera);
+    let (s, log) = run_source_with(
+        dir.path(),
+        &PathBuf::from(format!("ros2:{topic}")),
+        &format!("--hint={},{},{}", hint.x, hint.y, hint.z),
+        &["--views", "2"],
+        &[("ROS_DOMAIN_ID", &domain)],
+    );
+    let heard = camera.wait_with_output().unwrap();
+    let out = String::from_utf8_lossy(&heard.stdout);
+    eprintln!("camera:\n{out}\n{}", String::from_utf8_lossy(&heard.stderr));
+    assert!(
+        heard.status.success(),
+        "the Cyclone DDS camera did not hear every answer (`python3 -m pip install cyclonedds rosbags`)"
+    );
+    assert_eq!(s.observations, 2, "{s:?}");
+    // Every scan is the cloud sent, placed by /tf_static (world → camera), in `world`, and
+    // segmented as the simulator's own scan is.
+    for m in log.of("scan") {
+        let LogMessage::Scan(scan) = m else {
+            unreachable!()
+        };
+        let recorded = nalgebra::Isometry3::from(scan.header.sensor_pose);
+        let gap = (recorded.translation.vector - pose.translation.vector).norm();
+        assert!(
+            gap < 1e-4 && recorded.rotation.angle_to(&pose.rotation) < 1e-4,
+            "sensor {recorded} vs {pose}"
+        );
+        assert_eq!(scan.payload.len(), points.len());
+    }
+    let sizes = target_sizes(&log);
+    assert_eq!(sizes.len(), 2);
+    for n in sizes {
+        assert!(
+            n.abs_diff(want_target) * 50 <= want_target,
+            "{n} target points vs {want_target} in the simulator's frame"
+        );
+    }
+    let got: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let segments = &got["topics"]["/vantage/segments"]["first"];
+    assert_eq!(
+        segments["fields"],
+        serde_json::json!(["x", "y", "z", "label"])
+    );
+    let n = segments["width"].as_u64().unwrap() * segments["height"].as_u64().unwrap();
+    assert!(n > 1000, "{segments}");
+    assert_eq!(segments["data_bytes"].as_u64().unwrap(), n * 16);
+    assert_eq!(segments["frame_id"], "world");
+    let command = &got["topics"]["/vantage/command"]["first"];
+    assert_eq!(command["kind"], 0, "a move: {command}");
+    // The next view: the camera on the rig's circle (through the first camera, about the
+    // world's origin) at the torso the command names, looking towards the table's centre.
+    let view = &got["topics"]["/vantage/next_view"]["first"];
+    assert_eq!(view["frame_id"], "world");
+    let p: Vec<f32> = serde_json::from_value(view["position"].clone()).unwrap();
+    let at = pose.translation.vector;
+    assert!(
+        (p[0].hypot(p[1]) - at.xy().norm()).abs() < 1e-3,
+        "{view} vs the first camera at {at}"
+    );
+    let torso = command["torso"].as_f64().unwrap() as f32;
+    // The rig's head height is the first camera's (its torso counted as 0 there).
+    assert!(
+        (p[2] - (at.z + torso)).abs() < 1e-3,
+        "{view}: torso {torso}"
+    );
+    let q: Vec<f32> = serde_json::from_value(view["orientation"].clone()).unwrap();
+    let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[3], q[0], q[1], q[2],
+    ));
+    let forward = q * nalgebra::Vector3::z();
+    let inward = -nalgebra::Vector3::new(p[0], p[1], 0.0).normalize();
+    assert!(
+        forward.xy().normalize().dot(&inward.xy()) > 0.99,
+        "{view} looks {forward}"
+    );
 }

@@ -122,6 +122,31 @@ impl ChildGuard {
         unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
         self.0.wait()
     }
+
+    /// Waits for the child to end on its own and collects what it printed, as
+    /// `Child::wait_with_output` does (both pipes read at once: neither can fill and stall it).
+    pub fn wait_with_output(&mut self) -> std::io::Result<std::process::Output> {
+        use std::io::Read;
+        let stderr = self.0.stderr.take();
+        let errors = std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut e) = stderr {
+                let _ = e.read_to_end(&mut bytes);
+            }
+            bytes
+        });
+        let mut stdout = Vec::new();
+        if let Some(mut o) = self.0.stdout.take() {
+            o.read_to_end(&mut stdout)?;
+        }
+        let stderr = errors.join().unwrap_or_default();
+        let status = self.0.wait()?;
+        Ok(std::process::Output {
+            status,
+            stdout,
+            stderr,
+        })
+    }
 }
 
 impl Drop for ChildGuard {

@@ -45,8 +45,9 @@ pub struct RunArgs {
     /// The stage libraries in this process instead of the graph (what `vantage eval` runs).
     #[arg(long, conflicts_with = "source")]
     in_process: bool,
-    /// Recorded real clouds in place of pr2sim, open loop (commands logged, nothing moves): a
-    /// PCD or PLY file, a folder of them (name order), a ROS 2 MCAP bag or a rosbag2 folder.
+    /// Real clouds in place of pr2sim, open loop (commands logged, nothing moves): a PCD or
+    /// PLY file, a folder of them (name order), a ROS 2 MCAP bag or a rosbag2 folder — or
+    /// `ros2:TOPIC`, a PointCloud2 topic over DDS (domain ROS_DOMAIN_ID; implies --ros2).
     #[arg(long, requires = "hint")]
     source: Option<PathBuf>,
     /// With --source: a point on the target, `x,y,z`, in the first cloud's own frame.
@@ -59,9 +60,16 @@ pub struct RunArgs {
     /// With a bag: its PointCloud2 topic (needed when it has several).
     #[arg(long)]
     topic: Option<String>,
-    /// With a bag: the /tf frame to run in (default: the top of the cloud frame's tree).
+    /// With a bag or ROS 2: the /tf frame to run in (default: the top of the cloud frame's tree).
     #[arg(long)]
     world_frame: Option<String>,
+    /// With --source ros2:TOPIC: end after this many answered views (0: when the planner
+    /// grasps or gives up, or at --timeout).
+    #[arg(long, default_value_t = 0)]
+    views: u64,
+    /// With --source ros2:TOPIC: wait at most this long (s) for its first cloud.
+    #[arg(long, default_value_t = 60.0)]
+    wait: f64,
     #[command(flatten)]
     live: LiveArgs,
 }
@@ -199,14 +207,41 @@ fn run_recorded(
     let camera_pose = (args.camera_pose.as_deref())
         .map(|t| node::flags::pose(t, "--camera-pose"))
         .transpose()?;
-    let run = launcher::recorded_run::plan(
-        from,
-        args.topic.as_deref(),
+    let ros2 = launcher::recorded_run::ros2_topic(from);
+    if ros2.is_some() && args.topic.is_some() {
+        bail!("--source ros2:TOPIC names the topic; --topic is for a bag");
+    }
+    let stem = match ros2 {
+        Some(topic) => format!("ros2{}", topic.replace('/', "-")),
+        None => (from.file_stem().and_then(|s| s.to_str()))
+            .unwrap_or("clouds")
+            .to_string(),
+    };
+    let name = format!("source-{stem}");
+    let record = record_path(args, &name, &params)?;
+    // A ROS 2 topic: its first cloud into a bag beside the log, and the run planned on it.
+    let probed = ros2.map(|_| match &record {
+        Some(r) => r.with_extension("first-cloud.mcap"),
+        None => std::env::temp_dir().join(format!("vantage-{name}-first-cloud.mcap")),
+    });
+    if let (Some(topic), Some(bag)) = (ros2, &probed) {
+        launcher::recorded_run::probe_ros2(topic, bag, args.world_frame.as_deref(), args.wait)?;
+    }
+    let mut run = launcher::recorded_run::plan(
+        probed.as_deref().unwrap_or(from),
+        ros2.or(args.topic.as_deref()),
         args.world_frame.as_deref(),
         hint,
         camera_pose,
         &params.frame,
     )?;
+    if ros2.is_some() {
+        run.source.ros2 = Some(launcher::graph::Ros2Source { views: args.views });
+        run.describe = format!(
+            "ROS 2 topic {stem} (planned on its first cloud, kept in {})",
+            run.describe
+        );
+    }
     for w in &run.warnings {
         eprintln!("warning: {w}");
     }
@@ -215,14 +250,8 @@ fn run_recorded(
         run.describe, run.frame, run.source.hint.x, run.source.hint.y, run.source.hint.z
     );
     params.rig = Some(run.rig);
-    let stem = from
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("clouds")
-        .to_string();
-    let name = format!("source-{stem}");
-    let record = record_path(args, &name, &params)?;
     let prefix = args.prefix.clone().unwrap_or_else(|| graph.prefix.clone());
+    let source = run.source.clone();
     let settings = launcher::graph::RunSettings::on_source(
         prefix,
         &name,
@@ -236,7 +265,7 @@ fn run_recorded(
         run: std::time::Duration::from_secs_f64(args.timeout),
         ..Default::default()
     };
-    let graph = graph.clone().with_source();
+    let graph = graph.clone().with_source(&source);
     let s = launcher::live::run_graph(&graph, &settings, db, None, limits, None)?;
     if let Some(r) = &record {
         println!("recorded the run to {}", r.display());

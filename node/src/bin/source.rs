@@ -10,22 +10,13 @@
 //! sensor's place on the rig's circle ([rig] in the parameters), so that the planner's costs
 //! start from where the camera was.
 
-use std::borrow::Cow;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 use anyhow::{bail, Result};
 use clap::Parser;
-use nalgebra::Point3;
-use node::channels::command::decision;
-use node::channels::{self, ScanChannel};
+use node::open_loop::{Answer, OpenLoop};
 use node::recorded::Recorded;
 use node::{Context, NodeArgs};
-use pipeline::Scan;
-use planner::Command;
-use wire::messages::{CommandHeader, Stamp};
-use wire::{Inbox, Services};
-use world::RobotPose;
 
 #[derive(Parser)]
 #[command(about = "Recorded clouds as the graph's scans, one view per command (open loop)")]
@@ -72,14 +63,17 @@ fn run(args: &Args) -> Result<()> {
         args.topic.as_deref(),
         args.world_frame.as_deref(),
     )?;
-    let rig = ctx.params.rig;
-    let services = Services::new(&ctx.args.prefix)?;
-    let node::robot::RobotPorts { scans, commands } =
-        node::robot::RobotPorts::open(&services, args.wait)?;
+    let mut open_loop = OpenLoop::open(
+        &ctx.args.prefix,
+        hint,
+        ctx.params.rig,
+        args.wait,
+        args.answer_within,
+    )?;
     println!("source: {}", recorded.describe());
-    let (mut sent, mut skipped) = (0u64, 0usize);
+    let mut skipped = 0usize;
     for i in 0..recorded.len() {
-        if services.node.wait(Duration::ZERO).is_err() {
+        if open_loop.stopping() {
             break;
         }
         let view = match recorded.view(i) {
@@ -105,28 +99,9 @@ fn run(args: &Args) -> Result<()> {
                 continue;
             }
         };
-        let points = segmenter::transform_points(&view.points, &to_frame);
-        let sensor = to_frame.transform_point(&Point3::origin());
-        let robot = RobotPose {
-            theta: sensor.y.atan2(sensor.x),
-            torso: rig.map_or(0.0, |r| sensor.z - r.head_height),
-        }
-        .within_travel();
-        sent += 1;
-        let scan = Scan {
-            points: Cow::Owned(points),
-            sensor_pose: to_frame,
-            robot,
-            hint,
-        };
-        channels::send::<ScanChannel>(
-            &scans,
-            &scan,
-            Stamp::new(sent, wire::services::monotonic_ns()),
-        )?;
-        match answer(&services, &commands, sent, args.answer_within)? {
-            Answer::Move(line) => println!("source: {} → {line}", view.name),
-            Answer::Ended(line) => {
+        match open_loop.offer(&view.points, to_frame)? {
+            Answer::Move { line, .. } => println!("source: {} → {line}", view.name),
+            Answer::Ended { line, .. } => {
                 println!("source: {} → {line}; the planner decided", view.name);
                 return Ok(());
             }
@@ -137,6 +112,7 @@ fn run(args: &Args) -> Result<()> {
             Answer::Stopped => break,
         }
     }
+    let sent = open_loop.sent;
     println!(
         "source: {sent} views sent, {skipped} skipped, of {}",
         recorded.len()
@@ -145,54 +121,4 @@ fn run(args: &Args) -> Result<()> {
         bail!("no view could be sent");
     }
     Ok(())
-}
-
-enum Answer {
-    /// The planner would move (said as a line); the next view comes.
-    Move(String),
-    /// A grasp or a give-up.
-    Ended(String),
-    None,
-    Stopped,
-}
-
-/// Waits for the command of scan `seq`.
-fn answer(
-    services: &Services,
-    commands: &Inbox<u8, CommandHeader>,
-    seq: u64,
-    within: f64,
-) -> Result<Answer> {
-    let until = Instant::now() + node::flags::seconds(within, "--answer-within")?;
-    while Instant::now() < until {
-        if services.node.wait(Duration::ZERO).is_err() {
-            return Ok(Answer::Stopped);
-        }
-        let Some(c) = commands.next(Duration::from_millis(200))? else {
-            continue;
-        };
-        let h = *c.user_header();
-        let decided = decision(&h, c.payload());
-        drop(c);
-        let Some(d) = decided.filter(|_| h.stamp.seq == seq) else {
-            continue;
-        };
-        return Ok(match d.command {
-            Command::Move { to, cost, .. } => Answer::Move(format!(
-                "would move to θ {:+.2}, torso {:.3} (cost {cost:.1} s)",
-                to.theta, to.torso
-            )),
-            Command::Grasp {
-                class_index,
-                pose,
-                confidence,
-                ..
-            } => Answer::Ended(format!(
-                "grasp class {class_index} at ({:.3}, {:.3}, {:+.2}), confidence {confidence:.2}",
-                pose.x, pose.y, pose.yaw
-            )),
-            Command::GiveUp { why } => Answer::Ended(format!("gives up: {why}")),
-        });
-    }
-    Ok(Answer::None)
 }

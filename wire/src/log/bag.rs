@@ -481,6 +481,83 @@ fn take_tf(topic: &str, data: &[u8], log_time: u64, bag: &mut Bag) {
     }
 }
 
+/// A bag written as a ROS 2 recorder writes one (profile `ros2`, schemas `pkg/msg/Type`, CDR
+/// messages, no compression): what `ros2source --probe` keeps of the first cloud it took off
+/// the network with the transforms it heard, so that `vantage run` plans a live run as it
+/// plans one on a bag.
+pub struct BagWriter {
+    path: PathBuf,
+    writer: mcap::Writer<std::io::BufWriter<std::fs::File>>,
+    schemas: BTreeMap<String, u16>,
+    channels: BTreeMap<String, u16>,
+}
+
+impl BagWriter {
+    pub fn create(path: &Path) -> Result<Self, BagError> {
+        let file = std::fs::File::create(path).map_err(|e| bag_error(path, e.to_string()))?;
+        let writer = mcap::WriteOptions::new()
+            .profile("ros2")
+            .compression(None)
+            .create(std::io::BufWriter::new(file))
+            .map_err(|e| bag_error(path, e.to_string()))?;
+        Ok(Self {
+            path: path.into(),
+            writer,
+            schemas: BTreeMap::new(),
+            channels: BTreeMap::new(),
+        })
+    }
+
+    /// One message: its topic, its type (`pkg/Type`), when it was received, its CDR (with
+    /// the encapsulation header).
+    pub fn write(
+        &mut self,
+        topic: &str,
+        ty: &str,
+        log_time_ns: u64,
+        cdr: &[u8],
+    ) -> Result<(), BagError> {
+        let fail = |e: mcap::McapError| bag_error(&self.path, e.to_string());
+        let schema = match self.schemas.get(ty) {
+            Some(&id) => id,
+            None => {
+                let id = (self.writer)
+                    .add_schema(&ros::schema_name(ty), "ros2msg", ros::schema(ty).as_bytes())
+                    .map_err(fail)?;
+                self.schemas.insert(ty.into(), id);
+                id
+            }
+        };
+        let channel = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let id = (self.writer)
+                    .add_channel(schema, topic, "cdr", &BTreeMap::new())
+                    .map_err(fail)?;
+                self.channels.insert(topic.into(), id);
+                id
+            }
+        };
+        (self.writer)
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: 0,
+                    log_time: log_time_ns,
+                    publish_time: log_time_ns,
+                },
+                cdr,
+            )
+            .map_err(fail)
+    }
+
+    pub fn finish(mut self) -> Result<(), BagError> {
+        let fail = |e: mcap::McapError| bag_error(&self.path, e.to_string());
+        self.writer.finish().map_err(fail)?;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -532,66 +609,52 @@ mod tests {
 
     /// A bag as a ROS 2 recorder writes one: schemas `pkg/msg/Type`, channels, messages.
     fn write_bag(path: &Path, extra_cloud_topic: bool) {
-        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
-        let mut w = mcap::WriteOptions::new()
-            .profile("ros2")
-            .compression(None)
-            .create(file)
-            .unwrap();
-        let pc = w
-            .add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", b"")
-            .unwrap();
-        let tf = w
-            .add_schema("tf2_msgs/msg/TFMessage", "ros2msg", b"")
-            .unwrap();
-        let points = w
-            .add_channel(pc, "/camera/points", "cdr", &BTreeMap::new())
-            .unwrap();
-        let dynamic = w.add_channel(tf, "/tf", "cdr", &BTreeMap::new()).unwrap();
-        let fixed = w
-            .add_channel(tf, "/tf_static", "cdr", &BTreeMap::new())
-            .unwrap();
-        let mut put = |channel, t: u64, data: Vec<u8>| {
-            w.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: channel,
-                    sequence: 0,
-                    log_time: t,
-                    publish_time: t,
-                },
-                &data,
-            )
-            .unwrap();
+        const PC: &str = "sensor_msgs/PointCloud2";
+        const TF: &str = "tf2_msgs/TFMessage";
+        let mut w = BagWriter::create(path).unwrap();
+        let mut put = |topic: &str, ty: &str, t: u64, data: Vec<u8>| {
+            w.write(topic, ty, t, &data).unwrap();
         };
-        put(fixed, 0, ros::encode(&up("base", "camera", 0, 1.0)));
-        put(dynamic, 0, ros::encode(&up("odom", "base", 0, 0.0)));
-        put(dynamic, 2_000, ros::encode(&up("odom", "base", 2_000, 0.5)));
         put(
-            points,
+            "/tf_static",
+            TF,
+            0,
+            ros::encode(&up("base", "camera", 0, 1.0)),
+        );
+        put("/tf", TF, 0, ros::encode(&up("odom", "base", 0, 0.0)));
+        put(
+            "/tf",
+            TF,
+            2_000,
+            ros::encode(&up("odom", "base", 2_000, 0.5)),
+        );
+        let cloud_at = |t, frame, pts: &[[f32; 3]]| ros::encode(&cloud(t, frame, pts));
+        put(
+            "/camera/points",
+            PC,
             1_000,
-            ros::encode(&cloud(1_000, "/camera", &[[1.0, 2.0, 3.0]])),
+            cloud_at(1_000, "/camera", &[[1.0, 2.0, 3.0]]),
         );
         put(
-            points,
+            "/camera/points",
+            PC,
             3_000,
-            ros::encode(&cloud(3_000, "camera", &[[0.0; 3]; 2])),
+            cloud_at(3_000, "camera", &[[0.0; 3]; 2]),
         );
-        put(points, 4_000, b"\x00\x01\x00\x00garbage".to_vec());
-        put(dynamic, 4_000, b"\x00\x01\x00\x00".to_vec());
+        put(
+            "/camera/points",
+            PC,
+            4_000,
+            b"\x00\x01\x00\x00garbage".to_vec(),
+        );
+        put("/tf", TF, 4_000, b"\x00\x01\x00\x00".to_vec());
         if extra_cloud_topic {
-            let other = w
-                .add_channel(pc, "/other/points", "cdr", &BTreeMap::new())
-                .unwrap();
-            w.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: other,
-                    sequence: 0,
-                    log_time: 5_000,
-                    publish_time: 5_000,
-                },
-                &ros::encode(&cloud(5_000, "camera", &[[0.0; 3]])),
-            )
-            .unwrap();
+            put(
+                "/other/points",
+                PC,
+                5_000,
+                cloud_at(5_000, "camera", &[[0.0; 3]]),
+            );
         }
         w.finish().unwrap();
     }

@@ -129,7 +129,8 @@ impl From<RosStamp> for Stamp {
     }
 }
 
-pub(crate) fn pose_of(t: &Transform) -> Pose {
+/// A pose as ROS 2 has it (`geometry_msgs/Pose`).
+pub fn pose_of(t: &Transform) -> Pose {
     let [x, y, z] = t.translation.map(f64::from);
     let [qx, qy, qz, qw] = t.rotation_xyzw.map(f64::from);
     Pose {
