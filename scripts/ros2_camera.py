@@ -6,7 +6,11 @@ driver writes (rosbags_bag.py's: x y z float32 and rgb, 32 bytes a point); with 
 latches the camera's pose on /tf_static (world -> FRAME, reliable, transient local), as
 tf2's static broadcaster does. Meanwhile it listens, as a default ROS 2 subscriber (reliable,
 keep last 10), for what vantage answers: /vantage/segments, /vantage/command and
-/vantage/next_view; it ends once each was heard (or after --seconds) and prints JSON.
+/vantage/next_view. It publishes until SIGTERM or SIGINT (or --seconds), as a camera does,
+then prints JSON of what it heard; exit 1 when a topic wanted was never heard. With
+--bad, halfway between two clouds it sends one that must be dropped, in turn: a PointCloud2
+without z, one whose data is cut short, and a geometry_msgs/PoseStamped on the same topic (a
+wrong type, from a second participant).
 
     python3 scripts/ros2_camera.py A.pcd [--topic T] [--frame F] [--rate HZ] [--pose x,y,z,qx,qy,qz,qw]
 """
@@ -14,6 +18,7 @@ keep last 10), for what vantage answers: /vantage/segments, /vantage/command and
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 
@@ -24,7 +29,8 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from ros2_types import Command, PointCloud2, PoseStamped, TFMessage, dds_topic
+from ros2_types import (Command, Header, Point, PointCloud2, Pose, PoseStamped, Quaternion,
+                        TFMessage, Time, dds_topic)
 from rosbags_bag import TS, cloud_message, transform
 
 
@@ -42,6 +48,7 @@ def main():
     ap.add_argument("--seconds", type=float, default=90.0)
     ap.add_argument("--pose", help="camera in world, x,y,z,qx,qy,qz,qw, on /tf_static")
     ap.add_argument("--want", default="/vantage/segments,/vantage/command,/vantage/next_view")
+    ap.add_argument("--bad", action="store_true", help="a bad sample between two clouds")
     args = ap.parse_args()
     domain = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     dp = DomainParticipant(domain)
@@ -60,6 +67,23 @@ def main():
                         qos=latched)
         tf.write(to_cyclone(TFMessage, transform("world", args.frame, 0, (x, y, z),
                                                   (qx, qy, qz, qw)), "tf2_msgs/msg/TFMessage"))
+    bad = []
+    if args.bad:
+        no_z = cloud_message(args.pcd, args.frame, 0)
+        no_z.fields = [f for f in no_z.fields if f.name != "z"]
+        short = cloud_message(args.pcd, args.frame, 0)
+        short.data = short.data[: len(short.data) // 2]
+        other = DomainParticipant(domain)
+        wrong = DataWriter(other, Topic(other, dds_topic(args.topic), PoseStamped, qos=sensor_qos),
+                           qos=sensor_qos)
+        pose = PoseStamped(header=Header(stamp=Time(sec=0, nanosec=0), frame_id=args.frame),
+                           pose=Pose(position=Point(x=0.0, y=0.0, z=0.0),
+                                     orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
+        bad = [(camera, to_cyclone(PointCloud2, no_z, cloud_type)),
+               (camera, to_cyclone(PointCloud2, short, cloud_type)),
+               (wrong, pose)]
+    sent_bad = 0
+    next_bad = time.monotonic() + 0.5 / args.rate
     kinds = {"/vantage/segments": PointCloud2, "/vantage/command": Command,
              "/vantage/next_view": PoseStamped, "/vantage/grasp": PoseStamped}
     want = [t for t in args.want.split(",") if t]
@@ -69,12 +93,20 @@ def main():
     published = 0
     next_cloud = time.monotonic()
     deadline = time.monotonic() + args.seconds
-    while time.monotonic() < deadline and not all(g["taken"] for g in got.values()):
+    stop = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.append(True))
+    while time.monotonic() < deadline and not stop:
         if time.monotonic() >= next_cloud:
             msg = cloud_message(args.pcd, args.frame, time.time_ns())
             camera.write(to_cyclone(PointCloud2, msg, cloud_type))
             published += 1
             next_cloud += 1.0 / args.rate
+        if bad and time.monotonic() >= next_bad:
+            writer, sample = bad[sent_bad % len(bad)]
+            writer.write(sample)
+            sent_bad += 1
+            next_bad += 1.0 / args.rate
         for t, reader in readers.items():
             for m in reader.take(N=10):
                 g = got[t]
@@ -96,7 +128,7 @@ def main():
                                   "position": [p.x, p.y, p.z],
                                   "orientation": [q.x, q.y, q.z, q.w]}
         time.sleep(0.01)
-    json.dump({"domain": domain, "published": published, "topics": got}, sys.stdout, indent=1)
+    json.dump({"domain": domain, "published": published, "bad": sent_bad, "topics": got}, sys.stdout, indent=1)
     print()
     missing = [t for t, g in got.items() if not g["taken"]]
     if missing:

@@ -386,6 +386,16 @@ pub fn run_graph(
     sup.stop_all(limits.grace);
     let _ = wire::services::remove_stale_resources();
     bar.finish_and_clear();
+    // What the nodes that account for their work said last: a source its views and the input
+    // it dropped, the bridge its clients and drops, the recorder its counts.
+    for role in [Role::Source, Role::Bridge] {
+        if let Some(i) = sup.index(role) {
+            let tail = sup.nodes[i].log_tail(1);
+            if !tail.is_empty() {
+                eprintln!("{tail}");
+            }
+        }
+    }
     if let Some(i) = sup.index(Role::Recorder) {
         let n = &sup.nodes[i];
         let tail = n.log_tail(3 + 2 * n.restarts as usize);

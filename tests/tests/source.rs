@@ -80,7 +80,8 @@ fn binary_learn20(dir: &Path) -> PathBuf {
 
 /// `vantage run --source …` recorded to `dir/run.mcap`; its summary and log.
 fn run_source(dir: &Path, source: &Path, extra: &[&str]) -> (Summary, wire::log::Log) {
-    run_source_with(dir, source, HINT, extra, &[])
+    let (s, log, _) = run_source_with(dir, source, HINT, extra, &[]);
+    (s, log)
 }
 
 /// [`run_source`] with environment variables for `vantage`.
@@ -90,7 +91,7 @@ fn run_source_with(
     hint: &str,
     extra: &[&str],
     env: &[(&str, &str)],
-) -> (Summary, wire::log::Log) {
+) -> (Summary, wire::log::Log, String) {
     let log = dir.join("run.mcap");
     let summary = dir.join("summary.json");
     let mut args = vec![
@@ -114,7 +115,8 @@ fn run_source_with(
     let o = vantage_with(&args, env);
     assert!(o.status.success(), "vantage run --source failed");
     let s: Summary = serde_json::from_slice(&std::fs::read(&summary).unwrap()).unwrap();
-    (s, wire::log::read_log(&log).unwrap())
+    let said = String::from_utf8_lossy(&o.stderr).into_owned();
+    (s, wire::log::read_log(&log).unwrap(), said)
 }
 
 /// Target points in each recorded segmentation.
@@ -266,7 +268,8 @@ fn a_ros2_bag_written_by_rosbags_feeds_the_graph_with_its_tf() {
 /// /tf_static; the graph takes it off DDS, segments it, and answers on ROS 2 — the segments and
 /// the command (through the bridge) and the next view as a PoseStamped goal — all heard by the
 /// same Cyclone participant. The cloud is pr2sim's first view of scene 1 (a scene the planner
-/// must look around in, so that it asks for a next view), taken into the camera's frame.
+/// must look around in, so that it asks for a next view), taken into the camera's frame; bad
+/// samples come between the clouds.
 #[test]
 fn a_ros2_topic_published_by_cyclone_dds_feeds_the_graph_and_hears_its_answers() {
     use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
@@ -318,20 +321,22 @@ fn a_ros2_topic_published_by_cyclone_dds_feeds_the_graph_and_hears_its_answers()
         .arg(&script)
         .arg(&pcd)
         .arg(pose_flag(&pose))
-        .args(["--topic", topic, "--rate", "2", "--seconds", "150"])
+        .args(["--topic", topic, "--rate", "2", "--seconds", "150", "--bad"])
         .env("ROS_DOMAIN_ID", &domain)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     let mut camera = wire::stage::ChildGuard(camera);
-    let (s, log) = run_source_with(
+    let (s, log, said) = run_source_with(
         dir.path(),
         &PathBuf::from(format!("ros2:{topic}")),
         &format!("--hint={},{},{}", hint.x, hint.y, hint.z),
-        &["--views", "2"],
+        &["--views", "2", "--timeout", "120"],
         &[("ROS_DOMAIN_ID", &domain)],
     );
+    // The camera publishes until told to stop, as a driver does.
+    camera.ask_to_stop();
     let heard = camera.wait_with_output().unwrap();
     let out = String::from_utf8_lossy(&heard.stdout);
     eprintln!("camera:\n{out}\n{}", String::from_utf8_lossy(&heard.stderr));
@@ -340,6 +345,18 @@ fn a_ros2_topic_published_by_cyclone_dds_feeds_the_graph_and_hears_its_answers()
         "the Cyclone DDS camera did not hear every answer (`python3 -m pip install cyclonedds rosbags`)"
     );
     assert_eq!(s.observations, 2, "{s:?}");
+    // Between the clouds came bad samples (no z, data cut short, a PoseStamped on the topic):
+    // the clouds it looked at were dropped and counted, by kind, and the run went on (a writer
+    // of another type does not match the reader: DDS itself keeps its samples away).
+    let account = said
+        .lines()
+        .find(|l| l.starts_with("ros2source:") && l.contains(" sent, "))
+        .unwrap_or_else(|| panic!("no account from ros2source in:\n{said}"));
+    let dropped: u64 = (account.split(" dropped").next())
+        .and_then(|a| a.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{account}"));
+    assert!(dropped >= 1 && account.contains("unusable"), "{account}");
     // Every scan is the cloud sent, placed by /tf_static (world → camera), in `world`, and
     // segmented as the simulator's own scan is.
     for m in log.of("scan") {

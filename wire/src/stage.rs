@@ -118,9 +118,14 @@ pub struct ChildGuard(pub std::process::Child);
 impl ChildGuard {
     /// Asks the child to stop (SIGTERM) and waits for its exit status.
     pub fn terminate(&mut self) -> std::io::Result<std::process::ExitStatus> {
+        self.ask_to_stop();
+        self.0.wait()
+    }
+
+    /// Sends the child SIGTERM.
+    pub fn ask_to_stop(&self) {
         // SAFETY: kill(2) with the pid of a child this guard owns and has not reaped.
         unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
-        self.0.wait()
     }
 
     /// Waits for the child to end on its own and collects what it printed, as

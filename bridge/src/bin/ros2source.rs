@@ -169,7 +169,8 @@ fn probe(input: &mut Ros2In, out: &Path, args: &Args) -> Result<()> {
         if now > deadline {
             bail!(
                 "no usable PointCloud2 on {} (DDS domain {}) within {} s — {}. Is the topic \
-                 right (`ros2 topic list`), and ROS_DOMAIN_ID the publisher's?",
+                 right (`ros2 topic list`), ROS_DOMAIN_ID the publisher's, and its type \
+                 sensor_msgs/msg/PointCloud2 (a publisher of another type does not match)?",
                 args.topic,
                 input.domain,
                 args.wait,
@@ -207,6 +208,9 @@ fn probe(input: &mut Ros2In, out: &Path, args: &Args) -> Result<()> {
         heard.tf_intake.used,
         out.display()
     );
+    if heard.intake.dropped() + heard.tf_intake.dropped() > 0 {
+        println!("ros2source: before it — {}", heard.line(&args.topic));
+    }
     Ok(())
 }
 
