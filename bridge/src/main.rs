@@ -30,7 +30,16 @@ struct Args {
     queue: usize,
 }
 
+/// How much lower than the stages the bridge runs (nice(2) increment): a bystander, it takes
+/// the CPU the stages leave, so that a viewer never lengthens the decision cycle on a busy
+/// robot PC; its bounded queues absorb the wait.
+const YIELD_TO_STAGES: i32 = 10;
+
 fn main() -> ExitCode {
+    // Before any thread is made (the WebSocket server's, DDS's): on Linux a thread's niceness is
+    // its own, and threads inherit their creator's.
+    // SAFETY: nice(2) changes only this process's scheduling priority.
+    unsafe { libc::nice(YIELD_TO_STAGES) };
     wire::stage::exit_code("bridge", run(Args::parse()))
 }
 
