@@ -1,8 +1,7 @@
 //! How long a 300k-point scan takes from the bridge's DDS writer to a DDS subscriber in another
 //! process on this machine: the writer is the bridge's (`bridge::ros2`, the log's CDR of a
-//! `sensor_msgs/PointCloud2`, reliable, keep last 10), the reader the one `ros2source` uses in
-//! a child process (the sample's bytes as they came, then decoded by `wire::log::ros_in`, every
-//! length checked); latency = the cloud decoded − the header's stamp (both CLOCK_MONOTONIC).
+//! `sensor_msgs/PointCloud2`, reliable, keep last 10), the reader RustDDS's own in a child
+//! process; latency = receive time − the header's stamp (both CLOCK_MONOTONIC).
 //!
 //!     cargo run --release -p bridge --example dds_latency [-- --points 300000 --count 50]
 
@@ -55,17 +54,17 @@ fn subscribe(count: usize) {
     let (dp, qos, topic) = bench_topic();
     let sub = dp.create_subscriber(&qos).unwrap();
     let mut reader = sub
-        .create_datareader_no_key::<bridge::ros2::RawSample, bridge::ros2::RawCdrIn>(&topic, None)
+        .create_datareader_no_key_cdr::<PointCloud2>(&topic, None)
         .unwrap();
     let mut latencies = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(120);
     while latencies.len() < count && Instant::now() < deadline {
         match reader.take_next_sample() {
             Ok(Some(s)) => {
-                let c = wire::log::ros_in::cloud_sample(&s.into_value().0).unwrap();
+                let m = s.into_value();
                 let at = now_ns();
-                latencies.push((at.saturating_sub(c.message.header.stamp.ns())) as f64 / 1e6);
-                assert_eq!(c.points.len(), c.message.width as usize);
+                latencies.push((at.saturating_sub(m.header.stamp.ns())) as f64 / 1e6);
+                assert_eq!(m.data.len(), (m.width * m.point_step) as usize);
             }
             _ => std::thread::sleep(Duration::from_micros(200)),
         }
@@ -137,7 +136,7 @@ fn main() {
             .copied()
     };
     println!(
-        "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received and decoded by ros2source's reader in another process",
+        "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received by a RustDDS reader in another process",
         (points * 12) as f64 / 1e6,
         lat.len()
     );
