@@ -141,6 +141,7 @@ fn planner_process_matches_the_library() {
             table_z,
             history: &history,
             rig: &rig,
+            target_size: None,
         });
         let deadline = Instant::now() + Duration::from_secs(60);
         let got = loop {

@@ -263,8 +263,14 @@ impl Stage for BeliefStage<'_> {
         before: Option<&Belief>,
     ) -> (Believed, Belief) {
         let candidates = candidates(fits, self.models.len());
-        // A run whose first views had no target starts with the first that has one.
-        let started = before.filter(|b| b.steps > 0 || !b.hypotheses.is_empty());
+        // A run whose first views had no target starts with the first that has one; one whose
+        // first view no class fitted (every state ruled out by the view it came from: a sliver,
+        // a merged segment) starts again from the next view, which the planner chose to show
+        // the target from a new side (`PlannerParams::views_before_unknown`).
+        let started = before.filter(|b| {
+            (b.steps > 0 || !b.hypotheses.is_empty())
+                && !(b.steps <= 1 && !b.viable(self.models, &self.params))
+        });
         let mut belief = match started {
             Some(b) => b.clone(),
             None => Belief::spawn(&candidates, self.models, &self.params),
@@ -319,6 +325,31 @@ pub struct PlanState {
     /// The table top under the target, and at the table centre (where the camera aims).
     pub table_z: Option<f32>,
     pub table_height: Option<f32>,
+    /// The target's horizontal span and height above the table, the largest seen (m).
+    #[serde(default)]
+    pub target_size: Option<[f32; 2]>,
+}
+
+/// A target's horizontal span (its widest extent over 16 directions, within 2 % of its
+/// largest point-to-point distance) and its height above the table `table_z`.
+pub fn target_size(target: &[cloud::Point], table_z: f32) -> Option<[f32; 2]> {
+    if target.is_empty() {
+        return None;
+    }
+    let span = (0..16)
+        .map(|k| {
+            let (sin, cos) = (k as f32 * std::f32::consts::PI / 16.0).sin_cos();
+            let (lo, hi) = target
+                .iter()
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+                    let d = p.x * cos + p.y * sin;
+                    (lo.min(d), hi.max(d))
+                });
+            hi - lo
+        })
+        .fold(0.0f32, f32::max);
+    let top = target.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max);
+    Some([span, (top - table_z).max(0.0)])
 }
 
 /// The planner of `params` (its policy `policy` when given) over the derived models and views
@@ -396,6 +427,10 @@ impl Stage for PlanStage<'_, '_> {
             state.table_z = Some(table_z);
             state.table_height = Some(seg.info.table_z_at(0.0, 0.0).unwrap_or(table_z));
             state.primitives = seg.info.primitives.clone();
+            if let Some([span, height]) = target_size(&target, table_z) {
+                let [s0, h0] = state.target_size.unwrap_or([0.0; 2]);
+                state.target_size = Some([span.max(s0), height.max(h0)]);
+            }
         }
         let rig = self.rig.unwrap_or(Rig {
             radius: world::scene::RobotStart::default().radius,
@@ -420,16 +455,41 @@ impl Stage for PlanStage<'_, '_> {
             table_z: state.table_z.unwrap_or(rig.table_height),
             history: &state.history,
             rig: &rig,
+            target_size: state.target_size,
         });
         let decision = Decision {
             unknown: matches!(command, Command::GiveUp { .. })
                 && !belief.fits(self.planner.models, &self.planner.belief_params),
-            believed: matches!(command, Command::Move { .. })
-                .then(|| belief.best(self.planner.models, &self.planner.belief_params))
-                .flatten()
-                .map(|(h, _)| (h.class_index, h.pose)),
+            // A move while no class fits (a look from a new side) believes nothing.
+            believed: (matches!(command, Command::Move { .. })
+                && belief.viable(self.planner.models, &self.planner.belief_params))
+            .then(|| belief.best(self.planner.models, &self.planner.belief_params))
+            .flatten()
+            .map(|(h, _)| (h.class_index, h.pose)),
             command,
         };
         (decision, state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::target_size;
+    use cloud::Point;
+
+    #[test]
+    fn a_target_size_is_its_widest_span_and_its_height_above_the_table() {
+        assert_eq!(target_size(&[], 0.7), None);
+        // A 0.3 × 0.4 m rectangle's corners: the span is its diagonal, 0.5 m, within 2 %.
+        let corners = [(0.0, 0.0), (0.3, 0.0), (0.3, 0.4), (0.0, 0.4)]
+            .map(|(x, y)| Point::new(x + 1.0, y - 2.0, 0.75));
+        let [span, height] = target_size(&corners, 0.7).unwrap();
+        assert!((0.49..=0.5001).contains(&span), "{span}");
+        assert!((height - 0.05).abs() < 1e-6, "{height}");
+        // Points below the table do not make it negative.
+        assert_eq!(
+            target_size(&[Point::new(0.0, 0.0, 0.5)], 0.7),
+            Some([0.0, 0.0])
+        );
     }
 }

@@ -82,6 +82,9 @@ pub struct Situation<'a> {
     pub history: &'a [RobotPose],
     /// Where the robot can stand around this table.
     pub rig: &'a Rig,
+    /// The target's size as seen so far (largest over the views): horizontal span and height
+    /// above the table (m); `None` before any view showed it.
+    pub target_size: Option<[f32; 2]>,
 }
 
 pub struct Planner<'m> {
@@ -200,9 +203,7 @@ impl<'m> Planner<'m> {
             };
         };
         if !s.belief.viable(self.models, &self.belief_params) {
-            return Command::GiveUp {
-                why: "no class fits the target".into(),
-            };
+            return self.look_before_unknown(s, here);
         }
         match s.belief.settled(self.models, &self.belief_params) {
             Settled::Yes => return self.grasp(s, here),
@@ -252,6 +253,73 @@ impl<'m> Planner<'m> {
                     Policy::Greedy => "no view is expected to tell the hypotheses apart".into(),
                     _ => "every pose has been visited".into(),
                 },
+            },
+        }
+    }
+
+    /// No class fits what the views so far showed. "Unknown" only once the target was seen
+    /// from `views_before_unknown` views, or is larger than every class; until then, the view
+    /// that shows it from a new side (its bearing at least `new_side_deg` from every view
+    /// taken) for the least motion per degree of novelty.
+    fn look_before_unknown(&self, s: &Situation, here: RobotPose) -> Command {
+        let largest = self.models.iter().fold([0.0f32; 2], |m, c| {
+            [m[0].max(2.0 * c.radius), m[1].max(c.height)]
+        });
+        let factor = self.params.larger_than_classes;
+        if let Some([span, height]) = s.target_size {
+            if span > factor * largest[0] || height > factor * largest[1] {
+                return Command::GiveUp {
+                    why: format!(
+                        "no class fits the target: it is {:.0} mm across and {:.0} mm high, more \
+                         than every class ({:.0} × {:.0} mm at most)",
+                        span * 1e3,
+                        height * 1e3,
+                        largest[0] * 1e3,
+                        largest[1] * 1e3
+                    ),
+                };
+            }
+        }
+        let seen = s.history.len();
+        if seen >= self.params.views_before_unknown {
+            return Command::GiveUp {
+                why: format!("no class fits the target, seen from {seen} views"),
+            };
+        }
+        let min_gap = self.params.new_side_deg.to_radians();
+        let gap = |a: &Action| {
+            (s.history.iter())
+                .map(|h| cloud::pose::wrap_angle(a.robot.theta - h.theta).abs())
+                .fold(f32::INFINITY, f32::min)
+        };
+        let chosen = self
+            .actions(s.history)
+            .into_iter()
+            .filter(|a| gap(a) >= min_gap)
+            .map(|a| {
+                (
+                    a.robot,
+                    gap(&a) / cost(here, a.robot, &self.params.cost).max(1e-3),
+                )
+            })
+            // The first of equals in grid order: deterministic.
+            .fold(
+                None,
+                |best: Option<(RobotPose, f32)>, (to, score)| match best {
+                    Some((_, b)) if b >= score => best,
+                    _ => Some((to, score)),
+                },
+            );
+        match chosen {
+            Some((to, _)) => Command::Move {
+                to,
+                expected_gain: 0.0,
+                cost: cost(here, to, &self.params.cost),
+            },
+            None => Command::GiveUp {
+                why: format!(
+                    "no class fits the target, and no view shows it from a new side after {seen}"
+                ),
             },
         }
     }

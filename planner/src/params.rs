@@ -55,6 +55,21 @@ pub struct PlannerParams {
     pub min_gain: f64,
     /// Observations after which the robot gives up if the belief has not stopped.
     pub max_observations: usize,
+    /// A target that no class fits is looked at from this many views (the first included)
+    /// before it is called unknown. One view may show a sliver past an occluder, or two
+    /// objects merged into one segment; three views from well apart (see
+    /// `new_side_deg`) have shown it from sides about a right angle apart, enough for a
+    /// class's shape to show if the target is one. Sooner when it is already larger than
+    /// every class (`larger_than_classes`).
+    pub views_before_unknown: usize,
+    /// A view shows the target from a new side when its bearing about the table is at least
+    /// this far (deg) from every view taken.
+    pub new_side_deg: f32,
+    /// The target is larger than every class, and so none of them, when its seen horizontal
+    /// span or height exceeds the largest class's (diameter, height) by this factor: seen
+    /// points only ever add to its size, and the margin covers a segment that took in a few
+    /// table or neighbour points.
+    pub larger_than_classes: f32,
     /// Seed of the random policy (with the step number).
     pub seed: u64,
     /// Self-occlusion is looked up per direction in the object frame, in bins of this (deg).
@@ -71,6 +86,9 @@ impl Default for PlannerParams {
             min_share: 1e-4,
             min_gain: 1e-4,
             max_observations: 12,
+            views_before_unknown: 3,
+            new_side_deg: 40.0,
+            larger_than_classes: 1.3,
             seed: 0,
             direction_bin_deg: 4.0,
         }

@@ -39,6 +39,7 @@ fn bench(c: &mut Criterion) {
         table_z: v.table_z,
         history: &history,
         rig: &rig,
+        target_size: None,
     };
     let new_planner = || {
         Planner::new(

@@ -48,6 +48,7 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
         table_z: first.table_z,
         history: &history,
         rig: &rig,
+        target_size: None,
     };
     let here = planner.expected_gains(&situation, &[start]);
     assert_eq!(
@@ -91,4 +92,69 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
         showing > hiding,
         "best Δ where the handle shows {showing:.4}, where it does not {hiding:.4}"
     );
+}
+
+/// A target that no class fits: the planner looks from a new side (a bearing at least
+/// `new_side_deg` from every view taken) until `views_before_unknown` views showed it, and
+/// only then says "unknown"; at once when the target is already larger than every class.
+#[test]
+fn no_fit_is_unknown_only_after_looking_or_when_the_target_is_larger_than_every_class() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let scene = builtin_scene("scene1").unwrap();
+    let pr2 = Pr2Params::default();
+    let params = PlannerParams::default();
+    let planner = Planner::new(
+        &models,
+        pr2.camera.clone(),
+        params.clone(),
+        BeliefParams::default(),
+    );
+    let rig = Rig::of(&scene, &pr2);
+    let nothing = Belief::uniform(&[]);
+    let situation = |history: &[RobotPose], size| {
+        planner.next(&Situation {
+            belief: &nothing,
+            primitives: &[],
+            table_z: rig.table_height,
+            history,
+            rig: &rig,
+            target_size: size,
+        })
+    };
+    let mug_sized = Some([0.1, 0.1]);
+    let mut history = vec![RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    }];
+    while history.len() < params.views_before_unknown {
+        let planner::Command::Move { to, .. } = situation(&history, mug_sized) else {
+            panic!(
+                "after {} views: {:?}",
+                history.len(),
+                situation(&history, mug_sized)
+            );
+        };
+        for h in &history {
+            let gap = cloud::pose::wrap_angle(to.theta - h.theta)
+                .abs()
+                .to_degrees();
+            assert!(
+                gap >= params.new_side_deg - 1e-3,
+                "{to:?} is {gap:.0}° from {h:?}"
+            );
+        }
+        history.push(to);
+    }
+    let planner::Command::GiveUp { why } = situation(&history, mug_sized) else {
+        panic!("still looking after {} views", history.len());
+    };
+    assert!(why.contains("seen from 3 views"), "{why}");
+    // Taller than every class by more than the margin: no view can make it fit.
+    let tallest = models.iter().map(|m| m.height).fold(0.0f32, f32::max);
+    let tall = Some([0.1, tallest * params.larger_than_classes + 0.01]);
+    let planner::Command::GiveUp { why } = situation(&history[..1], tall) else {
+        panic!("a target taller than every class is looked at");
+    };
+    assert!(why.contains("more than every class"), "{why}");
 }
