@@ -268,8 +268,9 @@ impl Stage for BeliefStage<'_> {
         // a merged segment) starts again from the next view, which the planner chose to show
         // the target from a new side (`PlannerParams::views_before_unknown`).
         let started = before.filter(|b| {
-            (b.steps > 0 || !b.hypotheses.is_empty())
-                && !(b.steps <= 1 && !b.viable(self.models, &self.params))
+            let begun = b.steps > 0 || !b.hypotheses.is_empty();
+            let past_its_first_view = b.steps > 1 || b.viable(self.models, &self.params);
+            begun && past_its_first_view
         });
         let mut belief = match started {
             Some(b) => b.clone(),
