@@ -227,7 +227,12 @@ impl<'m> Planner<'m> {
         let grid = self.actions(s.history);
         let unvisited = |a: &Action| !s.history.iter().any(|&h| same_pose(h, a.robot));
         let chosen = match self.params.policy {
-            Policy::Greedy => self.greedy(s, &grid, here),
+            // No view predicted to help while the belief has not settled: the prediction is
+            // missing something (a surface no view has seen, a part the segmenter cut off), so
+            // look from a new side before giving up.
+            Policy::Greedy => self
+                .greedy(s, &grid, here)
+                .or_else(|| self.new_side_view(s, here).map(|to| (to, 0.0))),
             Policy::Bfs => bfs_order(&grid, s.history[0])
                 .into_iter()
                 .map(|k| grid[k])
@@ -286,32 +291,8 @@ impl<'m> Planner<'m> {
                 why: format!("no class fits the target, seen from {seen} views"),
             };
         }
-        let min_gap = self.params.new_side_deg.to_radians();
-        let gap = |a: &Action| {
-            (s.history.iter())
-                .map(|h| cloud::pose::wrap_angle(a.robot.theta - h.theta).abs())
-                .fold(f32::INFINITY, f32::min)
-        };
-        let chosen = self
-            .actions(s.history)
-            .into_iter()
-            .filter(|a| gap(a) >= min_gap)
-            .map(|a| {
-                (
-                    a.robot,
-                    gap(&a) / cost(here, a.robot, &self.params.cost).max(1e-3),
-                )
-            })
-            // The first of equals in grid order: deterministic.
-            .fold(
-                None,
-                |best: Option<(RobotPose, f32)>, (to, score)| match best {
-                    Some((_, b)) if b >= score => best,
-                    _ => Some((to, score)),
-                },
-            );
-        match chosen {
-            Some((to, _)) => Command::Move {
+        match self.new_side_view(s, here) {
+            Some(to) => Command::Move {
                 to,
                 expected_gain: 0.0,
                 cost: cost(here, to, &self.params.cost),
@@ -322,6 +303,35 @@ impl<'m> Planner<'m> {
                 ),
             },
         }
+    }
+
+    /// The view that shows the target from a new side — its bearing about the table at least
+    /// `new_side_deg` from every view taken — for the least motion per degree of novelty (the
+    /// first of equals in grid order); `None` when every bearing has been looked from.
+    fn new_side_view(&self, s: &Situation, here: RobotPose) -> Option<RobotPose> {
+        let min_gap = self.params.new_side_deg.to_radians();
+        let gap = |a: &Action| {
+            (s.history.iter())
+                .map(|h| cloud::pose::wrap_angle(a.robot.theta - h.theta).abs())
+                .fold(f32::INFINITY, f32::min)
+        };
+        self.actions(s.history)
+            .into_iter()
+            .filter(|a| gap(a) >= min_gap)
+            .map(|a| {
+                (
+                    a.robot,
+                    gap(&a) / cost(here, a.robot, &self.params.cost).max(1e-3),
+                )
+            })
+            .fold(
+                None,
+                |best: Option<(RobotPose, f32)>, (to, score)| match best {
+                    Some((_, b)) if b >= score => best,
+                    _ => Some((to, score)),
+                },
+            )
+            .map(|(to, _)| to)
     }
 
     /// The decision (Algorithm 1 lines 25–26), grasped from where the robot stands if it can
