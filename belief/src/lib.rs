@@ -256,10 +256,15 @@ impl Belief {
                 // elsewhere: weighed on its own.
                 let shared = same_axis(axis_in_world(&pose, axis), body.axis_world)
                     .then_some(&body.target[..]);
-                (
-                    pose,
-                    weight::weigh_with_body(&evidence, model, &pose, params, shared),
-                )
+                let w = weight::weigh_with_body(&evidence, model, &pose, params, shared);
+                if w.prior_flags & weight::PRIOR_VISIBILITY != 0 && params.rotations > 1 {
+                    if let Some(hidden) =
+                        hidden_in_sector(&evidence, model, h, &pose, &w, axis, params, shared)
+                    {
+                        return hidden;
+                    }
+                }
+                (pose, w)
             })
             .collect();
         let best_weight = weighings
@@ -487,6 +492,43 @@ impl BodyDistances {
             .collect();
         (bodies, body_of)
     }
+}
+
+/// A rotation hypothesis stands for its sector (see `BeliefParams::sector_step`); when the view
+/// did not show its distinguishing part where its pose puts it (the visibility prior fired), a
+/// turn within the sector that keeps that part out of view and fits as well is the hypothesis
+/// this view speaks for — the nearest such turn. Without it the rotation nearest the truth,
+/// up to π/rotations off, is ruled out by a view from which the true handle is just hidden
+/// (its own handle just visible), each rotation of a mug by one view or another, and a
+/// handle-less class wins with confidence.
+#[allow(clippy::too_many_arguments)]
+fn hidden_in_sector(
+    evidence: &Evidence,
+    model: &ClassModel,
+    h: &Hypothesis,
+    pose: &Pose2,
+    at_pose: &weight::Weighing,
+    axis: [f32; 2],
+    params: &BeliefParams,
+    shared: Option<&[f32]>,
+) -> Option<(Pose2, weight::Weighing)> {
+    let half = std::f32::consts::PI / params.rotations as f32;
+    let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
+    let from = cloud::pose::wrap_angle(pose.yaw - h.anchor.yaw);
+    (-steps..=steps)
+        .map(|k| k as f32 * params.sector_step)
+        .filter_map(|angle| {
+            let turned = h.anchor.rotated_about(axis, angle);
+            let w = weight::weigh_with_body(evidence, model, &turned, params, shared);
+            let hidden = w.prior_flags & weight::PRIOR_VISIBILITY == 0;
+            (hidden && w.error <= at_pose.error + params.sector_min_gain).then_some((
+                (angle - from).abs(),
+                turned,
+                w,
+            ))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, turned, w)| (turned, w))
 }
 
 /// The rotation of the hypothesis's anchor about `axis` within ±π/rotations that fits the
