@@ -512,23 +512,24 @@ fn hidden_in_sector(
     params: &BeliefParams,
     shared: Option<&[f32]>,
 ) -> Option<(Pose2, weight::Weighing)> {
+    // Twice the re-alignment's step: a handle's visibility changes over several degrees, and
+    // each turn tried costs a visibility test (the whole weighing only for one that passes).
+    let step = 2.0 * params.sector_step.max(1e-3);
     let half = std::f32::consts::PI / params.rotations as f32;
-    let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
+    let steps = (half / step).floor() as i32;
     let from = cloud::pose::wrap_angle(pose.yaw - h.anchor.yaw);
-    (-steps..=steps)
-        .map(|k| k as f32 * params.sector_step)
-        .filter_map(|angle| {
-            let turned = h.anchor.rotated_about(axis, angle);
-            let w = weight::weigh_with_body(evidence, model, &turned, params, shared);
-            let hidden = w.prior_flags & weight::PRIOR_VISIBILITY == 0;
-            (hidden && w.error <= at_pose.error + params.sector_min_gain).then_some((
-                (angle - from).abs(),
-                turned,
-                w,
-            ))
-        })
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, turned, w)| (turned, w))
+    let mut turns: Vec<f32> = (-steps..=steps).map(|k| k as f32 * step).collect();
+    // Nearest first: the first that passes is the one.
+    turns.sort_by(|a, b| (a - from).abs().total_cmp(&(b - from).abs()));
+    turns.into_iter().find_map(|angle| {
+        let turned = h.anchor.rotated_about(axis, angle);
+        if weight::visibility(evidence, model, &turned, params).violated {
+            return None;
+        }
+        let w = weight::weigh_with_body(evidence, model, &turned, params, shared);
+        let hidden = w.prior_flags & weight::PRIOR_VISIBILITY == 0;
+        (hidden && w.error <= at_pose.error + params.sector_min_gain).then_some((turned, w))
+    })
 }
 
 /// The rotation of the hypothesis's anchor about `axis` within ±π/rotations that fits the
