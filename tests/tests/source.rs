@@ -313,8 +313,9 @@ fn a_ros2_topic_published_by_cyclone_dds_feeds_the_graph_and_hears_its_answers()
     .target
     .len();
 
-    // A domain of its own, apart from the soak test's.
-    let domain = (std::process::id() % 90 + 110).to_string();
+    // A domain of its own (0 … 101: higher ones' ports reach into Linux's ephemeral range);
+    // the soak test's runs in another test binary, never at the same time.
+    let domain = (std::process::id() % 90 + 10).to_string();
     let topic = "/camera/depth_registered/points";
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/ros2_camera.py");
     let camera = Command::new("python3")
