@@ -3,7 +3,10 @@
 //! `sensor_msgs/PointCloud2`, reliable, keep last 10), the reader RustDDS's own in a child
 //! process; latency = receive time − the header's stamp (both CLOCK_MONOTONIC).
 //!
-//!     cargo run --release -p bridge --example dds_latency [-- --points 300000 --count 50]
+//! With `--raw` the reader is `ros2source`'s instead: the sample's bytes as they came, then
+//! decoded and its points taken out by `wire::log::ros_in` (what `--source ros2:` pays).
+//!
+//!     cargo run --release -p bridge --example dds_latency [-- --points 300000 --count 50 --raw]
 
 use std::time::{Duration, Instant};
 
@@ -50,23 +53,38 @@ fn bench_topic() -> (
     (dp, qos, topic)
 }
 
-fn subscribe(count: usize) {
+fn subscribe(count: usize, raw: bool) {
     let (dp, qos, topic) = bench_topic();
     let sub = dp.create_subscriber(&qos).unwrap();
-    let mut reader = sub
-        .create_datareader_no_key_cdr::<PointCloud2>(&topic, None)
-        .unwrap();
+    // One reader only: a second would double what the writer sends.
+    let mut next: Box<dyn FnMut() -> Option<u64>> = if raw {
+        let mut reader = sub
+            .create_datareader_no_key::<bridge::ros2::RawSample, bridge::ros2::RawCdrIn>(
+                &topic, None,
+            )
+            .unwrap();
+        Box::new(move || {
+            let s = reader.take_next_sample().ok()??;
+            let c = wire::log::ros_in::cloud_sample(&s.into_value().0).unwrap();
+            assert_eq!(c.points.len(), c.message.width as usize);
+            Some(c.message.header.stamp.ns())
+        })
+    } else {
+        let mut reader = sub
+            .create_datareader_no_key_cdr::<PointCloud2>(&topic, None)
+            .unwrap();
+        Box::new(move || {
+            let m = reader.take_next_sample().ok()??.into_value();
+            assert_eq!(m.data.len(), (m.width * m.point_step) as usize);
+            Some(m.header.stamp.ns())
+        })
+    };
     let mut latencies = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(120);
     while latencies.len() < count && Instant::now() < deadline {
-        match reader.take_next_sample() {
-            Ok(Some(s)) => {
-                let m = s.into_value();
-                let at = now_ns();
-                latencies.push((at.saturating_sub(m.header.stamp.ns())) as f64 / 1e6);
-                assert_eq!(m.data.len(), (m.width * m.point_step) as usize);
-            }
-            _ => std::thread::sleep(Duration::from_micros(200)),
+        match next() {
+            Some(stamp) => latencies.push((now_ns().saturating_sub(stamp)) as f64 / 1e6),
+            None => std::thread::sleep(Duration::from_micros(200)),
         }
     }
     let text: Vec<String> = latencies.iter().map(|l| format!("{l:.3}")).collect();
@@ -76,12 +94,14 @@ fn subscribe(count: usize) {
 fn main() {
     let points = arg("--points", 300_000);
     let count = arg("--count", 50);
+    let raw = std::env::args().any(|a| a == "--raw");
     if std::env::args().any(|a| a == "--subscribe") {
-        subscribe(count);
+        subscribe(count, raw);
         return;
     }
     let child = std::process::Command::new(std::env::current_exe().unwrap())
         .args(["--subscribe", "--count", &count.to_string()])
+        .args(raw.then_some("--raw"))
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -136,9 +156,14 @@ fn main() {
             .copied()
     };
     println!(
-        "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received by a RustDDS reader in another process",
+        "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received by {} in another process",
         (points * 12) as f64 / 1e6,
-        lat.len()
+        lat.len(),
+        if raw {
+            "ros2source's reader (taken, decoded, points out)"
+        } else {
+            "RustDDS's typed reader"
+        }
     );
     println!(
         "latency (stamp → taken): p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal p50 < 20 ms); encode + write p50 {:.1} ms",

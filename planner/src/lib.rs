@@ -317,13 +317,16 @@ impl<'m> Planner<'m> {
         };
         self.actions(s.history)
             .into_iter()
-            .filter(|a| gap(a) >= min_gap)
-            .map(|a| {
-                (
-                    a.robot,
-                    gap(&a) / cost(here, a.robot, &self.params.cost).max(1e-3),
-                )
+            .filter_map(|a| {
+                let g = gap(&a);
+                (g >= min_gap).then(|| {
+                    (
+                        a.robot,
+                        g / cost(here, a.robot, &self.params.cost).max(1e-3),
+                    )
+                })
             })
+            // The first of equals in grid order: deterministic.
             .fold(
                 None,
                 |best: Option<(RobotPose, f32)>, (to, score)| match best {

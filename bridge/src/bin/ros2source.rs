@@ -153,6 +153,8 @@ impl Heard {
 
 /// How often a waiting source says that it is still waiting.
 const SAY_EVERY: Duration = Duration::from_secs(10);
+/// How much /tf history is kept while serving (tf2's default buffer).
+const TF_WINDOW_NS: u64 = 10_000_000_000;
 /// How long to sleep when nothing came (DDS readers are polled).
 const POLL: Duration = Duration::from_millis(5);
 
@@ -240,6 +242,8 @@ fn serve(input: &mut Ros2In, args: &Args) -> Result<()> {
         if open_loop.stopping() {
             break "stopped".to_string();
         }
+        // tf2's buffer length: a tree fed for hours stays small.
+        heard.tree.forget_older_than(TF_WINDOW_NS);
         let Some((cloud, _)) = heard.newest_cloud(input) else {
             if said.elapsed() > SAY_EVERY {
                 eprintln!(

@@ -116,6 +116,25 @@ impl TfTree {
         Ok(())
     }
 
+    /// Forgets the samples of each dynamic edge more than `window_ns` older than its newest
+    /// (keeping two at least, to interpolate between), and all but the newest of a static one:
+    /// a tree fed by a live `/tf` for hours stays the size of its window, as tf2's buffer
+    /// (10 s by default) does.
+    pub fn forget_older_than(&mut self, window_ns: u64) {
+        for e in self.edges.values_mut() {
+            let Some(&(newest, _)) = e.samples.last() else {
+                continue;
+            };
+            let keep = if e.is_static { 1 } else { 2 };
+            let old = e
+                .samples
+                .partition_point(|(t, _)| t.saturating_add(window_ns) < newest);
+            let cut = if e.is_static { e.samples.len() } else { old };
+            e.samples
+                .drain(..cut.min(e.samples.len().saturating_sub(keep)));
+        }
+    }
+
     /// Whether the tree names this frame (as a child or a parent).
     pub fn knows(&self, frame: &str) -> bool {
         let frame = frame_name(frame);
@@ -259,6 +278,29 @@ mod tests {
         assert!(matches!(t.lookup("map", None, 0), Err(TfError::Unknown(_))));
         // The root itself.
         assert_eq!(t.lookup("odom", None, 0).unwrap().0, "odom");
+    }
+
+    #[test]
+    fn a_window_keeps_the_recent_samples_and_the_lookups_within_it() {
+        let mut t = TfTree::default();
+        for k in 0..100u64 {
+            let s = k * 100_000_000;
+            t.insert(&tf("odom", "base", s, [k as f64, 0.0, 0.0], 0.0), false)
+                .unwrap();
+            t.insert(&tf("base", "camera", s, [0.0, 0.0, 1.0], 0.0), true)
+                .unwrap();
+        }
+        let before = t.lookup("camera", None, 9_850_000_000).unwrap();
+        t.forget_older_than(1_000_000_000);
+        // 9.9 s newest, a 1 s window: the samples at 8.9 … 9.9 s; the static edge its newest.
+        assert_eq!(t.edges["base"].samples.len(), 11);
+        assert_eq!(t.edges["camera"].samples.len(), 1);
+        let after = t.lookup("camera", None, 9_850_000_000).unwrap();
+        assert_eq!(before, after);
+        assert!(t.lookup("camera", None, 1_000_000_000).is_err());
+        // Never fewer than two on a dynamic edge, however old.
+        t.forget_older_than(0);
+        assert_eq!(t.edges["base"].samples.len(), 2);
     }
 
     #[test]
