@@ -45,6 +45,7 @@ impl Neighbours {
 
 /// Union–find with the smaller index as root, so that components are named by their first
 /// member whatever the order of unions.
+#[derive(Clone)]
 pub(crate) struct Dsu(Vec<u32>);
 
 impl Dsu {

@@ -42,6 +42,24 @@ pub struct ConvexityParams {
     /// at 2 cm a crease is smoothed over too many voxels to be cut, at 1.2 cm the simulated
     /// pans' normals are noisy enough to be cut (both tried on OSD learn and the simulator).
     pub normal_radius: f32,
+    /// A link is a step, and cut, when either end lies in front of the other's tangent plane by
+    /// more than this share of the link's length (the sine of the angle the link leaves the
+    /// surface by). LCCP's angle test keeps links between parallel normals, so the front of a
+    /// box set back on a wider box (or a can before a box) stays linked to the front below it;
+    /// on a convex surface each end lies behind the other's plane, on one flat surface within
+    /// the normals' scatter of it.
+    pub step_sine: f32,
+    /// Two smooth patches are one part when at least this share of the links across their
+    /// boundary is convex: a box's edge is convex all along, a crease between objects concave
+    /// nearly all along, with a few links where the normals blend over `normal_radius`.
+    pub convex_share: f32,
+    /// A voxel's normal is its own points' plane when it has at least this many points (a
+    /// Kinect at 1 m puts about 80 in a 1 cm face), else its neighbourhood's.
+    pub voxel_normal_points: u32,
+    /// ... and when they are that flat: surface variation λ₀ / (λ₀ + λ₁ + λ₂) at most this
+    /// (0 a plane, 1/3 isotropic). A 1 cm patch with 1.5 mm noise is about 0.02; one across a
+    /// right-angled crease 0.1 or more.
+    pub voxel_normal_curvature: f32,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
     pub min_part_voxels: usize,
@@ -54,6 +72,10 @@ impl Default for ConvexityParams {
             concave_deg: 25.0,
             link_distance: 0.02,
             normal_radius: 0.016,
+            step_sine: 0.35,
+            convex_share: 0.5,
+            voxel_normal_points: 12,
+            voxel_normal_curvature: 0.05,
             min_part_voxels: 40,
         }
     }
@@ -66,6 +88,7 @@ impl Default for ConvexityParams {
 /// neighbours within the same cluster.
 pub fn split_clusters(
     centroids: &[Point],
+    own_normals: &[VoxelSurface],
     neighbours: &Neighbours,
     clusters: Vec<Vec<u32>>,
     sensor: &Point,
@@ -74,10 +97,21 @@ pub fn split_clusters(
     if !params.enabled {
         return clusters;
     }
+    debug_assert!(own_normals.is_empty() || own_normals.len() == centroids.len());
     let position = crate::cluster::positions(centroids.len(), &clusters);
     clusters
         .into_par_iter()
-        .map(|c| split_one(centroids, neighbours, &position, &c, sensor, params))
+        .map(|c| {
+            split_one(
+                centroids,
+                own_normals,
+                neighbours,
+                &position,
+                &c,
+                sensor,
+                params,
+            )
+        })
         .collect::<Vec<_>>()
         .into_iter()
         .flatten()
@@ -86,6 +120,7 @@ pub fn split_clusters(
 
 fn split_one(
     centroids: &[Point],
+    own_normals: &[VoxelSurface],
     all_neighbours: &Neighbours,
     position: &[u32],
     cluster: &[u32],
@@ -113,7 +148,8 @@ fn split_one(
     let normals: Vec<Vector3<f32>> = pts
         .par_iter()
         .zip(&neighbours)
-        .map(|(p, near)| {
+        .zip(cluster)
+        .map(|((p, near), &v)| {
             let close: Vec<usize> = near
                 .iter()
                 .copied()
@@ -122,38 +158,83 @@ fn split_one(
             let to_sensor = (sensor.to_vector() - p.to_vector())
                 .try_normalize(1e-12)
                 .unwrap_or_else(Vector3::z);
-            match plane_normal(&pts, &close) {
+            // A voxel's own points give the sharpest normal next to a crease, where the
+            // neighbourhood's plane is tilted by the other side's voxels.
+            let own = match own_normals.get(v as usize) {
+                Some(VoxelSurface::Plane(n)) => Some(*n),
+                _ => None,
+            };
+            match own.or_else(|| plane_normal(&pts, &close)) {
                 Some(n) if n.dot(&to_sensor) < 0.0 => -n,
                 Some(n) => n,
                 None => to_sensor,
             }
         })
         .collect();
-    let cos_concave = params.concave_deg.to_radians().cos();
-    // Links (i < j) and whether each is kept.
-    let links: Vec<(u32, u32, bool)> = neighbours
+    let cos_smooth = params.concave_deg.to_radians().cos();
+    // A voxel whose own points bend (it straddles a crease) has a blended normal within the
+    // smooth tolerance of both sides: it links by convexity only, never as smooth.
+    let creased: Vec<bool> = cluster
+        .iter()
+        .map(|&v| matches!(own_normals.get(v as usize), Some(VoxelSurface::Crease)))
+        .collect();
+    // Links (i < j) and their kind.
+    let links: Vec<(u32, u32, Link)> = neighbours
         .par_iter()
         .enumerate()
         .flat_map_iter(|(i, near)| {
-            let (pts, normals) = (&pts, &normals);
+            let (pts, normals, creased) = (&pts, &normals, &creased);
             near.iter()
                 .copied()
                 .filter(move |&j| j > i && pts[j].distance(&pts[i]) <= params.link_distance)
                 .map(move |j| {
                     let d = pts[i].to_vector() - pts[j].to_vector();
-                    let convex = (normals[i] - normals[j]).dot(&d) >= 0.0;
-                    let flat = normals[i].dot(&normals[j]) >= cos_concave;
-                    (i as u32, j as u32, convex || flat)
+                    // How far each end lies in front of the other's tangent plane.
+                    let step =
+                        normals[j].dot(&d).max(-normals[i].dot(&d)) > params.step_sine * d.norm();
+                    let kind = if step {
+                        Link::Concave
+                    } else if normals[i].dot(&normals[j]) >= cos_smooth
+                        && !creased[i]
+                        && !creased[j]
+                    {
+                        Link::Smooth
+                    } else if (normals[i] - normals[j]).dot(&d) >= 0.0 {
+                        Link::Convex
+                    } else {
+                        Link::Concave
+                    };
+                    (i as u32, j as u32, kind)
                 })
         })
         .collect();
-    if links.iter().all(|l| l.2) {
+    if links.iter().all(|l| l.2 != Link::Concave) {
         return vec![cluster.to_vec()];
     }
-    let mut dsu = Dsu::new(pts.len());
-    for &(i, j, kept) in &links {
-        if kept {
-            dsu.union(i, j);
+    // Patches: the components of smooth links (a box's face, a can's side). Two patches are one
+    // part when most links across their boundary are convex (a box's edge), so that a stray
+    // link at a crease (normals blended over the radius) does not join two objects.
+    let mut patches = Dsu::new(pts.len());
+    for &(i, j, kind) in &links {
+        if kind == Link::Smooth {
+            patches.union(i, j);
+        }
+    }
+    let mut boundary: std::collections::BTreeMap<(u32, u32), (usize, usize)> = Default::default();
+    for &(i, j, kind) in &links {
+        let (a, b) = (patches.root(i), patches.root(j));
+        if a != b {
+            let e = boundary.entry((a.min(b), a.max(b))).or_default();
+            e.1 += 1;
+            if kind == Link::Convex {
+                e.0 += 1;
+            }
+        }
+    }
+    let mut dsu = patches.clone();
+    for (&(a, b), &(convex, all)) in &boundary {
+        if convex as f32 >= params.convex_share * all as f32 {
+            dsu.union(a, b);
         }
     }
     let roots = (0..pts.len() as u32).filter(|&i| dsu.root(i) == i).count();
@@ -220,6 +301,83 @@ fn split_one(
         .collect()
 }
 
+/// What a voxel's own points say of the surface through it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VoxelSurface {
+    /// They lie on a plane with this (unoriented) normal.
+    Plane(Vector3<f32>),
+    /// They bend: the voxel straddles a crease or an edge (or a silhouette's mixed pixels).
+    Crease,
+    /// Too few to tell.
+    Sparse,
+}
+
+/// Each voxel's surface from its own points: a plane where it has at least `min_points` and
+/// the smallest eigenvalue is at most `max_curvature` of the sum (PCL's surface variation).
+pub fn voxel_normals(
+    points: &[Point],
+    voxel_of: &[u32],
+    voxels: usize,
+    min_points: u32,
+    max_curvature: f32,
+) -> Vec<VoxelSurface> {
+    // Sums of p and of p pᵀ relative to the voxel's first point (f64: no cancellation).
+    let mut first: Vec<Option<Point>> = vec![None; voxels];
+    let mut count = vec![0u32; voxels];
+    let mut sum = vec![nalgebra::Vector3::<f64>::zeros(); voxels];
+    let mut outer = vec![nalgebra::Matrix3::<f64>::zeros(); voxels];
+    for (p, &v) in points.iter().zip(voxel_of) {
+        let Some(slot) = first.get_mut(v as usize) else {
+            continue;
+        };
+        let o = *slot.get_or_insert(*p);
+        let d = nalgebra::Vector3::new((p.x - o.x) as f64, (p.y - o.y) as f64, (p.z - o.z) as f64);
+        count[v as usize] += 1;
+        sum[v as usize] += d;
+        outer[v as usize] += d * d.transpose();
+    }
+    (0..voxels)
+        .into_par_iter()
+        .map(|v| {
+            if count[v] < min_points.max(3) {
+                return VoxelSurface::Sparse;
+            }
+            let n = count[v] as f64;
+            let mean = sum[v] / n;
+            let cov = outer[v] / n - mean * mean.transpose();
+            let eig = nalgebra::SymmetricEigen::new(cov);
+            let Some((k, &low)) = eig
+                .eigenvalues
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(b.1))
+            else {
+                return VoxelSurface::Sparse;
+            };
+            let total = eig.eigenvalues.sum();
+            if !(total > 0.0) {
+                return VoxelSurface::Sparse;
+            }
+            if low / total > max_curvature as f64 {
+                return VoxelSurface::Crease;
+            }
+            let c = eig.eigenvectors.column(k);
+            Vector3::new(c[0] as f32, c[1] as f32, c[2] as f32)
+                .try_normalize(1e-12)
+                .map_or(VoxelSurface::Sparse, VoxelSurface::Plane)
+        })
+        .collect()
+}
+
+/// A link between neighbouring voxels: within one smooth surface, across a convex edge, or
+/// across a concave crease or a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Link {
+    Smooth,
+    Convex,
+    Concave,
+}
+
 /// A container's inside is concave too: a pan's bottom meets its wall, a mug's inside its rim,
 /// at a sharp concave crease. Two parts that a cut parted join again when one lies (nearly all
 /// of its voxels) within the footprint of the other and the other rises above it — a bottom
@@ -227,7 +385,7 @@ fn split_one(
 /// lower one's footprint, or beside what is seen of it.
 fn merge_containers(
     pts: &[Point],
-    links: &[(u32, u32, bool)],
+    links: &[(u32, u32, Link)],
     dsu: &mut Dsu,
     params: &ConvexityParams,
 ) {
@@ -346,6 +504,7 @@ mod tests {
         };
         let parts = split_clusters(
             &pts,
+            &[],
             &Neighbours::new(&pts, 0.02),
             vec![all],
             &sensor,
@@ -372,6 +531,7 @@ mod tests {
         assert_eq!(
             split_clusters(
                 &one,
+                &[],
                 &Neighbours::new(&one, 0.02),
                 vec![all.clone()],
                 &sensor,
@@ -383,6 +543,7 @@ mod tests {
         assert_eq!(
             split_clusters(
                 &one,
+                &[],
                 &Neighbours::new(&one, 0.02),
                 vec![all],
                 &sensor,
@@ -404,6 +565,7 @@ mod tests {
         assert_eq!(
             split_clusters(
                 &pts,
+                &[],
                 &Neighbours::new(&pts, 0.02),
                 vec![all],
                 &sensor,

@@ -43,7 +43,7 @@ use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
-pub use convexity::ConvexityParams;
+pub use convexity::{ConvexityParams, VoxelSurface};
 pub use frame::{table_frame, transform_points, FrameParams};
 pub use params::{PrimitiveParams, SegmenterParams};
 pub use table::TablePlane;
@@ -198,8 +198,20 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     });
     // Objects that touch (a box on a box, cans side by side) are one Euclidean cluster; their
     // concave creases part them.
+    let own_normals = if params.convexity.enabled {
+        convexity::voxel_normals(
+            &above_pts,
+            &grid.voxel_of,
+            grid.len(),
+            params.convexity.voxel_normal_points,
+            params.convexity.voxel_normal_curvature,
+        )
+    } else {
+        Vec::new()
+    };
     let clusters = convexity::split_clusters(
         &grid.centroids,
+        &own_normals,
         &neighbours,
         clusters,
         &input.sensor,
