@@ -165,8 +165,8 @@ fn bench_segment_scores_every_labelled_object() {
         .find(|o| o.frame == "learn36" && o.object == 2)
         .unwrap();
     assert!(lone.iou >= 0.8, "{lone:?}");
-    // learn21's three stacked boxes are one segment by default, and parted at their concave
-    // creases with the convexity split on.
+    // learn21's three stacked boxes are parted at their concave creases by default, and one
+    // segment with the convexity split off.
     let stacked = |runs: &[launcher::osd::OsdRun], k: u32| {
         runs[0]
             .objects
@@ -175,9 +175,15 @@ fn bench_segment_scores_every_labelled_object() {
             .unwrap()
             .iou
     };
-    assert!(stacked(&runs, 2) < 0.5 && stacked(&runs, 3) < 0.5);
+    for k in [2, 3] {
+        assert!(
+            stacked(&runs, k) >= 0.85,
+            "learn21 object {k}: {}",
+            stacked(&runs, k)
+        );
+    }
     let params = dir.path().join("convexity.toml");
-    std::fs::write(&params, "[segmenter.convexity]\nenabled = true\n").unwrap();
+    std::fs::write(&params, "[segmenter.convexity]\nenabled = false\n").unwrap();
     let o = vantage()
         .args(["bench", "segment", "--osd"])
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd"))
@@ -190,13 +196,7 @@ fn bench_segment_scores_every_labelled_object() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let runs: Vec<launcher::osd::OsdRun> =
         serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    for k in [2, 3] {
-        assert!(
-            stacked(&runs, k) >= 0.85,
-            "learn21 object {k}: {}",
-            stacked(&runs, k)
-        );
-    }
+    assert!(stacked(&runs, 2) < 0.5 && stacked(&runs, 3) < 0.5);
 }
 
 /// `perceive`'s labels of a run, from its segments.pcd.

@@ -2,12 +2,17 @@
 //! patches (in the manner of LCCP, Stein et al. 2014), keeping small parts with their neighbour.
 //!
 //! Objects are mostly convex seen from outside; where one touches another — a box on a box,
-//! two cans side by side — the surfaces meet in a concave crease. Two neighbouring voxel
-//! centroids a, b with normals nₐ, n_b (towards the sensor) form a convex or flat link when
-//! (nₐ − n_b)·(a − b) ≥ 0 or the normals are within `concave_deg`; a sharper concave link is cut.
-//! The components of the remaining links are the parts; one smaller than `min_part_voxels` (a
-//! mug's handle, whose junction with the body is concave too; noise at an edge) joins the
-//! neighbouring part it shares most links with, so only large concave boundaries split.
+//! two cans side by side — the surfaces meet in a concave crease or a step. Each voxel's normal
+//! (towards the sensor) is its own points' plane, or its neighbourhood's where it has too few;
+//! a voxel whose own points bend straddles a crease. A link between neighbouring voxel centroids
+//! a, b is a *step* when either lies in front of the other's tangent plane by more than
+//! `step_sine` of its length; else *smooth* when the normals are within `concave_deg` (and
+//! neither voxel is creased); else *convex* when (nₐ − n_b)·(a − b) ≥ 0 (LCCP's test), else
+//! *concave*. Smooth links make patches (a face, a can's side); two patches are one part when
+//! at least `convex_share` of the links across their boundary are convex, or when either is a
+//! container's inside (it bends inwards). A part smaller than `min_part_voxels` (a mug's handle,
+//! noise at an edge) joins the neighbouring part it shares most links with, and a part within
+//! the footprint of the parts around it that rise above it (a pan's bottom) joins them.
 
 use cloud::normals::plane_normal;
 use cloud::planar::{convex_hull, ConvexPolygon};
@@ -21,17 +26,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ConvexityParams {
-    /// Split clusters at concave creases at all. Off by default: on OSD's learn frames it raises
-    /// the mean target IoU from 0.827 to 0.841, all of it one frame of three stacked boxes
-    /// (learn21: 0.24, 0.28, 0.46 → 0.97, 0.92, 0.65); the simulator's truth test is unchanged
-    /// (the same 5 of 69 views below IoU 0.95, the same IoUs) and the closed loop nearly so
-    /// (`eval --scenes random:100`: one scene takes one more view), but it costs about 4 ms of a
-    /// 640 × 480 scan's segmentation (`cargo bench -p segmenter --bench segment`).
+    /// Split clusters at concave creases at all. On OSD's learn frames it raises the mean
+    /// target IoU from 0.827 to 0.914 (share ≥ 0.8 from 70.5 % to 86.6 %: stacked boxes, cans
+    /// against boxes); the simulator's truth test keeps the same 5 of 69 views below IoU 0.95
+    /// with the same IoUs. `false` gives the plain Euclidean clusters (and gap split).
     pub enabled: bool,
-    /// Least angle between neighbouring normals for a concave link to be cut (degrees). Normals
-    /// over `normal_radius` of a flat Kinect surface at 1 m scatter by a few degrees; the crease
-    /// between a box's top and the side of a box on it is 90°, smoothed over about two voxels.
-    /// Tuned on OSD's learn frames (10–30° tried: 20–25 best; 10 cut a simulated pan).
+    /// Neighbouring voxels whose normals are within this angle (degrees), and neither a step
+    /// nor creased, lie on one smooth surface; sharper links are convex edges or concave
+    /// creases. Normals of a flat Kinect surface at 1 m scatter by a few degrees; a crease
+    /// between a box's top and the side of a box on it is 90°. OSD learn: 20 best of 20–30.
     pub concave_deg: f32,
     /// Neighbouring voxel centroids are linked within this distance (m): the clustering's own
     /// 2 cm, so that a split comes from a crease, never from a gap the clustering bridged (at
@@ -53,8 +56,22 @@ pub struct ConvexityParams {
     /// boundary is convex: a box's edge is convex all along, a crease between objects concave
     /// nearly all along, with a few links where the normals blend over `normal_radius`.
     pub convex_share: f32,
+    /// Convex links join patches directly (LCCP's rule: any path of convex or smooth links
+    /// makes one part) rather than by the share across their boundary.
+    pub convex_links_join: bool,
+    /// A smooth patch is a container's inside, joined to every patch it meets, when its mean
+    /// curvature along its links, −Σ (nᵢ − nⱼ)·(pᵢ − pⱼ) / Σ |pᵢ − pⱼ|², bends inwards by at
+    /// least this (1/m). Links around a cylinder of radius R average about 1/(2R), those along
+    /// its axis add nothing: 1 takes walls up to 50 cm across (a frying pan's far wall, only
+    /// 4 cm high, at 2 the simulated scene 1's pan parted); a flat face is 0 ± its noise
+    /// averaged over all its links ...
+    pub inside_curvature: f32,
+    /// ... out of at least this many links.
+    pub inside_min_links: usize,
     /// A voxel's normal is its own points' plane when it has at least this many points (a
-    /// Kinect at 1 m puts about 80 in a 1 cm face), else its neighbourhood's.
+    /// Kinect at 0.7 m puts about 80 in a 1 cm face), else its neighbourhood's. A plane through
+    /// fewer noisy points is itself noise: at 6 a third of the simulator's voxels (sparser, at
+    /// 1–1.5 m) came out creased and its pans fell apart; 20–40 alike on OSD learn's frames.
     pub voxel_normal_points: u32,
     /// ... and when they are that flat: surface variation λ₀ / (λ₀ + λ₁ + λ₂) at most this
     /// (0 a plane, 1/3 isotropic). A 1 cm patch with 1.5 mm noise is about 0.02; one across a
@@ -68,13 +85,16 @@ pub struct ConvexityParams {
 impl Default for ConvexityParams {
     fn default() -> Self {
         Self {
-            enabled: false,
-            concave_deg: 25.0,
+            enabled: true,
+            concave_deg: 20.0,
             link_distance: 0.02,
             normal_radius: 0.016,
-            step_sine: 0.35,
+            step_sine: 0.25,
             convex_share: 0.5,
-            voxel_normal_points: 12,
+            voxel_normal_points: 20,
+            convex_links_join: false,
+            inside_curvature: 1.0,
+            inside_min_links: 20,
             voxel_normal_curvature: 0.05,
             min_part_voxels: 40,
         }
@@ -216,7 +236,7 @@ fn split_one(
     // link at a crease (normals blended over the radius) does not join two objects.
     let mut patches = Dsu::new(pts.len());
     for &(i, j, kind) in &links {
-        if kind == Link::Smooth {
+        if kind == Link::Smooth || (params.convex_links_join && kind == Link::Convex) {
             patches.union(i, j);
         }
     }
@@ -231,9 +251,28 @@ fn split_one(
             }
         }
     }
+    // A container's inside (a bowl's, a pan's wall seen from within) is a smooth patch that
+    // bends inwards; it belongs with whatever it meets, across its rim and at its bottom,
+    // where the creases are concave too. Flat faces bend either way by noise.
+    let mut bends: Vec<(f32, f32, usize)> = vec![(0.0, 0.0, 0); pts.len()];
+    for &(i, j, kind) in &links {
+        if kind == Link::Smooth {
+            let d = pts[i as usize].to_vector() - pts[j as usize].to_vector();
+            let e = &mut bends[patches.root(i) as usize];
+            e.0 -= (normals[i as usize] - normals[j as usize]).dot(&d);
+            e.1 += d.norm_squared();
+            e.2 += 1;
+        }
+    }
+    // Its mean curvature along the links, κ ≈ −Σ Δn·d / Σ |d|² (1/m; > 0 bending inwards, as
+    // seen from the sensor).
+    let inside = |r: u32| {
+        let (bend, length, n) = bends[r as usize];
+        n >= params.inside_min_links && bend >= params.inside_curvature * length
+    };
     let mut dsu = patches.clone();
     for (&(a, b), &(convex, all)) in &boundary {
-        if convex as f32 >= params.convex_share * all as f32 {
+        if convex as f32 >= params.convex_share * all as f32 || inside(a) || inside(b) {
             dsu.union(a, b);
         }
     }
@@ -379,9 +418,9 @@ enum Link {
 }
 
 /// A container's inside is concave too: a pan's bottom meets its wall, a mug's inside its rim,
-/// at a sharp concave crease. Two parts that a cut parted join again when one lies (nearly all
-/// of its voxels) within the footprint of the other and the other rises above it — a bottom
-/// inside its wall. A box on a box is the other way round: the higher one stands inside the
+/// at a sharp concave crease. A part that a cut parted joins its neighbours again when it lies
+/// (nearly all of its voxels) within the footprint of those that rise above it — a bottom
+/// inside its wall, seen as a near and a far arc. A box on a box is the other way round: the higher one stands inside the
 /// lower one's footprint, or beside what is seen of it.
 fn merge_containers(
     pts: &[Point],
@@ -417,20 +456,32 @@ fn merge_containers(
                 adjacent.insert((a.min(b), a.max(b)));
             }
         }
-        let inside = |inner: u32, outer: u32| -> bool {
-            let (hull, top) = &hulls[&outer];
-            let idx = &parts[&inner];
+        // The parts next to each that rise above it: together they are a container's wall
+        // around it (a pan's near wall and far inner wall, each only an arc of it).
+        let mut higher: std::collections::BTreeMap<u32, Vec<u32>> = Default::default();
+        for &(a, b) in &adjacent {
+            for (inner, outer) in [(a, b), (b, a)] {
+                if hulls[&outer].1 > hulls[&inner].1 + params.link_distance {
+                    higher.entry(inner).or_default().push(outer);
+                }
+            }
+        }
+        let mut joins: Vec<(u32, u32)> = Vec::new();
+        for (inner, walls) in &higher {
+            let xy: Vec<[f32; 2]> = walls
+                .iter()
+                .flat_map(|w| parts[w].iter().map(|&i| [pts[i].x, pts[i].y]))
+                .collect();
+            let hull = ConvexPolygon::new(&convex_hull(&xy));
+            let idx = &parts[inner];
             let within = idx
                 .iter()
                 .filter(|&&i| hull.contains([pts[i].x, pts[i].y], params.link_distance))
                 .count();
-            let inner_top = hulls[&inner].1;
-            *top > inner_top + params.link_distance && within as f32 >= 0.9 * idx.len() as f32
-        };
-        let joins: Vec<(u32, u32)> = adjacent
-            .into_iter()
-            .filter(|&(a, b)| inside(a, b) || inside(b, a))
-            .collect();
+            if within as f32 >= 0.9 * idx.len() as f32 {
+                joins.extend(walls.iter().map(|&w| (*inner, w)));
+            }
+        }
         if joins.is_empty() {
             return;
         }

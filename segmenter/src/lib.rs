@@ -22,8 +22,8 @@
 //! without a camera pose. `cluster.rs::split_at_gaps`: a cluster parted where a tighter tolerance
 //! (1.5 cm) leaves two large, thick pieces that each stand on the table (objects 1.5–2 cm apart; a
 //! handle or a pot's far inside is none). `convexity.rs`: an LCCP-like split of a cluster at
-//! concave creases between voxel patches (a box on a box), small parts and a container's bottom
-//! rejoined; off by default (its params say why). One neighbour search (`cluster::Neighbours`)
+//! concave creases and steps between smooth voxel patches (a box on a box, a can against a
+//! box), small parts and a container's inside rejoined; on by default (its params say why). One neighbour search (`cluster::Neighbours`)
 //! serves the clustering and both splits. The target is the cluster the hint lies on (a point within 3 mm), else the first whose
 //! footprint holds it, else the nearest.
 //!

@@ -27,7 +27,18 @@ fn run(case: &Case, db: &Database) -> Result<Segments, SegmentError> {
         sensor: Point::from(case.scan.sensor_pose.translation.vector),
         hint: hint(&case.scene, db),
     };
-    segment(&input, &SegmenterParams::default())
+    segment(&input, &params())
+}
+
+/// The defaults, or `TRUTH_PARAMS=FILE` (a `[segmenter]` table's TOML) to try others.
+fn params() -> SegmenterParams {
+    match std::env::var("TRUTH_PARAMS") {
+        Ok(path) => {
+            let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+            toml::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
+        }
+        Err(_) => SegmenterParams::default(),
+    }
 }
 
 fn iou(a: &HashSet<usize>, b: &HashSet<usize>) -> f32 {
@@ -124,7 +135,9 @@ fn target_segment_matches_the_truth() {
     let db = Database::builtin();
     let mut checked = 0;
     let mut failures = Vec::new();
-    for case in cases(&db) {
+    // TRUTH_ONLY=TEXT checks only the views whose name holds it.
+    let only = std::env::var("TRUTH_ONLY").unwrap_or_default();
+    for case in cases(&db).into_iter().filter(|c| c.name.contains(&only)) {
         let (seen, alone) = case
             .sim
             .visibility(case.scan.robot, case.sim.target_id(), 2);
@@ -139,8 +152,14 @@ fn target_segment_matches_the_truth() {
         let found: HashSet<usize> = seg.target.iter().copied().collect();
         let score = iou(&found, &truth);
         if score < 0.95 {
+            let class = case
+                .scene
+                .objects
+                .iter()
+                .find(|o| o.target)
+                .map_or("?", |o| &o.name);
             failures.push(format!(
-                "{}: target IoU {score:.3} ({} found, {} true, {visible:.2} visible)",
+                "{} ({class}): target IoU {score:.3} ({} found, {} true, {visible:.2} visible)",
                 case.name,
                 found.len(),
                 truth.len()
