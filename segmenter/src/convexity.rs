@@ -394,7 +394,7 @@ pub fn voxel_normals(
                 return VoxelSurface::Sparse;
             };
             let total = eig.eigenvalues.sum();
-            if !(total > 0.0) {
+            if total.is_nan() || total <= 0.0 {
                 return VoxelSurface::Sparse;
             }
             if low / total > max_curvature as f64 {
