@@ -183,6 +183,22 @@ pub struct GapRule {
     pub max_lift: f32,
 }
 
+/// How thick some points are: the narrow side of their footprint's smallest rectangle, or their
+/// height, whichever is more. A box's face is tall, a plate wide; a handle is neither.
+pub(crate) fn thickness(points: &[Point], members: &[u32]) -> f32 {
+    let xy: Vec<[f32; 2]> = members
+        .iter()
+        .map(|&i| [points[i as usize].x, points[i as usize].y])
+        .collect();
+    let narrow = min_area_rect(&xy).map_or(0.0, |r| 2.0 * r.half_extents[0].min(r.half_extents[1]));
+    let (lo, hi) = members
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
+            (lo.min(points[i as usize].z), hi.max(points[i as usize].z))
+        });
+    narrow.max(hi - lo)
+}
+
 fn split_one(
     points: &[Point],
     neighbours: &Neighbours,
@@ -197,23 +213,12 @@ fn split_one(
     let pts: Vec<Point> = cluster.iter().map(|&v| points[v as usize]).collect();
     let pieces = pieces_of(points, neighbours, &cluster, position, rule.tolerance);
     let stands_alone = |piece: &Vec<u32>| {
-        let xy: Vec<[f32; 2]> = piece
-            .iter()
-            .map(|&i| [pts[i as usize].x, pts[i as usize].y])
-            .collect();
-        let narrow =
-            min_area_rect(&xy).map_or(0.0, |r| 2.0 * r.half_extents[0].min(r.half_extents[1]));
-        let (lo, hi) = piece
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &i| {
-                (lo.min(pts[i as usize].z), hi.max(pts[i as usize].z))
-            });
         let lift = piece
             .iter()
             .map(|&i| height(&pts[i as usize]))
             .fold(f32::INFINITY, f32::min);
         piece.len() >= rule.min_voxels
-            && narrow.max(hi - lo) >= rule.min_thickness
+            && thickness(&pts, piece) >= rule.min_thickness
             && lift <= rule.max_lift
     };
     let (large, small): (Vec<Vec<u32>>, Vec<Vec<u32>>) = pieces.into_iter().partition(stands_alone);

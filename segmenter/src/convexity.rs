@@ -80,6 +80,10 @@ pub struct ConvexityParams {
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
     pub min_part_voxels: usize,
+    /// ... and so do thinner parts (m, across the footprint and in height, as the gap split's
+    /// `min_split_thickness`): a pan's handle is long enough to pass the count, but 2–3 cm wide
+    /// and high, and meets its body at a concave crease.
+    pub min_part_thickness: f32,
 }
 
 impl Default for ConvexityParams {
@@ -97,6 +101,7 @@ impl Default for ConvexityParams {
             inside_min_links: 20,
             voxel_normal_curvature: 0.05,
             min_part_voxels: 40,
+            min_part_thickness: 0.04,
         }
     }
 }
@@ -282,16 +287,19 @@ fn split_one(
         // Nothing the cuts parted beyond voxels that had no neighbour anyway.
         return vec![cluster.to_vec()];
     }
-    // Small parts join the neighbour they share most links with, all of them each round, until
-    // none is left small (or a small part has no neighbour: then it stays, as its own cluster
+    // Small or thin parts join the neighbour they share most links with, all of them each
+    // round, until none is left small (or a small part has no neighbour: then it stays, as its own cluster
     // would).
     loop {
-        let mut size = vec![0usize; pts.len()];
-        for i in 0..pts.len() as u32 {
-            size[dsu.root(i) as usize] += 1;
-        }
-        let small: Vec<u32> = (0..pts.len() as u32)
-            .filter(|&r| dsu.root(r) == r && size[r as usize] < params.min_part_voxels)
+        let groups: std::collections::BTreeMap<u32, Vec<u32>> =
+            dsu.groups().into_iter().map(|g| (g[0], g)).collect();
+        let small: Vec<u32> = groups
+            .iter()
+            .filter(|(_, g)| {
+                g.len() < params.min_part_voxels
+                    || crate::cluster::thickness(&pts, g) < params.min_part_thickness
+            })
+            .map(|(&r, _)| r)
             .collect();
         if small.is_empty() {
             break;

@@ -150,6 +150,16 @@ fn target_segment_matches_the_truth() {
         }
         let seg = run(&case, &db).unwrap_or_else(|e| panic!("{}: {e}", case.name));
         let found: HashSet<usize> = seg.target.iter().copied().collect();
+        if !only.is_empty() {
+            for ob in &seg.obstacles {
+                println!(
+                    "{}: obstacle {} points {:?}",
+                    case.name,
+                    ob.indices.len(),
+                    ob.primitive
+                );
+            }
+        }
         let score = iou(&found, &truth);
         if score < 0.95 {
             let class = case
