@@ -521,9 +521,11 @@ fn hidden_in_sector(
     let mut turns: Vec<f32> = (-steps..=steps).map(|k| k as f32 * step).collect();
     // Nearest first: the first that passes is the one.
     turns.sort_by(|a, b| (a - from).abs().total_cmp(&(b - from).abs()));
-    turns.into_iter().find_map(|angle| {
+    // In parallel, the first in order kept: one hypothesis's turns can be most of an update,
+    // and the other hypotheses leave a core idle.
+    turns.into_par_iter().find_map_first(|angle| {
         let turned = h.anchor.rotated_about(axis, angle);
-        if weight::visibility(evidence, model, &turned, params).violated {
+        if weight::unseen_violation(evidence, model, &turned, params) {
             return None;
         }
         let w = weight::weigh_with_body(evidence, model, &turned, params, shared);

@@ -1,6 +1,6 @@
 //! One observation as the belief sees it: the segments of a scan and where the camera was.
 
-use cloud::{voxel_downsample, KdTree, Point, Primitive, VoxelMode};
+use cloud::{voxel_downsample, Point, Primitive, RadiusGrid, VoxelMode};
 
 use crate::BeliefParams;
 use nalgebra::Isometry3;
@@ -129,14 +129,15 @@ impl Reduced {
 /// a KD-tree over the target and the observed obstacles' depth image.
 pub struct Evidence<'a> {
     pub obs: Observation<'a>,
-    pub target_tree: KdTree,
+    /// The target's points, asked whether one lies within `visibility.seen_radius`.
+    pub target_near: RadiusGrid,
     pub obstacle_depth: ObservedDepth,
 }
 
 impl<'a> Evidence<'a> {
     pub fn new(obs: Observation<'a>, params: &BeliefParams) -> Self {
         Self {
-            target_tree: KdTree::new(obs.target),
+            target_near: RadiusGrid::new(obs.target, params.visibility.seen_radius),
             obstacle_depth: ObservedDepth::new(
                 obs.camera,
                 obs.obstacle_points,

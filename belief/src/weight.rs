@@ -142,45 +142,68 @@ pub fn collides(
     deep >= params.collision.min_points
 }
 
-/// The hypothesis's model points (world frame) that the camera should see among the model
-/// points `indices`: in view, neither behind an obstacle primitive nor behind observed
-/// obstacle points, and not hidden by the object itself (tested last: a ray cast each).
-pub fn expected_visible(
+/// A part's sample points that pass the cheap tests of [`visibility`] — in view, neither
+/// behind an obstacle primitive nor behind observed obstacle points — split by whether an
+/// observed target point lies near them; self-occlusion (a ray cast each) is left to
+/// [`SelfOcclusion`], asked only as far as the verdict needs.
+struct PartCandidates {
+    unseen: Vec<usize>,
+    seen: Vec<usize>,
+}
+
+/// The hypothesis's own mesh as an occluder of its model points, seen from the sensor.
+struct SelfOcclusion<'a> {
+    model: &'a ClassModel,
+    sensor_obj: Point,
+    margin: f32,
+}
+
+impl SelfOcclusion<'_> {
+    /// Whether model point `i` is hidden by the object itself: a ray from just off the point
+    /// toward the sensor, object frame (the convex-hull shortcut first).
+    fn hides(&self, i: usize) -> bool {
+        let m = &self.model.points[i];
+        let d = self.sensor_obj.to_vector() - m.to_vector();
+        let len = d.norm();
+        let dir = d / len.max(1e-9);
+        let start = Point3::from(m.to_vector() + dir * self.margin);
+        !self.model.clear_towards(i, &dir, self.margin)
+            && self.model.blocks(&Ray::new(start, dir), len - self.margin)
+    }
+}
+
+fn part_candidates(
     evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     indices: &[usize],
     v: &VisibilityParams,
-) -> Vec<Point> {
+) -> PartCandidates {
     let obs = &evidence.obs;
-    let margin = v.self_margin;
     let sensor = obs.camera.position();
-    let sensor_obj = object_frame(pose, obs.table_z).apply(&sensor);
     let to_world = world_frame(pose, obs.table_z);
-    indices
-        .iter()
-        .filter_map(|&i| {
-            let m = &model.points[i];
-            let w = to_world.apply(m);
-            if !obs.camera.in_view(&w)
-                || obs
-                    .primitives
-                    .iter()
-                    .any(|pr| pr.occludes(&w, &sensor, margin))
-                || evidence.obstacle_depth.hides(&w, v.depth_margin)
-            {
-                return None;
-            }
-            // Self-occlusion: a ray from just off the point toward the sensor, object frame.
-            let d = sensor_obj.to_vector() - m.to_vector();
-            let len = d.norm();
-            let dir = d / len.max(1e-9);
-            let start = Point3::from(m.to_vector() + dir * margin);
-            let hidden = !model.clear_towards(i, &dir, margin)
-                && model.blocks(&Ray::new(start, dir), len - margin);
-            (!hidden).then_some(w)
-        })
-        .collect()
+    let mut out = PartCandidates {
+        unseen: Vec::new(),
+        seen: Vec::new(),
+    };
+    for &i in indices {
+        let w = to_world.apply(&model.points[i]);
+        if !obs.camera.in_view(&w)
+            || obs
+                .primitives
+                .iter()
+                .any(|pr| pr.occludes(&w, &sensor, v.self_margin))
+            || evidence.obstacle_depth.hides(&w, v.depth_margin)
+        {
+            continue;
+        }
+        if evidence.target_near.any_within(&w) {
+            out.seen.push(i);
+        } else {
+            out.unseen.push(i);
+        }
+    }
+    out
 }
 
 /// Whether a part's unseen points violate the visibility prior: at least `min_points` of
@@ -199,43 +222,102 @@ pub struct Visibility {
     pub asymmetric_seen: bool,
 }
 
-/// Visibility prior: in some part of the hypothesis (its symmetric body, its handle), too many
-/// of the points that should be visible — in view, not self-occluded, neither behind an
-/// obstacle primitive nor behind observed obstacle points — were not seen. Judged per part, because a mug's
-/// handle is a twentieth of its surface: a rotation that puts the handle where none was seen
-/// must fail although the body, the same for every rotation, is seen in full.
+/// Whether the visibility prior is violated in some part (see [`visibility`]); cheaper than
+/// it, since it stops at the first violated part.
 pub fn unseen_violation(
     evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> bool {
-    visibility(evidence, model, pose, params).violated
+    visibility_of(evidence, model, pose, params, true).violated
 }
 
-/// The visibility prior and whether it saw the asymmetric part (see [`Visibility`]).
+/// Visibility prior: in some part of the hypothesis (its symmetric body, its handle), too many
+/// of the points that should be visible — in view, not self-occluded, neither behind an
+/// obstacle primitive nor behind observed obstacle points — were not seen. Judged per part, because a mug's
+/// handle is a twentieth of its surface: a rotation that puts the handle where none was seen
+/// must fail although the body, the same for every rotation, is seen in full.
 pub fn visibility(
     evidence: &Evidence,
     model: &ClassModel,
     pose: &Pose2,
     params: &BeliefParams,
 ) -> Visibility {
+    visibility_of(evidence, model, pose, params, false)
+}
+
+/// [`visibility`]; with `violation_only`, `asymmetric_seen` is not worked out and the first
+/// violated part ends it.
+///
+/// The rays are cast lazily and the verdict is exact. [`too_many_unseen`] only turns true as
+/// the unseen count u grows and only turns false as the expected count (u and the visible seen
+/// candidates) grows: the unseen candidates' rays stop once u is too many even if every seen
+/// candidate were visible; then the seen candidates' rays only until their visible ones end the
+/// violation (and, for the asymmetric part, until `min_points` are expected).
+fn visibility_of(
+    evidence: &Evidence,
+    model: &ClassModel,
+    pose: &Pose2,
+    params: &BeliefParams,
+    violation_only: bool,
+) -> Visibility {
     let v = &params.visibility;
+    let occlusion = SelfOcclusion {
+        model,
+        sensor_obj: object_frame(pose, evidence.obs.table_z).apply(&evidence.obs.camera.position()),
+        margin: v.self_margin,
+    };
     let mut out = Visibility::default();
-    for (label, part) in model.part_samples(v.samples) {
-        let expected = expected_visible(evidence, model, pose, &part, v);
-        let unseen = expected
-            .iter()
-            .filter(|p| {
-                evidence
-                    .target_tree
-                    .nearest_within(p, v.seen_radius)
-                    .is_none()
-            })
-            .count();
-        let violated = too_many_unseen(unseen, expected.len(), v);
+    let mut parts = model.part_samples(v.samples);
+    // The handle first: it is what a turned hypothesis fails on.
+    parts.sort_by_key(|(label, _)| *label != ASYMMETRIC);
+    for (label, part) in parts {
+        let c = part_candidates(evidence, model, pose, &part, v);
+        // The unseen count only grows the violation, and every seen candidate counted as
+        // expected bounds it from below: once that bound is violated, so is the part.
+        let mut unseen = 0;
+        let mut certain = false;
+        for &i in &c.unseen {
+            if !occlusion.hides(i) {
+                unseen += 1;
+                if too_many_unseen(unseen, unseen + c.seen.len(), v) {
+                    certain = true;
+                    break;
+                }
+            }
+        }
+        if certain {
+            out.violated = true;
+            if violation_only {
+                break;
+            }
+            continue;
+        }
+        let need_expected = if label == ASYMMETRIC && !violation_only {
+            v.min_points
+        } else {
+            0
+        };
+        let mut seen_visible = 0;
+        let mut seen_left = c.seen.iter();
+        // Each visible seen candidate adds to the expected count, which can only end a
+        // violation; stop once it is ended and enough are expected.
+        while too_many_unseen(unseen, unseen + seen_visible, v)
+            || unseen + seen_visible < need_expected
+        {
+            let Some(&i) = seen_left.next() else { break };
+            if !occlusion.hides(i) {
+                seen_visible += 1;
+            }
+        }
+        let expected = unseen + seen_visible;
+        let violated = too_many_unseen(unseen, expected, v);
         out.violated |= violated;
-        if label == ASYMMETRIC && !violated && expected.len() >= v.min_points {
+        if violated && violation_only {
+            break;
+        }
+        if label == ASYMMETRIC && !violated && expected >= v.min_points {
             out.asymmetric_seen = true;
         }
     }

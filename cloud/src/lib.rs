@@ -1,4 +1,4 @@
-//! Point-cloud kernel: points, KD-tree, nearest-point grid, voxel grid, normals, table-frame poses, planar
+//! Point-cloud kernel: points, KD-tree, nearest-point grid, fixed-radius grid, voxel grid, normals, table-frame poses, planar
 //! footprints, obstacle primitives with exact ray intersection, and PCD/PLY I/O.
 //!
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
@@ -13,6 +13,7 @@ pub mod planar;
 pub mod point;
 pub mod pose;
 pub mod primitives;
+pub mod radius_grid;
 pub mod voxel;
 
 pub use kdtree::KdTree;
@@ -21,4 +22,5 @@ pub use normals::estimate_normals;
 pub use point::{bounds, centroid, Point};
 pub use pose::Pose2;
 pub use primitives::Primitive;
+pub use radius_grid::RadiusGrid;
 pub use voxel::{voxel_downsample, VoxelGrid, VoxelMode};

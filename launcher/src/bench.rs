@@ -78,8 +78,35 @@ pub struct GraphBench {
     pub stages: Vec<StageRow>,
     /// Scan published → command published (ms).
     pub decision_cycle_ms: Percentiles,
+    /// The slowest decision cycles, slowest first, each with its stages' latencies: where a
+    /// tail comes from.
+    pub slowest: Vec<SlowCycle>,
     /// The other processes (pr2sim, recorder): CPU and memory.
     pub others: Vec<(String, Usage)>,
+}
+
+/// How many of the slowest cycles the table breaks down.
+const SLOWEST_SHOWN: usize = 5;
+
+/// One decision cycle taken apart.
+#[derive(Clone, Debug, Serialize)]
+pub struct SlowCycle {
+    /// The scene of its run (from the log's `run` metadata), or the log's number.
+    pub run: String,
+    pub seq: u64,
+    pub cycle_ms: f64,
+    /// Each stage's latency in this cycle (ms), in graph order; NaN where the log lacks it.
+    pub stage_ms: Vec<f64>,
+}
+
+/// The scene a log's run was on, else `log N`.
+fn run_name(log: &Log, index: usize) -> String {
+    log.metadata
+        .get("run")
+        .and_then(|m| m.get("toml"))
+        .and_then(|t| toml::from_str::<toml::Table>(t).ok())
+        .and_then(|t| t.get("scene").and_then(|s| s.as_str()).map(str::to_string))
+        .unwrap_or_else(|| format!("log {index}"))
 }
 
 fn publish_times(log: &Log) -> BTreeMap<(&'static str, u64), u64> {
@@ -101,9 +128,10 @@ fn usage_of(log: &Log) -> BTreeMap<String, Usage> {
 pub fn from_logs(logs: &[Log]) -> GraphBench {
     let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); stages().count()];
     let mut cycle = Vec::new();
+    let mut slowest = Vec::new();
     let mut usage: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     let mut observations = 0;
-    for log in logs {
+    for (index, log) in logs.iter().enumerate() {
         let t = publish_times(log);
         let ms = |a: Option<&u64>, b: Option<&u64>| match (a, b) {
             (Some(&a), Some(&b)) if b >= a && a > 0 => Some((b - a) as f64 / 1e6),
@@ -111,13 +139,22 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
         };
         for seq in log.of("scan").map(|m| m.stamp().seq) {
             observations += 1;
+            let mut stage_ms = Vec::new();
             for (k, (_, input, output)) in stages().enumerate() {
-                if let Some(x) = ms(t.get(&(input, seq)), t.get(&(output, seq))) {
+                let x = ms(t.get(&(input, seq)), t.get(&(output, seq)));
+                if let Some(x) = x {
                     per_stage[k].push(x);
                 }
+                stage_ms.push(x.unwrap_or(f64::NAN));
             }
             if let Some(x) = ms(t.get(&("scan", seq)), t.get(&("command", seq))) {
                 cycle.push(x);
+                slowest.push(SlowCycle {
+                    run: run_name(log, index),
+                    seq,
+                    cycle_ms: x,
+                    stage_ms,
+                });
             }
         }
         for (name, u) in usage_of(log) {
@@ -150,11 +187,14 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
             )
         })
         .collect();
+    slowest.sort_by(|a, b| b.cycle_ms.total_cmp(&a.cycle_ms));
+    slowest.truncate(SLOWEST_SHOWN);
     GraphBench {
         logs: logs.len(),
         observations,
         stages: rows,
         decision_cycle_ms: Percentiles::of(&cycle),
+        slowest,
         others,
     }
 }
@@ -239,6 +279,31 @@ pub fn graph_table(b: &GraphBench) -> String {
          startup (reading the cache of derived data) included\n",
         b.decision_cycle_ms.p50
     );
+    s += &slowest_table(b);
+    s
+}
+
+/// The slowest cycles, each stage's share of it; "between" is the rest (hand-offs, waiting).
+fn slowest_table(b: &GraphBench) -> String {
+    if b.slowest.is_empty() {
+        return String::new();
+    }
+    let mut s = format!(
+        "slowest decision cycles (ms):\n{:<14} {:>4} {:>7}",
+        "run", "seq", "cycle"
+    );
+    for r in &b.stages {
+        s += &format!(" {:>10}", r.stage);
+    }
+    s += &format!(" {:>8}\n", "between");
+    for c in &b.slowest {
+        s += &format!("{:<14} {:>4} {:>7.1}", c.run, c.seq, c.cycle_ms);
+        for x in &c.stage_ms {
+            s += &format!(" {x:>10.1}");
+        }
+        let staged: f64 = c.stage_ms.iter().filter(|x| x.is_finite()).sum();
+        s += &format!(" {:>8.1}\n", c.cycle_ms - staged);
+    }
     s
 }
 
