@@ -1,6 +1,7 @@
-//! Whether some point lies within a fixed radius of a query, exactly, in a few memory reads:
-//! the points bucketed in a dense grid of cells at least one radius across, so that a query
-//! looks at its own cell and the 26 around it and stops at the first point near enough.
+//! Which points, or whether some point, lie within a fixed radius of a query, exactly, in a few
+//! memory reads: the points bucketed in a dense grid of cells at least one radius across, so
+//! that a query looks at its own cell and the 26 around it (and, asked whether any is, stops at
+//! the first point near enough).
 
 use crate::{bounds, Point};
 
@@ -17,12 +18,19 @@ pub struct RadiusGrid {
     /// `points[starts[c]..starts[c + 1]]` lie in cell c (x fastest).
     starts: Vec<u32>,
     points: Vec<Point>,
+    /// Each of `points`' index in the slice the grid was built from.
+    index: Vec<u32>,
 }
 
 impl RadiusGrid {
     /// The finite ones of `points`, for queries of `radius` (m); an empty grid answers false.
     pub fn new(points: &[Point], radius: f32) -> Self {
-        let finite: Vec<Point> = points.iter().copied().filter(Point::is_finite).collect();
+        let (finite, original): (Vec<Point>, Vec<u32>) = points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_finite())
+            .map(|(i, p)| (*p, i as u32))
+            .unzip();
         let radius = if radius.is_finite() {
             radius.max(0.0)
         } else {
@@ -35,6 +43,7 @@ impl RadiusGrid {
             dims: [0; 3],
             starts: Vec::new(),
             points: Vec::new(),
+            index: Vec::new(),
         };
         let Some((lo, hi)) = bounds(&finite) else {
             return empty;
@@ -69,8 +78,10 @@ impl RadiusGrid {
         }
         let mut fill = starts.clone();
         let mut sorted = vec![Point::new(0.0, 0.0, 0.0); finite.len()];
-        for (p, &k) in finite.iter().zip(&keys) {
+        let mut index = vec![0u32; finite.len()];
+        for ((p, &k), &i) in finite.iter().zip(&keys).zip(&original) {
             sorted[fill[k] as usize] = *p;
+            index[fill[k] as usize] = i;
             fill[k] += 1;
         }
         Self {
@@ -80,6 +91,7 @@ impl RadiusGrid {
             dims,
             starts,
             points: sorted,
+            index,
         }
     }
 
@@ -93,6 +105,24 @@ impl RadiusGrid {
 
     /// Whether some point lies within the radius of `q` (inclusive).
     pub fn any_within(&self, q: &Point) -> bool {
+        self.visit_within(q, &mut |_| true)
+    }
+
+    /// The index (in the slice the grid was built from) of every point within the radius of
+    /// `q` (inclusive), in increasing order.
+    pub fn within(&self, q: &Point) -> Vec<u32> {
+        let mut out = Vec::new();
+        self.visit_within(q, &mut |i| {
+            out.push(i);
+            false
+        });
+        out.sort_unstable();
+        out
+    }
+
+    /// Calls `found` with each point's index within the radius of `q` until it returns true;
+    /// whether it did.
+    fn visit_within(&self, q: &Point, found: &mut dyn FnMut(u32) -> bool) -> bool {
         if self.points.is_empty() || !q.is_finite() {
             return false;
         }
@@ -124,11 +154,10 @@ impl RadiusGrid {
                     self.starts[row + xs.0] as usize,
                     self.starts[row + xs.1 + 1] as usize,
                 );
-                if self.points[a..b]
-                    .iter()
-                    .any(|p| p.distance_squared(q) <= self.radius2)
-                {
-                    return true;
+                for k in a..b {
+                    if self.points[k].distance_squared(q) <= self.radius2 && found(self.index[k]) {
+                        return true;
+                    }
                 }
             }
         }
@@ -169,6 +198,13 @@ mod tests {
                 let expected = tree.nearest_within(q, radius).is_some();
                 assert_eq!(grid.any_within(q), expected, "{q:?} at radius {radius}");
                 hits += usize::from(expected);
+                let mut all: Vec<u32> = tree
+                    .within(q, radius)
+                    .into_iter()
+                    .map(|i| i as u32)
+                    .collect();
+                all.sort_unstable();
+                assert_eq!(grid.within(q), all, "{q:?} at radius {radius}");
             }
             // Both answers occur, so the agreement says something.
             assert!(hits > 0 && hits < queries.len(), "{hits} hits at {radius}");

@@ -1,8 +1,8 @@
-//! Euclidean clustering of voxel centroids over a KD-tree: connected components of the graph
+//! Euclidean clustering of voxel centroids over a fixed-radius grid: connected components of the graph
 //! that links centroids closer than the tolerance, and the parting of a cluster at gaps.
 
 use cloud::planar::min_area_rect;
-use cloud::{KdTree, Point};
+use cloud::{KdTree, Point, RadiusGrid};
 use rayon::prelude::*;
 
 /// Each point's neighbours within `radius` (itself included), found once and shared by the
@@ -13,17 +13,10 @@ pub struct Neighbours {
 }
 
 impl Neighbours {
+    /// Each list in increasing index order.
     pub fn new(points: &[Point], radius: f32) -> Self {
-        let tree = KdTree::new(points);
-        let lists = points
-            .par_iter()
-            .map(|p| {
-                tree.within(p, radius)
-                    .into_iter()
-                    .map(|j| j as u32)
-                    .collect()
-            })
-            .collect();
+        let grid = RadiusGrid::new(points, radius);
+        let lists = points.par_iter().map(|p| grid.within(p)).collect();
         Self { radius, lists }
     }
 
