@@ -149,9 +149,11 @@ impl Registrar {
             Some(axis) => self.best_rotations(points, table_z, tmpl, init, axis),
             None => vec![init],
         };
-        // The lowest e wins; among equals the better-scored start (the order is fixed).
-        starts
-            .into_iter()
+        // The lowest e wins; among equals the better-scored start (the order is fixed). The
+        // starts run in parallel (a class with a handle has several, and is most of a first
+        // view), each fit kept in order.
+        let fits: Vec<ClassFit> = starts
+            .into_par_iter()
             .map(|start| {
                 let pose = align::icp(points, table_z, tmpl, start, iterations, &self.params);
                 ClassFit {
@@ -160,6 +162,8 @@ impl Registrar {
                     fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
                 }
             })
+            .collect();
+        fits.into_iter()
             .reduce(|best, fit| {
                 if fit.fitness.error < best.fitness.error {
                     fit
@@ -184,6 +188,7 @@ impl Registrar {
         let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
         let turns = self.params.axis_rotations.max(1);
         let mut scored: Vec<(f32, Pose2)> = (0..turns)
+            .into_par_iter()
             .map(|k| {
                 // The first is SAC-IA's pose itself, not turned by 0 (which rounds).
                 let turned = match k {
