@@ -126,7 +126,8 @@ impl Reduced {
 }
 
 /// An observation with what every hypothesis's weighing looks up in it, made once per update:
-/// a KD-tree over the target and the observed obstacles' depth image.
+/// a fixed-radius grid over the target (the radius of the `BeliefParams` it is made with, which
+/// must be those it is weighed with) and the observed obstacles' depth image.
 pub struct Evidence<'a> {
     pub obs: Observation<'a>,
     /// The target's points, asked whether one lies within `visibility.seen_radius`.

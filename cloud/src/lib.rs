@@ -1,5 +1,6 @@
-//! Point-cloud kernel: points, KD-tree, nearest-point grid, fixed-radius grid, voxel grid, normals, table-frame poses, planar
-//! footprints, obstacle primitives with exact ray intersection, and PCD/PLY I/O.
+//! Point-cloud kernel: points, KD-tree, nearest-point grid, fixed-radius grid, voxel grid,
+//! normals, table-frame poses, planar footprints, obstacle primitives with exact ray
+//! intersection, and PCD/PLY I/O.
 //!
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
 //! writers in [`io`], which take a path and report errors that name it.

@@ -36,17 +36,16 @@ impl RadiusGrid {
         } else {
             0.0
         };
-        let empty = Self {
-            radius2: radius * radius,
-            origin: Point::new(0.0, 0.0, 0.0),
-            inv_cell: 0.0,
-            dims: [0; 3],
-            starts: Vec::new(),
-            points: Vec::new(),
-            index: Vec::new(),
-        };
         let Some((lo, hi)) = bounds(&finite) else {
-            return empty;
+            return Self {
+                radius2: radius * radius,
+                origin: Point::new(0.0, 0.0, 0.0),
+                inv_cell: 0.0,
+                dims: [0; 3],
+                starts: Vec::new(),
+                points: Vec::new(),
+                index: Vec::new(),
+            };
         };
         let extent = [hi.x - lo.x, hi.y - lo.y, hi.z - lo.z];
         let volume: f64 = extent.iter().map(|&e| f64::from(e).max(1e-9)).product();

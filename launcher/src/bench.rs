@@ -99,14 +99,11 @@ pub struct SlowCycle {
     pub stage_ms: Vec<f64>,
 }
 
-/// The scene a log's run was on, else `log N`.
+/// The scene a log's run was on (its `run` metadata), else `log N`.
 fn run_name(log: &Log, index: usize) -> String {
-    log.metadata
-        .get("run")
-        .and_then(|m| m.get("toml"))
-        .and_then(|t| toml::from_str::<toml::Table>(t).ok())
-        .and_then(|t| t.get("scene").and_then(|s| s.as_str()).map(str::to_string))
-        .unwrap_or_else(|| format!("log {index}"))
+    crate::live::RunInfo::of_log(log, Path::new(""))
+        .map(|run| run.scene)
+        .unwrap_or_else(|_| format!("log {index}"))
 }
 
 fn publish_times(log: &Log) -> BTreeMap<(&'static str, u64), u64> {

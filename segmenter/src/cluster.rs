@@ -1,5 +1,5 @@
-//! Euclidean clustering of voxel centroids over a fixed-radius grid: connected components of the graph
-//! that links centroids closer than the tolerance, and the parting of a cluster at gaps.
+//! Euclidean clustering of voxel centroids over a fixed-radius grid: connected components of
+//! the graph that links centroids closer than the tolerance, and the parting of a cluster at gaps.
 
 use cloud::planar::min_area_rect;
 use cloud::{KdTree, Point, RadiusGrid};

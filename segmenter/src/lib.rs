@@ -23,8 +23,9 @@
 //! (1.5 cm) leaves two large, thick pieces that each stand on the table (objects 1.5–2 cm apart; a
 //! handle or a pot's far inside is none). `convexity.rs`: an LCCP-like split of a cluster at
 //! concave creases and steps between smooth voxel patches (a box on a box, a can against a
-//! box), small parts and a container's inside rejoined; on by default (its params say why). One neighbour search (`cluster::Neighbours`)
-//! serves the clustering and both splits. The target is the cluster the hint lies on (a point within 3 mm), else the first whose
+//! box), small parts and a container's inside rejoined; on by default (its params say why). One
+//! neighbour search (`cluster::Neighbours`, on a fixed-radius grid) serves the clustering and
+//! both splits. The target is the cluster the hint lies on (a point within 3 mm), else the first whose
 //! footprint holds it, else the nearest.
 //!
 //! *Invariant*: the library returns indices into the input points (read in place from shared
