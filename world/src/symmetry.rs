@@ -24,6 +24,15 @@ pub struct SymmetryParams {
     pub tolerance: f32,
     /// An axis is accepted only if at least this share of the surface is symmetric about it.
     pub min_share: f32,
+    /// An asymmetric part (asymmetric points linked within `part_link`) counts only if some
+    /// rotation moves one of its points this far (m) off the surface; a smaller one is made
+    /// symmetric. 1 cm is above what a fit can tell (the belief accepts a mean error of 8 mm):
+    /// a scanned cup's uneven floor (6.5 mm) cannot fix its yaw, while a handle (31–187 mm in
+    /// the built-in and third-party models) or a duck's head (28 mm) can.
+    pub min_part_deviation: f32,
+    /// Asymmetric points within this distance (m) belong to one part: 2.5 × the 5 mm sampling
+    /// spacing links a surface's neighbours and nothing across a gap.
+    pub part_link: f32,
 }
 
 impl Default for SymmetryParams {
@@ -32,6 +41,8 @@ impl Default for SymmetryParams {
             rotations: 12,
             tolerance: 0.003,
             min_share: 0.3,
+            min_part_deviation: 0.01,
+            part_link: 0.0125,
         }
     }
 }
@@ -51,23 +62,86 @@ fn rotated_on_surface(
     })
 }
 
-/// The label of every point for a vertical axis through (axis[0], axis[1]).
+/// How far (m) the farthest of `rotations − 1` rotations of `p` about the axis lies off the
+/// surface.
+fn deviation(shape: &TriMesh, p: &Point, axis: [f32; 2], rotations: usize) -> f32 {
+    let (dx, dy) = (p.x - axis[0], p.y - axis[1]);
+    (1..rotations)
+        .map(|k| {
+            let (s, c) = (std::f32::consts::TAU * k as f32 / rotations as f32).sin_cos();
+            let q = Point3::new(axis[0] + c * dx - s * dy, axis[1] + s * dx + c * dy, p.z);
+            shape.distance_to_local_point(&q, false)
+        })
+        .fold(0.0, f32::max)
+}
+
+/// The label of every point for a vertical axis through (axis[0], axis[1]): asymmetric where a
+/// rotation moves it off the surface by more than `tolerance`, unless its whole part stays
+/// within `min_part_deviation` (see [`SymmetryParams`]).
 pub fn revolve_labels(
     shape: &TriMesh,
     points: &[Point],
     axis: [f32; 2],
     params: &SymmetryParams,
 ) -> Vec<u8> {
-    points
+    let deviations: Vec<f32> = points
         .par_iter()
-        .map(|p| {
-            if rotated_on_surface(shape, p, axis, params.rotations, params.tolerance) {
+        .map(|p| deviation(shape, p, axis, params.rotations))
+        .collect();
+    let mut labels: Vec<u8> = deviations
+        .iter()
+        .map(|&d| {
+            if d <= params.tolerance {
                 REVOLVE
             } else {
                 ASYMMETRIC
             }
         })
-        .collect()
+        .collect();
+    for part in asymmetric_parts(points, &labels, params.part_link) {
+        let largest = part.iter().map(|&i| deviations[i]).fold(0.0, f32::max);
+        if largest < params.min_part_deviation {
+            for i in part {
+                labels[i] = REVOLVE;
+            }
+        }
+    }
+    labels
+}
+
+/// The asymmetric points grouped into parts: linked within `link`, each part's indices
+/// ascending, parts in the order of their first point (deterministic).
+fn asymmetric_parts(points: &[Point], labels: &[u8], link: f32) -> Vec<Vec<usize>> {
+    let index: Vec<usize> = (0..points.len())
+        .filter(|&i| labels[i] == ASYMMETRIC)
+        .collect();
+    let subset: Vec<Point> = index.iter().map(|&i| points[i]).collect();
+    let grid = cloud::RadiusGrid::new(&subset, link);
+    let mut part_of = vec![usize::MAX; subset.len()];
+    let mut parts = Vec::new();
+    for seed in 0..subset.len() {
+        if part_of[seed] != usize::MAX {
+            continue;
+        }
+        let id = parts.len();
+        part_of[seed] = id;
+        let mut members = vec![seed];
+        let mut next = 0;
+        while next < members.len() {
+            for j in grid.within(&subset[members[next]]) {
+                let j = j as usize;
+                if part_of[j] == usize::MAX {
+                    part_of[j] = id;
+                    members.push(j);
+                }
+            }
+            next += 1;
+        }
+        let mut part: Vec<usize> = members.into_iter().map(|k| index[k]).collect();
+        part.sort_unstable();
+        parts.push(part);
+    }
+    parts
 }
 
 fn share(shape: &TriMesh, probe: &[Point], axis: [f32; 2], params: &SymmetryParams) -> f32 {

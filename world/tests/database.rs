@@ -50,6 +50,35 @@ fn builtin_pan_handle_is_asymmetric_and_body_symmetric() {
     );
 }
 
+/// A round cylinder with a lug on its side. A lug that stands 4 mm proud (a scan's dent or bump)
+/// cannot tell one yaw from another and must not make the object asymmetric; one that stands
+/// 25 mm proud (a short handle) must stay an asymmetric part.
+#[test]
+fn a_small_asymmetric_part_is_symmetric_and_a_large_one_is_not() {
+    let model = |proud: f32| {
+        let (radius, into_wall) = (0.04, 0.005);
+        let mut mesh = world::mesh::cylinder(radius, 0.1, 48);
+        let lug = world::mesh::cuboid([proud + into_wall, 0.015, 0.015]).transformed(
+            &nalgebra::Isometry3::translation(
+                radius - into_wall + (proud + into_wall) / 2.0,
+                0.0,
+                0.05,
+            ),
+        );
+        mesh.append(&lug);
+        world::ObjectModel::from_mesh("lugged", mesh, None, Vec::new(), &DatabaseParams::default())
+            .unwrap()
+    };
+    let small = model(0.004);
+    assert!(small.axis.is_some(), "the cylinder's axis is found");
+    assert!(small.symmetric_whole(), "a 4 mm lug leaves it symmetric");
+    assert_eq!(small.grasps.len(), 8, "rim grasps, as for a glass");
+    let large = model(0.025);
+    assert!(!large.symmetric_whole(), "a 25 mm lug is a part");
+    let lug = share(&large.points, &large.labels, |p| p.x > 0.045, ASYMMETRIC);
+    assert!(lug > 0.99, "the lug's asymmetric share {lug}");
+}
+
 /// The built-in mug written as an OBJ in centimetres with +y up, its axis off the origin:
 /// loading it through a manifest must find the axis and label the handle.
 #[test]

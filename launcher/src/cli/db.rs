@@ -41,6 +41,7 @@ pub fn db(command: DbCommand) -> Result<()> {
                 mib(built.bytes)
             );
             print!("{}", describe(&built.header));
+            print_classes(&location, &args.db, &params)?;
         }
         DbCommand::Info(args) => {
             let params = pipeline::load_stage_params(args.params.as_deref())?;
@@ -59,6 +60,7 @@ pub fn db(command: DbCommand) -> Result<()> {
                         seen.read_ms
                     );
                     print!("{}", describe(header));
+                    print_classes(&location, &args.db, &params)?;
                 }
                 (Some(path), Err(why)) => {
                     println!("cache {}: not usable — {why}", path.display());
@@ -67,6 +69,41 @@ pub fn db(command: DbCommand) -> Result<()> {
                 (None, _) => println!("the cache is off (VANTAGE_CACHE=off)"),
             }
         }
+    }
+    Ok(())
+}
+
+/// What a user must check of each class before trusting a run: its size as the stages see it
+/// (after `up` and `scale`), whether a revolve axis was found and how much of the surface it
+/// explains, and the grasps it has. A round cup "asymmetric" here keeps its yaw open forever.
+fn print_classes(location: &Location, spec: &str, params: &pipeline::StageParams) -> Result<()> {
+    let opened = cache::open(location, spec, params, pipeline::Parts::NONE, &mut |m| {
+        eprintln!("{m}")
+    })
+    .with_context(|| format!("loading the database {spec}"))?;
+    println!("  class                 across mm  height mm  points  revolve axis (x, y) mm   symmetric  grasps");
+    for o in &opened.db.objects {
+        let symmetric = o
+            .labels
+            .iter()
+            .filter(|&&l| l == world::symmetry::REVOLVE)
+            .count() as f64
+            / o.labels.len().max(1) as f64;
+        let axis = o.axis.map_or("none".to_string(), |a| {
+            format!("({:+.1}, {:+.1})", a[0] * 1000.0, a[1] * 1000.0)
+        });
+        let across = cloud::bounds(&o.points)
+            .map_or(0.0, |(lo, hi)| (hi.x - lo.x).max(hi.y - lo.y) * 1000.0);
+        println!(
+            "  {:<20} {:>10.0} {:>10.0} {:>7}  {:<22} {:>9.0}% {:>7}",
+            o.name,
+            across,
+            o.height() * 1000.0,
+            o.points.len(),
+            axis,
+            100.0 * symmetric,
+            o.grasps.len()
+        );
     }
     Ok(())
 }
