@@ -6,13 +6,14 @@ use std::path::Path;
 
 use planner::Policy;
 use rayon::prelude::*;
-use world::random_scene::{random_scene, RandomSceneParams};
+use world::random_scene::family_scene;
 use world::{builtin_scene, Database, Scene, WorldError, BUILTIN_SCENES};
 
 use crate::episode::{run_episode, Stages};
 use crate::summary::{Outcome, Summary};
 
-/// `paper` (the built-in scenes), `random:N` (seeded from `seed`), or a folder of scene TOMLs.
+/// `paper` (the built-in scenes), `FAMILY:N` (N scenes of one of the seeded families,
+/// [`world::random_scene::FAMILIES`], from `seed` on), or a folder of scene TOMLs.
 pub fn load_scenes(spec: &str, db: &Database, seed: u64) -> Result<Vec<Scene>, WorldError> {
     if spec == "paper" {
         return Ok(BUILTIN_SCENES
@@ -20,23 +21,24 @@ pub fn load_scenes(spec: &str, db: &Database, seed: u64) -> Result<Vec<Scene>, W
             .filter_map(|name| builtin_scene(name))
             .collect());
     }
-    if let Some(n) = spec.strip_prefix("random:") {
+    let family = spec.split_once(':').filter(|_| !Path::new(spec).is_dir());
+    if let Some((family, n)) = family {
         let n: u64 = n.parse().map_err(|_| {
             WorldError::invalid(
                 spec,
-                "random:N needs a whole number of scenes, e.g. random:100",
+                format!("{family}:N needs a whole number of scenes, e.g. {family}:100"),
             )
         })?;
         return (0..n)
             .into_par_iter()
-            .map(|i| random_scene(db, seed.wrapping_add(i), &RandomSceneParams::default()))
+            .map(|i| family_scene(db, family, seed.wrapping_add(i)))
             .collect();
     }
     let dir = Path::new(spec);
     if !dir.is_dir() {
         return Err(WorldError::invalid(
             spec,
-            "--scenes takes `paper`, `random:N` or a folder of scene TOML files",
+            "--scenes takes `paper`, `random:N`, `behind:N` or a folder of scene TOML files",
         ));
     }
     let mut files: Vec<_> = std::fs::read_dir(dir)

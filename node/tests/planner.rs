@@ -142,6 +142,7 @@ fn planner_process_matches_the_library() {
             history: &history,
             rig: &rig,
             target_size: None,
+            target_views: history.len(),
         });
         let deadline = Instant::now() + Duration::from_secs(60);
         let got = loop {

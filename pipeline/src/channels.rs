@@ -79,6 +79,9 @@ pub struct SegmentsInfo {
     pub table_plane: [f32; 4],
     /// At most [`MAX_PRIMITIVES`], obstacle k's at index k.
     pub primitives: Vec<Primitive>,
+    /// The scan's target hint, carried through for the planner: where to look for a target
+    /// no view has shown yet (NaN when a log from before it was kept says nothing).
+    pub hint: Point,
 }
 
 impl SegmentsInfo {

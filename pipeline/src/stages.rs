@@ -52,6 +52,7 @@ impl Stage for SegmentStage {
         let mut info = SegmentsInfo {
             sensor_pose: scan.sensor_pose,
             robot: scan.robot,
+            hint: scan.hint,
             ..Default::default()
         };
         let t = scan.sensor_pose.translation.vector;
@@ -68,6 +69,13 @@ impl Stage for SegmentStage {
                 return (Segmented::failed(info, note), ());
             }
             Err(e) => {
+                // The obstacles still go out: the planner looks for the target behind them.
+                if let SegmentError::TargetNotFound { scene, .. } = &e {
+                    let mut out = segmented(scan, scene);
+                    out.segments.info.status = SegmentStatus::TargetNotFound;
+                    out.note = Some(format!("segmentation: {e}"));
+                    return (out, ());
+                }
                 info.status = status_of(&e);
                 let note = Some(format!("segmentation: {e}"));
                 return (Segmented::failed(info, note), ());
@@ -87,6 +95,7 @@ pub fn segmented(scan: &Scan<'_>, seg: &segmenter::Segments) -> Segmented {
     let mut info = SegmentsInfo {
         sensor_pose: scan.sensor_pose,
         robot: scan.robot,
+        hint: scan.hint,
         ..Default::default()
     };
     let n = seg.table.normal;
@@ -329,6 +338,9 @@ pub struct PlanState {
     /// The target's horizontal span and height above the table, the largest seen (m).
     #[serde(default)]
     pub target_size: Option<[f32; 2]>,
+    /// Views that showed the target.
+    #[serde(default)]
+    pub target_views: usize,
 }
 
 /// A target's horizontal span (its widest extent over 16 directions, within 2 % of its
@@ -425,6 +437,7 @@ impl Stage for PlanStage<'_, '_> {
         if seg.ok() {
             let target = seg.target();
             let table_z = seg.info.table_z_under(&target);
+            state.target_views += 1;
             state.table_z = Some(table_z);
             state.table_height = Some(seg.info.table_z_at(0.0, 0.0).unwrap_or(table_z));
             state.primitives = seg.info.primitives.clone();
@@ -433,12 +446,24 @@ impl Stage for PlanStage<'_, '_> {
                 state.target_size = Some([span.max(s0), height.max(h0)]);
             }
         }
+        // No view has shown the target yet: this view's table and obstacles are what to look
+        // past for it.
+        let searching = state.target_size.is_none() && belief.hypotheses.is_empty();
+        let not_found = seg.info.status == SegmentStatus::TargetNotFound;
+        if searching && not_found {
+            let hint = seg.info.hint;
+            if let Some(z) = seg.info.table_z_at(hint.x, hint.y) {
+                state.table_z = Some(z);
+                state.table_height = Some(seg.info.table_z_at(0.0, 0.0).unwrap_or(z));
+            }
+            state.primitives = seg.info.primitives.clone();
+        }
         let rig = self.rig.unwrap_or(Rig {
             radius: world::scene::RobotStart::default().radius,
             head_height: self.head_height,
             table_height: state.table_height.unwrap_or_default(),
         });
-        if belief.hypotheses.is_empty() && !seg.ok() && state.history.len() == 1 {
+        if belief.hypotheses.is_empty() && !seg.ok() && !not_found && state.history.len() == 1 {
             let why = format!(
                 "target not visible at the first view ({})",
                 seg.info.status.describe()
@@ -450,14 +475,25 @@ impl Stage for PlanStage<'_, '_> {
             };
             return (decision, state);
         }
-        let command = self.planner.next(&Situation {
+        let situation = Situation {
             belief,
             primitives: &state.primitives,
             table_z: state.table_z.unwrap_or(rig.table_height),
             history: &state.history,
             rig: &rig,
             target_size: state.target_size,
-        });
+            target_views: state.target_views,
+        };
+        if searching && not_found {
+            // Not seen is not unknown: giving up here means the target was not found.
+            let decision = Decision {
+                command: self.planner.search(&situation, seg.info.hint),
+                unknown: false,
+                believed: None,
+            };
+            return (decision, state);
+        }
+        let command = self.planner.next(&situation);
         let decision = Decision {
             unknown: matches!(command, Command::GiveUp { .. })
                 && !belief.fits(self.planner.models, &self.planner.belief_params),

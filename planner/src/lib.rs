@@ -13,7 +13,8 @@
 //! it, self-occlusion looked up per direction bin in the object frame and cast once per sample
 //! and bin, on demand, then kept; primitives near the lines of sight); `gain.rs` (Δ(a), eq.
 //! 21–23 with the normalised belief, on what a view would show that no earlier view showed;
-//! `expected_gain` is the sum itself); `optimal.rs` (small abstract instances of the problem:
+//! `expected_gain` is the sum itself); `search.rs` (while no view has shown the target: the
+//! view expected to show most of the hint's place per cost); `optimal.rs` (small abstract instances of the problem:
 //! greedy against the optimal adaptive policy by memoised exhaustive search, and §IV-C's bound);
 //! `lib.rs::Planner::next`: grasp when settled (from where the robot stands, else the nearest
 //! grid pose that reaches), a verification view when only the handle is unconfirmed, else the
@@ -28,6 +29,7 @@ pub mod actions;
 pub mod gain;
 pub mod optimal;
 pub mod params;
+pub mod search;
 pub mod visibility;
 
 use std::sync::Arc;
@@ -85,6 +87,9 @@ pub struct Situation<'a> {
     /// The target's size as seen so far (largest over the views): horizontal span and height
     /// above the table (m); `None` before any view showed it.
     pub target_size: Option<[f32; 2]>,
+    /// How many of the views in `history` showed the target (those that looked for it and
+    /// found nothing do not count towards "unknown").
+    pub target_views: usize,
 }
 
 pub struct Planner<'m> {
@@ -285,7 +290,7 @@ impl<'m> Planner<'m> {
                 };
             }
         }
-        let seen = s.history.len();
+        let seen = s.target_views;
         if seen >= self.params.views_before_unknown {
             return Command::GiveUp {
                 why: format!("no class fits the target, seen from {seen} views"),

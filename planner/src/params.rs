@@ -74,6 +74,11 @@ pub struct PlannerParams {
     pub seed: u64,
     /// Self-occlusion is looked up per direction in the object frame, in bins of this (deg).
     pub direction_bin_deg: f32,
+    /// While no view has shown the target, a view is taken only if it is expected to show at
+    /// least this share of an object at the hint that no view so far showed (the mean over the
+    /// classes, each placed at the hint): a fifth of a mug is a handle or a side, enough for
+    /// the segmenter to find it; less is a glimpse past an occluder's edge.
+    pub search_min_share: f32,
 }
 
 impl Default for PlannerParams {
@@ -91,6 +96,7 @@ impl Default for PlannerParams {
             larger_than_classes: 1.3,
             seed: 0,
             direction_bin_deg: 4.0,
+            search_min_share: 0.2,
         }
     }
 }

@@ -97,8 +97,14 @@ pub enum SegmentError {
     NoTable { inliers: usize, samples: usize },
     #[error("nothing stands on the table")]
     NothingOnTable,
+    /// `scene`: the table and every cluster as an obstacle, for a planner that looks for the
+    /// target behind them.
     #[error("no cluster within {max} m of the hint (nearest at {nearest} m)")]
-    TargetNotFound { nearest: f32, max: f32 },
+    TargetNotFound {
+        nearest: f32,
+        max: f32,
+        scene: Box<Segments>,
+    },
 }
 
 /// Least share of the sampled points the table must hold.
@@ -289,47 +295,6 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
     let table_points = cell_centroids(pts, &table_sample, params.table_cell, table_hull.vertices());
 
-    // The target: the cluster the hint lies on (a point within `hint_on_surface`: a user
-    // clicks a point of the cloud), nearest first; else the first cluster whose footprint holds
-    // the hint below its top (the hint inside the object, as a previous estimate's centre is);
-    // else the one with the point nearest the hint. A footprint is the hull of what is seen, so
-    // a neighbour's (a box under a box) can reach over the object the user clicked.
-    let nearest_point: Vec<f32> = (0..clusters.len())
-        .map(|k| {
-            members[k]
-                .iter()
-                .map(|&i| pts[i].distance(&input.hint))
-                .fold(f32::INFINITY, f32::min)
-        })
-        .collect();
-    let holds_hint = |k: usize| -> bool {
-        let top = members[k]
-            .iter()
-            .map(|&i| pts[i].z)
-            .fold(f32::NEG_INFINITY, f32::max);
-        footprints[k].0.contains([input.hint.x, input.hint.y], 0.0)
-            && input.hint.z <= top + params.max_hint_distance
-    };
-    let closest = |ks: &mut dyn Iterator<Item = usize>| {
-        ks.min_by(|&a, &b| nearest_point[a].total_cmp(&nearest_point[b]))
-    };
-    let target_k =
-        closest(&mut (0..clusters.len()).filter(|&k| nearest_point[k] <= params.hint_on_surface))
-            .or_else(|| (0..clusters.len()).find(|&k| holds_hint(k)))
-            .or_else(|| closest(&mut (0..clusters.len())))
-            .expect("clusters is not empty");
-    let nearest = if holds_hint(target_k) {
-        0.0
-    } else {
-        nearest_point[target_k]
-    };
-    if nearest > params.max_hint_distance {
-        return Err(SegmentError::TargetNotFound {
-            nearest,
-            max: params.max_hint_distance,
-        });
-    }
-
     // Obstacles: a primitive each, fitted on the cluster's voxel centroids.
     let cluster_points = |k: usize| -> Vec<Point> {
         clusters[k]
@@ -362,6 +327,68 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             (k, primitive, fit_share)
         })
         .collect();
+
+    // The target: the cluster the hint lies on (a point within `hint_on_surface`: a user
+    // clicks a point of the cloud), nearest first; else the first cluster whose footprint holds
+    // the hint below its top (the hint inside the object, as a previous estimate's centre is);
+    // else the first whose fitted primitive holds it (a pan's rim seen past an occluder: the
+    // arc's hull misses the centre, the cylinder through it does not); else the one with the
+    // point nearest the hint. A footprint is the hull of what is seen, so a neighbour's (a box
+    // under a box) can reach over the object the user clicked.
+    let nearest_point: Vec<f32> = (0..clusters.len())
+        .map(|k| {
+            members[k]
+                .iter()
+                .map(|&i| pts[i].distance(&input.hint))
+                .fold(f32::INFINITY, f32::min)
+        })
+        .collect();
+    let holds_hint = |k: usize| -> bool {
+        let top = members[k]
+            .iter()
+            .map(|&i| pts[i].z)
+            .fold(f32::NEG_INFINITY, f32::max);
+        footprints[k].0.contains([input.hint.x, input.hint.y], 0.0)
+            && input.hint.z <= top + params.max_hint_distance
+    };
+    let closest = |ks: &mut dyn Iterator<Item = usize>| {
+        ks.min_by(|&a, &b| nearest_point[a].total_cmp(&nearest_point[b]))
+    };
+    let target_k =
+        closest(&mut (0..clusters.len()).filter(|&k| nearest_point[k] <= params.hint_on_surface))
+            .or_else(|| (0..clusters.len()).find(|&k| holds_hint(k)))
+            .or_else(|| (0..clusters.len()).find(|&k| fitted[k].1.contains(&input.hint)))
+            .or_else(|| closest(&mut (0..clusters.len())))
+            .expect("clusters is not empty");
+    let nearest = if holds_hint(target_k) || fitted[target_k].1.contains(&input.hint) {
+        0.0
+    } else {
+        nearest_point[target_k]
+    };
+    let found = nearest <= params.max_hint_distance;
+
+    if !found {
+        let obstacles = fitted
+            .iter()
+            .map(|(k, primitive, fit_share)| Obstacle {
+                indices: std::mem::take(&mut members[*k]),
+                primitive: *primitive,
+                fit_share: *fit_share,
+            })
+            .collect();
+        return Err(SegmentError::TargetNotFound {
+            nearest,
+            max: params.max_hint_distance,
+            scene: Box::new(Segments {
+                table_hull,
+                table: plane,
+                target: Vec::new(),
+                obstacles,
+                table_points,
+                non_finite,
+            }),
+        });
+    }
 
     // Pieces of the target that an occluder cut off join it.
     let target_pts = cluster_points(target_k);

@@ -393,3 +393,66 @@ fn degenerate_input_gives_typed_results() {
         Err(SegmentError::TargetNotFound { .. })
     ));
 }
+
+/// Behind a tall box the target is often wholly hidden: then the segmenter must say so (and
+/// still give the obstacles, for a planner that looks past them), never take a neighbour for
+/// it. A target segment counts as a neighbour when most of its points are another body's.
+#[test]
+fn a_hidden_target_is_not_found_and_never_a_neighbour() {
+    let db = Database::builtin();
+    let (mut hidden, mut not_found, mut neighbours) = (0, 0, Vec::new());
+    for seed in 0..40 {
+        let scene = random_scene(&db, 7_000 + seed, &RandomSceneParams::behind_tall_box()).unwrap();
+        let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+        let robot = RobotPose {
+            theta: scene.robot.theta,
+            torso: scene.robot.torso,
+        };
+        let scan = sim.scan(robot, seed);
+        let truth_id = sim.target_id();
+        let visible = scan.truth.iter().filter(|&&t| t == truth_id).count();
+        let input = SegmenterInput {
+            points: &scan.points,
+            sensor: Point::from(scan.sensor_pose.translation.vector),
+            hint: hint(&scene, &db),
+        };
+        hidden += usize::from(visible == 0);
+        match segment(&input, &params()) {
+            Ok(seg) => {
+                let own = seg
+                    .target
+                    .iter()
+                    .filter(|&&i| scan.truth[i] == truth_id)
+                    .count();
+                if 2 * own < seg.target.len() {
+                    neighbours.push(format!(
+                        "seed {}: {} of {} target points are the target's ({visible} visible)",
+                        7_000 + seed,
+                        own,
+                        seg.target.len()
+                    ));
+                }
+            }
+            Err(SegmentError::TargetNotFound { scene, .. }) => {
+                not_found += 1;
+                assert!(!scene.obstacles.is_empty(), "the obstacles still come out");
+                assert!(scene.target.is_empty());
+            }
+            Err(e) => panic!("seed {}: {e}", 7_000 + seed),
+        }
+    }
+    eprintln!("{hidden} of 40 targets wholly hidden, {not_found} not found");
+    assert!(
+        hidden >= 5,
+        "the family hides some targets wholly ({hidden})"
+    );
+    assert!(
+        not_found >= hidden,
+        "{not_found} not found, {hidden} hidden"
+    );
+    assert!(
+        neighbours.is_empty(),
+        "neighbours taken:\n{}",
+        neighbours.join("\n")
+    );
+}

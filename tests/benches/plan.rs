@@ -40,6 +40,7 @@ fn bench(c: &mut Criterion) {
         history: &history,
         rig: &rig,
         target_size: None,
+        target_views: history.len(),
     };
     let new_planner = || {
         Planner::new(

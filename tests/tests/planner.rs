@@ -49,6 +49,7 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
         history: &history,
         rig: &rig,
         target_size: None,
+        target_views: history.len(),
     };
     let here = planner.expected_gains(&situation, &[start]);
     assert_eq!(
@@ -120,6 +121,7 @@ fn no_fit_is_unknown_only_after_looking_or_when_the_target_is_larger_than_every_
             history,
             rig: &rig,
             target_size: size,
+            target_views: history.len(),
         })
     };
     let mug_sized = Some([0.1, 0.1]);

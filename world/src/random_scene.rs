@@ -1,5 +1,7 @@
-//! Seeded random scenes: a target partly, not wholly, hidden from the start pose by one to four
-//! obstacles or other database objects, nothing intersecting, everything on the table.
+//! Seeded random scenes: a target partly hidden from the start pose by one to four obstacles or
+//! other database objects, nothing intersecting, everything on the table; or, in the
+//! [`RandomSceneParams::behind_tall_box`] family, a target behind a tall box that hides the
+//! telling part and often all of it.
 
 use parry3d::query::distance;
 use parry3d::shape::ConvexPolyhedron;
@@ -29,6 +31,23 @@ pub struct RandomSceneParams {
     pub max_attempts: usize,
     /// Image downscale for the visibility check (4: a 160 × 120 render).
     pub check_downscale: usize,
+    /// What stands between the robot and the target.
+    pub first_occluder: FirstOccluder,
+}
+
+/// The first occluder, the one between the target and the robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum FirstOccluder {
+    /// A plain shape or a database object, as every other occluder.
+    Any,
+    /// A box `footprint` (depth along the line of sight, width across it, m) and a height drawn
+    /// from `height`, turned at most `max_turn` (rad) from facing the robot.
+    TallBox {
+        footprint: [f32; 2],
+        height: [f32; 2],
+        max_turn: f32,
+    },
 }
 
 impl Default for RandomSceneParams {
@@ -40,8 +59,52 @@ impl Default for RandomSceneParams {
             shape_probability: 0.6,
             max_attempts: 500,
             check_downscale: 4,
+            first_occluder: FirstOccluder::Any,
         }
     }
+}
+
+/// The families of seeded scenes, by name: `random` (a target partly hidden by 1–4 occluders)
+/// and `behind` ([`RandomSceneParams::behind_tall_box`]).
+pub const FAMILIES: [&str; 2] = ["random", "behind"];
+
+impl RandomSceneParams {
+    /// The parameters of the family `name` (one of [`FAMILIES`]).
+    pub fn family(name: &str) -> Option<Self> {
+        match name {
+            "random" => Some(Self::default()),
+            "behind" => Some(Self::behind_tall_box()),
+            _ => None,
+        }
+    }
+
+    /// The hard family: a tall box (7 × 16 cm, 18–28 cm high) stands 3–10 cm in front of the
+    /// target's footprint and hides 50–100 % of it from the start pose — the handle, most of the body, or
+    /// all of it — with up to three more occluders anywhere.
+    pub fn behind_tall_box() -> Self {
+        Self {
+            hidden_share: [0.5, 1.0],
+            first_occluder: FirstOccluder::TallBox {
+                footprint: [0.07, 0.16],
+                height: [0.18, 0.28],
+                max_turn: 0.3,
+            },
+            ..Self::default()
+        }
+    }
+}
+
+/// Scene `seed` of the family `family` (one of [`FAMILIES`]), named `FAMILY-SEED`.
+pub fn family_scene(db: &Database, family: &str, seed: u64) -> Result<Scene, WorldError> {
+    let params = RandomSceneParams::family(family).ok_or_else(|| {
+        WorldError::invalid(
+            family,
+            format!("no such scene family; there are {}", FAMILIES.join(", ")),
+        )
+    })?;
+    let mut scene = random_scene(db, seed, &params)?;
+    scene.name = format!("{family}-{seed}");
+    Ok(scene)
 }
 
 /// Draws scenes from `seed` until one satisfies every rule; the same seed gives the same scene.
@@ -56,7 +119,7 @@ pub fn random_scene(
         return Err(WorldError::invalid(&origin, "the database has no objects"));
     }
     for _ in 0..params.max_attempts {
-        let scene = draw(db, &mut rng, seed, params.shape_probability);
+        let scene = draw(db, &mut rng, seed, params);
         if accept(&scene, db, params)? {
             return Ok(scene);
         }
@@ -67,7 +130,7 @@ pub fn random_scene(
     ))
 }
 
-fn draw(db: &Database, rng: &mut ChaCha8Rng, seed: u64, shape_probability: f32) -> Scene {
+fn draw(db: &Database, rng: &mut ChaCha8Rng, seed: u64, params: &RandomSceneParams) -> Scene {
     let table = Table::default();
     let robot = RobotStart {
         radius: 1.0,
@@ -91,6 +154,35 @@ fn draw(db: &Database, rng: &mut ChaCha8Rng, seed: u64, shape_probability: f32) 
     };
     let others = rng.random_range(1..=4);
     for k in 0..others {
+        if let (
+            0,
+            FirstOccluder::TallBox {
+                footprint,
+                height,
+                max_turn,
+            },
+        ) = (k, &params.first_occluder)
+        {
+            scene.obstacles.push(Obstacle {
+                shape: ShapeKind::Box,
+                size: Some([
+                    footprint[0],
+                    footprint[1],
+                    rng.random_range(height[0]..=height[1]),
+                ]),
+                radius: None,
+                height: None,
+                // Its near face 3–10 cm beyond the target's footprint, so that every class
+                // fits behind it.
+                x: t.x
+                    + target_class.footprint_radius()
+                    + footprint[0] / 2.0
+                    + rng.random_range(0.03..0.1),
+                y: t.y + rng.random_range(-0.1..0.1),
+                yaw: rng.random_range(-max_turn..=*max_turn),
+            });
+            continue;
+        }
         // The first occluder stands between the target and the robot (+x), the rest anywhere.
         let (x, y) = if k == 0 {
             (
@@ -101,7 +193,7 @@ fn draw(db: &Database, rng: &mut ChaCha8Rng, seed: u64, shape_probability: f32) 
             (rng.random_range(-0.5..0.5), rng.random_range(-0.35..0.35))
         };
         let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-        if rng.random::<f32>() < shape_probability {
+        if rng.random::<f32>() < params.shape_probability {
             let shape = match rng.random_range(0..3) {
                 0 => Obstacle {
                     shape: ShapeKind::Box,

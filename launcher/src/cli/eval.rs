@@ -9,7 +9,8 @@ use planner::Policy;
 
 #[derive(Args)]
 pub struct EvalArgs {
-    /// `paper` (the built-in scenes), `random:N`, or a folder of scene TOML files.
+    /// `paper` (the built-in scenes), `random:N` (a target partly hidden by 1–4 occluders),
+    /// `behind:N` (a target behind a tall box, often wholly hidden), or a folder of scene TOMLs.
     #[arg(long, default_value = "paper")]
     scenes: String,
     /// `builtin` or a database manifest TOML.

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
-use world::random_scene::{random_scene, RandomSceneParams};
+use world::random_scene::family_scene;
 use world::truth::target_coverage;
 use world::{Database, RobotPose, Scene, SimWorld};
 
@@ -12,10 +12,13 @@ use super::shared::{load_world, robot_pose, ViewpointArgs, WorldArgs};
 
 #[derive(Subcommand)]
 pub enum SceneCommand {
-    /// Write a seeded random scene: a target partly hidden by 1–4 obstacles or objects.
+    /// Write a seeded random scene: a target partly hidden by 1–4 obstacles or objects
+    /// (`--family random`), or behind a tall box that often hides it wholly (`behind`).
     Random {
         #[arg(long)]
         seed: u64,
+        #[arg(long, default_value = "random")]
+        family: String,
         #[arg(long)]
         out: PathBuf,
         #[arg(long, default_value = "builtin")]
@@ -64,9 +67,14 @@ pub fn show(scene: &Scene, db: &Database, sim: &SimWorld, robot: RobotPose) {
 
 pub fn scene(command: SceneCommand) -> Result<()> {
     match command {
-        SceneCommand::Random { seed, out, db } => {
+        SceneCommand::Random {
+            seed,
+            family,
+            out,
+            db,
+        } => {
             let db = launcher::open::database(&db)?;
-            let scene = random_scene(&db, seed, &RandomSceneParams::default())?;
+            let scene = family_scene(&db, &family, seed)?;
             std::fs::write(&out, scene.to_toml())
                 .with_context(|| format!("writing {}", out.display()))?;
             println!(

@@ -3,6 +3,7 @@
 
 use std::borrow::Cow;
 
+use cloud::Point;
 use nalgebra::Isometry3;
 use pipeline::{Labelled, SegmentStatus, Segments, SegmentsInfo};
 use wire::messages::{
@@ -85,6 +86,7 @@ impl Input for SegmentsChannel {
                 },
                 table_plane: h.table_plane,
                 primitives: h.cloud_primitives(),
+                hint: Point::new(h.hint[0], h.hint[1], h.hint[2]),
             },
             points: Cow::Borrowed(as_labelled(payload)),
         }
@@ -107,6 +109,7 @@ impl Output for SegmentsChannel {
             robot_theta: info.robot.theta,
             robot_torso: info.robot.torso,
             status: status_to_wire(info.status) as u32,
+            hint: [info.hint.x, info.hint.y, info.hint.z],
             ..Default::default()
         };
         for (slot, p) in h.primitives.iter_mut().zip(&info.primitives) {

@@ -130,6 +130,9 @@ pub struct SegmentsHeader {
     /// A [`SegmentStatus`] as u32: non-zero when the segmenter found no target.
     pub status: u32,
     pub primitives: [Primitive; MAX_PRIMITIVES],
+    /// The scan's target hint (world frame), carried through for the planner: where to look
+    /// for a target no view has shown yet.
+    pub hint: [f32; 3],
 }
 
 impl SegmentsHeader {
@@ -208,6 +211,21 @@ pub(crate) struct SegmentsInfo {
     robot_torso: f32,
     status: u32,
     primitives: Vec<RosPrimitive>,
+    /// Last, so that a log written before it had one still reads ([`SegmentsInfoV2`]).
+    hint: [f32; 3],
+}
+
+/// The info record of schema version 2 and before, without the hint: read back with a NaN
+/// hint (the planner then has no place to look for a target no view showed).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct SegmentsInfoV2 {
+    stamp: RosStamp,
+    sensor_pose: Pose,
+    table_plane: [f32; 4],
+    robot_theta: f32,
+    robot_torso: f32,
+    status: u32,
+    primitives: Vec<RosPrimitive>,
 }
 
 /// The records of one segmentation: the labelled cloud, its info, the primitives as markers.
@@ -243,6 +261,7 @@ pub(crate) fn encode(
                 z_max: p.z_max,
             })
             .collect(),
+        hint: h.hint,
     };
     if h.status == 0 {
         // The plane's height over the world origin: the table is level.
@@ -278,7 +297,22 @@ pub(crate) fn decode_cloud(bytes: &[u8]) -> Result<Vec<LabelledPoint>, DecodeErr
 
 /// The header of a segmentation's info record; more primitives than a header holds is an error.
 pub(crate) fn decode_info(topic: &str, bytes: &[u8]) -> Result<SegmentsHeader, DecodeError> {
-    let i: SegmentsInfo = decode(&SEGMENTS_INFO, bytes)?;
+    let i: SegmentsInfo = match decode(&SEGMENTS_INFO, bytes) {
+        Ok(i) => i,
+        Err(e) => match decode::<SegmentsInfoV2>(&SEGMENTS_INFO, bytes) {
+            Ok(old) => SegmentsInfo {
+                stamp: old.stamp,
+                sensor_pose: old.sensor_pose,
+                table_plane: old.table_plane,
+                robot_theta: old.robot_theta,
+                robot_torso: old.robot_torso,
+                status: old.status,
+                primitives: old.primitives,
+                hint: [f32::NAN; 3],
+            },
+            Err(_) => return Err(e),
+        },
+    };
     if i.primitives.len() > MAX_PRIMITIVES {
         return Err(DecodeError::Layout {
             topic: topic.into(),
@@ -296,6 +330,7 @@ pub(crate) fn decode_info(topic: &str, bytes: &[u8]) -> Result<SegmentsHeader, D
         robot_torso: i.robot_torso,
         primitive_count: i.primitives.len() as u32,
         status: i.status,
+        hint: i.hint,
         ..Default::default()
     };
     for (slot, p) in h.primitives.iter_mut().zip(&i.primitives) {
@@ -388,7 +423,8 @@ fn labels(points: &[LabelledPoint]) -> (usize, usize, usize) {
     )
 }
 
-/// Status, label counts, points, table plane, primitives and the poses carried through.
+/// Status, label counts, points, table plane, primitives, and the poses and hint carried
+/// through.
 pub fn differences(
     a: &Owned<SegmentsHeader, LabelledPoint>,
     b: &Owned<SegmentsHeader, LabelledPoint>,
@@ -434,5 +470,45 @@ pub fn differences(
         || (a.robot_theta, a.robot_torso) != (b.robot_theta, b.robot_torso)
     {
         out.push("sensor or robot pose carried differently".into());
+    }
+    // Bit for bit: a log from before the hint was carried reads back NaN.
+    if a.hint.map(f32::to_bits) != b.hint.map(f32::to_bits) {
+        out.push(format!("hint {:?} → {:?}", a.hint, b.hint));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A log written before the hint was carried (schema version 2) still reads: the same
+    /// header, the hint NaN.
+    #[test]
+    fn an_info_record_without_the_hint_reads_back_with_a_nan_hint() {
+        let old = SegmentsInfoV2 {
+            table_plane: [0.0, 0.0, 1.0, -0.75],
+            robot_theta: 0.4,
+            status: SegmentStatus::TargetNotFound as u32,
+            primitives: vec![RosPrimitive {
+                kind: 1,
+                radius: 0.05,
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let h = decode_info(SEGMENTS_INFO.name, &ros::encode(&old)).unwrap();
+        assert_eq!(h.table_plane, old.table_plane);
+        assert_eq!((h.robot_theta, h.status, h.primitive_count), (0.4, 6, 1));
+        assert!(h.hint.iter().all(|v| v.is_nan()));
+        // A record of this version keeps its hint.
+        let bytes = ros::encode(&SegmentsInfo {
+            status: 6,
+            hint: [0.1, -0.2, 0.8],
+            ..Default::default()
+        });
+        assert_eq!(
+            decode_info(SEGMENTS_INFO.name, &bytes).unwrap().hint,
+            [0.1, -0.2, 0.8]
+        );
     }
 }

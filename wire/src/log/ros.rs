@@ -318,7 +318,9 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "# vantage/segments without its points (those are on /vantage/segments as PointCloud2,\n\
          # label 0 target, 1 table, 2 + k obstacle k).\nvantage_msgs/Stamp stamp\n\
          geometry_msgs/Pose sensor_pose\nfloat32[4] table_plane\nfloat32 robot_theta\n\
-         float32 robot_torso\nuint32 status\nvantage_msgs/Primitive[] primitives\n",
+         float32 robot_torso\nuint32 status\nvantage_msgs/Primitive[] primitives\n\
+         # the scan's target hint (world frame), where the planner looks for a target not yet seen\n\
+         float32[3] hint\n",
     ),
     (
         "vantage_msgs/Registration",

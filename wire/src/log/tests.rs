@@ -38,6 +38,7 @@ fn one_of_each(seq: u64) -> Vec<LogMessage> {
         robot_torso: 0.1,
         primitive_count: 2,
         status: 0,
+        hint: [0.01, 0.02, 0.8],
         ..Default::default()
     };
     seg.primitives[0] = cloud::Primitive::Sphere {
