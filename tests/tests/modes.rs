@@ -138,3 +138,39 @@ fn a_view_that_loses_the_target_is_planned_from_alike() {
         "some view lost the target segment: {s:?}"
     );
 }
+
+/// Behind a tall box the target is wholly hidden from the start (`behind` scene 3, built-in
+/// objects): the first view finds no target, the planner looks for it with views that carry no
+/// belief, and the graph must keep the hint where the user put it as the loop in one process
+/// does (a move that believes nothing once sent class 0 at the origin over the wire).
+#[test]
+fn a_target_hidden_at_the_start_is_looked_for_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("behind-3.toml");
+    let out = Command::new(binary("vantage"))
+        .args([
+            "scene", "random", "--family", "behind", "--seed", "3", "--out",
+        ])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = agree(dir.path(), "hidden", &["--scene", scene.to_str().unwrap()]);
+    let first = &s.steps[0];
+    assert!(
+        first.hypotheses.is_empty(),
+        "nothing seen at the first view: {s:?}"
+    );
+    assert!(
+        matches!(first.action, ActionRecord::Move { .. }),
+        "a look for the target, not a give-up: {s:?}"
+    );
+    assert!(
+        matches!(s.outcome, launcher::summary::Outcome::Grasp) && s.correct == Some(true),
+        "found and grasped: {s:?}"
+    );
+}

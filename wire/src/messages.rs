@@ -117,7 +117,7 @@ impl From<WirePose2> for Pose2 {
 // re-exported here, with the types every header shares, as the one list of what crosses a
 // process boundary.
 pub use crate::channels::belief::{BeliefHeader, HypothesisRecord};
-pub use crate::channels::command::{CommandHeader, CommandKind};
+pub use crate::channels::command::{CommandHeader, CommandKind, NO_CLASS};
 pub use crate::channels::registrations::{Registration, RegistrationsHeader};
 pub use crate::channels::scan::ScanHeader;
 pub use crate::channels::segments::{

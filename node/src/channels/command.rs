@@ -4,7 +4,7 @@
 use nalgebra::Isometry3;
 use pipeline::Decision;
 use planner::Command;
-use wire::messages::{CommandHeader, CommandKind, Stamp, Transform, WirePose2};
+use wire::messages::{CommandHeader, CommandKind, Stamp, Transform, WirePose2, NO_CLASS};
 use world::RobotPose;
 
 use super::{Channel, Input, Output};
@@ -39,6 +39,7 @@ impl Output for CommandChannel {
                 cost,
             } => {
                 h.kind = CommandKind::Move as u32;
+                h.class_index = NO_CLASS;
                 (h.theta, h.torso) = (to.theta, to.torso);
                 h.expected_gain = *expected_gain as f32;
                 h.cost = *cost;
@@ -101,7 +102,7 @@ impl Input for CommandChannel {
                     cost: h.cost,
                 },
                 false,
-                Some((h.class_index as usize, h.pose.into())),
+                (h.class_index != NO_CLASS).then(|| (h.class_index as usize, h.pose.into())),
             ),
             k if k == CommandKind::Grasp as u32 => (
                 Command::Grasp {

@@ -36,12 +36,17 @@ pub struct CommandHeader {
     pub expected_gain: f32,
     pub cost: f32,
     /// Grasp: class, object pose, gripper pose in the world frame, confidence. Move: the class
-    /// and pose of the most probable state (the next scan's target hint).
+    /// and pose of the most probable state (the next scan's target hint), or [`NO_CLASS`]
+    /// when the planner believes no state (a search for the target, a look from a new side):
+    /// then the hint stays where it was.
     pub class_index: u32,
     pub pose: WirePose2,
     pub grasp_pose: Transform,
     pub confidence: f32,
 }
+
+/// `CommandHeader::class_index` of a move that believes no state.
+pub const NO_CLASS: u32 = u32::MAX;
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
 

@@ -291,6 +291,9 @@ impl Encoder {
     }
 
     pub(crate) fn name(&self, class_index: u32) -> String {
+        if class_index == crate::channels::command::NO_CLASS {
+            return String::new();
+        }
         self.class_names
             .get(class_index as usize)
             .cloned()
