@@ -40,7 +40,6 @@ use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use world::sim::CameraParams;
-use world::symmetry::ASYMMETRIC;
 use world::{Rig, RobotPose};
 
 pub use actions::{action_grid, bfs_order, cost, same_pose, Action};
@@ -211,7 +210,13 @@ impl<'m> Planner<'m> {
             return self.look_before_unknown(s, here);
         }
         match s.belief.settled(self.models, &self.belief_params) {
-            Settled::Yes => return self.grasp(s, here),
+            // Settled on a sliver: greedy looks closer first.
+            Settled::Yes => {
+                let best = s.belief.best(self.models, &self.belief_params);
+                return (best.filter(|_| self.params.policy == Policy::Greedy))
+                    .and_then(|(h, _)| self.look_closer(s, here, h))
+                    .unwrap_or_else(|| self.grasp(s, here));
+            }
             // The baselines keep to their order until a view happens to show the handle.
             Settled::Unconfirmed(best) if self.params.policy == Policy::Greedy => {
                 return self
@@ -384,45 +389,6 @@ impl<'m> Planner<'m> {
             }
             Decision::Unknown { why } => Command::GiveUp { why },
         }
-    }
-
-    /// The view that newly shows most of hypothesis `best`'s handle per cost, if any shows
-    /// enough of it for the belief to count it seen (`VisibilityParams::min_points`).
-    fn verify(&self, s: &Situation, here: RobotPose, best: usize) -> Option<Command> {
-        let h = &s.belief.hypotheses[best];
-        let view = &self.classes[h.class_index];
-        let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
-        let v = &self.belief_params.visibility;
-        let handle = |i: usize| view.part_label[view.part[i]] == ASYMMETRIC;
-        let past: Vec<Camera> = s
-            .history
-            .iter()
-            .map(|&r| self.camera_at(s.rig, r))
-            .collect();
-        let seen_before = placed.visible_from_any(&past, s.primitives, v.self_margin);
-        let mut best_view: Option<(RobotPose, f64)> = None;
-        for a in self.actions(s.history) {
-            if s.history.iter().any(|&r| same_pose(r, a.robot)) {
-                continue;
-            }
-            let cam = self.camera_at(s.rig, a.robot);
-            let shown = placed
-                .visible(&cam, s.primitives, v.self_margin)
-                .iter()
-                .enumerate()
-                .filter(|&(i, &x)| x && !seen_before[i] && handle(i))
-                .count();
-            let score = shown as f64 / cost(here, a.robot, &self.params.cost) as f64;
-            if shown >= v.min_points && best_view.is_none_or(|b| score > b.1) {
-                best_view = Some((a.robot, score));
-            }
-        }
-        let (to, _) = best_view?;
-        Some(Command::Move {
-            to,
-            expected_gain: self.expected_gains(s, &[to])[0],
-            cost: cost(here, to, &self.params.cost),
-        })
     }
 
     /// argmax Δ(a)/c(a) over the grid (Algorithm 1 line 35); the first of equals wins, so the

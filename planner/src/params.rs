@@ -79,6 +79,14 @@ pub struct PlannerParams {
     /// classes, each placed at the hint): a fifth of a mug is a handle or a side, enough for
     /// the segmenter to find it; less is a glimpse past an occluder's edge.
     pub search_min_share: f32,
+    /// Greedy grasps a settled state only once the views so far could show at least this share
+    /// of it (its samples in view, neither self-occluded nor behind an obstacle, from some
+    /// view); until then it takes the view that newly shows the most of it per cost, if one
+    /// shows at least `closer_min_share` more. An unobstructed view shows a third to a half of
+    /// an object's surface; a tenth is a sliver past an occluder, on which a mug with its
+    /// handle hidden and a plain tumbler fit alike.
+    pub min_seen_share: f32,
+    pub closer_min_share: f32,
 }
 
 impl Default for PlannerParams {
@@ -97,6 +105,8 @@ impl Default for PlannerParams {
             seed: 0,
             direction_bin_deg: 4.0,
             search_min_share: 0.2,
+            min_seen_share: 0.15,
+            closer_min_share: 0.1,
         }
     }
 }

@@ -1,17 +1,74 @@
-//! Looking for a target no view has shown: the view expected to show most of the place the user
-//! pointed at (each class placed at the hint) that no view so far showed, per cost.
+//! Views chosen by what they newly show of objects placed where the belief or the user puts
+//! them: the hint's place while no view has shown the target, the leading state while the views
+//! so far showed only a sliver of it, and the handle of a state that is settled but for it.
 
+use belief::{Camera, Hypothesis};
 use cloud::{Point, Pose2};
+use world::symmetry::ASYMMETRIC;
+use world::RobotPose;
 
 use crate::actions::{cost, same_pose};
 use crate::visibility::Placed;
 use crate::{Command, Planner, Situation};
 
+/// One object the view should show, and which of its samples count.
+struct Wanted<'a> {
+    placed: Placed<'a>,
+    counts: Box<dyn Fn(usize) -> bool + 'a>,
+    /// What one shown sample is worth: 1 to count samples, 1 / n for a share of n.
+    unit: f64,
+}
+
 impl Planner<'_> {
-    /// The next view while no view has shown the target: the unvisited grid pose with the
-    /// largest newly seen share of the classes placed at `hint` per cost (the first of equals
-    /// in grid order), if some pose is expected to show at least `search_min_share`; else give
-    /// up — the target was not found, which is not "unknown".
+    fn past_cameras(&self, s: &Situation) -> Vec<Camera> {
+        (s.history.iter())
+            .map(|&r| self.camera_at(s.rig, r))
+            .collect()
+    }
+
+    /// The unvisited grid pose that newly shows the most of `wanted` (summed over them: the
+    /// samples that count, visible from it and from no view taken, each worth its `unit`) per
+    /// cost, if it shows at least `least`; the first of equals in grid order. With what it
+    /// shows.
+    fn newly_showing(
+        &self,
+        s: &Situation,
+        here: RobotPose,
+        wanted: &[Wanted],
+        least: f64,
+    ) -> Option<(RobotPose, f64)> {
+        let margin = self.belief_params.visibility.self_margin;
+        let past = self.past_cameras(s);
+        let before: Vec<Vec<bool>> = (wanted.iter())
+            .map(|w| w.placed.visible_from_any(&past, s.primitives, margin))
+            .collect();
+        let mut best: Option<(RobotPose, f64, f64)> = None;
+        for a in self.actions(s.history) {
+            if s.history.iter().any(|&h| same_pose(h, a.robot)) {
+                continue;
+            }
+            let camera = self.camera_at(s.rig, a.robot);
+            let shown: f64 = (wanted.iter().zip(&before))
+                .map(|(w, before)| {
+                    let now = w.placed.visible(&camera, s.primitives, margin);
+                    let n = (now.iter().zip(before).enumerate())
+                        .filter(|&(i, (&n, &b))| n && !b && (w.counts)(i))
+                        .count();
+                    n as f64 * w.unit
+                })
+                .sum();
+            let score = shown / f64::from(cost(here, a.robot, &self.params.cost));
+            if shown >= least && best.is_none_or(|b| score > b.2) {
+                best = Some((a.robot, shown, score));
+            }
+        }
+        best.map(|(to, shown, _)| (to, shown))
+    }
+
+    /// The next view while no view has shown the target: the one that newly shows the most of
+    /// the classes placed at `hint` (their mean share) per cost, if some view is expected to
+    /// show at least `search_min_share`; else give up — the target was not found, which is not
+    /// "unknown".
     pub fn search(&self, s: &Situation, hint: Point) -> Command {
         let Some(&here) = s.history.last() else {
             return Command::GiveUp {
@@ -35,56 +92,82 @@ impl Planner<'_> {
             y: hint.y,
             yaw: 0.0,
         };
-        let placed: Vec<Placed> = (self.models.iter().zip(self.classes.iter()))
-            .map(|(m, v)| Placed::new(m, v, pose, s.table_z))
-            .collect();
-        let margin = self.belief_params.visibility.self_margin;
-        let past: Vec<_> = (s.history.iter())
-            .map(|&r| self.camera_at(s.rig, r))
-            .collect();
-        let seen_before: Vec<Vec<bool>> = placed
-            .iter()
-            .map(|p| p.visible_from_any(&past, s.primitives, margin))
-            .collect();
-        let newly_seen = |to| -> f32 {
-            let camera = self.camera_at(s.rig, to);
-            let shares: f32 = (placed.iter().zip(&seen_before))
-                .map(|(p, before)| {
-                    let now = p.visible(&camera, s.primitives, margin);
-                    let new = now.iter().zip(before).filter(|(n, b)| **n && !**b).count();
-                    new as f32 / now.len().max(1) as f32
-                })
-                .sum();
-            shares / placed.len().max(1) as f32
-        };
-        let best = self
-            .actions(s.history)
-            .into_iter()
-            .filter(|a| !s.history.iter().any(|&h| same_pose(h, a.robot)))
-            .filter_map(|a| {
-                let share = newly_seen(a.robot);
-                (share >= self.params.search_min_share).then(|| {
-                    let c = cost(here, a.robot, &self.params.cost);
-                    (a.robot, share, share / c.max(1e-3))
-                })
+        let classes = self.models.len().max(1) as f64;
+        let wanted: Vec<Wanted> = (self.models.iter().zip(self.classes.iter()))
+            .map(|(m, v)| Wanted {
+                placed: Placed::new(m, v, pose, s.table_z),
+                counts: Box::new(|_| true),
+                unit: 1.0 / (v.samples.len().max(1) as f64 * classes),
             })
-            .fold(None, |best: Option<(_, f32, f32)>, next| match best {
-                Some(b) if b.2 >= next.2 => Some(b),
-                _ => Some(next),
-            });
-        match best {
-            Some((to, share, _)) => Command::Move {
+            .collect();
+        let least = f64::from(self.params.search_min_share);
+        match self.newly_showing(s, here, &wanted, least) {
+            Some((to, share)) => Command::Move {
                 to,
-                expected_gain: f64::from(share),
+                expected_gain: share,
                 cost: cost(here, to, &self.params.cost),
             },
             None => Command::GiveUp {
                 why: format!(
                     "the target was not found: after {taken} views no view is expected to show \
                      {:.0} % more of the hint's place",
-                    100.0 * self.params.search_min_share
+                    100.0 * least
                 ),
             },
         }
+    }
+
+    /// Before a grasp: if the views so far could show less than `min_seen_share` of the
+    /// leading state `h` (a sliver past an occluder), the view that newly shows the most of it
+    /// per cost, if one shows at least `closer_min_share` more.
+    pub(crate) fn look_closer(
+        &self,
+        s: &Situation,
+        here: RobotPose,
+        h: &Hypothesis,
+    ) -> Option<Command> {
+        if s.history.len() >= self.params.max_observations {
+            return None;
+        }
+        let view = &self.classes[h.class_index];
+        let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
+        let margin = self.belief_params.visibility.self_margin;
+        let n = view.samples.len().max(1) as f64;
+        let before = placed.visible_from_any(&self.past_cameras(s), s.primitives, margin);
+        let seen = before.iter().filter(|&&b| b).count() as f64 / n;
+        if seen >= f64::from(self.params.min_seen_share) {
+            return None;
+        }
+        let wanted = [Wanted {
+            placed,
+            counts: Box::new(|_| true),
+            unit: 1.0 / n,
+        }];
+        let least = f64::from(self.params.closer_min_share);
+        let (to, _) = self.newly_showing(s, here, &wanted, least)?;
+        Some(Command::Move {
+            to,
+            expected_gain: self.expected_gains(s, &[to])[0],
+            cost: cost(here, to, &self.params.cost),
+        })
+    }
+
+    /// The view that newly shows most of hypothesis `best`'s handle per cost, if any shows
+    /// enough of it for the belief to count it seen (`VisibilityParams::min_points`).
+    pub(crate) fn verify(&self, s: &Situation, here: RobotPose, best: usize) -> Option<Command> {
+        let h = &s.belief.hypotheses[best];
+        let view = &self.classes[h.class_index];
+        let wanted = [Wanted {
+            placed: Placed::new(&self.models[h.class_index], view, h.pose, s.table_z),
+            counts: Box::new(|i| view.part_label[view.part[i]] == ASYMMETRIC),
+            unit: 1.0,
+        }];
+        let least = self.belief_params.visibility.min_points as f64;
+        let (to, _) = self.newly_showing(s, here, &wanted, least)?;
+        Some(Command::Move {
+            to,
+            expected_gain: self.expected_gains(s, &[to])[0],
+            cost: cost(here, to, &self.params.cost),
+        })
     }
 }

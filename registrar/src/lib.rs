@@ -89,14 +89,17 @@ impl Registrar {
                     &self.params,
                     self.seed_of(tmpl.class_index),
                 );
-                self.finish(
-                    tmpl,
-                    &described.points,
-                    target.table_z,
-                    start.map(|s| s.0),
-                    true,
-                    self.params.icp_iterations,
-                )
+                match start {
+                    Some((pose, _)) => self.finish(
+                        tmpl,
+                        &described.points,
+                        target.table_z,
+                        Some(pose),
+                        true,
+                        self.params.icp_iterations,
+                    ),
+                    None => self.behind_segment(tmpl, &described.points, target),
+                }
             })
             .collect()
     }
@@ -121,6 +124,59 @@ impl Registrar {
                 )
             })
             .collect()
+    }
+
+    /// When SAC-IA finds no pose (a sliver past an occluder leaves its features little to
+    /// match): ICP from the class standing just behind the segment — its centre the class's
+    /// mean radius beyond the segment's centroid, away from the sensor — turned in
+    /// `fallback_turns` even steps; the lowest e wins, the first of equals. A class is then
+    /// judged by how it fits, not left out because a random draw found no pair.
+    fn behind_segment(&self, tmpl: &Template, points: &[Point], target: &Target) -> ClassFit {
+        let failed = self.finish(tmpl, points, target.table_z, None, false, 0);
+        let (Some(c), Some(m)) = (cloud::centroid(points), cloud::centroid(&tmpl.model_points))
+        else {
+            return failed;
+        };
+        let radius = tmpl
+            .model_points
+            .iter()
+            .map(|p| (p.x - m.x).hypot(p.y - m.y))
+            .sum::<f32>()
+            / tmpl.model_points.len().max(1) as f32;
+        let away = nalgebra::Vector2::new(c.x - target.sensor.x, c.y - target.sensor.y)
+            .try_normalize(1e-6)
+            .unwrap_or_else(nalgebra::Vector2::x);
+        let centre = nalgebra::Vector2::new(c.x, c.y) + away * radius;
+        let turns = self.params.fallback_turns.max(1);
+        let fits: Vec<ClassFit> = (0..turns)
+            .into_par_iter()
+            .map(|k| {
+                let yaw = std::f32::consts::TAU * k as f32 / turns as f32;
+                let (s, co) = yaw.sin_cos();
+                let start = Pose2 {
+                    x: centre.x - (co * m.x - s * m.y),
+                    y: centre.y - (s * m.x + co * m.y),
+                    yaw,
+                };
+                self.finish(
+                    tmpl,
+                    points,
+                    target.table_z,
+                    Some(start),
+                    false,
+                    self.params.icp_iterations,
+                )
+            })
+            .collect();
+        fits.into_iter()
+            .reduce(|best, fit| {
+                if fit.fitness.error < best.fitness.error {
+                    fit
+                } else {
+                    best
+                }
+            })
+            .unwrap_or(failed)
     }
 
     /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best

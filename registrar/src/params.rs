@@ -49,6 +49,9 @@ pub struct RegistrarParams {
     /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
     /// step next to the best is then nearer the truth. 0 is taken as 1.
     pub rotation_starts: usize,
+    /// When SAC-IA finds no pose, ICP starts from the class placed behind the segment at this
+    /// many even turns: 8 puts the nearest within 22.5° of any yaw, inside ICP's reach.
+    pub fallback_turns: usize,
     /// Spacing of the model surface points used for scores and ICP (m).
     pub model_spacing: f32,
     /// ICP iterates on at most this many target points (evenly drawn); the fitness uses all.
@@ -93,6 +96,7 @@ impl Default for RegistrarParams {
             truncation: 0.02,
             axis_rotations: 72,
             rotation_starts: 3,
+            fallback_turns: 8,
             model_spacing: 0.002,
             icp_points: 400,
             max_correspondence_distance: 0.015,
