@@ -1,0 +1,80 @@
+//! Meshes as users have them (`data/thirdparty`: bullet3's low-poly mug, a scanned cup, a
+//! convex-decomposed duck, at their own scales and up axes) through the closed loop: a round
+//! scan is symmetric despite its uneven floor, and a target a tall box hides wholly from the
+//! start is looked for, found and grasped as what it is.
+
+use launcher::episode::{run_episode, StageParams, Stages};
+use launcher::summary::Outcome;
+use planner::Policy;
+use world::random_scene::family_scene;
+use world::symmetry::ASYMMETRIC;
+use world::Database;
+
+fn thirdparty() -> Database {
+    let manifest = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../data/thirdparty/manifest.toml"
+    );
+    Database::load(manifest).unwrap()
+}
+
+#[test]
+fn third_party_meshes_get_labels_that_hold_up() {
+    let db = thirdparty();
+    let tumbler = db.get("tumbler").unwrap();
+    assert!(
+        tumbler.axis.is_some() && tumbler.symmetric_whole(),
+        "a scanned cup is round"
+    );
+    assert_eq!(tumbler.grasps.len(), 8, "rim grasps");
+    let mug = db.get("mug").unwrap();
+    assert!(!mug.symmetric_whole());
+    // Its handle runs along +y beyond the 41 mm body: that, and only that, is asymmetric.
+    let axis = mug.axis.unwrap();
+    let asymmetric: Vec<_> = (mug.points.iter().zip(&mug.labels))
+        .filter(|(_, &l)| l == ASYMMETRIC)
+        .map(|(p, _)| (p.x - axis[0]).hypot(p.y - axis[1]))
+        .collect();
+    assert!(
+        !asymmetric.is_empty() && asymmetric.iter().all(|&r| r > 0.038),
+        "{asymmetric:?}"
+    );
+    assert_eq!(mug.grasps.len(), 1, "a handle grasp");
+    assert!(
+        db.get("bunny").unwrap().axis.is_none(),
+        "a bunny has no revolve axis"
+    );
+    // y-up meshes at their own scale: the duck stands about 77 mm high.
+    let duck = db.get("duck").unwrap().height();
+    assert!((0.07..0.085).contains(&duck), "duck height {duck}");
+}
+
+#[test]
+fn third_party_targets_hidden_or_round_are_decided_right() {
+    let db = thirdparty();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    // behind-107 (the mug) and behind-110 (the tumbler): wholly hidden from the start;
+    // random-106: the tumbler, once given up on for its uneven floor.
+    for (family, seed) in [("behind", 107), ("behind", 110), ("random", 106)] {
+        let scene = family_scene(&db, family, seed).unwrap();
+        let s = run_episode(&stages, &planner, &scene, seed).unwrap();
+        let first = &s.steps[0];
+        eprintln!(
+            "{}: {:?} after {} observations, first view {} hypotheses",
+            scene.name,
+            s.outcome,
+            s.observations,
+            first.hypotheses.len()
+        );
+        if family == "behind" {
+            assert!(
+                first.hypotheses.is_empty(),
+                "{}: hidden at the start",
+                scene.name
+            );
+        }
+        assert_eq!(s.outcome, Outcome::Grasp, "{}: {:?}", scene.name, s.why);
+        assert_eq!(s.correct, Some(true), "{}: {:?}", scene.name, s.decision);
+    }
+}
