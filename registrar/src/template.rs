@@ -61,8 +61,9 @@ pub struct Template {
     /// The database's sparser surface points, for the many scores of SAC-IA, out to their
     /// truncation.
     pub coarse_surface: NearestGrid,
-    /// The class's revolve axis, when it has one but is not symmetric as a whole (a handle):
-    /// its rotation about that axis is then decided by trying several.
+    /// The axis a first view's yaw is searched about by trying several turns: the revolve axis
+    /// of a class that has one but is not symmetric as a whole (a handle), the footprint's
+    /// centre of a class with no revolve axis; none for a class symmetric as a whole.
     pub handle_axis: Option<[f32; 2]>,
 }
 
@@ -170,7 +171,12 @@ impl Template {
             coarse_surface,
             model_points,
             model_labels,
-            handle_axis: model.axis.filter(|_| !model.symmetric_whole()),
+            // A class with no revolve axis at all (a bunny) has a yaw as telling as a handle's:
+            // it is searched the same way, about its footprint's centre.
+            handle_axis: match model.axis {
+                Some(axis) => (!model.symmetric_whole()).then_some(axis),
+                None => cloud::centroid(&model.points).map(|c| [c.x, c.y]),
+            },
         }
     }
 

@@ -64,7 +64,12 @@ pub struct SegmenterParams {
     /// room for rounding, and keeps a hint at an object's centre (the simulator's, a previous
     /// estimate's) off a thin object's own surface (a plate's is 1 cm away).
     pub hint_on_surface: f32,
-    /// The target is the cluster nearest the hint, if within this distance (m).
+    /// When no cluster holds the hint (on its surface, in its footprint or in its fitted
+    /// primitive), the target is the cluster nearest the hint if within this distance (m); else
+    /// it is not found, and the planner looks for it. 5 cm: a hint inside a partly seen object
+    /// is rarely farther from what is seen of it, while a neighbour of the same class 13 cm
+    /// away (its near side 9.7 cm from the hint) was taken for the target at 10 cm and grasped
+    /// at 0.93. Objects set down by hand stand a few centimetres apart.
     pub max_hint_distance: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
     pub table_cell: f32,
@@ -98,7 +103,7 @@ impl Default for SegmenterParams {
             max_occluded_gap: 0.25,
             max_piece_ratio: 1.0,
             hint_on_surface: 0.003,
-            max_hint_distance: 0.1,
+            max_hint_distance: 0.05,
             table_cell: 0.01,
             normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
