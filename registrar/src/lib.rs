@@ -168,15 +168,7 @@ impl Registrar {
                 )
             })
             .collect();
-        fits.into_iter()
-            .reduce(|best, fit| {
-                if fit.fitness.error < best.fitness.error {
-                    fit
-                } else {
-                    best
-                }
-            })
-            .unwrap_or(failed)
+        lowest_error(fits).unwrap_or(failed)
     }
 
     /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best
@@ -219,15 +211,7 @@ impl Registrar {
                 }
             })
             .collect();
-        fits.into_iter()
-            .reduce(|best, fit| {
-                if fit.fitness.error < best.fitness.error {
-                    fit
-                } else {
-                    best
-                }
-            })
-            .expect("at least one start")
+        lowest_error(fits).expect("at least one start")
     }
 
     /// The `rotation_starts` best of `axis_rotations` turns of `init` about the handle axis,
@@ -264,4 +248,15 @@ impl Registrar {
             .map(|(_, pose)| pose)
             .collect()
     }
+}
+
+/// The fit with the lowest e; among equals the first (the starts' order is fixed).
+fn lowest_error(fits: Vec<ClassFit>) -> Option<ClassFit> {
+    fits.into_iter().reduce(|best, fit| {
+        if fit.fitness.error < best.fitness.error {
+            fit
+        } else {
+            best
+        }
+    })
 }

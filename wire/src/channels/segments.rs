@@ -202,16 +202,13 @@ pub(crate) struct RosPrimitive {
     z_max: f32,
 }
 
+/// The info record: version 2's fields, then the hint. CDR lays a nested struct's fields out
+/// in order, as if they were this struct's own, so this is `vantage_msgs/SegmentsInfo` as its
+/// schema text reads.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct SegmentsInfo {
-    stamp: RosStamp,
-    sensor_pose: Pose,
-    table_plane: [f32; 4],
-    robot_theta: f32,
-    robot_torso: f32,
-    status: u32,
-    primitives: Vec<RosPrimitive>,
-    /// Last, so that a log written before it had one still reads ([`SegmentsInfoV2`]).
+    base: SegmentsInfoV2,
+    /// Last, so that a log written before it had one still reads (as [`SegmentsInfoV2`]).
     hint: [f32; 3],
 }
 
@@ -242,7 +239,7 @@ pub(crate) fn encode(
     let mut fields = xyz_fields();
     fields.push(field("label", 12, ros::UINT32));
     let n = (h.primitive_count as usize).min(MAX_PRIMITIVES);
-    let info = SegmentsInfo {
+    let base = SegmentsInfoV2 {
         stamp: h.stamp.into(),
         sensor_pose: pose_of(&h.sensor_pose),
         table_plane: h.table_plane,
@@ -261,8 +258,8 @@ pub(crate) fn encode(
                 z_max: p.z_max,
             })
             .collect(),
-        hint: h.hint,
     };
+    let info = SegmentsInfo { base, hint: h.hint };
     if h.status == 0 {
         // The plane's height over the world origin: the table is level.
         if let Some(z) = h.table_z_at(0.0, 0.0) {
@@ -297,17 +294,11 @@ pub(crate) fn decode_cloud(bytes: &[u8]) -> Result<Vec<LabelledPoint>, DecodeErr
 
 /// The header of a segmentation's info record; more primitives than a header holds is an error.
 pub(crate) fn decode_info(topic: &str, bytes: &[u8]) -> Result<SegmentsHeader, DecodeError> {
-    let i: SegmentsInfo = match decode(&SEGMENTS_INFO, bytes) {
+    let SegmentsInfo { base: i, hint } = match decode(&SEGMENTS_INFO, bytes) {
         Ok(i) => i,
         Err(e) => match decode::<SegmentsInfoV2>(&SEGMENTS_INFO, bytes) {
-            Ok(old) => SegmentsInfo {
-                stamp: old.stamp,
-                sensor_pose: old.sensor_pose,
-                table_plane: old.table_plane,
-                robot_theta: old.robot_theta,
-                robot_torso: old.robot_torso,
-                status: old.status,
-                primitives: old.primitives,
+            Ok(base) => SegmentsInfo {
+                base,
                 hint: [f32::NAN; 3],
             },
             Err(_) => return Err(e),
@@ -330,7 +321,7 @@ pub(crate) fn decode_info(topic: &str, bytes: &[u8]) -> Result<SegmentsHeader, D
         robot_torso: i.robot_torso,
         primitive_count: i.primitives.len() as u32,
         status: i.status,
-        hint: i.hint,
+        hint,
         ..Default::default()
     };
     for (slot, p) in h.primitives.iter_mut().zip(&i.primitives) {
@@ -502,9 +493,11 @@ mod tests {
         assert!(h.hint.iter().all(|v| v.is_nan()));
         // A record of this version keeps its hint.
         let bytes = ros::encode(&SegmentsInfo {
-            status: 6,
+            base: SegmentsInfoV2 {
+                status: 6,
+                ..Default::default()
+            },
             hint: [0.1, -0.2, 0.8],
-            ..Default::default()
         });
         assert_eq!(
             decode_info(SEGMENTS_INFO.name, &bytes).unwrap().hint,
