@@ -66,10 +66,11 @@ pub struct SegmenterParams {
     pub hint_on_surface: f32,
     /// When no cluster holds the hint (on its surface, in its footprint or in its fitted
     /// primitive), the target is the cluster nearest the hint if within this distance (m); else
-    /// it is not found, and the planner looks for it. 5 cm: a hint inside a partly seen object
-    /// is rarely farther from what is seen of it, while a neighbour of the same class 13 cm
-    /// away (its near side 9.7 cm from the hint) was taken for the target at 10 cm and grasped
-    /// at 0.93. Objects set down by hand stand a few centimetres apart.
+    /// it is not found, and the planner looks for it. 10 cm: a hint at a pan's centre is up to
+    /// its 13 cm radius from what a view shows of it (scene 1 from θ = 1.2 shows its far rim).
+    /// Known weakness: a neighbour of the same class 13 cm away, its near side 9.7 cm from the
+    /// hint of a wholly hidden target, is taken for it (5 cm fixed that case and lost scene 1's
+    /// pan from θ = 1.2).
     pub max_hint_distance: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
     pub table_cell: f32,
@@ -103,7 +104,7 @@ impl Default for SegmenterParams {
             max_occluded_gap: 0.25,
             max_piece_ratio: 1.0,
             hint_on_surface: 0.003,
-            max_hint_distance: 0.05,
+            max_hint_distance: 0.1,
             table_cell: 0.01,
             normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
