@@ -76,6 +76,29 @@ impl Primitive {
         })
     }
 
+    /// How far (m) the point (x, y) lies outside its footprint on the table; 0 inside.
+    pub fn footprint_distance(&self, xy: [f32; 2]) -> f32 {
+        match *self {
+            Primitive::Sphere { center, radius, .. } => {
+                ((xy[0] - center[0]).hypot(xy[1] - center[1]) - radius).max(0.0)
+            }
+            Primitive::Cylinder { center, radius, .. } => {
+                ((xy[0] - center[0]).hypot(xy[1] - center[1]) - radius).max(0.0)
+            }
+            Primitive::Box {
+                center,
+                half_extents,
+                yaw,
+                ..
+            } => {
+                let [u, v] = to_box_frame(yaw, [xy[0] - center[0], xy[1] - center[1]]);
+                let du = (u.abs() - half_extents[0]).max(0.0);
+                let dv = (v.abs() - half_extents[1]).max(0.0);
+                du.hypot(dv)
+            }
+        }
+    }
+
     /// The centre of its footprint on the table.
     pub fn footprint_center(&self) -> [f32; 2] {
         match *self {

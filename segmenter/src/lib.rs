@@ -351,21 +351,31 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         footprints[k].0.contains([input.hint.x, input.hint.y], 0.0)
             && input.hint.z <= top + params.max_hint_distance
     };
+    // A whole object standing apart: its primitive fits most of it and its footprint ends
+    // farther than `neighbour_gap` from the hint. Only what a primitive fitted to a part of the
+    // target reaches toward the hint is taken for the target on nearness alone.
+    let elsewhere = |k: usize| {
+        let (_, primitive, share) = &fitted[k];
+        *share >= params.whole_fit_share
+            && primitive.footprint_distance([input.hint.x, input.hint.y]) > params.neighbour_gap
+    };
     let closest = |ks: &mut dyn Iterator<Item = usize>| {
         ks.min_by(|&a, &b| nearest_point[a].total_cmp(&nearest_point[b]))
     };
-    let target_k =
+    let held =
         closest(&mut (0..clusters.len()).filter(|&k| nearest_point[k] <= params.hint_on_surface))
             .or_else(|| (0..clusters.len()).find(|&k| holds_hint(k)))
-            .or_else(|| (0..clusters.len()).find(|&k| fitted[k].1.contains(&input.hint)))
-            .or_else(|| closest(&mut (0..clusters.len())))
-            .expect("clusters is not empty");
+            .or_else(|| (0..clusters.len()).find(|&k| fitted[k].1.contains(&input.hint)));
+    let target_k = held
+        .or_else(|| closest(&mut (0..clusters.len()).filter(|&k| !elsewhere(k))))
+        .or_else(|| closest(&mut (0..clusters.len())))
+        .expect("clusters is not empty");
     let nearest = if holds_hint(target_k) || fitted[target_k].1.contains(&input.hint) {
         0.0
     } else {
         nearest_point[target_k]
     };
-    let found = nearest <= params.max_hint_distance;
+    let found = nearest <= params.max_hint_distance && (held.is_some() || !elsewhere(target_k));
 
     if !found {
         let obstacles = fitted

@@ -72,6 +72,13 @@ pub struct SegmenterParams {
     /// hint of a wholly hidden target, is taken for it (5 cm fixed that case and lost scene 1's
     /// pan from θ = 1.2).
     pub max_hint_distance: f32,
+    /// ... unless that cluster is a whole object standing apart: its primitive holds at least
+    /// `whole_fit_share` of its points and its footprint ends more than `neighbour_gap` (m) from
+    /// the hint. A primitive fitted to a part of the target (a rim, a sliver) reaches toward
+    /// the hint inside it; a neighbour's, fitted to all of it, stops at its own side. Objects
+    /// set down by hand stand a few centimetres apart.
+    pub whole_fit_share: f32,
+    pub neighbour_gap: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
     pub table_cell: f32,
     /// Radius of the normal estimation for the cylinder fit (m), over the `fit_points`.
@@ -105,6 +112,8 @@ impl Default for SegmenterParams {
             max_piece_ratio: 1.0,
             hint_on_surface: 0.003,
             max_hint_distance: 0.1,
+            whole_fit_share: 0.8,
+            neighbour_gap: 0.05,
             table_cell: 0.01,
             normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
