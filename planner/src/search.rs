@@ -11,12 +11,14 @@ use crate::actions::{cost, same_pose};
 use crate::visibility::Placed;
 use crate::{Command, Planner, Situation};
 
-/// One object the view should show, and which of its samples count.
+/// One object the view should show, which of its samples count, and which of them the views
+/// taken could already show.
 struct Wanted<'a> {
     placed: Placed<'a>,
     counts: Box<dyn Fn(usize) -> bool + 'a>,
     /// What one shown sample is worth: 1 to count samples, 1 / n for a share of n.
     unit: f64,
+    before: Vec<bool>,
 }
 
 impl Planner<'_> {
@@ -24,6 +26,33 @@ impl Planner<'_> {
         (s.history.iter())
             .map(|&r| self.camera_at(s.rig, r))
             .collect()
+    }
+
+    fn wanted<'a>(
+        &self,
+        s: &Situation,
+        past: &[Camera],
+        placed: Placed<'a>,
+        counts: Box<dyn Fn(usize) -> bool + 'a>,
+        unit: f64,
+    ) -> Wanted<'a> {
+        let margin = self.belief_params.visibility.self_margin;
+        let before = placed.visible_from_any(past, s.primitives, margin);
+        Wanted {
+            placed,
+            counts,
+            unit,
+            before,
+        }
+    }
+
+    /// A move to `to`, its expected gain Δ(a) as the greedy choice would weigh it.
+    fn move_to(&self, s: &Situation, here: RobotPose, to: RobotPose) -> Command {
+        Command::Move {
+            to,
+            expected_gain: self.expected_gains(s, &[to])[0],
+            cost: cost(here, to, &self.params.cost),
+        }
     }
 
     /// The unvisited grid pose that newly shows the most of `wanted` (summed over them: the
@@ -38,20 +67,16 @@ impl Planner<'_> {
         least: f64,
     ) -> Option<(RobotPose, f64)> {
         let margin = self.belief_params.visibility.self_margin;
-        let past = self.past_cameras(s);
-        let before: Vec<Vec<bool>> = (wanted.iter())
-            .map(|w| w.placed.visible_from_any(&past, s.primitives, margin))
-            .collect();
         let mut best: Option<(RobotPose, f64, f64)> = None;
         for a in self.actions(s.history) {
             if s.history.iter().any(|&h| same_pose(h, a.robot)) {
                 continue;
             }
             let camera = self.camera_at(s.rig, a.robot);
-            let shown: f64 = (wanted.iter().zip(&before))
-                .map(|(w, before)| {
+            let shown: f64 = (wanted.iter())
+                .map(|w| {
                     let now = w.placed.visible(&camera, s.primitives, margin);
-                    let n = (now.iter().zip(before).enumerate())
+                    let n = (now.iter().zip(&w.before).enumerate())
                         .filter(|&(i, (&n, &b))| n && !b && (w.counts)(i))
                         .count();
                     n as f64 * w.unit
@@ -93,11 +118,17 @@ impl Planner<'_> {
             yaw: 0.0,
         };
         let classes = self.models.len().max(1) as f64;
+        let past = self.past_cameras(s);
         let wanted: Vec<Wanted> = (self.models.iter().zip(self.classes.iter()))
-            .map(|(m, v)| Wanted {
-                placed: Placed::new(m, v, pose, s.table_z),
-                counts: Box::new(|_| true),
-                unit: 1.0 / (v.samples.len().max(1) as f64 * classes),
+            .map(|(m, v)| {
+                let unit = 1.0 / (v.samples.len().max(1) as f64 * classes);
+                self.wanted(
+                    s,
+                    &past,
+                    Placed::new(m, v, pose, s.table_z),
+                    Box::new(|_| true),
+                    unit,
+                )
             })
             .collect();
         let least = f64::from(self.params.search_min_share);
@@ -131,25 +162,21 @@ impl Planner<'_> {
         }
         let view = &self.classes[h.class_index];
         let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
-        let margin = self.belief_params.visibility.self_margin;
         let n = view.samples.len().max(1) as f64;
-        let before = placed.visible_from_any(&self.past_cameras(s), s.primitives, margin);
-        let seen = before.iter().filter(|&&b| b).count() as f64 / n;
+        let wanted = [self.wanted(
+            s,
+            &self.past_cameras(s),
+            placed,
+            Box::new(|_| true),
+            1.0 / n,
+        )];
+        let seen = wanted[0].before.iter().filter(|&&b| b).count() as f64 / n;
         if seen >= f64::from(self.params.min_seen_share) {
             return None;
         }
-        let wanted = [Wanted {
-            placed,
-            counts: Box::new(|_| true),
-            unit: 1.0 / n,
-        }];
         let least = f64::from(self.params.closer_min_share);
         let (to, _) = self.newly_showing(s, here, &wanted, least)?;
-        Some(Command::Move {
-            to,
-            expected_gain: self.expected_gains(s, &[to])[0],
-            cost: cost(here, to, &self.params.cost),
-        })
+        Some(self.move_to(s, here, to))
     }
 
     /// The view that newly shows most of hypothesis `best`'s handle per cost, if any shows
@@ -157,17 +184,11 @@ impl Planner<'_> {
     pub(crate) fn verify(&self, s: &Situation, here: RobotPose, best: usize) -> Option<Command> {
         let h = &s.belief.hypotheses[best];
         let view = &self.classes[h.class_index];
-        let wanted = [Wanted {
-            placed: Placed::new(&self.models[h.class_index], view, h.pose, s.table_z),
-            counts: Box::new(|i| view.part_label[view.part[i]] == ASYMMETRIC),
-            unit: 1.0,
-        }];
+        let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
+        let handle = Box::new(|i: usize| view.part_label[view.part[i]] == ASYMMETRIC);
+        let wanted = [self.wanted(s, &self.past_cameras(s), placed, handle, 1.0)];
         let least = self.belief_params.visibility.min_points as f64;
         let (to, _) = self.newly_showing(s, here, &wanted, least)?;
-        Some(Command::Move {
-            to,
-            expected_gain: self.expected_gains(s, &[to])[0],
-            cost: cost(here, to, &self.params.cost),
-        })
+        Some(self.move_to(s, here, to))
     }
 }

@@ -99,7 +99,10 @@ pub enum SegmentError {
     NothingOnTable,
     /// `scene`: the table and every cluster as an obstacle, for a planner that looks for the
     /// target behind them.
-    #[error("no cluster within {max} m of the hint (nearest at {nearest} m)")]
+    #[error(
+        "no cluster holds the hint or lies within {max} m of it other than a whole object \
+         standing apart (nearest at {nearest} m)"
+    )]
     TargetNotFound {
         nearest: f32,
         max: f32,
@@ -370,12 +373,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         .or_else(|| closest(&mut (0..clusters.len()).filter(|&k| !elsewhere(k))))
         .or_else(|| closest(&mut (0..clusters.len())))
         .expect("clusters is not empty");
-    let nearest = if holds_hint(target_k) || fitted[target_k].1.contains(&input.hint) {
-        0.0
-    } else {
-        nearest_point[target_k]
-    };
-    let found = nearest <= params.max_hint_distance && (held.is_some() || !elsewhere(target_k));
+    let nearest = nearest_point[target_k];
+    let found = held.is_some() || (nearest <= params.max_hint_distance && !elsewhere(target_k));
 
     if !found {
         let obstacles = fitted
