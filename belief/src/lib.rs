@@ -245,7 +245,11 @@ impl Belief {
             .map(|(h, body)| {
                 let model = &models[h.class_index];
                 let Some((axis, body)) = model.axis.zip(body.map(|k| &bodies[k])) else {
-                    return (h.pose, weigh(&evidence, model, &h.pose, params));
+                    let pose = match model.axis {
+                        None => refit_over_views(&probes, model, h, params),
+                        Some(_) => h.pose,
+                    };
+                    return (pose, weigh(&evidence, model, &pose, params));
                 };
                 let pose = if params.rotations > 1 {
                     best_in_sector(&probes, &body.probes, model, h, axis, params)
@@ -295,6 +299,34 @@ impl Belief {
         self.steps += 1;
         self.probes = probes;
         UpdateOutcome::Applied
+    }
+
+    /// When a view contradicts every hypothesis ([`UpdateOutcome::Rejected`]): a belief spawned
+    /// afresh from this view's registrations (`candidates`) and weighed by it, if one of its
+    /// states fits the view well (within `accept_error`, no prior violated). The hypotheses of
+    /// a first view that showed a sliver may all be off (a bunny fitted 2 cm and 90° wrong: no
+    /// later view agrees with any); a view some class explains well is then a better start than
+    /// the old states, while a bad segment (two objects merged, a lost handle) fits nothing
+    /// well and leaves the belief as it was. The probe points of the views so far are kept, so
+    /// that re-alignments still fit every view.
+    pub fn restarted(
+        &self,
+        candidates: &[Candidate],
+        obs: &Observation,
+        models: &[ClassModel],
+        params: &BeliefParams,
+    ) -> Option<Belief> {
+        let mut fresh = Self::spawn(candidates, models, params);
+        if fresh.hypotheses.is_empty() {
+            return None;
+        }
+        fresh.probes = self.probes.clone();
+        fresh.update(obs, models, params);
+        fresh
+            .hypotheses
+            .iter()
+            .any(|h| fits_well(h, params))
+            .then_some(fresh)
     }
 
     /// Eq. 16: M = Σ p.
@@ -598,4 +630,73 @@ fn best_in_sector(
         }
     }
     best.0
+}
+
+/// A class with no revolve axis (a bunny) has nothing to turn its hypotheses about: each is a
+/// registration record of the first view, and a view showing little of the object fits it a
+/// centimetre or two and tens of degrees off. So each later view re-fits it to the probe
+/// points of every view so far at once — ICP in (x, y, yaw) from its current pose — and keeps
+/// the fit if it explains them better by `sector_min_gain` and stays within `refit_reach` of
+/// where it was spawned (records are distinct minima: one must not walk into another's).
+fn refit_over_views(
+    probes: &[Probe],
+    model: &ClassModel,
+    h: &Hypothesis,
+    params: &BeliefParams,
+) -> Pose2 {
+    let world: Vec<(cloud::Point, f32)> = probes
+        .iter()
+        .flat_map(|probe| probe.points.iter().map(|p| (*p, probe.table_z)))
+        .collect();
+    if world.is_empty() {
+        return h.pose;
+    }
+    let cap = params.fitness_cap;
+    // Each probe point in the object frame of `pose` (z above its table).
+    let in_frame = |pose: &Pose2| {
+        let inv = pose.inverse();
+        world
+            .iter()
+            .map(move |(p, table_z)| inv.lifted(-table_z).apply(p))
+    };
+    let mean_distance = |pose: &Pose2| {
+        in_frame(pose)
+            .map(|q| {
+                model
+                    .surface
+                    .nearest_within(&q, cap)
+                    .map_or(cap, |(_, d)| d)
+            })
+            .sum::<f32>()
+            / world.len() as f32
+    };
+    let [reach, reach_deg] = params.refit_reach;
+    let mut pose = h.pose;
+    for _ in 0..params.refit_iterations {
+        let pairs: Vec<([f32; 2], [f32; 2])> = in_frame(&pose)
+            .zip(&world)
+            .filter_map(|(q, (p, _))| {
+                let (i, _) = model
+                    .surface
+                    .nearest_within(&q, params.refit_pair_distance)?;
+                let m = model.points[i];
+                Some(([m.x, m.y], [p.x, p.y]))
+            })
+            .collect();
+        let Some(next) = Pose2::from_pairs(&pairs) else {
+            break;
+        };
+        let (moved, turned) = next.error_to(&pose);
+        pose = next;
+        if moved < 1e-4 && turned < 1e-4 {
+            break;
+        }
+    }
+    let (d, yaw) = pose.error_to(&h.anchor);
+    let within = d <= reach && yaw <= reach_deg.to_radians();
+    if within && mean_distance(&pose) < mean_distance(&h.pose) - params.sector_min_gain {
+        pose
+    } else {
+        h.pose
+    }
 }

@@ -55,6 +55,14 @@ pub struct BeliefParams {
     pub sector_min_gain: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,
+    /// A hypothesis of a class with no revolve axis is re-fitted to every view's probe points
+    /// by this many ICP iterations at most, pairing points within `refit_pair_distance` (m),
+    /// and moves at most `refit_reach` (m, degrees) from where it was spawned: a first view of a
+    /// sliver leaves a bunny 1–2 cm and 20–40° off, and the registrar's records of one class
+    /// lie at least 45° apart.
+    pub refit_iterations: usize,
+    pub refit_pair_distance: f32,
+    pub refit_reach: [f32; 2],
     /// Views whose probes that search keeps: the first and the latest. A view from where an
     /// earlier one was taken replaces it (the same surface again), so an episode of distinct
     /// views keeps them all; a robot scanning on from one spot (`vantage soak`) no longer
@@ -89,6 +97,9 @@ impl Default for BeliefParams {
             sector_step: 0.035,
             sector_min_gain: 0.00005,
             sector_probe: 1000,
+            refit_iterations: 10,
+            refit_pair_distance: 0.015,
+            refit_reach: [0.04, 40.0],
             max_probe_views: 16,
             fit_voxel: 0.005,
             obstacle_voxel: 0.01,

@@ -45,6 +45,40 @@ impl Lifted {
 }
 
 impl Pose2 {
+    /// The planar rigid transform taking object-frame xy `p` onto world xy `q` in the least-squares
+    /// sense (DESIGN §6): θ = atan2(Σ(pₓq_y − p_yqₓ), Σ(pₓqₓ + p_yq_y)) on centred xy,
+    /// t = q̄ − R(θ)p̄. `None` for fewer than two pairs.
+    pub fn from_pairs(pairs: &[([f32; 2], [f32; 2])]) -> Option<Self> {
+        if pairs.len() < 2 {
+            return None;
+        }
+        let n = pairs.len() as f64;
+        let (mut pm, mut qm) = ([0.0f64; 2], [0.0f64; 2]);
+        for (p, q) in pairs {
+            pm[0] += p[0] as f64 / n;
+            pm[1] += p[1] as f64 / n;
+            qm[0] += q[0] as f64 / n;
+            qm[1] += q[1] as f64 / n;
+        }
+        let (mut sin, mut cos) = (0.0f64, 0.0f64);
+        for (p, q) in pairs {
+            let (px, py) = (p[0] as f64 - pm[0], p[1] as f64 - pm[1]);
+            let (qx, qy) = (q[0] as f64 - qm[0], q[1] as f64 - qm[1]);
+            sin += px * qy - py * qx;
+            cos += px * qx + py * qy;
+        }
+        if sin == 0.0 && cos == 0.0 {
+            return None;
+        }
+        let yaw = sin.atan2(cos);
+        let (s, c) = yaw.sin_cos();
+        let t = [
+            qm[0] - (c * pm[0] - s * pm[1]),
+            qm[1] - (s * pm[0] + c * pm[1]),
+        ];
+        Some(Self::new(t[0] as f32, t[1] as f32, yaw as f32))
+    }
+
     pub const IDENTITY: Pose2 = Pose2 {
         x: 0.0,
         y: 0.0,
@@ -153,6 +187,25 @@ impl Pose2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_point_estimate_is_exact() {
+        let truth = Pose2::new(0.3, -0.1, 2.2);
+        let p = [[0.1f32, 0.0], [-0.05, 0.07], [0.02, -0.03]];
+        let pairs: Vec<_> = p
+            .iter()
+            .map(|a| {
+                let q = truth.transform_point(&Point::new(a[0], a[1], 0.0));
+                (*a, [q.x, q.y])
+            })
+            .collect();
+        for k in [2, 3] {
+            let est = Pose2::from_pairs(&pairs[..k]).unwrap();
+            let (d, dy) = est.error_to(&truth);
+            assert!(d < 1e-5 && dy < 1e-5, "{est:?}");
+        }
+        assert!(Pose2::from_pairs(&pairs[..1]).is_none());
+    }
 
     fn close(a: &Pose2, b: &Pose2) -> bool {
         let (d, dy) = a.error_to(b);

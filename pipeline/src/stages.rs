@@ -145,8 +145,9 @@ impl Segmented {
 }
 
 /// Step 2: every class fitted to the target. The first view of a run (no fits before) gets
-/// SAC-IA and ICP, a later one ICP from the fits before it; a failed view fits nothing and
-/// keeps the fits before it for the next.
+/// SAC-IA and ICP, a later one ICP from the fits before it (and SAC-IA again when none of them
+/// fits it, `Registrar::follow`); a failed view fits nothing and keeps the fits before it for
+/// the next.
 pub struct RegisterStage {
     pub registrar: Registrar,
     /// The database's classes: fits of others (a `--state` folder of another database) are
@@ -194,7 +195,7 @@ impl Stage for RegisterStage {
         let fits = if prev.is_empty() {
             self.registrar.register(&target)
         } else {
-            self.registrar.refine(&target, &prev)
+            self.registrar.follow(&target, &prev)
         };
         (fits.clone(), fits)
     }
@@ -302,7 +303,15 @@ impl Stage for BeliefStage<'_> {
             };
             if let UpdateOutcome::Rejected { why } = belief.update(&obs, self.models, &self.params)
             {
-                note = Some(why);
+                match belief.restarted(&candidates, &obs, self.models, &self.params) {
+                    Some(fresh) => {
+                        note = Some(format!(
+                            "{why}: started again from this view, which a state fits well"
+                        ));
+                        belief = fresh;
+                    }
+                    None => note = Some(why),
+                }
             }
         }
         let out = Believed {

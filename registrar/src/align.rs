@@ -8,40 +8,6 @@ use rand_chacha::ChaCha8Rng;
 use crate::params::RegistrarParams;
 use crate::template::{Described, Template};
 
-/// The planar rigid transform taking object-frame xy `p` onto world xy `q` in the least-squares
-/// sense (DESIGN §6): θ = atan2(Σ(pₓq_y − p_yqₓ), Σ(pₓqₓ + p_yq_y)) on centred xy,
-/// t = q̄ − R(θ)p̄. `None` for fewer than two pairs.
-pub fn estimate_pose(pairs: &[([f32; 2], [f32; 2])]) -> Option<Pose2> {
-    if pairs.len() < 2 {
-        return None;
-    }
-    let n = pairs.len() as f64;
-    let (mut pm, mut qm) = ([0.0f64; 2], [0.0f64; 2]);
-    for (p, q) in pairs {
-        pm[0] += p[0] as f64 / n;
-        pm[1] += p[1] as f64 / n;
-        qm[0] += q[0] as f64 / n;
-        qm[1] += q[1] as f64 / n;
-    }
-    let (mut sin, mut cos) = (0.0f64, 0.0f64);
-    for (p, q) in pairs {
-        let (px, py) = (p[0] as f64 - pm[0], p[1] as f64 - pm[1]);
-        let (qx, qy) = (q[0] as f64 - qm[0], q[1] as f64 - qm[1]);
-        sin += px * qy - py * qx;
-        cos += px * qx + py * qy;
-    }
-    if sin == 0.0 && cos == 0.0 {
-        return None;
-    }
-    let yaw = sin.atan2(cos);
-    let (s, c) = yaw.sin_cos();
-    let t = [
-        qm[0] - (c * pm[0] - s * pm[1]),
-        qm[1] - (s * pm[0] + c * pm[1]),
-    ];
-    Some(Pose2::new(t[0] as f32, t[1] as f32, yaw as f32))
-}
-
 /// A world point in the object frame of `pose`, its z measured from the table top.
 fn to_object(inverse: &Pose2, q: &Point, table_z: f32) -> Point {
     let mut p = inverse.transform_point(q);
@@ -153,7 +119,8 @@ pub fn sac_ia(
         if (dq - dp).abs() > params.edge_tolerance * dq.max(dp) {
             continue;
         }
-        let Some(pose) = estimate_pose(&[([a.x, a.y], [qi.x, qi.y]), ([b.x, b.y], [qj.x, qj.y])])
+        let Some(pose) =
+            Pose2::from_pairs(&[([a.x, a.y], [qi.x, qi.y]), ([b.x, b.y], [qj.x, qj.y])])
         else {
             continue;
         };
@@ -201,7 +168,7 @@ pub fn icp(
             _ => None,
         })
         .collect();
-        let Some(next) = estimate_pose(&pairs) else {
+        let Some(next) = Pose2::from_pairs(&pairs) else {
             break;
         };
         let (dt, dyaw) = next.error_to(&pose);
@@ -263,29 +230,5 @@ pub fn fitness(
         error,
         correspondences,
         symmetry_labels: labels,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn two_point_estimate_is_exact() {
-        let truth = Pose2::new(0.3, -0.1, 2.2);
-        let p = [[0.1f32, 0.0], [-0.05, 0.07], [0.02, -0.03]];
-        let pairs: Vec<_> = p
-            .iter()
-            .map(|a| {
-                let q = truth.transform_point(&Point::new(a[0], a[1], 0.0));
-                (*a, [q.x, q.y])
-            })
-            .collect();
-        for k in [2, 3] {
-            let est = estimate_pose(&pairs[..k]).unwrap();
-            let (d, dy) = est.error_to(&truth);
-            assert!(d < 1e-5 && dy < 1e-5, "{est:?}");
-        }
-        assert!(estimate_pose(&pairs[..1]).is_none());
     }
 }

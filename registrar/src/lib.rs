@@ -14,7 +14,10 @@
 //! 33-bin FPFH. `align.rs`: the closed-form two-point estimate, SAC-IA in (x, y, yaw) with
 //! correspondences filtered by height above the table before the draw, ICP, and the fitness e.
 //! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
-//! each of the three best of 72 rotations about its axis, the lowest e kept; else ICP) and `refine` (later views: ICP from the previous pose).
+//! each of the three best of 72 rotations about its axis, the lowest e kept; for a class with no
+//! axis from four well-scored turns 45° apart, each distinct fit a record of its own; else ICP),
+//! `refine` (later views: ICP from each record's previous pose) and `follow` (`refine`, and
+//! `register` again when no record fits the view).
 //!
 //! *Invariant*: each class runs alone on its own seeded RNG, so rayon's scheduling never changes
 //! a fit; every nearest-neighbour query is bounded (a far query would walk the whole tree).
@@ -30,7 +33,7 @@ use world::Database;
 
 pub use align::Fitness;
 pub use params::RegistrarParams;
-use template::{describe, Template};
+use template::{describe, Template, YawSearch};
 
 /// One class's registration.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -75,11 +78,14 @@ impl Registrar {
         self.params.seed ^ (class as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)
     }
 
-    /// First view: SAC-IA then ICP for every class. A class that finds no pose gets an
-    /// infinite error. The same seed gives the same fits on any number of threads.
+    /// First view: SAC-IA then ICP for every class: one record per class, or for a class
+    /// with no revolve axis each distinct fit ([`YawSearch::Footprint`]), best first. A class
+    /// that finds no pose gets an infinite error. The same seed gives the same fits on any
+    /// number of threads.
     pub fn register(&self, target: &Target) -> Vec<ClassFit> {
         let described = describe(target.points, &target.sensor, &self.params);
-        self.templates
+        let per_class: Vec<Vec<ClassFit>> = self
+            .templates
             .par_iter()
             .map(|tmpl| {
                 let start = align::sac_ia(
@@ -101,11 +107,13 @@ impl Registrar {
                     None => self.behind_segment(tmpl, &described.points, target),
                 }
             })
-            .collect()
+            .collect();
+        per_class.into_iter().flatten().collect()
     }
 
-    /// Later views: ICP from each class's previous pose (the world frame does not move). No
-    /// rotation search: the belief holds one hypothesis per rotation of an unresolved class.
+    /// Later views: ICP from each record's previous pose (the world frame does not move), one
+    /// record out per record in. No rotation search: the belief holds one hypothesis per
+    /// rotation of an unresolved class, and one per record of a class with no axis.
     pub fn refine(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
         let (points, _) =
             cloud::voxel_downsample(target.points, self.params.voxel, cloud::VoxelMode::Centroid);
@@ -114,28 +122,48 @@ impl Registrar {
             .map(|prev| {
                 let tmpl = &self.templates[prev.class_index];
                 let start = prev.fitness.error.is_finite().then_some(prev.pose);
-                self.finish(
+                self.fit_from(
                     tmpl,
                     &points,
                     target.table_z,
                     start,
-                    false,
                     self.params.refine_iterations,
                 )
             })
             .collect()
     }
 
+    /// A later view: [`Self::refine`], and when no record then fits it within
+    /// `reregister_above` also [`Self::register`] afresh, keeping whichever set fits this view
+    /// better (the lower best e; the refined on a tie). A first view of a sliver can leave every
+    /// record of the true class far off, and ICP from there never reaches the truth.
+    pub fn follow(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
+        let refined = self.refine(target, previous);
+        let best = |fits: &[ClassFit]| {
+            fits.iter()
+                .map(|f| f.fitness.error)
+                .fold(f32::INFINITY, f32::min)
+        };
+        if best(&refined) <= self.params.reregister_above {
+            return refined;
+        }
+        let fresh = self.register(target);
+        if best(&fresh) < best(&refined) {
+            fresh
+        } else {
+            refined
+        }
+    }
+
     /// When SAC-IA finds no pose (a sliver past an occluder leaves its features little to
     /// match): ICP from the class standing just behind the segment — its centre the class's
     /// mean radius beyond the segment's centroid, away from the sensor — turned in
-    /// `fallback_turns` even steps; the lowest e wins, the first of equals. A class is then
+    /// `fallback_turns` even steps; kept as [`Self::records`] keeps them. A class is then
     /// judged by how it fits, not left out because a random draw found no pair.
-    fn behind_segment(&self, tmpl: &Template, points: &[Point], target: &Target) -> ClassFit {
-        let failed = self.finish(tmpl, points, target.table_z, None, false, 0);
+    fn behind_segment(&self, tmpl: &Template, points: &[Point], target: &Target) -> Vec<ClassFit> {
         let (Some(c), Some(m)) = (cloud::centroid(points), cloud::centroid(&tmpl.model_points))
         else {
-            return failed;
+            return vec![self.fit_from(tmpl, points, target.table_z, None, 0)];
         };
         let radius = tmpl
             .model_points
@@ -158,31 +186,29 @@ impl Registrar {
                     y: centre.y - (s * m.x + co * m.y),
                     yaw,
                 };
-                self.finish(
+                self.fit_from(
                     tmpl,
                     points,
                     target.table_z,
                     Some(start),
-                    false,
                     self.params.icp_iterations,
                 )
             })
             .collect();
-        lowest_error(fits).unwrap_or(failed)
+        self.records(tmpl, fits)
     }
 
-    /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best
-    /// rotations about the handle axis instead, keeping the fit with the lowest e.
-    fn finish(
+    /// ICP from `start` for up to `iterations`, and the fitness there; no start (or no
+    /// points) is no fit, an infinite error.
+    fn fit_from(
         &self,
         tmpl: &Template,
         points: &[Point],
         table_z: f32,
         start: Option<Pose2>,
-        search_rotation: bool,
         iterations: usize,
     ) -> ClassFit {
-        let (Some(init), false) = (start, points.is_empty()) else {
+        let (Some(start), false) = (start, points.is_empty()) else {
             return ClassFit {
                 class_index: tmpl.class_index,
                 pose: Pose2::IDENTITY,
@@ -193,29 +219,69 @@ impl Registrar {
                 },
             };
         };
-        let starts = match tmpl.handle_axis.filter(|_| search_rotation) {
+        let pose = align::icp(points, table_z, tmpl, start, iterations, &self.params);
+        ClassFit {
+            class_index: tmpl.class_index,
+            pose,
+            fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
+        }
+    }
+
+    /// What is kept of a class's fits from several starts (in a fixed order): for a class with
+    /// no revolve axis, every fit that is not the same pose as a better one
+    /// (`distinct_pose`), lowest e first, at most `pose_records`; for any other the lowest e
+    /// alone, the first of equals.
+    fn records(&self, tmpl: &Template, mut fits: Vec<ClassFit>) -> Vec<ClassFit> {
+        if !matches!(tmpl.yaw_search, YawSearch::Footprint(_)) {
+            return lowest_error(fits).into_iter().collect();
+        }
+        // A stable sort: the first of equal errors stays first.
+        fits.sort_by(|a, b| a.fitness.error.total_cmp(&b.fitness.error));
+        let [distance, degrees] = self.params.distinct_pose;
+        let mut kept: Vec<ClassFit> = Vec::new();
+        for fit in fits {
+            let same_as_kept = kept.iter().any(|k| {
+                let (d, yaw) = k.pose.error_modulo(&fit.pose, None);
+                d <= distance && yaw <= degrees.to_radians()
+            });
+            if !same_as_kept && kept.len() < self.params.pose_records.max(1) {
+                kept.push(fit);
+            }
+        }
+        kept
+    }
+
+    /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best
+    /// rotations about the yaw search's axis instead, kept as [`Self::records`] keeps them.
+    fn finish(
+        &self,
+        tmpl: &Template,
+        points: &[Point],
+        table_z: f32,
+        start: Option<Pose2>,
+        search_rotation: bool,
+        iterations: usize,
+    ) -> Vec<ClassFit> {
+        let (Some(init), false) = (start, points.is_empty()) else {
+            return vec![self.fit_from(tmpl, points, table_z, None, 0)];
+        };
+        let starts = match tmpl.yaw_search.axis().filter(|_| search_rotation) {
             Some(axis) => self.best_rotations(points, table_z, tmpl, init, axis),
             None => vec![init],
         };
-        // The lowest e wins; among equals the better-scored start (the order is fixed). The
-        // starts run in parallel (a class with a handle has several, and is most of a first
-        // view), each fit kept in order.
+        // The starts run in parallel (a class with a handle has several, and is most of a
+        // first view), each fit kept in order.
         let fits: Vec<ClassFit> = starts
             .into_par_iter()
-            .map(|start| {
-                let pose = align::icp(points, table_z, tmpl, start, iterations, &self.params);
-                ClassFit {
-                    class_index: tmpl.class_index,
-                    pose,
-                    fitness: align::fitness(points, table_z, tmpl, &pose, &self.params),
-                }
-            })
+            .map(|start| self.fit_from(tmpl, points, table_z, Some(start), iterations))
             .collect();
-        lowest_error(fits).expect("at least one start")
+        self.records(tmpl, fits)
     }
 
-    /// The `rotation_starts` best of `axis_rotations` turns of `init` about the handle axis,
-    /// by the truncated score on a few target points, best first (ties: the smaller turn).
+    /// The starts of a yaw search: turns of `init` about `axis` (`axis_rotations` of them)
+    /// ranked by the truncated score on a few target points, best first (ties: the smaller
+    /// turn). For a handle the `rotation_starts` best; for a class with no axis the best
+    /// `pose_records` at least `record_turn_gap` apart, so that each can reach a fit of its own.
     fn best_rotations(
         &self,
         points: &[Point],
@@ -227,26 +293,42 @@ impl Registrar {
         let step = (points.len() / self.params.score_points.max(1)).max(1);
         let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
         let turns = self.params.axis_rotations.max(1);
-        let mut scored: Vec<(f32, Pose2)> = (0..turns)
+        let mut scored: Vec<(f32, f32, Pose2)> = (0..turns)
             .into_par_iter()
             .map(|k| {
+                let angle = std::f32::consts::TAU * k as f32 / turns as f32;
                 // The first is SAC-IA's pose itself, not turned by 0 (which rounds).
                 let turned = match k {
                     0 => init,
-                    _ => init.rotated_about(axis, std::f32::consts::TAU * k as f32 / turns as f32),
+                    _ => init.rotated_about(axis, angle),
                 };
                 let score = align::truncated_score(&probe, table_z, tmpl, &turned, &self.params);
                 // A score that is not a number never comes first.
-                (if score.is_nan() { f32::INFINITY } else { score }, turned)
+                let score = if score.is_nan() { f32::INFINITY } else { score };
+                (score, angle, turned)
             })
             .collect();
         // A stable sort keeps the smaller turn first among equal scores.
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-        scored
-            .into_iter()
-            .take(self.params.rotation_starts.max(1))
-            .map(|(_, pose)| pose)
-            .collect()
+        if !matches!(tmpl.yaw_search, YawSearch::Footprint(_)) {
+            return scored
+                .into_iter()
+                .take(self.params.rotation_starts.max(1))
+                .map(|(_, _, pose)| pose)
+                .collect();
+        }
+        let gap = self.params.record_turn_gap.to_radians();
+        let mut taken: Vec<(f32, Pose2)> = Vec::new();
+        for (_, angle, pose) in scored {
+            let apart = |a: &(f32, Pose2)| {
+                let d = (angle - a.0).rem_euclid(std::f32::consts::TAU);
+                d.min(std::f32::consts::TAU - d) >= gap
+            };
+            if taken.len() < self.params.pose_records.max(1) && taken.iter().all(apart) {
+                taken.push((angle, pose));
+            }
+        }
+        taken.into_iter().map(|(_, pose)| pose).collect()
     }
 }
 

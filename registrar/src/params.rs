@@ -49,6 +49,21 @@ pub struct RegistrarParams {
     /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
     /// step next to the best is then nearer the truth. 0 is taken as 1.
     pub rotation_starts: usize,
+    /// A class with no revolve axis (a bunny) keeps up to this many distinct fits of the first
+    /// view as records of their own, lowest e first: nothing turns its fit later as the belief
+    /// turns a handle's, so a first view that fits it about 5 cm and a half-turn off (a sliver,
+    /// its telling side hidden) would otherwise leave no hypothesis near the truth, and each
+    /// later view would contradict the one there is. 0 is taken as 1.
+    pub pose_records: usize,
+    /// Their ICP starts are the best-scored turns about the footprint's centre at least this
+    /// far apart (degrees): neighbouring turns fall into one minimum.
+    pub record_turn_gap: f32,
+    /// Two fits closer than this in position (m) and yaw (degrees) are one record.
+    pub distinct_pose: [f32; 2],
+    /// A later view that no record fits within this (m) is registered afresh as well
+    /// (`Registrar::follow`): the true class fits within 2.4–3.8 mm, so 5 mm says every record
+    /// is off.
+    pub reregister_above: f32,
     /// When SAC-IA finds no pose, ICP starts from the class placed behind the segment at this
     /// many even turns: 8 puts the nearest within 22.5° of any yaw, inside ICP's reach.
     pub fallback_turns: usize,
@@ -96,6 +111,10 @@ impl Default for RegistrarParams {
             truncation: 0.02,
             axis_rotations: 72,
             rotation_starts: 3,
+            pose_records: 4,
+            record_turn_gap: 45.0,
+            distinct_pose: [0.01, 10.0],
+            reregister_above: 0.005,
             fallback_turns: 8,
             model_spacing: 0.002,
             icp_points: 400,

@@ -61,10 +61,32 @@ pub struct Template {
     /// The database's sparser surface points, for the many scores of SAC-IA, out to their
     /// truncation.
     pub coarse_surface: NearestGrid,
-    /// The axis a first view's yaw is searched about by trying several turns: the revolve axis
-    /// of a class that has one but is not symmetric as a whole (a handle), the footprint's
-    /// centre of a class with no revolve axis; none for a class symmetric as a whole.
-    pub handle_axis: Option<[f32; 2]>,
+    /// How a first view's yaw is searched.
+    pub yaw_search: YawSearch,
+}
+
+/// How a first view's yaw is searched, by trying several turns about an axis.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum YawSearch {
+    /// Symmetric as a whole: every yaw is the same state, ICP from SAC-IA's pose alone.
+    None,
+    /// A handle about this revolve axis. The belief turns a fit about the axis itself (one
+    /// hypothesis per rotation), so the best fit is the class's one record.
+    Handle([f32; 2]),
+    /// No revolve axis at all (a bunny): a yaw as telling as a handle's, searched about the
+    /// footprint's centre (this point). Nothing turns such a fit later, so each distinct fit
+    /// is a record of its own (`RegistrarParams::pose_records`).
+    Footprint([f32; 2]),
+}
+
+impl YawSearch {
+    /// The axis turns are tried about, if any.
+    pub fn axis(self) -> Option<[f32; 2]> {
+        match self {
+            Self::None => None,
+            Self::Handle(axis) | Self::Footprint(axis) => Some(axis),
+        }
+    }
 }
 
 /// The registrar parameters a template is built from — every one [`Template::build`] and
@@ -171,11 +193,11 @@ impl Template {
             coarse_surface,
             model_points,
             model_labels,
-            // A class with no revolve axis at all (a bunny) has a yaw as telling as a handle's:
-            // it is searched the same way, about its footprint's centre.
-            handle_axis: match model.axis {
-                Some(axis) => (!model.symmetric_whole()).then_some(axis),
-                None => cloud::centroid(&model.points).map(|c| [c.x, c.y]),
+            yaw_search: match model.axis {
+                Some(_) if model.symmetric_whole() => YawSearch::None,
+                Some(axis) => YawSearch::Handle(axis),
+                None => cloud::centroid(&model.points)
+                    .map_or(YawSearch::None, |c| YawSearch::Footprint([c.x, c.y])),
             },
         }
     }

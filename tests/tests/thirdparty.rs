@@ -78,3 +78,38 @@ fn third_party_targets_hidden_or_round_are_decided_right() {
         assert_eq!(s.correct, Some(true), "{}: {:?}", scene.name, s.decision);
     }
 }
+
+#[test]
+fn a_target_with_no_axis_is_held_in_several_poses_and_started_again_from_a_better_view() {
+    let db = thirdparty();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    // The bunny, first seen as a sliver: before, its one registration was 2–5 cm and tens of
+    // degrees off, every later view contradicted it, and the run gave up after 12 views.
+    for (family, seed) in [("behind", 105), ("random", 113)] {
+        let scene = family_scene(&db, family, seed).unwrap();
+        assert_eq!(scene.target().name, "bunny", "{}", scene.name);
+        let s = run_episode(&stages, &planner, &scene, seed).unwrap();
+        let bunnies = |step: &launcher::summary::StepRecord| {
+            step.hypotheses
+                .iter()
+                .filter(|h| h.class == "bunny")
+                .count()
+        };
+        assert!(
+            bunnies(&s.steps[0]) >= 2,
+            "{}: several records of a class with no axis",
+            scene.name
+        );
+        assert!(
+            s.steps.iter().any(|step| step
+                .note
+                .as_deref()
+                .is_some_and(|n| n.contains("started again"))),
+            "{}: no restart from a better view",
+            scene.name
+        );
+        assert_eq!(s.outcome, Outcome::Grasp, "{}: {:?}", scene.name, s.why);
+        assert_eq!(s.correct, Some(true), "{}: {:?}", scene.name, s.decision);
+    }
+}
