@@ -14,8 +14,14 @@ pub struct BeliefParams {
     /// A grasp needs the most probable state to fit the last view this well (m; as its weight,
     /// prior penalties included): confidence is normalised, so a lone candidate of a shape the
     /// database lacks — a carton taken for a drinking glass, fitting at about a centimetre —
-    /// would be "certain". The true class fits within 2.4–3.8 mm over the built-in and 30
-    /// random scenes (`vantage eval --scenes random:30`); 8 mm leaves room for noise.
+    /// would be "certain". The true class at its true pose fits within 2.4–3.8 mm over the
+    /// built-in and random scenes, under the Kinect noise model of DESIGN §6 at table range;
+    /// third-party meshes right within 4.5 mm (203 of 212 grasps in the dev split of
+    /// `data/thirdparty` below 4 mm). A pose 30–90° off that still fits a view fairly — a duck or
+    /// a bunny seen from one side, the truth not among the hypotheses — fits at 3.7–7 mm, and
+    /// with its rivals ruled out it was grasped at 0.9–1.0 (6 of 9 grasps above 4.5 mm were
+    /// wrong). 4.5 mm sends those to more views (which register afresh, `Belief::restarted`),
+    /// or to "no class fits". A sensor noisier than that model needs it raised.
     pub accept_error: f32,
     /// ε_p: the factor a violated prior puts on a weight. Small enough that one violation
     /// outweighs any difference in fit (w ranges over 0.9 … 1 for good fits), large enough
@@ -87,7 +93,7 @@ impl Default for BeliefParams {
     fn default() -> Self {
         Self {
             e_t: 0.025,
-            accept_error: 0.008,
+            accept_error: 0.0045,
             epsilon_p: 0.01,
             q: 0.9,
             min_confidence: 0.8,

@@ -26,7 +26,7 @@ pub struct SymmetryParams {
     pub min_share: f32,
     /// An asymmetric part (asymmetric points linked within `part_link`) counts only if some
     /// rotation moves one of its points this far (m) off the surface; a smaller one is made
-    /// symmetric. 1 cm is above what a fit can tell (the belief accepts a mean error of 8 mm):
+    /// symmetric. 1 cm is above what a fit can tell (the true class fits a view at a mean 2.4–4.5 mm):
     /// a scanned cup's uneven floor (6.5 mm) cannot fix its yaw, while a handle (31–187 mm in
     /// the built-in and third-party models) or a duck's head (28 mm) can.
     pub min_part_deviation: f32,
