@@ -21,6 +21,12 @@ pub struct DatabaseParams {
     /// Mean spacing of the model's surface points (m): 5 mm, finer than any feature the
     /// registrar or the belief resolve, coarse enough for a few thousand points per object.
     pub sample_spacing: f32,
+    /// Extent (m) of an object the robot can grasp off a table: its largest side at least
+    /// `object_size[0]`, at most `object_size[1]`, and its height at least `min_height`. A mesh
+    /// outside them is most often in other units (millimetres: a mug 95 m high) or upright on
+    /// the wrong axis (a sheet), and sampling a 95 m mug at 5 mm would not end.
+    pub object_size: [f32; 2],
+    pub min_height: f32,
     pub symmetry: SymmetryParams,
 }
 
@@ -28,6 +34,8 @@ impl Default for DatabaseParams {
     fn default() -> Self {
         Self {
             sample_spacing: 0.005,
+            object_size: [0.01, 1.0],
+            min_height: 0.005,
             symmetry: SymmetryParams::default(),
         }
     }
@@ -81,6 +89,7 @@ impl ObjectModel {
         grasps: Vec<Grasp>,
         params: &DatabaseParams,
     ) -> Result<Self, WorldError> {
+        check_extent(&mesh, params).map_err(|what| WorldError::invalid(name, what))?;
         let shape = mesh
             .to_trimesh()
             .ok_or_else(|| WorldError::invalid(name, "the mesh is not a valid triangle mesh"))?;
@@ -291,6 +300,69 @@ impl Database {
     pub fn names(&self) -> Vec<&str> {
         self.objects.iter().map(|o| o.name.as_str()).collect()
     }
+}
+
+/// Whether a mesh in the object frame has the size and place of an object on a table
+/// (`DatabaseParams::object_size`, `min_height`), and its origin on or near it; else what is
+/// wrong and what likely fixes it. Only vertices that some triangle uses count.
+fn check_extent(mesh: &Mesh, params: &DatabaseParams) -> Result<(), String> {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for &i in mesh.triangles.iter().flatten() {
+        let Some(v) = mesh.vertices.get(i as usize) else {
+            continue;
+        };
+        for k in 0..3 {
+            lo[k] = lo[k].min(v[k]);
+            hi[k] = hi[k].max(v[k]);
+        }
+    }
+    if !lo.iter().chain(&hi).all(|c| c.is_finite()) {
+        return Err("the mesh has no triangles".into());
+    }
+    let size = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let largest = size.iter().copied().fold(0.0f32, f32::max);
+    let [min_size, max_size] = params.object_size;
+    let extent = format!(
+        "it is {:.4} × {:.4} × {:.4} m (x, y, z after `scale` and `up`)",
+        size[0], size[1], size[2]
+    );
+    if largest > max_size {
+        let units = [(0.001, "millimetres"), (0.01, "centimetres"), (0.0254, "inches")];
+        let hint = units
+            .iter()
+            .find(|(f, _)| (min_size..=max_size).contains(&(largest * f)))
+            .map_or("`scale` shrinks it".to_string(), |(f, unit)| {
+                format!("if the mesh is in {unit}, multiply `scale` by {f}")
+            });
+        return Err(format!(
+            "{extent}, larger than the {max_size} m an object on a table can be: {hint}"
+        ));
+    }
+    if largest < min_size {
+        return Err(format!(
+            "{extent}, smaller than the {min_size} m an object to grasp must be: is `scale` \
+             applied to a mesh already in metres?"
+        ));
+    }
+    if size[2] < params.min_height {
+        return Err(format!(
+            "{extent}: {:.1} mm high, a flat sheet. Is `up` the axis that points up when it \
+             rests on the table?",
+            size[2] * 1e3
+        ));
+    }
+    // Poses are of the mesh's origin: far off the object, a pose says little of where the
+    // object is, and the placement of scenes (which keeps objects their radius apart) fails.
+    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
+    let offset = centre[0].hypot(centre[1]);
+    if offset > largest {
+        return Err(format!(
+            "{extent}, and its origin lies {offset:.3} m from its footprint's centre: poses are \
+             of the origin, so move it onto the object (its footprint's centre, say)"
+        ));
+    }
+    Ok(())
 }
 
 /// The mesh axis that points up when the object rests on the table.

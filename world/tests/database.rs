@@ -164,3 +164,68 @@ fn manifest_errors_name_file_and_field() {
         .to_string();
     assert!(msg.contains("scale must be positive"), "{msg}");
 }
+
+/// An OBJ box `size` (mesh units) with its lowest corner at `corner`.
+fn box_obj(size: [f32; 3], corner: [f32; 3]) -> String {
+    let mut obj = String::new();
+    for k in 0..8 {
+        let v: Vec<f32> = (0..3)
+            .map(|a| corner[a] + if k >> a & 1 == 1 { size[a] } else { 0.0 })
+            .collect();
+        obj.push_str(&format!("v {} {} {}\n", v[0], v[1], v[2]));
+    }
+    // Two triangles per face, vertices numbered by their bits (x 1, y 2, z 4), from 1.
+    let faces = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    for f in faces {
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+        obj.push_str(&format!("f {} {} {}\n", f[0] + 1, f[2] + 1, f[3] + 1));
+    }
+    obj
+}
+
+#[test]
+fn a_mesh_that_cannot_be_an_object_on_a_table_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = dir.path().join("db.toml");
+    let load = |obj: String| {
+        std::fs::write(dir.path().join("thing.obj"), obj).unwrap();
+        std::fs::write(
+            &manifest,
+            "[[object]]\nname = \"thing\"\nmesh = \"thing.obj\"\n",
+        )
+        .unwrap();
+        Database::from_manifest(&manifest, &DatabaseParams::default()).map(|db| db.objects.len())
+    };
+    // A 8 × 8 × 10 cm box is fine, in metres.
+    assert_eq!(load(box_obj([0.08, 0.08, 0.1], [-0.04, -0.04, 0.0])).unwrap(), 1);
+    // The same in millimetres: 100 m high. Named, with the scale that fixes it.
+    let msg = load(box_obj([80.0, 80.0, 100.0], [-40.0, -40.0, 0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("thing") && msg.contains("millimetres") && msg.contains("0.001"),
+        "{msg}"
+    );
+    // A sheet: no height.
+    let msg = load(box_obj([0.1, 0.1, 0.0], [-0.05, -0.05, 0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("flat") && msg.contains("`up`"), "{msg}");
+    // Exported where it stood in a room, 2 m from its origin.
+    let msg = load(box_obj([0.08, 0.08, 0.1], [2.0, 0.0, 0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("origin"), "{msg}");
+    // Far too small: scaled twice.
+    let msg = load(box_obj([0.00008, 0.00008, 0.0001], [0.0; 3]))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("smaller"), "{msg}");
+}
