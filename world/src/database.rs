@@ -282,8 +282,13 @@ impl Database {
                 })
                 .collect();
             objects.push(
-                ObjectModel::from_mesh(&entry.name, mesh, axis, grasps, params)
-                    .map_err(|e| at(e.to_string()))?,
+                // The model names itself in its errors; here the object's place says which.
+                ObjectModel::from_mesh(&entry.name, mesh, axis, grasps, params).map_err(
+                    |e| match e {
+                        WorldError::Invalid { what, .. } => at(what),
+                        other => other,
+                    },
+                )?,
             );
         }
         Ok(Self { objects, origin })
@@ -324,11 +329,17 @@ fn check_extent(mesh: &Mesh, params: &DatabaseParams) -> Result<(), String> {
     let largest = size.iter().copied().fold(0.0f32, f32::max);
     let [min_size, max_size] = params.object_size;
     let extent = format!(
-        "it is {:.4} × {:.4} × {:.4} m (x, y, z after `scale` and `up`)",
-        size[0], size[1], size[2]
+        "it is {} × {} × {} m (x, y, z after `scale` and `up`)",
+        metres(size[0]),
+        metres(size[1]),
+        metres(size[2])
     );
     if largest > max_size {
-        let units = [(0.001, "millimetres"), (0.01, "centimetres"), (0.0254, "inches")];
+        let units = [
+            (0.001, "millimetres"),
+            (0.01, "centimetres"),
+            (0.0254, "inches"),
+        ];
         let hint = units
             .iter()
             .find(|(f, _)| (min_size..=max_size).contains(&(largest * f)))
@@ -363,6 +374,12 @@ fn check_extent(mesh: &Mesh, params: &DatabaseParams) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// A length for a message: three significant digits, whatever its size.
+fn metres(x: f32) -> String {
+    let digits = (2 - x.abs().max(1e-9).log10().floor() as i32).max(0) as usize;
+    format!("{x:.digits$}")
 }
 
 /// The mesh axis that points up when the object rests on the table.

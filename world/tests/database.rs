@@ -204,7 +204,10 @@ fn a_mesh_that_cannot_be_an_object_on_a_table_says_why() {
         Database::from_manifest(&manifest, &DatabaseParams::default()).map(|db| db.objects.len())
     };
     // A 8 × 8 × 10 cm box is fine, in metres.
-    assert_eq!(load(box_obj([0.08, 0.08, 0.1], [-0.04, -0.04, 0.0])).unwrap(), 1);
+    assert_eq!(
+        load(box_obj([0.08, 0.08, 0.1], [-0.04, -0.04, 0.0])).unwrap(),
+        1
+    );
     // The same in millimetres: 100 m high. Named, with the scale that fixes it.
     let msg = load(box_obj([80.0, 80.0, 100.0], [-40.0, -40.0, 0.0]))
         .unwrap_err()
