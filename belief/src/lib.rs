@@ -301,20 +301,24 @@ impl Belief {
         UpdateOutcome::Applied
     }
 
-    /// When a view contradicts every hypothesis ([`UpdateOutcome::Rejected`]): a belief spawned
-    /// afresh from this view's registrations (`candidates`) and weighed by it, if one of its
-    /// states fits the view well (within `accept_error`, no prior violated). The hypotheses of
-    /// a first view that showed a sliver may all be off (a bunny fitted 2 cm and 90° wrong: no
-    /// later view agrees with any); a view some class explains well is then a better start than
-    /// the old states, while a bad segment (two objects merged, a lost handle) fits nothing
-    /// well and leaves the belief as it was. The probe points of the views so far are kept, so
-    /// that re-alignments still fit every view.
+    /// A belief spawned afresh from this view's registrations (`candidates`) and weighed by
+    /// it, if one of its states fits the view well (within `accept_error`, no prior violated)
+    /// and better than the most probable state held did (`held`: the weight this view gave it,
+    /// 0 for a view that contradicted every hypothesis) by `restart_gain`. Worth asking when
+    /// `held` is under `restart_above`'s weight. The hypotheses of a first view that showed a
+    /// sliver may all be off — a bunny fitted 2 cm and 90° wrong, a mug 7 cm off behind a box
+    /// while a glass fits its body — and no later view agrees with the truth's absence; a view
+    /// some class explains clearly better is then a better start than the old states, while a
+    /// bad segment (two objects merged, a lost handle) fits nothing well and leaves the belief
+    /// as it was. The probe points of the views so far are kept, so that re-alignments still
+    /// fit every view.
     pub fn restarted(
         &self,
         candidates: &[Candidate],
         obs: &Observation,
         models: &[ClassModel],
         params: &BeliefParams,
+        held: f32,
     ) -> Option<Belief> {
         let mut fresh = Self::spawn(candidates, models, params);
         if fresh.hypotheses.is_empty() {
@@ -322,11 +326,18 @@ impl Belief {
         }
         fresh.probes = self.probes.clone();
         fresh.update(obs, models, params);
+        let gain = params.restart_gain / params.e_t;
         fresh
             .hypotheses
             .iter()
-            .any(|h| fits_well(h, params))
+            .any(|h| fits_well(h, params) && h.last_weight > held + gain)
             .then_some(fresh)
+    }
+
+    /// Whether a view that gave the most probable state held this weight (0: it contradicted
+    /// every hypothesis) is worth a fresh start ([`Self::restarted`]).
+    pub fn worth_restarting(held: f32, params: &BeliefParams) -> bool {
+        held < weight::weight_of_error(params.restart_above, params.e_t)
     }
 
     /// Eq. 16: M = Σ p.

@@ -23,6 +23,13 @@ pub struct BeliefParams {
     /// wrong). 4.5 mm sends those to more views (which register afresh, `Belief::restarted`),
     /// or to "no class fits". A sensor noisier than that model needs it raised.
     pub accept_error: f32,
+    /// A view that the most probable state fits worse than `restart_above` (m; as its
+    /// weight, priors included) is tried as a fresh start (`Belief::restarted`), taken when a
+    /// fresh state fits it better by `restart_gain` (m). The true class fits within 2.4–3.8 mm
+    /// (see `accept_error`); 1 mm is about a third of that, well above the noise of e over a
+    /// view's hundreds of points.
+    pub restart_above: f32,
+    pub restart_gain: f32,
     /// ε_p: the factor a violated prior puts on a weight. Small enough that one violation
     /// outweighs any difference in fit (w ranges over 0.9 … 1 for good fits), large enough
     /// that one mistaken prior does not erase a hypothesis forever.
@@ -94,6 +101,8 @@ impl Default for BeliefParams {
         Self {
             e_t: 0.025,
             accept_error: 0.0045,
+            restart_above: 0.004,
+            restart_gain: 0.001,
             epsilon_p: 0.01,
             q: 0.9,
             min_confidence: 0.8,

@@ -301,18 +301,32 @@ impl Stage for BeliefStage<'_> {
                 table_z: seg.info.table_z_under(&target),
                 camera: Camera::new(seg.info.sensor_pose, &self.camera),
             };
-            if let UpdateOutcome::Rejected { why } = belief.update(&obs, self.models, &self.params)
-            {
-                match belief.restarted(&candidates, &obs, self.models, &self.params) {
-                    Some(fresh) => {
-                        note = Some(format!(
-                            "{why}: started again from this view, which a state fits well"
-                        ));
-                        belief = fresh;
-                    }
-                    None => note = Some(why),
+            let outcome = belief.update(&obs, self.models, &self.params);
+            let held = match &outcome {
+                UpdateOutcome::Rejected { .. } => 0.0,
+                UpdateOutcome::Applied => belief
+                    .best(self.models, &self.params)
+                    .map_or(0.0, |(h, _)| h.last_weight),
+            };
+            let why = match outcome {
+                UpdateOutcome::Rejected { why } => Some(why),
+                UpdateOutcome::Applied => None,
+            };
+            let fresh = Belief::worth_restarting(held, &self.params)
+                .then(|| belief.restarted(&candidates, &obs, self.models, &self.params, held))
+                .flatten();
+            note = match fresh {
+                Some(fresh) => {
+                    belief = fresh;
+                    let before = why.unwrap_or_else(|| {
+                        format!("the most probable state fits this view at weight {held:.3}")
+                    });
+                    Some(format!(
+                        "{before}: started again from this view, which a fresh state fits better"
+                    ))
                 }
-            }
+                None => why,
+            };
         }
         let out = Believed {
             belief: as_sent(&belief),

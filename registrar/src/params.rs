@@ -61,8 +61,11 @@ pub struct RegistrarParams {
     /// Two fits closer than this in position (m) and yaw (degrees) are one record.
     pub distinct_pose: [f32; 2],
     /// A later view that no record fits within this (m) is registered afresh as well
-    /// (`Registrar::follow`): the true class fits within 2.4–3.8 mm, so 5 mm says every record
-    /// is off.
+    /// (`Registrar::follow`). At its true pose the true class fits a first view within
+    /// 1.2–2.1 mm here, other classes from 2.6 mm up (60 random views each of the built-in and
+    /// the `data/thirdparty` classes); above 2.5 mm every record is off, or a look-alike fits.
+    /// A noisier sensor only makes this run more often: the fresh fits replace the refined
+    /// ones only when they fit better.
     pub reregister_above: f32,
     /// When SAC-IA finds no pose, ICP starts from the class placed behind the segment at this
     /// many even turns: 8 puts the nearest within 22.5° of any yaw, inside ICP's reach.
@@ -114,7 +117,7 @@ impl Default for RegistrarParams {
             pose_records: 4,
             record_turn_gap: 45.0,
             distinct_pose: [0.01, 10.0],
-            reregister_above: 0.005,
+            reregister_above: 0.0025,
             fallback_turns: 8,
             model_spacing: 0.002,
             icp_points: 400,

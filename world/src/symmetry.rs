@@ -23,6 +23,10 @@ pub struct SymmetryParams {
     /// faceting of a 16-segment mesh at 13 cm radius and stays well below a handle's offset.
     pub tolerance: f32,
     /// An axis is accepted only if at least this share of the surface is symmetric about it.
+    /// The belief treats a class with an axis as a round body with a part that tells its yaw
+    /// (a handle: 5–9 % of a mug's or a pan's surface); a duck is 43 % "symmetric" about its
+    /// best axis, and its yaw re-aligned about that axis stayed 15–30° off. Under 60 % a class
+    /// is better held as one with no axis: several poses, each re-fitted to every view.
     pub min_share: f32,
     /// An asymmetric part (asymmetric points linked within `part_link`) counts only if some
     /// rotation moves one of its points this far (m) off the surface; a smaller one is made
@@ -40,7 +44,7 @@ impl Default for SymmetryParams {
         Self {
             rotations: 12,
             tolerance: 0.003,
-            min_share: 0.3,
+            min_share: 0.6,
             min_part_deviation: 0.01,
             part_link: 0.0125,
         }
