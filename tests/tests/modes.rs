@@ -174,3 +174,52 @@ fn a_target_hidden_at_the_start_is_looked_for_alike() {
         "found and grasped: {s:?}"
     );
 }
+
+/// The bunny of `data/thirdparty` behind a tall box (`behind` scene 105): several records of
+/// a class with no axis, a later view registered afresh and the belief started again from it —
+/// state the registrar and the belief keep per seq, which the graph must carry as one process
+/// does.
+#[test]
+fn a_belief_started_again_from_a_later_view_is_started_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../data/thirdparty/manifest.toml"
+    );
+    let scene = dir.path().join("behind-105.toml");
+    let out = Command::new(binary("vantage"))
+        .args([
+            "scene", "random", "--family", "behind", "--seed", "105", "--db", db, "--out",
+        ])
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = agree(
+        dir.path(),
+        "restart",
+        &[
+            "--scene",
+            scene.to_str().unwrap(),
+            "--db",
+            db,
+            "--seed",
+            "105",
+        ],
+    );
+    assert!(
+        s.steps.iter().any(|st| st
+            .note
+            .as_deref()
+            .is_some_and(|n| n.contains("started again"))),
+        "a fresh start: {s:?}"
+    );
+    assert!(
+        matches!(s.outcome, launcher::summary::Outcome::Grasp) && s.correct == Some(true),
+        "grasped right: {s:?}"
+    );
+}
