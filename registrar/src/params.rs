@@ -60,8 +60,8 @@ pub struct RegistrarParams {
     pub record_turn_gap: f32,
     /// Two fits closer than this in position (m) and yaw (degrees) are one record.
     pub distinct_pose: [f32; 2],
-    /// A later view that no record fits within this (m) is registered afresh as well
-    /// (`Registrar::follow`). At its true pose the true class fits a first view within
+    /// A class with no revolve axis none of whose records fits a later view within this (m)
+    /// is registered afresh on it (`Registrar::follow`). At its true pose the true class fits a first view within
     /// 1.2–2.1 mm here, other classes from 2.6 mm up (60 random views each of the built-in and
     /// the `data/thirdparty` classes); above 2.5 mm every record is off, or a look-alike fits.
     /// A noisier sensor only makes this run more often: the fresh fits replace the refined
