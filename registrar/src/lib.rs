@@ -15,7 +15,7 @@
 //! correspondences filtered by height above the table before the draw, ICP, and the fitness e.
 //! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
 //! each of the three best of 72 rotations about its axis, the lowest e kept; for a class with no
-//! axis from four well-scored turns 45° apart, each distinct fit a record of its own; else ICP),
+//! axis from eight well-scored turns 45° apart, each distinct fit a record of its own; else ICP),
 //! `refine` (later views: ICP from each record's previous pose) and `follow` (`refine`, and
 //! `register` again when no record fits the view).
 //!

@@ -53,7 +53,9 @@ pub struct RegistrarParams {
     /// view as records of their own, lowest e first: nothing turns its fit later as the belief
     /// turns a handle's, so a first view that fits it about 5 cm and a half-turn off (a sliver,
     /// its telling side hidden) would otherwise leave no hypothesis near the truth, and each
-    /// later view would contradict the one there is. 0 is taken as 1.
+    /// later view would contradict the one there is. 8 starts 45° apart leave every yaw within
+    /// 22.5° of one, inside ICP's reach (as `fallback_turns`); with 4 (half the turn covered)
+    /// a bunny 43° from its nearest record was grasped at 0.93 after one view. 0 is taken as 1.
     pub pose_records: usize,
     /// Their ICP starts are the best-scored turns about the footprint's centre at least this
     /// far apart (degrees): neighbouring turns fall into one minimum.
@@ -114,7 +116,7 @@ impl Default for RegistrarParams {
             truncation: 0.02,
             axis_rotations: 72,
             rotation_starts: 3,
-            pose_records: 4,
+            pose_records: 8,
             record_turn_gap: 45.0,
             distinct_pose: [0.01, 10.0],
             reregister_above: 0.0025,
