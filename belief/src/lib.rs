@@ -337,7 +337,9 @@ impl Belief {
     /// Whether a view that gave the most probable state held this weight (0: it contradicted
     /// every hypothesis) is worth a fresh start ([`Self::restarted`]).
     pub fn worth_restarting(held: f32, params: &BeliefParams) -> bool {
-        held < weight::weight_of_error(params.restart_above, params.e_t)
+        held <= 0.0
+            || (params.restart_above > 0.0
+                && held < weight::weight_of_error(params.restart_above, params.e_t))
     }
 
     /// Eq. 16: M = Σ p.

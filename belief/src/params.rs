@@ -23,11 +23,13 @@ pub struct BeliefParams {
     /// wrong). 4.5 mm sends those to more views (which register afresh, `Belief::restarted`),
     /// or to "no class fits". A sensor noisier than that model needs it raised.
     pub accept_error: f32,
-    /// A view that the most probable state fits worse than `restart_above` (m; as its
-    /// weight, priors included) is tried as a fresh start (`Belief::restarted`), taken when a
-    /// fresh state fits it better by `restart_gain` (m). The true class fits within 2.4–3.8 mm
-    /// (see `accept_error`); 1 mm is about a third of that, well above the noise of e over a
-    /// view's hundreds of points.
+    /// A view that contradicts every hypothesis is tried as a fresh start
+    /// (`Belief::restarted`); so is one that the most probable state fits worse than
+    /// `restart_above` (m; as its weight, priors included; 0: only the former). A fresh start
+    /// is taken when a fresh state fits the view well and better than the state held by
+    /// `restart_gain` (m). The true class fits within 2.4–3.8 mm (see `accept_error`); 1 mm is
+    /// about a third of that, well above the noise of e over a view's hundreds of points. On the
+    /// dev splits 4 mm decided as 0 did but for one wrong grasp fewer (random policy).
     pub restart_above: f32,
     pub restart_gain: f32,
     /// ε_p: the factor a violated prior puts on a weight. Small enough that one violation

@@ -142,52 +142,26 @@ impl Registrar {
             .collect()
     }
 
-    /// A later view: [`Self::refine`]; and a class with no revolve axis none of whose records
-    /// then fits it within `reregister_above` is registered afresh on it, its fresh records
-    /// taking the place of the refined ones if they fit better (the lower best e; the refined
-    /// on a tie). A first view of a sliver can leave every record of such a class far off, and
-    /// ICP from there never reaches the truth (a class with an axis is turned by the belief
-    /// instead, and registering every class again would cost a first view's time each view).
+    /// A later view: [`Self::refine`], and when no record then fits it within
+    /// `reregister_above` also [`Self::register`] afresh, keeping whichever set fits this view
+    /// better (the lower best e; the refined on a tie). A first view of a sliver can leave every
+    /// record of the true class far off, and ICP from there never reaches the truth.
     pub fn follow(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
         let refined = self.refine(target, previous);
-        let best = |fits: &[ClassFit], class: usize| {
+        let best = |fits: &[ClassFit]| {
             fits.iter()
-                .filter(|f| f.class_index == class)
                 .map(|f| f.fitness.error)
                 .fold(f32::INFINITY, f32::min)
         };
-        let mut classes: Vec<usize> = refined.iter().map(|f| f.class_index).collect();
-        classes.dedup();
-        let stale: Vec<usize> = classes
-            .iter()
-            .copied()
-            .filter(|&c| {
-                matches!(self.templates[c].yaw_search, YawSearch::Footprint(_))
-                    && best(&refined, c) > self.params.reregister_above
-            })
-            .collect();
-        if stale.is_empty() {
+        if best(&refined) <= self.params.reregister_above {
             return refined;
         }
-        let described = describe(target.points, &target.sensor, &self.params);
-        let fresh: Vec<Vec<ClassFit>> = stale
-            .par_iter()
-            .map(|&c| self.register_class(&self.templates[c], &described, target))
-            .collect();
-        // Each class's records where its refined ones were, in the order they came.
-        let mut out = Vec::with_capacity(refined.len());
-        for c in classes {
-            let renewed = stale
-                .iter()
-                .position(|&s| s == c)
-                .map(|k| &fresh[k])
-                .filter(|f| best(f, c) < best(&refined, c));
-            match renewed {
-                Some(f) => out.extend_from_slice(f),
-                None => out.extend(refined.iter().filter(|r| r.class_index == c)),
-            }
+        let fresh = self.register(target);
+        if best(&fresh) < best(&refined) {
+            fresh
+        } else {
+            refined
         }
-        out
     }
 
     /// When SAC-IA finds no pose (a sliver past an occluder leaves its features little to

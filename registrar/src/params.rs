@@ -62,12 +62,14 @@ pub struct RegistrarParams {
     pub record_turn_gap: f32,
     /// Two fits closer than this in position (m) and yaw (degrees) are one record.
     pub distinct_pose: [f32; 2],
-    /// A class with no revolve axis none of whose records fits a later view within this (m)
-    /// is registered afresh on it (`Registrar::follow`). At its true pose the true class fits a first view within
+    /// A later view that no record of any class fits within this (m) is registered afresh
+    /// as well (`Registrar::follow`). At its true pose the true class fits a first view within
     /// 1.2–2.1 mm here, other classes from 2.6 mm up (60 random views each of the built-in and
-    /// the `data/thirdparty` classes); above 2.5 mm every record is off, or a look-alike fits.
-    /// A noisier sensor only makes this run more often: the fresh fits replace the refined
-    /// ones only when they fit better.
+    /// the `data/thirdparty` classes). 5 mm: the dev splits decided alike at 2.5 mm, which
+    /// registered a quarter of the later built-in views twice (40–80 ms each); registering only
+    /// classes with no axis again lost 2 of 60 built-in `behind` scenes (a mug 7 cm off behind
+    /// the box). A noisier sensor only makes this run more often: the fresh fits replace the
+    /// refined ones only when they fit better.
     pub reregister_above: f32,
     /// When SAC-IA finds no pose, ICP starts from the class placed behind the segment at this
     /// many even turns: 8 puts the nearest within 22.5° of any yaw, inside ICP's reach.
@@ -119,7 +121,7 @@ impl Default for RegistrarParams {
             pose_records: 8,
             record_turn_gap: 45.0,
             distinct_pose: [0.01, 10.0],
-            reregister_above: 0.0025,
+            reregister_above: 0.005,
             fallback_turns: 8,
             model_spacing: 0.002,
             icp_points: 400,
