@@ -89,6 +89,31 @@ fn agree(dir: &Path, name: &str, extra: &[&str]) -> Summary {
     one
 }
 
+/// `vantage scene random ARGS --out DIR/NAME`: the scene file it wrote.
+fn random_scene(dir: &Path, name: &str, args: &[&str]) -> std::path::PathBuf {
+    let scene = dir.join(name);
+    let out = Command::new(binary("vantage"))
+        .args(["scene", "random"])
+        .args(args)
+        .arg("--out")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    scene
+}
+
+/// Whether some view's note says `what`.
+fn some_note(s: &Summary, what: &str) -> bool {
+    s.steps
+        .iter()
+        .any(|st| st.note.as_deref().is_some_and(|n| n.contains(what)))
+}
+
 #[test]
 fn off_the_defaults_the_graph_decides_as_one_process_does() {
     let dir = tempfile::tempdir().unwrap();
@@ -110,13 +135,7 @@ fn off_the_defaults_the_graph_decides_as_one_process_does() {
 #[test]
 fn a_view_that_loses_the_target_is_planned_from_alike() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("random-9.toml");
-    let out = Command::new(binary("vantage"))
-        .args(["scene", "random", "--seed", "9", "--out"])
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let scene = random_scene(dir.path(), "random-9.toml", &["--seed", "9"]);
     // With bfs this scene has views where no cluster is near the hint.
     let s = agree(
         dir.path(),
@@ -131,10 +150,7 @@ fn a_view_that_loses_the_target_is_planned_from_alike() {
         ],
     );
     assert!(
-        s.steps.iter().any(|st| st
-            .note
-            .as_deref()
-            .is_some_and(|n| n.contains("segmentation"))),
+        some_note(&s, "segmentation"),
         "some view lost the target segment: {s:?}"
     );
 }
@@ -146,18 +162,10 @@ fn a_view_that_loses_the_target_is_planned_from_alike() {
 #[test]
 fn a_target_hidden_at_the_start_is_looked_for_alike() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("behind-3.toml");
-    let out = Command::new(binary("vantage"))
-        .args([
-            "scene", "random", "--family", "behind", "--seed", "3", "--out",
-        ])
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let scene = random_scene(
+        dir.path(),
+        "behind-3.toml",
+        &["--family", "behind", "--seed", "3"],
     );
     let s = agree(dir.path(), "hidden", &["--scene", scene.to_str().unwrap()]);
     let first = &s.steps[0];
@@ -186,18 +194,10 @@ fn a_belief_started_again_from_a_later_view_is_started_alike() {
         env!("CARGO_MANIFEST_DIR"),
         "/../data/thirdparty/manifest.toml"
     );
-    let scene = dir.path().join("behind-105.toml");
-    let out = Command::new(binary("vantage"))
-        .args([
-            "scene", "random", "--family", "behind", "--seed", "105", "--db", db, "--out",
-        ])
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let scene = random_scene(
+        dir.path(),
+        "behind-105.toml",
+        &["--family", "behind", "--seed", "105", "--db", db],
     );
     let s = agree(
         dir.path(),
@@ -211,13 +211,7 @@ fn a_belief_started_again_from_a_later_view_is_started_alike() {
             "105",
         ],
     );
-    assert!(
-        s.steps.iter().any(|st| st
-            .note
-            .as_deref()
-            .is_some_and(|n| n.contains("started again"))),
-        "a fresh start: {s:?}"
-    );
+    assert!(some_note(&s, "started again"), "a fresh start: {s:?}");
     assert!(
         matches!(s.outcome, launcher::summary::Outcome::Grasp) && s.correct == Some(true),
         "grasped right: {s:?}"
