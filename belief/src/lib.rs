@@ -303,15 +303,16 @@ impl Belief {
 
     /// A belief spawned afresh from this view's registrations (`candidates`) and weighed by
     /// it, if one of its states fits the view well (within `accept_error`, no prior violated)
-    /// and better than the most probable state held did (`held`: the weight this view gave it,
-    /// 0 for a view that contradicted every hypothesis) by `restart_gain`. Worth asking when
-    /// `held` is under `restart_above`'s weight. The hypotheses of a first view that showed a
-    /// sliver may all be off — a bunny fitted 2 cm and 90° wrong, a mug 7 cm off behind a box
-    /// while a glass fits its body — and no later view agrees with the truth's absence; a view
-    /// some class explains clearly better is then a better start than the old states, while a
-    /// bad segment (two objects merged, a lost handle) fits nothing well and leaves the belief
-    /// as it was. The probe points of the views so far are kept, so that re-alignments still
-    /// fit every view.
+    /// and better by `restart_gain` than any state held did (`held`: the best weight this view
+    /// gave one, 0 for a view that contradicted every hypothesis). Worth asking when `held` is
+    /// under `restart_above`'s weight. The hypotheses of a first view that showed a sliver may
+    /// all be off — a bunny fitted 2 cm and 90° wrong, a mug 7 cm off behind a box while a
+    /// glass fits its body — and no later view agrees with the truth's absence; a view some
+    /// class explains clearly better (registered afresh, `registrar::Registrar::follow`) is
+    /// then a better start than the old states, while a bad segment (two objects merged, a lost
+    /// handle) fits nothing well and leaves the belief as it was. What is lost: the earlier
+    /// views' weights (the fresh states start at 1/N) and which handles they showed. The probe
+    /// points of the views so far are kept, so that re-alignments still fit every view.
     pub fn restarted(
         &self,
         candidates: &[Candidate],
@@ -334,7 +335,7 @@ impl Belief {
             .then_some(fresh)
     }
 
-    /// Whether a view that gave the most probable state held this weight (0: it contradicted
+    /// Whether a view whose best fit by a state held had this weight (0: it contradicted
     /// every hypothesis) is worth a fresh start ([`Self::restarted`]).
     pub fn worth_restarting(held: f32, params: &BeliefParams) -> bool {
         held <= 0.0
@@ -650,7 +651,8 @@ fn best_in_sector(
 /// centimetre or two and tens of degrees off. So each later view re-fits it to the probe
 /// points of every view so far at once — ICP in (x, y, yaw) from its current pose — and keeps
 /// the fit if it explains them better by `sector_min_gain` and stays within `refit_reach` of
-/// where it was spawned (records are distinct minima: one must not walk into another's).
+/// where it was spawned (it stays near the minimum it was found in; two that meet are one
+/// state to `Belief::best`, within `same_state`).
 fn refit_over_views(
     probes: &[Probe],
     model: &ClassModel,

@@ -15,16 +15,16 @@ pub struct BeliefParams {
     /// prior penalties included): confidence is normalised, so a lone candidate of a shape the
     /// database lacks — a carton taken for a drinking glass, fitting at about a centimetre —
     /// would be "certain". The true class at its true pose fits within 2.4–3.8 mm over the
-    /// built-in and random scenes, under the Kinect noise model of DESIGN §6 at table range;
-    /// third-party meshes right within 4.5 mm (203 of 212 grasps in the dev split of
-    /// `data/thirdparty` below 4 mm). A pose 30–90° off that still fits a view fairly — a duck or
-    /// a bunny seen from one side, the truth not among the hypotheses — fits at 3.7–7 mm, and
-    /// with its rivals ruled out it was grasped at 0.9–1.0 (6 of 9 grasps above 4.5 mm were
-    /// wrong). 4.5 mm sends those to more views (which register afresh, `Belief::restarted`),
-    /// or to "no class fits". A sensor noisier than that model needs it raised.
+    /// built-in and random scenes, under the Kinect noise model of DESIGN §6 at table range.
+    /// Over the dev splits of `data/thirdparty` (3 policies, 212 grasps), 197 fitted within
+    /// 3.5 mm and all were right; of the 8 above 4.5 mm, 6 were wrong — a duck or a bunny 30–90°
+    /// off that still fits a view fairly, the truth not among the hypotheses, its rivals ruled
+    /// out, grasped at 0.9–1.0. 4.5 mm sends those to more views (registered afresh by
+    /// `Registrar::follow`, started again from by `Belief::restarted`) or to "no class fits".
+    /// A sensor noisier than that model needs it raised.
     pub accept_error: f32,
     /// A view that contradicts every hypothesis is tried as a fresh start
-    /// (`Belief::restarted`); so is one that the most probable state fits worse than
+    /// (`Belief::restarted`); so is one that every state held fits worse than
     /// `restart_above` (m; as its weight, priors included; 0: only the former). A fresh start
     /// is taken when a fresh state fits the view well and better than the state held by
     /// `restart_gain` (m). The true class fits within 2.4–3.8 mm (see `accept_error`); 1 mm is
@@ -74,7 +74,7 @@ pub struct BeliefParams {
     /// by this many ICP iterations at most, pairing points within `refit_pair_distance` (m),
     /// and moves at most `refit_reach` (m, degrees) from where it was spawned: a first view of a
     /// sliver leaves a bunny 1–2 cm and 20–40° off, and the registrar's records of one class
-    /// lie at least 45° apart.
+    /// start from turns at least 45° apart.
     pub refit_iterations: usize,
     pub refit_pair_distance: f32,
     pub refit_reach: [f32; 2],

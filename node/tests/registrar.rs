@@ -1,4 +1,5 @@
-//! The `registrar` binary as its own process: segments in, one registration per class out,
+//! The `registrar` binary as its own process: segments in, the registrations out (one per
+//! built-in class: each has a revolve axis),
 //! equal to what the library computes; a failed segmentation gives an empty message and the
 //! run goes on past it; SIGTERM ends it cleanly.
 
@@ -91,7 +92,7 @@ fn registrar_process_matches_the_library() {
         };
         let expected = match &previous {
             None => lib.register(&target),
-            Some(p) => lib.refine(&target, p),
+            Some(p) => lib.follow(&target, p),
         };
         assert_eq!(regs.len(), db.objects.len());
         for (r, e) in regs.iter().zip(&expected) {

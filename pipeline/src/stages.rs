@@ -215,7 +215,8 @@ pub fn candidates(fits: &[ClassFit], classes: usize) -> Vec<Candidate> {
 }
 
 /// Steps 3–5: the hypotheses spawned from the first fits of a run, then weighed by every view
-/// that has a target and fits; a view without them leaves the belief as it was.
+/// that has a target and fits; a view without them leaves the belief as it was, and a view
+/// the states held fit poorly may start it again from that view (`Belief::restarted`).
 pub struct BeliefStage<'m> {
     pub models: &'m [ClassModel],
     pub params: BeliefParams,
@@ -282,6 +283,8 @@ impl Stage for BeliefStage<'_> {
             let past_its_first_view = b.steps > 1 || b.viable(self.models, &self.params);
             begun && past_its_first_view
         });
+        // A belief spawned from this very view is not started again from it.
+        let continued = started.is_some();
         let mut belief = match started {
             Some(b) => b.clone(),
             None => Belief::spawn(&candidates, self.models, &self.params),
@@ -302,24 +305,28 @@ impl Stage for BeliefStage<'_> {
                 camera: Camera::new(seg.info.sensor_pose, &self.camera),
             };
             let outcome = belief.update(&obs, self.models, &self.params);
+            // The best fit any state held gave this view: one that fits it well takes the
+            // mass by itself, with what the earlier views established.
             let held = match &outcome {
                 UpdateOutcome::Rejected { .. } => 0.0,
                 UpdateOutcome::Applied => belief
-                    .best(self.models, &self.params)
-                    .map_or(0.0, |(h, _)| h.last_weight),
+                    .hypotheses
+                    .iter()
+                    .map(|h| h.last_weight)
+                    .fold(0.0, f32::max),
             };
             let why = match outcome {
                 UpdateOutcome::Rejected { why } => Some(why),
                 UpdateOutcome::Applied => None,
             };
-            let fresh = Belief::worth_restarting(held, &self.params)
+            let fresh = (continued && Belief::worth_restarting(held, &self.params))
                 .then(|| belief.restarted(&candidates, &obs, self.models, &self.params, held))
                 .flatten();
             note = match fresh {
                 Some(fresh) => {
                     belief = fresh;
                     let before = why.unwrap_or_else(|| {
-                        format!("the most probable state fits this view at weight {held:.3}")
+                        format!("the best state held fits this view at weight {held:.3}")
                     });
                     Some(format!(
                         "{before}: started again from this view, which a fresh state fits better"

@@ -251,13 +251,36 @@ impl Registrar {
         for fit in fits {
             let same_as_kept = kept.iter().any(|k| {
                 let (d, yaw) = k.pose.error_modulo(&fit.pose, None);
-                d <= distance && yaw <= degrees.to_radians()
+                (d <= distance && yaw <= degrees.to_radians())
+                    || self.same_surface(tmpl, &k.pose, &fit.pose)
             });
             if !same_as_kept && kept.len() < self.params.pose_records.max(1) {
                 kept.push(fit);
             }
         }
         kept
+    }
+
+    /// Whether the class at `a` and at `b` covers the same surface (the mean distance of
+    /// the model's points placed at `b` to the model at `a`, over a few hundred of them, within
+    /// `same_surface`): a box with no revolve axis turned by a half-turn is the same state, and
+    /// as two records its mass would be split between them for ever.
+    fn same_surface(&self, tmpl: &Template, a: &Pose2, b: &Pose2) -> bool {
+        let cap = self.params.fitness_cap;
+        let b_in_a = a.inverse().compose(b);
+        let step = (tmpl.model_points.len() / SURFACE_PROBE).max(1);
+        let (sum, n) = tmpl
+            .model_points
+            .iter()
+            .step_by(step)
+            .map(|p| {
+                let q = b_in_a.transform_point(p);
+                tmpl.model_surface
+                    .nearest_within(&q, cap)
+                    .map_or(cap, |(_, d)| d)
+            })
+            .fold((0.0f32, 0usize), |(s, n), d| (s + d, n + 1));
+        n > 0 && sum / n as f32 <= self.params.same_surface
     }
 
     /// ICP from `start` for up to `iterations`; when `search_rotation`, from each of the best
@@ -302,19 +325,18 @@ impl Registrar {
         let step = (points.len() / self.params.score_points.max(1)).max(1);
         let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
         let turns = self.params.axis_rotations.max(1);
-        let mut scored: Vec<(f32, f32, Pose2)> = (0..turns)
+        let mut scored: Vec<(f32, usize, Pose2)> = (0..turns)
             .into_par_iter()
             .map(|k| {
-                let angle = std::f32::consts::TAU * k as f32 / turns as f32;
                 // The first is SAC-IA's pose itself, not turned by 0 (which rounds).
                 let turned = match k {
                     0 => init,
-                    _ => init.rotated_about(axis, angle),
+                    _ => init.rotated_about(axis, std::f32::consts::TAU * k as f32 / turns as f32),
                 };
                 let score = align::truncated_score(&probe, table_z, tmpl, &turned, &self.params);
                 // A score that is not a number never comes first.
                 let score = if score.is_nan() { f32::INFINITY } else { score };
-                (score, angle, turned)
+                (score, k, turned)
             })
             .collect();
         // A stable sort keeps the smaller turn first among equal scores.
@@ -326,20 +348,26 @@ impl Registrar {
                 .map(|(_, _, pose)| pose)
                 .collect();
         }
-        let gap = self.params.record_turn_gap.to_radians();
-        let mut taken: Vec<(f32, Pose2)> = Vec::new();
-        for (_, angle, pose) in scored {
-            let apart = |a: &(f32, Pose2)| {
-                let d = (angle - a.0).rem_euclid(std::f32::consts::TAU);
-                d.min(std::f32::consts::TAU - d) >= gap
+        // Apart in whole steps of the turn: angles in f32 would let some pairs exactly the gap
+        // apart count as nearer.
+        let step_deg = 360.0 / turns as f32;
+        let gap = (self.params.record_turn_gap / step_deg).round() as usize;
+        let mut taken: Vec<(usize, Pose2)> = Vec::new();
+        for (_, k, pose) in scored {
+            let apart = |a: &(usize, Pose2)| {
+                let d = k.abs_diff(a.0);
+                d.min(turns - d) >= gap
             };
             if taken.len() < self.params.pose_records.max(1) && taken.iter().all(apart) {
-                taken.push((angle, pose));
+                taken.push((k, pose));
             }
         }
         taken.into_iter().map(|(_, pose)| pose).collect()
     }
 }
+
+/// Model points compared by [`Registrar::same_surface`].
+const SURFACE_PROBE: usize = 300;
 
 /// The fit with the lowest e; among equals the first (the starts' order is fixed).
 fn lowest_error(fits: Vec<ClassFit>) -> Option<ClassFit> {
@@ -350,4 +378,46 @@ fn lowest_error(fits: Vec<ClassFit>) -> Option<ClassFit> {
             best
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use world::{mesh::cuboid, Database, DatabaseParams, ObjectModel};
+
+    /// A carton: no revolve axis, the same surface after a half-turn about its centre.
+    fn carton_registrar() -> Registrar {
+        let mesh = cuboid([0.16, 0.06, 0.2]);
+        let params = DatabaseParams::default();
+        let model =
+            ObjectModel::from_mesh("carton", mesh, Some(None), Vec::new(), &params).unwrap();
+        let db = Database {
+            objects: vec![model],
+            origin: "test".into(),
+        };
+        Registrar::new(&db, RegistrarParams::default())
+    }
+
+    #[test]
+    fn a_half_turned_carton_is_one_record_and_a_quarter_turned_one_is_not() {
+        let reg = carton_registrar();
+        let tmpl = &reg.templates[0];
+        assert!(matches!(tmpl.yaw_search, YawSearch::Footprint(_)));
+        let at = Pose2::new(0.1, -0.05, 0.3);
+        let half = Pose2::new(0.1, -0.05, 0.3 + std::f32::consts::PI);
+        let quarter = Pose2::new(0.1, -0.05, 0.3 + std::f32::consts::FRAC_PI_2);
+        assert!(reg.same_surface(tmpl, &at, &half));
+        assert!(!reg.same_surface(tmpl, &at, &quarter));
+        let fit = |pose| ClassFit {
+            class_index: 0,
+            pose,
+            fitness: Fitness {
+                error: 0.002,
+                correspondences: 100,
+                symmetry_labels: 0,
+            },
+        };
+        let kept = reg.records(tmpl, vec![fit(at), fit(half), fit(quarter)]);
+        assert_eq!(kept.len(), 2, "{kept:?}");
+    }
 }

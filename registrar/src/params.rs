@@ -60,8 +60,12 @@ pub struct RegistrarParams {
     /// Their ICP starts are the best-scored turns about the footprint's centre at least this
     /// far apart (degrees): neighbouring turns fall into one minimum.
     pub record_turn_gap: f32,
-    /// Two fits closer than this in position (m) and yaw (degrees) are one record.
+    /// Two fits closer than this in position (m) and yaw (degrees) are one record; so are two
+    /// that put the class's surface in the same place, within `same_surface` (m, mean): a box's
+    /// half-turn. 2 mm is under the fit error of the true class (1.2–2.1 mm is the fit to noisy
+    /// points; the model against itself is exact), far under a bunny's 45° turn.
     pub distinct_pose: [f32; 2],
+    pub same_surface: f32,
     /// A later view that no record of any class fits within this (m) is registered afresh
     /// as well (`Registrar::follow`). At its true pose the true class fits a first view within
     /// 1.2–2.1 mm here, other classes from 2.6 mm up (60 random views each of the built-in and
@@ -121,6 +125,7 @@ impl Default for RegistrarParams {
             pose_records: 8,
             record_turn_gap: 45.0,
             distinct_pose: [0.01, 10.0],
+            same_surface: 0.002,
             reregister_above: 0.005,
             fallback_turns: 8,
             model_spacing: 0.002,

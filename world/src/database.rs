@@ -335,16 +335,25 @@ fn check_extent(mesh: &Mesh, params: &DatabaseParams) -> Result<(), String> {
         metres(size[2])
     );
     if largest > max_size {
+        // The unit that brings it nearest a typical object (15 cm across), on a log scale.
         let units = [
             (0.001, "millimetres"),
             (0.01, "centimetres"),
             (0.0254, "inches"),
         ];
+        let typical = 0.15f32;
         let hint = units
             .iter()
-            .find(|(f, _)| (min_size..=max_size).contains(&(largest * f)))
+            .filter(|(f, _)| (min_size..=max_size).contains(&(largest * f)))
+            .min_by(|a, b| {
+                let off = |f: f32| (largest * f / typical).ln().abs();
+                off(a.0).total_cmp(&off(b.0))
+            })
             .map_or("`scale` shrinks it".to_string(), |(f, unit)| {
-                format!("if the mesh is in {unit}, multiply `scale` by {f}")
+                format!(
+                    "if the mesh is in {unit}, multiply `scale` by {f} (it is then {} m across)",
+                    metres(largest * f)
+                )
             });
         return Err(format!(
             "{extent}, larger than the {max_size} m an object on a table can be: {hint}"
@@ -378,6 +387,9 @@ fn check_extent(mesh: &Mesh, params: &DatabaseParams) -> Result<(), String> {
 
 /// A length for a message: three significant digits, whatever its size.
 fn metres(x: f32) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
     let digits = (2 - x.abs().max(1e-9).log10().floor() as i32).max(0) as usize;
     format!("{x:.digits$}")
 }

@@ -216,6 +216,11 @@ fn a_mesh_that_cannot_be_an_object_on_a_table_says_why() {
         msg.contains("thing") && msg.contains("millimetres") && msg.contains("0.001"),
         "{msg}"
     );
+    // A 20 cm pot modelled in centimetres: 20 units, and the centimetre hint, not ×0.001.
+    let msg = load(box_obj([20.0, 20.0, 15.0], [-10.0, -10.0, 0.0]))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("centimetres") && msg.contains("0.01"), "{msg}");
     // A sheet: no height.
     let msg = load(box_obj([0.1, 0.1, 0.0], [-0.05, -0.05, 0.0]))
         .unwrap_err()

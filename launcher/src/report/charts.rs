@@ -58,8 +58,9 @@ pub(super) fn utility_chart(runs: &[&Summary], by_cost: bool) -> LineChart {
 }
 
 /// Each hypothesis's unnormalised p(φ) per observation, from the prior 1/N at observation 0.
-/// The hypotheses are spawned once, at the first view, and keep their order: hypothesis i is
-/// the i-th record of every step.
+/// The hypotheses are spawned at the first view and keep their order, hypothesis i the i-th
+/// record of every step, until the belief starts again from a later view (its note says so):
+/// from there index i is a hypothesis of the fresh start.
 pub(super) fn probability_chart(r: &Summary) -> LineChart {
     let n = r
         .steps

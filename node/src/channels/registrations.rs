@@ -1,4 +1,5 @@
-//! `registrations`: every class's fit to the target, one record per class.
+//! `registrations`: every class's fit to the target, one record per class (several for a
+//! class with no revolve axis).
 
 use registrar::ClassFit;
 use wire::messages::{Registration, RegistrationsHeader, Stamp, WirePose2};

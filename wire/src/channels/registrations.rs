@@ -1,4 +1,5 @@
-//! `registrations`: every class's fit to the target, one record per class; in the log a
+//! `registrations`: every class's fit to the target, one record per class (several for a
+//! class with no revolve axis); in the log a
 //! `vantage_msgs/Registrations`.
 
 use iceoryx2::prelude::*;
@@ -8,7 +9,8 @@ use crate::log::codec::{decode, DecodeError, Encoder, LogMessage, Owned, RosStam
 use crate::log::ros::{self};
 use crate::messages::{Stamp, WirePose2};
 
-/// `vantage/registrations`: one record per database class.
+/// `vantage/registrations`: one record per database class, several for a class with no revolve
+/// axis (each distinct fit of the first view).
 #[repr(C)]
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("vantage::RegistrationsHeader")]
