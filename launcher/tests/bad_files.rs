@@ -110,6 +110,30 @@ fn bad_graph_params_and_database_files_are_named() {
         b"[[object]]\nname = \"thing\"\nmesh = \"nowhere.obj\"\n",
     );
     fails_saying(d, &["scene", "show", "--db", "m5.toml"], &["nowhere.obj"]);
+    // A mesh in millimetres: a 95 m box. `db info` says so before any run, with the fix.
+    write(
+        d,
+        "mm.obj",
+        b"v 0 0 0\nv 80 0 0\nv 0 80 0\nv 0 0 95\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n",
+    );
+    write(
+        d,
+        "m6.toml",
+        b"[[object]]\nname = \"tin\"\nmesh = \"mm.obj\"\n",
+    );
+    let cache = d.join("cache");
+    let o = vantage()
+        .current_dir(d)
+        .env("VANTAGE_CACHE", &cache)
+        .args(["db", "info", "--db", "m6.toml"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("m6.toml") && err.contains("tin") && err.contains("millimetres"),
+        "{err}"
+    );
 }
 
 #[test]

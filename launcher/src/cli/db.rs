@@ -64,6 +64,8 @@ pub fn db(command: DbCommand) -> Result<()> {
                 }
                 (Some(path), Err(why)) => {
                     println!("cache {}: not usable — {why}", path.display());
+                    // A mesh the database cannot use is said now, not at the next run.
+                    launcher::open::database(&args.db)?;
                     println!("the next run builds it; `vantage db build` builds it now");
                 }
                 (None, _) => println!("the cache is off (VANTAGE_CACHE=off)"),
