@@ -301,6 +301,45 @@ impl Belief {
         UpdateOutcome::Applied
     }
 
+    /// A view weighed ([`Self::update`]) and, when `may_restart` (the belief was not spawned
+    /// from this very view) and the states held fit it poorly ([`Self::worth_restarting`]),
+    /// replaced by a fresh start from it ([`Self::restarted`]) if one fits it clearly better.
+    /// What happened, for the view's note: why the view was not applied, and the restart.
+    pub fn observe(
+        &mut self,
+        obs: &Observation,
+        candidates: &[Candidate],
+        models: &[ClassModel],
+        params: &BeliefParams,
+        may_restart: bool,
+    ) -> Option<String> {
+        let outcome = self.update(obs, models, params);
+        // The best fit any state held gave this view: one that fits it well takes the mass by
+        // itself, with what the earlier views established.
+        let (held, why) = match outcome {
+            UpdateOutcome::Rejected { why } => (0.0, Some(why)),
+            UpdateOutcome::Applied => (
+                self.hypotheses
+                    .iter()
+                    .map(|h| h.last_weight)
+                    .fold(0.0, f32::max),
+                None,
+            ),
+        };
+        let fresh = (may_restart && Self::worth_restarting(held, params))
+            .then(|| self.restarted(candidates, obs, models, params, held))
+            .flatten();
+        let Some(fresh) = fresh else {
+            return why;
+        };
+        *self = fresh;
+        let before = why
+            .unwrap_or_else(|| format!("the best state held fits this view at weight {held:.3}"));
+        Some(format!(
+            "{before}: started again from this view, which a fresh state fits better"
+        ))
+    }
+
     /// A belief spawned afresh from this view's registrations (`candidates`) and weighed by
     /// it, if one of its states fits the view well (within `accept_error`, no prior violated)
     /// and better by `restart_gain` than any state held did (`held`: the best weight this view
@@ -313,7 +352,7 @@ impl Belief {
     /// handle) fits nothing well and leaves the belief as it was. What is lost: the earlier
     /// views' weights (the fresh states start at 1/N) and which handles they showed. The probe
     /// points of the views so far are kept, so that re-alignments still fit every view.
-    pub fn restarted(
+    fn restarted(
         &self,
         candidates: &[Candidate],
         obs: &Observation,
@@ -337,7 +376,7 @@ impl Belief {
 
     /// Whether a view whose best fit by a state held had this weight (0: it contradicted
     /// every hypothesis) is worth a fresh start ([`Self::restarted`]).
-    pub fn worth_restarting(held: f32, params: &BeliefParams) -> bool {
+    fn worth_restarting(held: f32, params: &BeliefParams) -> bool {
         held <= 0.0
             || (params.restart_above > 0.0
                 && held < weight::weight_of_error(params.restart_above, params.e_t))

@@ -4,7 +4,7 @@
 
 use std::borrow::Cow;
 
-use belief::{Belief, BeliefParams, Camera, Candidate, ClassModel, Observation, UpdateOutcome};
+use belief::{Belief, BeliefParams, Camera, Candidate, ClassModel, Observation};
 use cloud::{Point, Primitive};
 use planner::{Command, Planner, PlannerParams, Policy, Situation};
 use registrar::template::Template;
@@ -304,36 +304,7 @@ impl Stage for BeliefStage<'_> {
                 table_z: seg.info.table_z_under(&target),
                 camera: Camera::new(seg.info.sensor_pose, &self.camera),
             };
-            let outcome = belief.update(&obs, self.models, &self.params);
-            // The best fit any state held gave this view: one that fits it well takes the
-            // mass by itself, with what the earlier views established.
-            let held = match &outcome {
-                UpdateOutcome::Rejected { .. } => 0.0,
-                UpdateOutcome::Applied => belief
-                    .hypotheses
-                    .iter()
-                    .map(|h| h.last_weight)
-                    .fold(0.0, f32::max),
-            };
-            let why = match outcome {
-                UpdateOutcome::Rejected { why } => Some(why),
-                UpdateOutcome::Applied => None,
-            };
-            let fresh = (continued && Belief::worth_restarting(held, &self.params))
-                .then(|| belief.restarted(&candidates, &obs, self.models, &self.params, held))
-                .flatten();
-            note = match fresh {
-                Some(fresh) => {
-                    belief = fresh;
-                    let before = why.unwrap_or_else(|| {
-                        format!("the best state held fits this view at weight {held:.3}")
-                    });
-                    Some(format!(
-                        "{before}: started again from this view, which a fresh state fits better"
-                    ))
-                }
-                None => why,
-            };
+            note = belief.observe(&obs, &candidates, self.models, &self.params, continued);
         }
         let out = Believed {
             belief: as_sent(&belief),
