@@ -274,6 +274,9 @@ struct FeatureBlock {
 
 const LANES: usize = 8;
 
+/// Dimensions summed between two checks against the worst kept neighbour: one sub-histogram.
+const PARTIAL_DIMS: usize = crate::fpfh::BINS;
+
 fn feature_blocks(features: &[Fpfh]) -> Vec<FeatureBlock> {
     features
         .chunks(LANES)
@@ -299,13 +302,15 @@ fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Ve
     }
     let mut best: Vec<(f32, usize)> = Vec::with_capacity(k.min(n) + 1);
     for (b, block) in blocks.iter().enumerate() {
-        let mut acc = [0.0f32; LANES];
-        for (row, q) in block.values.iter().zip(f) {
-            for (a, v) in acc.iter_mut().zip(row) {
-                let d = v - q;
-                *a += d * d;
-            }
-        }
+        let worst = if best.len() == k {
+            best[k - 1].0
+        } else {
+            f32::INFINITY
+        };
+        // No nearer than the worst kept: not among the k nearest.
+        let Some(acc) = block_distances(block, f, |a| a >= worst) else {
+            continue;
+        };
         let first = b * LANES;
         for (lane, &d) in acc.iter().enumerate().take(n.saturating_sub(first)) {
             // As kiddo: no neighbour at an infinite or undefined distance.
@@ -323,6 +328,38 @@ fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Ve
     }
     best.into_iter().map(|(_, i)| i).collect()
 }
+
+/// The squared distances of a block's eight features to `f`, dimension by dimension from the
+/// first; `None` as soon as every lane's partial sum is `turned_away`. A partial sum of
+/// squares is never more than the whole (adding a non-negative number never lowers a float),
+/// so a test that holds for the part holds for the whole; a lane that is not a number is
+/// never turned away, and keeps the block.
+fn block_distances(
+    block: &FeatureBlock,
+    f: &Fpfh,
+    turned_away: impl Fn(f32) -> bool,
+) -> Option<[f32; LANES]> {
+    let mut acc = [0.0f32; LANES];
+    let parts = FPFH_LEN.div_ceil(PARTIAL_DIMS);
+    for (part, (rows, qs)) in block
+        .values
+        .chunks(PARTIAL_DIMS)
+        .zip(f.chunks(PARTIAL_DIMS))
+        .enumerate()
+    {
+        for (row, q) in rows.iter().zip(qs) {
+            for (a, v) in acc.iter_mut().zip(row) {
+                let d = v - q;
+                *a += d * d;
+            }
+        }
+        if part + 1 < parts && acc.iter().all(|&a| turned_away(a)) {
+            return None;
+        }
+    }
+    Some(acc)
+}
+
 
 #[cfg(test)]
 mod tests {
