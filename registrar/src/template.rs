@@ -360,7 +360,6 @@ fn block_distances(
     Some(acc)
 }
 
-
 #[cfg(test)]
 mod tests {
     use kiddo::{ImmutableKdTree, SquaredEuclidean};
