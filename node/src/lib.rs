@@ -5,6 +5,7 @@
 
 pub mod channels;
 pub mod flags;
+pub mod memory;
 pub mod open_loop;
 pub mod pairing;
 pub mod recorded;

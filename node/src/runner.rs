@@ -95,6 +95,7 @@ pub fn main(
     about: &'static str,
     body: impl FnOnce(&Context) -> Result<()>,
 ) -> ExitCode {
+    crate::memory::keep_freed_memory();
     let matches = StageCli::command().name(name).about(about).get_matches();
     let cli = match StageCli::from_arg_matches(&matches) {
         Ok(cli) => cli,
