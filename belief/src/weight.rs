@@ -2,7 +2,7 @@
 //! planner calls them on predicted observations.
 
 use cloud::pose::Lifted;
-use cloud::{Point, Pose2};
+use cloud::{Point, Pose2, SightLine};
 use nalgebra::Point3;
 use parry3d::query::Ray;
 
@@ -189,10 +189,9 @@ fn part_candidates(
     for &i in indices {
         let w = to_world.apply(&model.points[i]);
         if !obs.camera.in_view(&w)
-            || obs
-                .primitives
-                .iter()
-                .any(|pr| pr.occludes(&w, &sensor, v.self_margin))
+            || (!obs.primitives.is_empty()
+                && SightLine::new(&w, &sensor, v.self_margin)
+                    .is_some_and(|line| obs.primitives.iter().any(|pr| pr.blocks(&line))))
             || evidence.obstacle_depth.hides(&w, v.depth_margin)
         {
             continue;

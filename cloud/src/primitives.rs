@@ -111,8 +111,41 @@ impl Primitive {
 /// An xy offset from a box's footprint centre (or a direction) in the box's own axes: rotated
 /// by −yaw.
 fn to_box_frame(yaw: f32, v: [f32; 2]) -> [f32; 2] {
-    let (s, c) = yaw.sin_cos();
+    rotate_to_box(yaw.sin_cos(), v)
+}
+
+/// [`to_box_frame`] with the yaw's (sine, cosine) worked out already: a ray test turns two
+/// vectors by the same yaw.
+fn rotate_to_box((s, c): (f32, f32), v: [f32; 2]) -> [f32; 2] {
     [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
+}
+
+/// The straight line from a point to a sensor, less its first `end_margin` at the point (so
+/// that a surface point lying on a primitive's boundary does not occlude itself): what
+/// [`Primitive::blocks`] tests. Worked out once per point, it serves every primitive.
+#[derive(Clone, Copy, Debug)]
+pub struct SightLine {
+    start: Point3<f32>,
+    dir: Vector3<f32>,
+    length: f32,
+}
+
+impl SightLine {
+    /// `None` when the point is within `end_margin` of the sensor: nothing can block it.
+    pub fn new(point: &Point, sensor: &Point, end_margin: f32) -> Option<Self> {
+        let from = point.to_point3();
+        let d = sensor.to_point3() - from;
+        let len = d.norm();
+        if len <= end_margin {
+            return None;
+        }
+        let dir = d / len;
+        Some(Self {
+            start: from + dir * end_margin,
+            dir,
+            length: len - end_margin,
+        })
+    }
 }
 
 /// The part of a ray `origin + t·dir` inside an interval of t, intersected with another.
@@ -187,8 +220,9 @@ impl Primitive {
                 z_max,
             } => {
                 // Into the box frame: rotate by −yaw about the footprint centre.
-                let local_o = to_box_frame(yaw, [origin.x - center[0], origin.y - center[1]]);
-                let local_d = to_box_frame(yaw, [dir.x, dir.y]);
+                let turn = yaw.sin_cos();
+                let local_o = rotate_to_box(turn, [origin.x - center[0], origin.y - center[1]]);
+                let local_d = rotate_to_box(turn, [dir.x, dir.y]);
                 let mut iv = slab_interval(origin.z, dir.z, z_min, z_max)?;
                 for k in 0..2 {
                     iv = intersect(
@@ -215,15 +249,12 @@ impl Primitive {
     /// millimetres at the point's end are not tested, so that a surface point lying on a
     /// primitive's boundary does not occlude itself.
     pub fn occludes(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {
-        let from = point.to_point3();
-        let d = sensor.to_point3() - from;
-        let len = d.norm();
-        if len <= end_margin {
-            return false;
-        }
-        let dir = d / len;
-        let start = from + dir * end_margin;
-        self.ray_hit(&start, &dir, len - end_margin).is_some()
+        SightLine::new(point, sensor, end_margin).is_some_and(|line| self.blocks(&line))
+    }
+
+    /// Whether the primitive blocks the line of sight.
+    pub fn blocks(&self, line: &SightLine) -> bool {
+        self.ray_hit(&line.start, &line.dir, line.length).is_some()
     }
 
     /// Whether the point lies inside (boundary included).
