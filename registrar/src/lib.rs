@@ -23,6 +23,7 @@
 //! a fit; every nearest-neighbour query is bounded (a far query would walk the whole tree).
 
 pub mod align;
+pub mod feature_index;
 pub mod fpfh;
 pub mod params;
 pub mod template;

@@ -2,7 +2,6 @@
 //! from around the table, each described by FPFH in its own right (a complete model's features
 //! do not match a partial view's), over the model's uniform surface points for scoring.
 
-use std::cmp::Ordering;
 use std::sync::OnceLock;
 
 use cloud::{estimate_normals, voxel_downsample, KdTree, NearestGrid, Point, VoxelMode};
@@ -10,7 +9,8 @@ use nalgebra::Vector3;
 use world::scene::{RobotStart, Scene, SceneObject, Table};
 use world::{Database, Pr2Params, RobotPose, SimWorld};
 
-use crate::fpfh::{fpfh, Fpfh, FPFH_LEN};
+use crate::feature_index::FeatureIndex;
+use crate::fpfh::{fpfh, Fpfh};
 use crate::params::RegistrarParams;
 
 /// A cloud reduced to the registrar's voxel, with normals toward `sensor` and FPFH.
@@ -49,7 +49,7 @@ pub struct Template {
     #[serde(with = "cloud::bulk::f32_arrays")]
     pub features: Vec<Fpfh>,
     #[serde(skip)]
-    feature_blocks: OnceLock<Vec<FeatureBlock>>,
+    feature_index: OnceLock<FeatureIndex>,
     /// The model's dense surface points (object frame) and their symmetry labels, for ICP and
     /// the fitness error.
     #[serde(with = "cloud::bulk::points")]
@@ -187,7 +187,7 @@ impl Template {
         Self {
             class_index,
             view_points,
-            feature_blocks: OnceLock::from(feature_blocks(&features)),
+            feature_index: OnceLock::from(FeatureIndex::new(&features)),
             features,
             model_surface: NearestGrid::for_surface_scaled(&model_points, reach, DENSE_GRID_SCALE),
             coarse_surface,
@@ -239,125 +239,24 @@ impl Template {
         }
     }
 
-    /// Lays out what a template read back lacks (its feature blocks), so that its first
+    /// Lays out what a template read back lacks (its feature index), so that its first
     /// registration costs no more than any other.
     pub fn prepare(&self) {
-        self.blocks();
+        self.index();
     }
 
-    fn blocks(&self) -> &[FeatureBlock] {
-        self.feature_blocks
-            .get_or_init(|| feature_blocks(&self.features))
+    fn index(&self) -> &FeatureIndex {
+        self.feature_index
+            .get_or_init(|| FeatureIndex::new(&self.features))
     }
 
     /// Indices of the `k` view points whose features are nearest `f` (squared Euclidean
     /// distance, nearest first, the lower index first among equals; a feature at no finite
-    /// distance is none).
-    ///
-    /// By brute force, eight candidates at a time: in 33 dimensions a KD-tree prunes little
-    /// (kiddo's took 40 % of a first registration), while a pass over a few thousand features
-    /// in blocks vectorises. Each distance adds the squared differences dimension by dimension
-    /// from the first, as a KD-tree's leaf scan does, so the neighbours are kiddo's
-    /// (`tests::brute_force_finds_the_kd_trees_neighbours`) but among exactly equal distances,
-    /// where kiddo's order was its traversal's (its tree's shape) and this one is by index.
-    /// `vantage eval --scenes random:100` decided the same 300 of 300 runs with either.
+    /// distance is none): [`FeatureIndex::nearest`], an exact search that a KD-tree's
+    /// neighbours match (`tests::the_index_finds_the_kd_trees_neighbours`).
     pub fn feature_neighbours(&self, f: &Fpfh, k: usize) -> Vec<usize> {
-        nearest_features(self.blocks(), self.features.len(), f, k)
+        self.index().nearest(f, k)
     }
-}
-
-/// Eight features, dimension by dimension: `values[d][lane]`.
-#[derive(Clone)]
-struct FeatureBlock {
-    values: [[f32; LANES]; FPFH_LEN],
-}
-
-const LANES: usize = 8;
-
-/// Dimensions summed between two checks against the worst kept neighbour: one sub-histogram.
-const PARTIAL_DIMS: usize = crate::fpfh::BINS;
-
-fn feature_blocks(features: &[Fpfh]) -> Vec<FeatureBlock> {
-    features
-        .chunks(LANES)
-        .map(|chunk| {
-            // Lanes past the last feature are never read back (see `nearest_features`).
-            let mut values = [[0.0; LANES]; FPFH_LEN];
-            for (lane, feature) in chunk.iter().enumerate() {
-                for (d, v) in feature.iter().enumerate() {
-                    values[d][lane] = *v;
-                }
-            }
-            FeatureBlock { values }
-        })
-        .collect()
-}
-
-/// The `k` nearest of the `n` features laid out in `blocks`, nearest first.
-fn nearest_features(blocks: &[FeatureBlock], n: usize, f: &Fpfh, k: usize) -> Vec<usize> {
-    // The best so far, sorted by (distance, index): candidates come in index order, so one
-    // that only ties the worst kept is not nearer, and most are turned away by one comparison.
-    if k == 0 {
-        return Vec::new();
-    }
-    let mut best: Vec<(f32, usize)> = Vec::with_capacity(k.min(n) + 1);
-    for (b, block) in blocks.iter().enumerate() {
-        let worst = if best.len() == k {
-            best[k - 1].0
-        } else {
-            f32::INFINITY
-        };
-        // No nearer than the worst kept: not among the k nearest.
-        let Some(acc) = block_distances(block, f, |a| a >= worst) else {
-            continue;
-        };
-        let first = b * LANES;
-        for (lane, &d) in acc.iter().enumerate().take(n.saturating_sub(first)) {
-            // As kiddo: no neighbour at an infinite or undefined distance.
-            if !d.is_finite() {
-                continue;
-            }
-            let full = best.len() == k;
-            if full && d.total_cmp(&best[k - 1].0) != Ordering::Less {
-                continue;
-            }
-            let at = best.partition_point(|&(e, _)| e.total_cmp(&d) != Ordering::Greater);
-            best.insert(at, (d, first + lane));
-            best.truncate(k);
-        }
-    }
-    best.into_iter().map(|(_, i)| i).collect()
-}
-
-/// The squared distances of a block's eight features to `f`, dimension by dimension from the
-/// first; `None` as soon as every lane's partial sum is `turned_away`. A partial sum of
-/// squares is never more than the whole (adding a non-negative number never lowers a float),
-/// so a test that holds for the part holds for the whole; a lane that is not a number is
-/// never turned away, and keeps the block.
-fn block_distances(
-    block: &FeatureBlock,
-    f: &Fpfh,
-    turned_away: impl Fn(f32) -> bool,
-) -> Option<[f32; LANES]> {
-    let mut acc = [0.0f32; LANES];
-    let parts = FPFH_LEN.div_ceil(PARTIAL_DIMS);
-    for (part, (rows, qs)) in block
-        .values
-        .chunks(PARTIAL_DIMS)
-        .zip(f.chunks(PARTIAL_DIMS))
-        .enumerate()
-    {
-        for (row, q) in rows.iter().zip(qs) {
-            for (a, v) in acc.iter_mut().zip(row) {
-                let d = v - q;
-                *a += d * d;
-            }
-        }
-        if part + 1 < parts && acc.iter().all(|&a| turned_away(a)) {
-            return None;
-        }
-    }
-    Some(acc)
 }
 
 #[cfg(test)]
@@ -367,6 +266,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+    use crate::fpfh::FPFH_LEN;
 
     /// FPFH-like histograms: non-negative bins, three groups of eleven summing to 100 each.
     fn histograms(n: usize, rng: &mut ChaCha8Rng) -> Vec<Fpfh> {
@@ -386,16 +286,16 @@ mod tests {
     }
 
     #[test]
-    fn brute_force_finds_the_kd_trees_neighbours() {
+    fn the_index_finds_the_kd_trees_neighbours() {
         let mut rng = ChaCha8Rng::seed_from_u64(33);
         for n in [1, 7, 8, 9, 300, 4107] {
             let features = histograms(n, &mut rng);
-            let blocks = feature_blocks(&features);
+            let index = FeatureIndex::new(&features);
             let tree: ImmutableKdTree<f32, FPFH_LEN> =
                 ImmutableKdTree::new_from_slice(&features).unwrap();
             for q in histograms(50, &mut rng) {
                 for k in [1, 8, 24] {
-                    let ours = nearest_features(&blocks, n, &q, k);
+                    let ours = index.nearest(&q, k);
                     let theirs: Vec<usize> = tree
                         .query(&q)
                         .nearest_n::<SquaredEuclidean<f32>>(std::num::NonZeroUsize::new(k).unwrap())
@@ -407,18 +307,17 @@ mod tests {
                 }
             }
         }
-        assert!(nearest_features(&[], 0, &[0.0; FPFH_LEN], 5).is_empty());
+        assert!(FeatureIndex::new(&[])
+            .nearest(&[0.0; FPFH_LEN], 5)
+            .is_empty());
         // Exact ties go to the lower index; a feature with a NaN is never a neighbour.
         let mut features = vec![[1.0f32; FPFH_LEN]; 12];
         features[3] = [0.0; FPFH_LEN];
         features[9] = [0.0; FPFH_LEN];
         features[5][0] = f32::NAN;
-        let blocks = feature_blocks(&features);
-        assert_eq!(
-            nearest_features(&blocks, 12, &[0.0; FPFH_LEN], 3),
-            [3, 9, 0]
-        );
-        let all = nearest_features(&blocks, 12, &[0.0; FPFH_LEN], 20);
+        let index = FeatureIndex::new(&features);
+        assert_eq!(index.nearest(&[0.0; FPFH_LEN], 3), [3, 9, 0]);
+        let all = index.nearest(&[0.0; FPFH_LEN], 20);
         assert_eq!(all.len(), 11);
         assert!(!all.contains(&5));
     }
