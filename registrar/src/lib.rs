@@ -10,7 +10,8 @@
 //! with the simulated camera and describes each view on its own (`describe`: voxel, normals, FPFH),
 //! then keeps one described point per voxel of the merged views; scores and ICP use a dense (2 mm)
 //! resampling of the mesh, SAC-IA's many scores the database's 5 mm points, each looked up in a
-//! `NearestGrid` built with the template. `fpfh.rs` is Rusu's
+//! `NearestGrid` built with the template; `feature_index.rs` finds SAC-IA's nearest template
+//! features exactly, skipping most on a bound from their principal components. `fpfh.rs` is Rusu's
 //! 33-bin FPFH. `align.rs`: the closed-form two-point estimate, SAC-IA in (x, y, yaw) with
 //! correspondences filtered by height above the table before the draw, ICP, and the fitness e.
 //! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
