@@ -39,7 +39,7 @@ pub fn feasible(
     let approach: Vector3<f32> = grasp.rotation * Vector3::x();
     let back = Point::from(at.to_vector() - approach * APPROACH_CLEARANCE);
     let reachable = (at.x - base.x).hypot(at.y - base.y) <= reach;
-    reachable && !primitives.iter().any(|p| p.occludes(&at, &back, 0.005))
+    reachable && !Primitive::any_occludes(primitives, &at, &back, 0.005)
 }
 
 /// The most probable state's best feasible grasp from the first of `bases` (robot base

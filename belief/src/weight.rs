@@ -2,7 +2,7 @@
 //! planner calls them on predicted observations.
 
 use cloud::pose::Lifted;
-use cloud::{Point, Pose2, SightLine};
+use cloud::{Point, Pose2, Primitive};
 use nalgebra::Point3;
 use parry3d::query::Ray;
 
@@ -189,9 +189,7 @@ fn part_candidates(
     for &i in indices {
         let w = to_world.apply(&model.points[i]);
         if !obs.camera.in_view(&w)
-            || (!obs.primitives.is_empty()
-                && SightLine::new(&w, &sensor, v.self_margin)
-                    .is_some_and(|line| obs.primitives.iter().any(|pr| pr.blocks(&line))))
+            || Primitive::any_occludes(obs.primitives, &w, &sensor, v.self_margin)
             || evidence.obstacle_depth.hides(&w, v.depth_margin)
         {
             continue;

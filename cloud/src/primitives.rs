@@ -122,9 +122,8 @@ fn rotate_to_box((s, c): (f32, f32), v: [f32; 2]) -> [f32; 2] {
 
 /// The straight line from a point to a sensor, less its first `end_margin` at the point (so
 /// that a surface point lying on a primitive's boundary does not occlude itself): what
-/// [`Primitive::blocks`] tests. Worked out once per point, it serves every primitive.
-#[derive(Clone, Copy, Debug)]
-pub struct SightLine {
+/// [`Primitive::any_occludes`] tests, worked out once for every primitive.
+struct SightLine {
     start: Point3<f32>,
     dir: Vector3<f32>,
     length: f32,
@@ -132,7 +131,7 @@ pub struct SightLine {
 
 impl SightLine {
     /// `None` when the point is within `end_margin` of the sensor: nothing can block it.
-    pub fn new(point: &Point, sensor: &Point, end_margin: f32) -> Option<Self> {
+    fn new(point: &Point, sensor: &Point, end_margin: f32) -> Option<Self> {
         let from = point.to_point3();
         let d = sensor.to_point3() - from;
         let len = d.norm();
@@ -249,12 +248,22 @@ impl Primitive {
     /// millimetres at the point's end are not tested, so that a surface point lying on a
     /// primitive's boundary does not occlude itself.
     pub fn occludes(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {
-        SightLine::new(point, sensor, end_margin).is_some_and(|line| self.blocks(&line))
+        Self::any_occludes(std::iter::once(self), point, sensor, end_margin)
     }
 
-    /// Whether the primitive blocks the line of sight.
-    pub fn blocks(&self, line: &SightLine) -> bool {
-        self.ray_hit(&line.start, &line.dir, line.length).is_some()
+    /// Whether any of `primitives` blocks that line ([`Self::occludes`] for each): the line is
+    /// worked out once for them all, and not at all when there is none.
+    pub fn any_occludes<'a>(
+        primitives: impl IntoIterator<Item = &'a Primitive>,
+        point: &Point,
+        sensor: &Point,
+        end_margin: f32,
+    ) -> bool {
+        let mut primitives = primitives.into_iter().peekable();
+        primitives.peek().is_some()
+            && SightLine::new(point, sensor, end_margin).is_some_and(|line| {
+                primitives.any(|p| p.ray_hit(&line.start, &line.dir, line.length).is_some())
+            })
     }
 
     /// Whether the point lies inside (boundary included).
@@ -426,6 +435,33 @@ mod tests {
             &Point::new(-0.3, 0.0, 0.05),
             &Point::new(-1.0, 0.0, 0.5),
             0.003
+        ));
+    }
+
+    /// Any of several is each of them in turn: none blocks when there is none, and one that
+    /// blocks among others that do not is enough.
+    #[test]
+    fn any_occludes_is_occludes_for_each() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let all = shapes();
+        let sensor = Point::new(1.0, 0.1, 1.2);
+        let mut blocked = 0;
+        for _ in 0..300 {
+            let p = Point::new(
+                rng.random_range(-0.4..0.2),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(0.75..1.0),
+            );
+            let each = all.iter().any(|s| s.occludes(&p, &sensor, 0.003));
+            assert_eq!(Primitive::any_occludes(&all, &p, &sensor, 0.003), each);
+            blocked += each as usize;
+        }
+        assert!(blocked > 20 && blocked < 280, "{blocked} of 300 blocked");
+        assert!(!Primitive::any_occludes(
+            [],
+            &Point::new(0.0, 0.0, 0.0),
+            &sensor,
+            0.0
         ));
     }
 }

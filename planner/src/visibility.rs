@@ -23,7 +23,7 @@ const HIDDEN: u8 = 2;
 const MAX_BINS: usize = 1 << 20;
 
 use belief::{Camera, ClassModel};
-use cloud::{Point, Pose2, Primitive, SightLine};
+use cloud::{Point, Pose2, Primitive};
 use nalgebra::{Point3, Vector3};
 use parry3d::query::Ray;
 use rayon::prelude::*;
@@ -305,11 +305,7 @@ impl<'a> Placed<'a> {
                 {
                     return false;
                 }
-                // One line of sight for every primitive (`Primitive::occludes` for each).
-                let blocked = !primitives.is_empty()
-                    && SightLine::new(&w, &sensor, margin)
-                        .is_some_and(|line| primitives.iter().any(|p| p.blocks(&line)));
-                !blocked
+                !Primitive::any_occludes(primitives.iter().copied(), &w, &sensor, margin)
             })
             .collect()
     }

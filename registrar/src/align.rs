@@ -56,6 +56,13 @@ pub fn truncated_score(
     d / points.len().max(1) as f32
 }
 
+/// The target points SAC-IA draws from, of `n`: about `keypoints` of them, evenly spaced.
+pub fn keypoints(n: usize, params: &RegistrarParams) -> Vec<usize> {
+    (0..n)
+        .step_by((n / params.keypoints.max(1)).max(1))
+        .collect()
+}
+
 /// SAC-IA restricted to (x, y, yaw): draws two target keypoints with distinct xy, a template
 /// correspondence for each among its nearest in feature space, rejects pairs whose edge lengths
 /// or heights above the table disagree, and keeps the pose with the lowest truncated mean
@@ -71,9 +78,7 @@ pub fn sac_ia(
     if n < 2 || tmpl.view_points.is_empty() {
         return None;
     }
-    let keypoints: Vec<usize> = (0..n)
-        .step_by((n / params.keypoints.max(1)).max(1))
-        .collect();
+    let keypoints = keypoints(n, params);
     // Per keypoint, its nearest template features among the view points at the same height
     // above the table: the height prerejection applied before the draw, not after it.
     let candidates: Vec<Vec<usize>> = keypoints

@@ -35,7 +35,6 @@ const PARTIAL_DIMS: usize = BINS;
 
 /// Eight features: their bins dimension by dimension (`values[d][lane]`), their principal
 /// coordinates (`coords[a][lane]`) and their indices in the template.
-#[derive(Clone)]
 struct Block {
     values: [[f32; LANES]; FPFH_LEN],
     coords: [[f32; LANES]; AXES],
@@ -43,7 +42,6 @@ struct Block {
 }
 
 /// A template's features, sorted along their first principal axis in blocks of eight.
-#[derive(Clone)]
 pub struct FeatureIndex {
     mean: [f64; FPFH_LEN],
     axes: [[f64; FPFH_LEN]; AXES],

@@ -38,7 +38,7 @@ pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> D
 /// hundredths of a millimetre (`cloud::NearestGrid::for_surface_scaled`'s tests).
 const DENSE_GRID_SCALE: f32 = 2.0;
 
-/// Serialised for the cache of derived data without its feature blocks, which are laid out
+/// Serialised for the cache of derived data without its feature index, which is laid out
 /// again on first use or by [`Template::prepare`].
 #[derive(serde::Serialize, serde::Deserialize)]
 pub struct Template {

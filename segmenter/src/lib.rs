@@ -477,7 +477,7 @@ fn split_by_occlusion(
     }
     let a = target[a_idx];
     let steps = (gap / params.voxel).ceil() as usize;
-    let hidden = |s: &Point| occluders.iter().any(|o| o.occludes(s, sensor, 0.0));
+    let hidden = |s: &Point| Primitive::any_occludes(occluders.iter().copied(), s, sensor, 0.0);
     let interior: Vec<Point> = (0..=steps)
         .map(|i| {
             let t = i as f32 / steps.max(1) as f32;

@@ -153,9 +153,7 @@ fn main() {
                 std::hint::black_box(align::sac_ia(&described, v.table_z, t, &params, 1));
             }
         });
-        let keypoints: Vec<usize> = (0..described.points.len())
-            .step_by((described.points.len() / params.keypoints.max(1)).max(1))
-            .collect();
+        let keypoints = align::keypoints(described.points.len(), &params);
         let neighbours_ms = median_ms(runs, || {
             for t in &reg.templates {
                 for &i in &keypoints {
