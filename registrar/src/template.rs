@@ -173,7 +173,7 @@ impl Template {
         // A denser model than the database's for scores and ICP: with 5 mm between model
         // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
         let model_points =
-            world::sampling::sample_surface(&model.mesh, params.model_spacing, 0x5eed);
+            world::sampling::sample_outer_surface(&model.mesh, params.model_spacing, 0x5eed);
         let coarse_surface = NearestGrid::for_surface(&model.points, params.truncation);
         let model_labels = model_points
             .iter()

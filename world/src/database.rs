@@ -12,7 +12,7 @@ use crate::error::WorldError;
 use crate::grasp::{generate_grasps, Grasp, GraspKind};
 use crate::mesh::Mesh;
 use crate::mesh_io::read_mesh;
-use crate::sampling::sample_surface;
+use crate::sampling::sample_outer_surface;
 use crate::symmetry::{find_revolve_axis, revolve_labels, SymmetryParams, ASYMMETRIC, REVOLVE};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,9 +94,12 @@ impl ObjectModel {
             .to_trimesh()
             .ok_or_else(|| WorldError::invalid(name, "the mesh is not a valid triangle mesh"))?;
         // The seed is fixed so that the same mesh always gives the same model.
-        let points = sample_surface(&mesh, params.sample_spacing, 0x5eed);
+        let points = sample_outer_surface(&mesh, params.sample_spacing, 0x5eed);
         if points.is_empty() {
-            return Err(WorldError::invalid(name, "the mesh has no surface area"));
+            return Err(WorldError::invalid(
+                name,
+                "the mesh has no surface that can be seen from outside it",
+            ));
         }
         let axis = match axis {
             Some(given) => given,
