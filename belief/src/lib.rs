@@ -26,8 +26,9 @@
 //! (a later view that contradicts every hypothesis is not applied), and says when it is
 //! `settled`: f ≥ Q·(1 − 1/N), the best state (same-pose hypotheses merged) holds
 //! `min_confidence`, is not ruled out, fitted the last view within `accept_error` (normalised
-//! confidence alone would make a lone look-alike of an object the database lacks "certain"), and
-//! — for a class with a handle — some view has shown the handle where it puts it; `fits` tells
+//! confidence alone would make a lone look-alike of an object the database lacks "certain"), was
+//! neither moved past `same_state` nor started afresh by the last view (`Hypothesis::moved`),
+//! and — for a class with a handle — some view has shown the handle where it puts it; `fits` tells
 //! "unknown" from a search that gave up. The rotation probes are kept one per viewpoint, at most
 //! `max_probe_views`, so an update costs the same however long the robot has been looking. `decision.rs`: the best feasible grasp from the first of a list of
 //! base poses, or "unknown".
@@ -76,6 +77,10 @@ pub struct Hypothesis {
     pub prior_flags: u32,
     /// Some applied view showed the asymmetric part (a handle) where this hypothesis puts it.
     pub asymmetric_seen: bool,
+    /// The last applied view moved it farther than `same_state` ([`moved_apart`]), or started
+    /// it afresh in place of the states the earlier views had ([`Belief::restarted`]): only
+    /// one view has seen it where it stands, so it is not a state to grasp yet.
+    pub moved: bool,
 }
 
 /// Whether two hypotheses are one state (see `BeliefParams::same_state`).
@@ -188,6 +193,7 @@ impl Belief {
                 last_error: 0.0,
                 prior_flags: 0,
                 asymmetric_seen: false,
+                moved: false,
             })
             .collect::<Vec<_>>();
         Self {
@@ -289,6 +295,7 @@ impl Belief {
             };
         }
         for (h, (pose, w)) in self.hypotheses.iter_mut().zip(weighings) {
+            h.moved = moved_apart(&models[h.class_index], &h.pose, &pose, params);
             h.pose = pose;
             h.p *= w.weight as f64;
             h.last_weight = w.weight;
@@ -366,6 +373,9 @@ impl Belief {
         }
         fresh.probes = self.probes.clone();
         fresh.update(obs, models, params);
+        for h in &mut fresh.hypotheses {
+            h.moved = true;
+        }
         let gain = params.restart_gain / params.e_t;
         fresh
             .hypotheses
@@ -400,7 +410,10 @@ impl Belief {
 
     /// Whether the belief may stop (Algorithm 1 line 24): f ≥ Q·(1 − 1/N) (see
     /// `BeliefParams::q`), the most probable state holds `min_confidence` of the mass, fits
-    /// the last view within `accept_error` and is not ruled out — and, for a class with a handle, some view has shown the handle where
+    /// the last view within `accept_error`, is not ruled out, and was neither moved by the last
+    /// view farther than `same_state` nor started afresh by it (`Hypothesis::moved`: a duck
+    /// started again from a fourth view was grasped 31° off the truth at 0.87, on the evidence
+    /// of that view alone) — and, for a class with a handle, some view has shown the handle where
     /// that state puts it. Without that last condition the rotation is known only to lie where
     /// no view could see the handle: a sector of 45°, not a pose to grasp by its handle.
     pub fn settled(&self, models: &[ClassModel], params: &BeliefParams) -> Settled {
@@ -412,6 +425,7 @@ impl Belief {
         };
         if !self.viable(models, params)
             || !fits_well(best, params)
+            || best.moved
             || self.utility() < self.stop_utility(params)
             || confidence < params.min_confidence
         {
@@ -484,6 +498,23 @@ impl Belief {
             }
         }
         best.map(|(h, s)| (h, s / m))
+    }
+}
+
+/// Whether a view's re-alignment moved a hypothesis from `before` to `after` farther than
+/// `same_state`, so that the two are not one state. For a class with an axis only the axis
+/// counts: turning about it is the sector search, which the handle's being seen confirms.
+fn moved_apart(model: &ClassModel, before: &Pose2, after: &Pose2, params: &BeliefParams) -> bool {
+    let [distance, degrees] = params.same_state;
+    match model.axis {
+        Some(axis) => {
+            let [a, b] = [axis_in_world(before, axis), axis_in_world(after, axis)];
+            (a[0] - b[0]).hypot(a[1] - b[1]) > distance
+        }
+        None => {
+            let (d, turn) = after.error_to(before);
+            d > distance || turn > degrees.to_radians()
+        }
     }
 }
 
@@ -752,5 +783,74 @@ fn refit_over_views(
         pose
     } else {
         h.pose
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use world::Database;
+
+    fn pose(x: f32, y: f32, yaw: f32) -> Pose2 {
+        Pose2 { x, y, yaw }
+    }
+
+    fn models() -> (Vec<ClassModel>, usize) {
+        let db = Database::builtin();
+        let glass = db.index_of("drinking_glass").unwrap();
+        (class_models(&db), glass)
+    }
+
+    #[test]
+    fn a_state_not_at_rest_is_not_grasped() {
+        let (models, glass) = models();
+        let params = BeliefParams::default();
+        let pose = pose(0.1, -0.2, 0.3);
+        let mut belief = Belief::uniform(&[(glass, pose)]);
+        assert_eq!(belief.settled(&models, &params), Settled::Yes);
+        belief.hypotheses[0].moved = true;
+        assert_eq!(belief.settled(&models, &params), Settled::No);
+    }
+
+    #[test]
+    fn moving_apart_is_measured_modulo_the_axis() {
+        let (mut models, glass) = models();
+        let params = BeliefParams::default();
+        let [reach, degrees] = params.same_state;
+        let before = pose(0.1, -0.2, 0.3);
+        let axis = models[glass].axis.expect("the glass has an axis");
+        let turned = before.rotated_about(axis, 1.0);
+        let shifted = |d: f32| pose(before.x + d, before.y, before.yaw);
+        let glass_model = &models[glass];
+        assert!(!moved_apart(glass_model, &before, &turned, &params));
+        assert!(!moved_apart(
+            glass_model,
+            &before,
+            &shifted(0.5 * reach),
+            &params
+        ));
+        assert!(moved_apart(
+            glass_model,
+            &before,
+            &shifted(2.0 * reach),
+            &params
+        ));
+        // Without an axis, a turn past `same_state` is a move.
+        models[glass].axis = None;
+        let no_axis = &models[glass];
+        let turn = |deg: f32| pose(before.x, before.y, before.yaw + deg.to_radians());
+        assert!(!moved_apart(
+            no_axis,
+            &before,
+            &turn(0.5 * degrees),
+            &params
+        ));
+        assert!(moved_apart(no_axis, &before, &turn(2.0 * degrees), &params));
+        assert!(moved_apart(
+            no_axis,
+            &before,
+            &shifted(2.0 * reach),
+            &params
+        ));
     }
 }

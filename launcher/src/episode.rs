@@ -224,6 +224,7 @@ pub fn run_episode_in(
                     last_weight: h.last_weight,
                     prior_flags: h.prior_flags,
                     asymmetric_seen: h.asymmetric_seen,
+                    moved: h.moved,
                 })
                 .collect(),
             latency: Latency {

@@ -49,6 +49,9 @@ pub struct HypothesisRecord {
     pub prior_flags: u32,
     /// Some view showed its asymmetric part (a handle) where it puts it.
     pub asymmetric_seen: bool,
+    /// The last view moved it farther than the belief's `same_state` (not at rest).
+    #[serde(default)]
+    pub moved: bool,
 }
 
 /// What the planner commanded after an observation.

@@ -178,6 +178,7 @@ impl Watch {
                     last_weight: r.last_weight,
                     prior_flags: r.prior_flags,
                     asymmetric_seen: r.asymmetric_seen != 0,
+                    moved: r.moved != 0,
                 })
                 .collect(),
             latency: Latency {

@@ -131,7 +131,7 @@ fn planner_process_matches_the_library() {
                     last_weight: 1.0,
                     prior_flags: 0,
                     asymmetric_seen: 1,
-                    _pad: 0,
+                    moved: 0,
                 },
             )
             .unwrap();

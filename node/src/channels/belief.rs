@@ -30,6 +30,7 @@ impl Input for BeliefChannel {
                     last_error: 0.0,
                     prior_flags: r.prior_flags,
                     asymmetric_seen: r.asymmetric_seen != 0,
+                    moved: r.moved != 0,
                 })
                 .collect(),
             initial_count: h.initial_count as usize,
@@ -69,7 +70,7 @@ impl Output for BeliefChannel {
             last_weight: h.last_weight,
             prior_flags: h.prior_flags,
             asymmetric_seen: h.asymmetric_seen as u32,
-            _pad: 0,
+            moved: h.moved as u32,
         }
     }
 }

@@ -38,7 +38,9 @@ pub struct HypothesisRecord {
     pub prior_flags: u32,
     /// Non-zero when some view showed the asymmetric part where this hypothesis puts it.
     pub asymmetric_seen: u32,
-    pub _pad: u32,
+    /// Non-zero when the last view moved it farther than the belief's `same_state`: not at
+    /// rest, so not a state to grasp yet.
+    pub moved: u32,
 }
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
@@ -58,6 +60,7 @@ pub(crate) struct RosHypothesis {
     last_weight: f32,
     prior_flags: u32,
     asymmetric_seen: bool,
+    moved: bool,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -95,6 +98,7 @@ pub(crate) fn encode(
                 last_weight: x.last_weight,
                 prior_flags: x.prior_flags,
                 asymmetric_seen: x.asymmetric_seen != 0,
+                moved: x.moved != 0,
             })
             .collect(),
     };
@@ -129,7 +133,7 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
                 last_weight: x.last_weight,
                 prior_flags: x.prior_flags,
                 asymmetric_seen: x.asymmetric_seen as u32,
-                _pad: 0,
+                moved: x.moved as u32,
             })
             .collect(),
     })))

@@ -334,7 +334,7 @@ const DEFINITIONS: &[(&str, &str)] = &[
     (
         "vantage_msgs/Hypothesis",
         "uint32 class_index\nstring class_name\nfloat32 x\nfloat32 y\nfloat32 yaw\n\
-         float64 probability\nfloat32 last_weight\nuint32 prior_flags\nbool asymmetric_seen\n",
+         float64 probability\nfloat32 last_weight\nuint32 prior_flags\nbool asymmetric_seen\nbool moved\n",
     ),
     (
         "vantage_msgs/Belief",

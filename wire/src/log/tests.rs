@@ -114,7 +114,7 @@ fn one_of_each(seq: u64) -> Vec<LogMessage> {
                     last_weight: 0.9,
                     prior_flags: k % 3,
                     asymmetric_seen: k % 2,
-                    _pad: 0,
+                    moved: k % 5 / 4,
                 })
                 .collect(),
         }),
