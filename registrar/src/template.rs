@@ -172,8 +172,11 @@ impl Template {
         let features: Vec<Fpfh> = keep.iter().map(|&i| features[i]).collect();
         // A denser model than the database's for scores and ICP: with 5 mm between model
         // points, nearest-point pairs snap tangentially and a mug's yaw wanders by degrees.
+        // Every sample, hidden or not (unlike the database's points): without the mug handle's
+        // ends inside its wall, ICP left 2 of 93 views of the handle 5.0° and 8.1° off
+        // (registrar/tests/truth.rs), although a V-HACD duck fitted better.
         let model_points =
-            world::sampling::sample_outer_surface(&model.mesh, params.model_spacing, 0x5eed);
+            world::sampling::sample_surface(&model.mesh, params.model_spacing, 0x5eed);
         let coarse_surface = NearestGrid::for_surface(&model.points, params.truncation);
         let model_labels = model_points
             .iter()
