@@ -254,6 +254,60 @@ pub struct HalfSpaces {
 }
 
 impl HalfSpaces {
+    /// The convex hull of `points`, checked: parry's hull can come out wrong on thousands of
+    /// near-coplanar points (parry issue #311; a frying pan's body left 6,128 of its 6,197
+    /// points outside it, and no obstacle ever collided with it). A hull that leaves a point
+    /// outside by more than [`ON_HULL`] is built again from the points nudged by micrometres,
+    /// and failing that their bounding box stands in: it holds them all, and a point on one of
+    /// its faces sees out through it as through a hull face. None for fewer than 4 points or
+    /// no extent.
+    pub fn enclosing(points: &[Point3<f32>]) -> Option<Self> {
+        if points.len() < 4 {
+            return None;
+        }
+        for attempt in 0..HULL_ATTEMPTS {
+            let nudged: Vec<Point3<f32>> = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| p + nudge(i, attempt))
+                .collect();
+            let hull = ConvexPolyhedron::from_convex_hull(&nudged).map(|h| Self::of(&h));
+            if let Some(hull) = hull.filter(|h| h.holds(points, ON_HULL)) {
+                return Some(hull);
+            }
+        }
+        Self::bounding_box(points)
+    }
+
+    /// Whether every point is inside or within `tolerance` of the surface.
+    fn holds(&self, points: &[Point3<f32>], tolerance: f32) -> bool {
+        points.iter().all(|p| {
+            self.planes
+                .iter()
+                .all(|(n, d)| n.dot(&p.coords) - d <= tolerance)
+        })
+    }
+
+    fn bounding_box(points: &[Point3<f32>]) -> Option<Self> {
+        let (lo, hi) = points.iter().fold(
+            (
+                Vector3::repeat(f32::INFINITY),
+                Vector3::repeat(f32::NEG_INFINITY),
+            ),
+            |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
+        );
+        if !(lo.iter().chain(hi.iter()).all(|v| v.is_finite())) {
+            return None;
+        }
+        let planes = (0..3)
+            .flat_map(|axis| {
+                let n = Vector3::ith(axis, 1.0f32);
+                [(n, hi[axis]), (-n, -lo[axis])]
+            })
+            .collect();
+        Some(Self { planes })
+    }
+
     fn of(hull: &ConvexPolyhedron) -> Self {
         let planes = hull
             .faces()
@@ -296,16 +350,30 @@ fn slab_hit(
     enter <= leave
 }
 
+/// Hulls tried by [`HalfSpaces::enclosing`] before the bounding box: as given, then nudged.
+const HULL_ATTEMPTS: u32 = 3;
+
+/// A displacement of a few micrometres, different for each point and attempt (none at the
+/// first): enough to break the exact coplanarity a hull algorithm trips on, far under
+/// [`ON_HULL`].
+fn nudge(i: usize, attempt: u32) -> Vector3<f32> {
+    if attempt == 0 {
+        return Vector3::zeros();
+    }
+    let h = (i as u64 ^ (attempt as u64) << 32).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    let unit = |shift: u32| ((h >> shift) & 0xffff) as f32 / 65535.0 - 0.5;
+    Vector3::new(unit(0), unit(16), unit(32)) * 4e-6
+}
+
 /// A point this close (m) to a face of the hull lies on it: sample points lie on the mesh's
 /// triangles, those of a hull face within rounding.
 const ON_HULL: f32 = 5e-4;
 
 /// Per point, the outward normals of the hull faces (the hull of `vertices`) it lies on.
 fn hull_faces(vertices: &[Point3<f32>], points: &[Point]) -> Vec<Vec<Vector3<f32>>> {
-    let Some(hull) = ConvexPolyhedron::from_convex_hull(vertices) else {
+    let Some(HalfSpaces { planes }) = HalfSpaces::enclosing(vertices) else {
         return vec![Vec::new(); points.len()];
     };
-    let planes = HalfSpaces::of(&hull).planes;
     points
         .iter()
         .map(|p| {
@@ -333,8 +401,69 @@ fn part_hulls(points: &[Point], labels: &[u8]) -> Vec<HalfSpaces> {
             if part.len() < 4 {
                 None
             } else {
-                ConvexPolyhedron::from_convex_hull(&part).map(|h| HalfSpaces::of(&h))
+                HalfSpaces::enclosing(&part)
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn part_points(model: &ClassModel, label: u8) -> Vec<Point3<f32>> {
+        model
+            .points
+            .iter()
+            .zip(&model.labels)
+            .filter(|(_, &l)| l == label)
+            .map(|(p, _)| p.to_point3())
+            .collect()
+    }
+
+    /// Every part hull holds its part's points, and its centre lies inside: the built-in frying
+    /// pan's body and the third-party plate are where parry's own hull came out wrong.
+    #[test]
+    fn every_part_hull_holds_its_points() {
+        let manifest = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../data/thirdparty/manifest.toml"
+        );
+        let thirdparty = Database::load(manifest).unwrap();
+        for db in [Database::builtin(), thirdparty] {
+            for model in class_models(&db) {
+                let parts = [REVOLVE, ASYMMETRIC].map(|l| part_points(&model, l));
+                let mut hulls = model.hulls.iter();
+                for part in parts.iter().filter(|p| p.len() >= 4) {
+                    let hull = hulls.next().expect("a hull per part");
+                    assert!(hull.holds(part, ON_HULL), "{}: a point outside", model.name);
+                    let c =
+                        part.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / part.len() as f32;
+                    assert!(
+                        hull.deeper_than(&Point3::from(c), 0.0),
+                        "{}: centre outside",
+                        model.name
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_box_of_coplanar_points_is_held() {
+        // A 10 × 10 grid on each of two faces of a slab: exactly coplanar clusters.
+        let mut points = Vec::new();
+        for i in 0..10 {
+            for j in 0..10 {
+                for z in [0.0, 0.01] {
+                    points.push(Point3::new(i as f32 * 0.01, j as f32 * 0.01, z));
+                }
+            }
+        }
+        let hull = HalfSpaces::enclosing(&points).unwrap();
+        assert!(hull.holds(&points, ON_HULL));
+        assert!(hull.deeper_than(&Point3::new(0.045, 0.045, 0.005), 0.004));
+        assert!(!hull.deeper_than(&Point3::new(0.2, 0.045, 0.005), 0.0));
+        assert!(HalfSpaces::enclosing(&points[..3]).is_none());
+    }
 }
