@@ -63,6 +63,59 @@ pub(crate) struct RosHypothesis {
     moved: bool,
 }
 
+/// A `vantage_msgs/Hypothesis` as logs written before it carried `moved` have it (before
+/// commit 9125093): still read, each hypothesis taken as at rest.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct RosHypothesisBeforeMoved {
+    class_index: u32,
+    class_name: String,
+    x: f32,
+    y: f32,
+    yaw: f32,
+    probability: f64,
+    last_weight: f32,
+    prior_flags: u32,
+    asymmetric_seen: bool,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct RosBeliefBeforeMoved {
+    stamp: RosStamp,
+    mass: f32,
+    utility: f32,
+    step: u32,
+    initial_count: u32,
+    hypotheses: Vec<RosHypothesisBeforeMoved>,
+}
+
+impl From<RosBeliefBeforeMoved> for RosBelief {
+    fn from(b: RosBeliefBeforeMoved) -> Self {
+        Self {
+            stamp: b.stamp,
+            mass: b.mass,
+            utility: b.utility,
+            step: b.step,
+            initial_count: b.initial_count,
+            hypotheses: b
+                .hypotheses
+                .into_iter()
+                .map(|h| RosHypothesis {
+                    class_index: h.class_index,
+                    class_name: h.class_name,
+                    x: h.x,
+                    y: h.y,
+                    yaw: h.yaw,
+                    probability: h.probability,
+                    last_weight: h.last_weight,
+                    prior_flags: h.prior_flags,
+                    asymmetric_seen: h.asymmetric_seen,
+                    moved: false,
+                })
+                .collect(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosBelief {
     stamp: RosStamp,
@@ -110,7 +163,14 @@ pub(crate) fn encode(
 }
 
 pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeError> {
-    let b: RosBelief = decode(&BELIEF_TOPIC, bytes)?;
+    // The current layout first: a record of the old one is always too short for it (one
+    // byte more per hypothesis, at the end), while a current record read the old way would
+    // leave bytes over unread.
+    let b: RosBelief = decode(&BELIEF_TOPIC, bytes).or_else(|current| {
+        decode::<RosBeliefBeforeMoved>(&BELIEF_TOPIC, bytes)
+            .map(RosBelief::from)
+            .map_err(|_| current)
+    })?;
     Ok(Some(LogMessage::Belief(Owned {
         header: BeliefHeader {
             stamp: b.stamp.into(),
@@ -238,5 +298,50 @@ fn hypotheses(a: &[HypothesisRecord], b: &[HypothesisRecord], out: &mut Vec<Stri
                 y.class_index, y.pose.x, y.pose.y, y.pose.yaw, y.probability, y.prior_flags,
             ));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A belief logged before hypotheses carried `moved` still reads, every one at rest.
+    #[test]
+    fn a_belief_logged_before_moved_reads() {
+        let hypothesis = |k: u32| RosHypothesisBeforeMoved {
+            class_index: k,
+            class_name: format!("class{k}"),
+            x: 0.1 * k as f32,
+            y: -0.2,
+            yaw: 0.3,
+            probability: 0.25,
+            last_weight: 0.9,
+            prior_flags: k % 2,
+            asymmetric_seen: k == 1,
+        };
+        let old = RosBeliefBeforeMoved {
+            step: 3,
+            initial_count: 4,
+            hypotheses: (0..3).map(hypothesis).collect(),
+            ..Default::default()
+        };
+        let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&old)).unwrap() else {
+            panic!("not a belief");
+        };
+        assert_eq!(m.header.step, 3);
+        assert_eq!(m.payload.len(), 3);
+        assert!(m.payload.iter().all(|h| h.moved == 0));
+        assert_eq!(m.payload[1].asymmetric_seen, 1);
+        assert_eq!(m.payload[2].pose.x, 0.2);
+        // And a current record is read as current.
+        let mut current = RosBelief::from(old);
+        current.hypotheses[2].moved = true;
+        let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&current)).unwrap() else {
+            panic!("not a belief");
+        };
+        assert_eq!(
+            m.payload.iter().map(|h| h.moved).collect::<Vec<_>>(),
+            [0, 0, 1]
+        );
     }
 }

@@ -426,7 +426,8 @@ pub fn check_decodes(topic: &str, bytes: &[u8]) -> Result<(), DecodeError> {
         "vantage_msgs/Registrations" => {
             decode::<registrations::RosRegistrations>(t, bytes).map(drop)
         }
-        "vantage_msgs/Belief" => decode::<belief::RosBelief>(t, bytes).map(drop),
+        // Either layout a log may hold (see `belief::decode_record`).
+        "vantage_msgs/Belief" => belief::decode_record(bytes).map(drop),
         "vantage_msgs/Command" => decode::<command::RosCommand>(t, bytes).map(drop),
         other => Err(DecodeError::Layout {
             topic: topic.into(),
