@@ -49,24 +49,17 @@ pub const BELIEF_TOPIC: Topic = Topic::new("/vantage/belief", "vantage_msgs/Beli
 pub const BELIEF_MARKERS: Topic =
     Topic::new("/vantage/belief/markers", "visualization_msgs/MarkerArray");
 
+/// A `vantage_msgs/Hypothesis`, the fields before `moved` (all that logs written before
+/// commit 9125093 hold) apart: CDR nests a struct without padding of its own, so the two are
+/// one layout on the wire.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosHypothesis {
-    class_index: u32,
-    class_name: String,
-    x: f32,
-    y: f32,
-    yaw: f32,
-    probability: f64,
-    last_weight: f32,
-    prior_flags: u32,
-    asymmetric_seen: bool,
+    fields: RosHypothesisFields,
     moved: bool,
 }
 
-/// A `vantage_msgs/Hypothesis` as logs written before it carried `moved` have it (before
-/// commit 9125093): still read, each hypothesis taken as at rest.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-struct RosHypothesisBeforeMoved {
+struct RosHypothesisFields {
     class_index: u32,
     class_name: String,
     x: f32,
@@ -78,52 +71,15 @@ struct RosHypothesisBeforeMoved {
     asymmetric_seen: bool,
 }
 
+/// A `vantage_msgs/Belief`; of hypotheses `H`, [`RosHypothesisFields`] in an older log.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-struct RosBeliefBeforeMoved {
+pub(crate) struct RosBelief<H = RosHypothesis> {
     stamp: RosStamp,
     mass: f32,
     utility: f32,
     step: u32,
     initial_count: u32,
-    hypotheses: Vec<RosHypothesisBeforeMoved>,
-}
-
-impl From<RosBeliefBeforeMoved> for RosBelief {
-    fn from(b: RosBeliefBeforeMoved) -> Self {
-        Self {
-            stamp: b.stamp,
-            mass: b.mass,
-            utility: b.utility,
-            step: b.step,
-            initial_count: b.initial_count,
-            hypotheses: b
-                .hypotheses
-                .into_iter()
-                .map(|h| RosHypothesis {
-                    class_index: h.class_index,
-                    class_name: h.class_name,
-                    x: h.x,
-                    y: h.y,
-                    yaw: h.yaw,
-                    probability: h.probability,
-                    last_weight: h.last_weight,
-                    prior_flags: h.prior_flags,
-                    asymmetric_seen: h.asymmetric_seen,
-                    moved: false,
-                })
-                .collect(),
-        }
-    }
-}
-
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub(crate) struct RosBelief {
-    stamp: RosStamp,
-    mass: f32,
-    utility: f32,
-    step: u32,
-    initial_count: u32,
-    hypotheses: Vec<RosHypothesis>,
+    hypotheses: Vec<H>,
 }
 
 /// The records of one belief: the hypotheses, and as markers where each puts the object.
@@ -142,15 +98,17 @@ pub(crate) fn encode(
             .payload
             .iter()
             .map(|x| RosHypothesis {
-                class_index: x.class_index,
-                class_name: enc.name(x.class_index),
-                x: x.pose.x,
-                y: x.pose.y,
-                yaw: x.pose.yaw,
-                probability: x.probability,
-                last_weight: x.last_weight,
-                prior_flags: x.prior_flags,
-                asymmetric_seen: x.asymmetric_seen != 0,
+                fields: RosHypothesisFields {
+                    class_index: x.class_index,
+                    class_name: enc.name(x.class_index),
+                    x: x.pose.x,
+                    y: x.pose.y,
+                    yaw: x.pose.yaw,
+                    probability: x.probability,
+                    last_weight: x.last_weight,
+                    prior_flags: x.prior_flags,
+                    asymmetric_seen: x.asymmetric_seen != 0,
+                },
                 moved: x.moved != 0,
             })
             .collect(),
@@ -166,9 +124,24 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
     // The current layout first: a record of the old one is always too short for it (one
     // byte more per hypothesis, at the end), while a current record read the old way would
     // leave bytes over unread.
+    // (A log of the old layout: every hypothesis at rest.)
     let b: RosBelief = decode(&BELIEF_TOPIC, bytes).or_else(|current| {
-        decode::<RosBeliefBeforeMoved>(&BELIEF_TOPIC, bytes)
-            .map(RosBelief::from)
+        decode::<RosBelief<RosHypothesisFields>>(&BELIEF_TOPIC, bytes)
+            .map(|old| RosBelief {
+                hypotheses: old
+                    .hypotheses
+                    .into_iter()
+                    .map(|fields| RosHypothesis {
+                        fields,
+                        moved: false,
+                    })
+                    .collect(),
+                stamp: old.stamp,
+                mass: old.mass,
+                utility: old.utility,
+                step: old.step,
+                initial_count: old.initial_count,
+            })
             .map_err(|_| current)
     })?;
     Ok(Some(LogMessage::Belief(Owned {
@@ -182,18 +155,21 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
         payload: b
             .hypotheses
             .iter()
-            .map(|x| HypothesisRecord {
-                class_index: x.class_index,
-                pose: WirePose2 {
-                    x: x.x,
-                    y: x.y,
-                    yaw: x.yaw,
-                },
-                probability: x.probability,
-                last_weight: x.last_weight,
-                prior_flags: x.prior_flags,
-                asymmetric_seen: x.asymmetric_seen as u32,
-                moved: x.moved as u32,
+            .map(|h| {
+                let x = &h.fields;
+                HypothesisRecord {
+                    class_index: x.class_index,
+                    pose: WirePose2 {
+                        x: x.x,
+                        y: x.y,
+                        yaw: x.yaw,
+                    },
+                    probability: x.probability,
+                    last_weight: x.last_weight,
+                    prior_flags: x.prior_flags,
+                    asymmetric_seen: x.asymmetric_seen as u32,
+                    moved: h.moved as u32,
+                }
             })
             .collect(),
     })))
@@ -308,7 +284,7 @@ mod tests {
     /// A belief logged before hypotheses carried `moved` still reads, every one at rest.
     #[test]
     fn a_belief_logged_before_moved_reads() {
-        let hypothesis = |k: u32| RosHypothesisBeforeMoved {
+        let fields = |k: u32| RosHypothesisFields {
             class_index: k,
             class_name: format!("class{k}"),
             x: 0.1 * k as f32,
@@ -319,10 +295,10 @@ mod tests {
             prior_flags: k % 2,
             asymmetric_seen: k == 1,
         };
-        let old = RosBeliefBeforeMoved {
+        let old = RosBelief {
             step: 3,
             initial_count: 4,
-            hypotheses: (0..3).map(hypothesis).collect(),
+            hypotheses: (0..3).map(fields).collect(),
             ..Default::default()
         };
         let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&old)).unwrap() else {
@@ -334,8 +310,17 @@ mod tests {
         assert_eq!(m.payload[1].asymmetric_seen, 1);
         assert_eq!(m.payload[2].pose.x, 0.2);
         // And a current record is read as current.
-        let mut current = RosBelief::from(old);
-        current.hypotheses[2].moved = true;
+        let current = RosBelief {
+            hypotheses: (0..3)
+                .map(|k| RosHypothesis {
+                    fields: fields(k),
+                    moved: k == 2,
+                })
+                .collect(),
+            step: 3,
+            initial_count: 4,
+            ..Default::default()
+        };
         let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&current)).unwrap() else {
             panic!("not a belief");
         };
