@@ -79,7 +79,9 @@ pub struct Hypothesis {
     pub asymmetric_seen: bool,
     /// The last applied view moved it farther than `same_state` ([`moved_apart`]), or started
     /// it afresh in place of the states the earlier views had ([`Belief::restarted`]): only
-    /// one view has seen it where it stands, so it is not a state to grasp yet.
+    /// one view has seen it where it stands, so it is not a state to grasp yet. A state kept
+    /// (`--state`) by an older build has none: at rest.
+    #[serde(default)]
     pub moved: bool,
 }
 

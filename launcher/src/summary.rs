@@ -49,7 +49,8 @@ pub struct HypothesisRecord {
     pub prior_flags: u32,
     /// Some view showed its asymmetric part (a handle) where it puts it.
     pub asymmetric_seen: bool,
-    /// The last view moved it farther than the belief's `same_state` (not at rest).
+    /// The last view moved it farther than the belief's `same_state` or started it afresh:
+    /// not a state to grasp yet.
     #[serde(default)]
     pub moved: bool,
 }

@@ -94,7 +94,7 @@ impl ObjectModel {
             .to_trimesh()
             .ok_or_else(|| WorldError::invalid(name, "the mesh is not a valid triangle mesh"))?;
         // The seed is fixed so that the same mesh always gives the same model.
-        let points = sample_outer_surface(&mesh, params.sample_spacing, 0x5eed);
+        let points = sample_outer_surface(&mesh, &shape, params.sample_spacing, 0x5eed);
         if points.is_empty() {
             return Err(WorldError::invalid(
                 name,

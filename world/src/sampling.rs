@@ -1,4 +1,5 @@
-//! Surface points sampled uniformly over a mesh's area at a fixed density, deterministically.
+//! Surface points sampled uniformly over a mesh's area at a fixed density, deterministically:
+//! all of them, or those a camera could see.
 
 use cloud::Point;
 use nalgebra::Vector3;
@@ -48,26 +49,21 @@ pub fn sample_surface(mesh: &Mesh, spacing: f32, seed: u64) -> Vec<Point> {
 /// inside it, as where the overlapping closed pieces of a convex decomposition (V-HACD) cross,
 /// or the inner wall of a closed double shell. No camera ever sees them, so a model that keeps
 /// them has registration snap to them and the belief expect them in view. A mesh with holes
-/// keeps what shows through its holes. The outer surface keeps its density.
-pub fn sample_outer_surface(mesh: &Mesh, spacing: f32, seed: u64) -> Vec<Point> {
+/// keeps what shows through its holes. The outer surface keeps its density. `shape` is the
+/// mesh as parry's triangle mesh, the rays' target.
+pub fn sample_outer_surface(mesh: &Mesh, shape: &TriMesh, spacing: f32, seed: u64) -> Vec<Point> {
     let points = sample_surface(mesh, spacing, seed);
-    match mesh.to_trimesh() {
-        Some(shape) => {
-            let outside = seen_from_outside(&shape, &points);
-            points
-                .into_iter()
-                .zip(outside)
-                .filter_map(|(p, seen)| seen.then_some(p))
-                .collect()
-        }
-        // No valid triangle mesh to cast rays at: nothing can be told hidden.
-        None => points,
-    }
+    let outside = seen_from_outside(shape, &points);
+    points
+        .into_iter()
+        .zip(outside)
+        .filter_map(|(p, seen)| seen.then_some(p))
+        .collect()
 }
 
 /// For each point on the surface of `shape`: does a ray from it along one of
 /// [`OUTSIDE_DIRECTIONS`] directions leave without meeting the mesh again?
-pub fn seen_from_outside(shape: &TriMesh, points: &[Point]) -> Vec<bool> {
+fn seen_from_outside(shape: &TriMesh, points: &[Point]) -> Vec<bool> {
     let aabb = shape.local_aabb();
     let reach = 2.0 * (aabb.maxs - aabb.mins).norm() + 1.0;
     // Far enough off the surface that a ray does not meet the point's own triangle again, and
@@ -144,7 +140,8 @@ mod outer_surface_tests {
         let mut mesh = cuboid([0.1, 0.1, 0.1]);
         mesh.append(&shifted(&cuboid([0.1, 0.1, 0.1]), 0.05));
         let all = sample_surface(&mesh, 0.004, 3);
-        let seen = seen_from_outside(&mesh.to_trimesh().unwrap(), &all);
+        let shape = mesh.to_trimesh().unwrap();
+        let seen = seen_from_outside(&shape, &all);
         // Inside either box by more than `m` (negative: or within `-m` of its faces).
         let inside = |p: &Point, m: f32| {
             [0.0, 0.05].iter().any(|x0| {
@@ -166,7 +163,7 @@ mod outer_surface_tests {
             .filter(|(_, &s)| s)
             .map(|(p, _)| *p)
             .collect();
-        assert_eq!(sample_outer_surface(&mesh, 0.004, 3), kept);
+        assert_eq!(sample_outer_surface(&mesh, &shape, 0.004, 3), kept);
     }
 
     /// A cup's cavity is seen through its opening, down to the bottom and into the corner.
@@ -185,7 +182,8 @@ mod outer_surface_tests {
             32,
         );
         let all = sample_surface(&cup, 0.003, 5);
-        assert_eq!(sample_outer_surface(&cup, 0.003, 5), all);
+        let shape = cup.to_trimesh().unwrap();
+        assert_eq!(sample_outer_surface(&cup, &shape, 0.003, 5), all);
     }
 
     /// A shell wholly inside another is never seen.
@@ -202,6 +200,7 @@ mod outer_surface_tests {
             .filter(|p| p.distance(&centre) > 0.045)
             .collect();
         assert!(expected.len() < all.len());
-        assert_eq!(sample_outer_surface(&mesh, 0.004, 9), expected);
+        let shape = mesh.to_trimesh().unwrap();
+        assert_eq!(sample_outer_surface(&mesh, &shape, 0.004, 9), expected);
     }
 }

@@ -38,8 +38,8 @@ pub struct HypothesisRecord {
     pub prior_flags: u32,
     /// Non-zero when some view showed the asymmetric part where this hypothesis puts it.
     pub asymmetric_seen: u32,
-    /// Non-zero when the last view moved it farther than the belief's `same_state`: not at
-    /// rest, so not a state to grasp yet.
+    /// Non-zero when the last view moved it farther than the belief's `same_state` or started
+    /// it afresh (`belief::Hypothesis::moved`): not a state to grasp yet.
     pub moved: u32,
 }
 
@@ -80,6 +80,19 @@ pub(crate) struct RosBelief<H = RosHypothesis> {
     step: u32,
     initial_count: u32,
     hypotheses: Vec<H>,
+}
+
+impl<H> RosBelief<H> {
+    fn map_hypotheses<G>(self, f: impl FnMut(H) -> G) -> RosBelief<G> {
+        RosBelief {
+            stamp: self.stamp,
+            mass: self.mass,
+            utility: self.utility,
+            step: self.step,
+            initial_count: self.initial_count,
+            hypotheses: self.hypotheses.into_iter().map(f).collect(),
+        }
+    }
 }
 
 /// The records of one belief: the hypotheses, and as markers where each puts the object.
@@ -123,24 +136,14 @@ pub(crate) fn encode(
 pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeError> {
     // The current layout first: a record of the old one is always too short for it (one
     // byte more per hypothesis, at the end), while a current record read the old way would
-    // leave bytes over unread.
-    // (A log of the old layout: every hypothesis at rest.)
+    // leave bytes over unread. An old record's hypotheses are all at rest.
     let b: RosBelief = decode(&BELIEF_TOPIC, bytes).or_else(|current| {
         decode::<RosBelief<RosHypothesisFields>>(&BELIEF_TOPIC, bytes)
-            .map(|old| RosBelief {
-                hypotheses: old
-                    .hypotheses
-                    .into_iter()
-                    .map(|fields| RosHypothesis {
-                        fields,
-                        moved: false,
-                    })
-                    .collect(),
-                stamp: old.stamp,
-                mass: old.mass,
-                utility: old.utility,
-                step: old.step,
-                initial_count: old.initial_count,
+            .map(|old| {
+                old.map_hypotheses(|fields| RosHypothesis {
+                    fields,
+                    moved: false,
+                })
             })
             .map_err(|_| current)
     })?;
