@@ -243,33 +243,32 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
 
     // Band points within an object's footprint and a little above the plane belong to the
     // object; the rest is table.
-    let footprints: Vec<(ConvexPolygon, [f32; 4])> = clusters
-        .iter()
-        .map(|c| {
-            let xy: Vec<[f32; 2]> = c
-                .iter()
-                .map(|&v| [grid.centroids[v as usize].x, grid.centroids[v as usize].y])
-                .collect();
-            let hull = convex_hull(&xy);
-            let bb = hull.iter().fold(
+    let footprint_of = |c: &[u32]| -> (ConvexPolygon, [f32; 4]) {
+        let xy: Vec<[f32; 2]> = c
+            .iter()
+            .map(|&v| [grid.centroids[v as usize].x, grid.centroids[v as usize].y])
+            .collect();
+        let hull = convex_hull(&xy);
+        let bb = hull.iter().fold(
+            [
+                f32::INFINITY,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NEG_INFINITY,
+            ],
+            |b, q| {
                 [
-                    f32::INFINITY,
-                    f32::INFINITY,
-                    f32::NEG_INFINITY,
-                    f32::NEG_INFINITY,
-                ],
-                |b, q| {
-                    [
-                        b[0].min(q[0]),
-                        b[1].min(q[1]),
-                        b[2].max(q[0]),
-                        b[3].max(q[1]),
-                    ]
-                },
-            );
-            (ConvexPolygon::new(&hull), bb)
-        })
-        .collect();
+                    b[0].min(q[0]),
+                    b[1].min(q[1]),
+                    b[2].max(q[0]),
+                    b[3].max(q[1]),
+                ]
+            },
+        );
+        (ConvexPolygon::new(&hull), bb)
+    };
+    let footprints: Vec<(ConvexPolygon, [f32; 4])> =
+        clusters.iter().map(|c| footprint_of(c)).collect();
     let band_high = of_class(BAND_HIGH);
     let owner: Vec<Option<usize>> = band_high
         .par_iter()
@@ -298,38 +297,79 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
     let table_points = cell_centroids(pts, &table_sample, params.table_cell, table_hull.vertices());
 
-    // Obstacles: a primitive each, fitted on the cluster's voxel centroids.
+    // Obstacles: a primitive each, fitted on a sample of the cluster's points. The target gets
+    // one too: it only serves below, as an occluder (a handle whose junction the body hides
+    // from the sensor is a piece cut off by the target itself).
+    let fit_cluster = |k: usize, m: &[usize]| -> (usize, Primitive, f32) {
+        let cpts: Vec<Point> = m
+            .iter()
+            .step_by((m.len() / params.fit_points.max(1)).max(1))
+            .map(|&i| pts[i])
+            .collect();
+        // Only the cylinder needs normals: a sphere is tried first, without them.
+        let normals = || {
+            let tree = KdTree::new(&cpts);
+            estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor)
+        };
+        let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let (primitive, fit_share) =
+            fit::fit_primitive(&cpts, normals, &plane, &params.primitives, seed);
+        (k, primitive, fit_share)
+    };
+    let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|&k| fit_cluster(k, &members[k]))
+        .collect();
+    // A container's inside seen over its rim joins the container.
+    let container = insides(&grid.centroids, &clusters, &fitted, params);
+    let (clusters, members, footprints, fitted) =
+        if container.iter().enumerate().all(|(k, &c)| c == k) {
+            (clusters, members, footprints, fitted)
+        } else {
+            let kept: Vec<usize> = (0..clusters.len()).filter(|&k| container[k] == k).collect();
+            let mut joined_clusters = Vec::with_capacity(kept.len());
+            let mut joined_members = Vec::with_capacity(kept.len());
+            for &q in &kept {
+                let mut voxels = Vec::new();
+                let mut points = Vec::new();
+                for k in (0..clusters.len()).filter(|&k| container[k] == q) {
+                    voxels.extend_from_slice(&clusters[k]);
+                    points.extend_from_slice(&members[k]);
+                }
+                voxels.sort_unstable();
+                points.sort_unstable();
+                joined_clusters.push(voxels);
+                joined_members.push(points);
+            }
+            // Only a container that took an inside is fitted again; each keeps its seed.
+            let joined_fitted: Vec<(usize, Primitive, f32)> = kept
+                .par_iter()
+                .enumerate()
+                .map(|(new_k, &q)| {
+                    let (_, primitive, share) = if joined_members[new_k].len() == members[q].len() {
+                        fitted[q]
+                    } else {
+                        fit_cluster(q, &joined_members[new_k])
+                    };
+                    (new_k, primitive, share)
+                })
+                .collect();
+            let joined_footprints = joined_clusters.iter().map(|c| footprint_of(c)).collect();
+            (
+                joined_clusters,
+                joined_members,
+                joined_footprints,
+                joined_fitted,
+            )
+        };
+    let mut members = members;
     let cluster_points = |k: usize| -> Vec<Point> {
         clusters[k]
             .iter()
             .map(|&v| grid.centroids[v as usize])
             .collect()
     };
-    let fit_points = |k: usize| -> Vec<Point> {
-        let m = &members[k];
-        m.iter()
-            .step_by((m.len() / params.fit_points.max(1)).max(1))
-            .map(|&i| pts[i])
-            .collect()
-    };
-    // The target gets one too: it only serves below, as an occluder (a handle whose junction
-    // the body hides from the sensor is a piece cut off by the target itself).
-    let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
-        .collect::<Vec<_>>()
-        .par_iter()
-        .map(|&k| {
-            let cpts = fit_points(k);
-            // Only the cylinder needs normals: a sphere is tried first, without them.
-            let normals = || {
-                let tree = KdTree::new(&cpts);
-                estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor)
-            };
-            let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-            let (primitive, fit_share) =
-                fit::fit_primitive(&cpts, normals, &plane, &params.primitives, seed);
-            (k, primitive, fit_share)
-        })
-        .collect();
 
     // The target: the cluster the hint lies on (a point within `hint_on_surface`: a user
     // clicks a point of the cloud), nearest first; else the first cluster whose footprint holds
@@ -440,6 +480,80 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         table_points,
         non_finite,
     })
+}
+
+/// For each cluster, the cluster whose container it is the inside of (itself if none). A
+/// container's inside seen over its rim is often a cluster of its own: the rim is a few
+/// millimetres thick and a depth camera loses it at the edge, so nothing links the inside to
+/// the outer wall within `cluster_tolerance` (OSD's bowls and pots, seen from above). Such a
+/// cluster lies within the upright cylinder or sphere fitted to the outer wall: at least
+/// `inside_share` of its voxels within `inside_margin` of that solid. Only round containers:
+/// a box is fitted to every point's footprint, so a neighbour that leans over it would be
+/// "inside" too. Chains resolve to the outermost container; of two clusters each inside the
+/// other (the inside fits a cylinder too), the larger is the container.
+fn insides(
+    centroids: &[Point],
+    clusters: &[Vec<u32>],
+    fitted: &[(usize, Primitive, f32)],
+    params: &SegmenterParams,
+) -> Vec<usize> {
+    let margin = params.inside_margin;
+    let within = |primitive: &Primitive, p: &Point| match *primitive {
+        Primitive::Cylinder {
+            center,
+            radius,
+            z_min,
+            z_max,
+        } => {
+            p.z >= z_min - margin
+                && p.z <= z_max + margin
+                && (p.x - center[0]).hypot(p.y - center[1]) <= radius + margin
+        }
+        Primitive::Sphere {
+            center,
+            radius,
+            z_min,
+            z_max,
+        } => {
+            p.z >= z_min - margin
+                && p.z <= z_max + margin
+                && p.distance(&Point::from(center)) <= radius + margin
+        }
+        Primitive::Box { .. } => false,
+    };
+    let inside_of = |k: usize, q: usize| -> bool {
+        let c = &clusters[k];
+        let held = c
+            .iter()
+            .filter(|&&v| within(&fitted[q].1, &centroids[v as usize]))
+            .count();
+        held as f32 >= params.inside_share * c.len() as f32
+    };
+    let n = clusters.len();
+    let mut container: Vec<usize> = (0..n).collect();
+    for k in 0..n {
+        // The largest cluster that holds it, first of equals.
+        let holder = (0..n)
+            .filter(|&q| q != k && inside_of(k, q))
+            .filter(|&q| !(inside_of(q, k) && clusters[q].len() < clusters[k].len()))
+            .max_by(|&a, &b| clusters[a].len().cmp(&clusters[b].len()).then(b.cmp(&a)));
+        if let Some(q) = holder {
+            container[k] = q;
+        }
+    }
+    // Resolve chains (k in q in r) to their end; a cycle of equals stays where it closes.
+    (0..n)
+        .map(|k| {
+            let mut at = k;
+            for _ in 0..n {
+                if container[at] == at {
+                    break;
+                }
+                at = container[at];
+            }
+            at
+        })
+        .collect()
 }
 
 /// About `wanted` of the `finite` finite points, drawn evenly through the cloud (for the plane

@@ -79,6 +79,13 @@ pub struct SegmenterParams {
     /// set down by hand stand a few centimetres apart.
     pub whole_fit_share: f32,
     pub neighbour_gap: f32,
+    /// A cluster is a container's inside, and joins it, when at least this share of its voxels
+    /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
+    /// (m). A bowl's inside seen over its rim lies wholly within its outer wall's cylinder; a
+    /// neighbour standing beside a can, or leaning on it, keeps most of itself outside. 1 cm
+    /// of margin: a Kinect's noise at a metre and the wall's own thickness.
+    pub inside_share: f32,
+    pub inside_margin: f32,
     /// Cell edge of the downsampled table points kept for the belief (m).
     pub table_cell: f32,
     /// Radius of the normal estimation for the cylinder fit (m), over the `fit_points`.
@@ -114,6 +121,8 @@ impl Default for SegmenterParams {
             max_hint_distance: 0.1,
             whole_fit_share: 0.8,
             neighbour_gap: 0.05,
+            inside_share: 0.9,
+            inside_margin: 0.01,
             table_cell: 0.01,
             normal_radius: 0.02,
             primitives: PrimitiveParams::default(),
