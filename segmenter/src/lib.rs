@@ -509,6 +509,8 @@ fn insides(
                 && p.z <= z_max + margin
                 && (p.x - center[0]).hypot(p.y - center[1]) <= radius + margin
         }
+        // A bowl's wall, or a pot's short one, fits a sphere. A solid ball fits one too, but
+        // nothing can be seen inside a solid: a cluster within it is an inside.
         Primitive::Sphere {
             center,
             radius,
@@ -641,4 +643,108 @@ fn cell_centroids(pts: &[Point], idx: &[usize], cell: f32, hull: &[[f32; 2]]) ->
             Point::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table at z = 0 (4 mm grid) and a sensor above it on +x.
+    fn table() -> Vec<Point> {
+        let mut pts = Vec::new();
+        for i in 0..200 {
+            for j in 0..200 {
+                pts.push(Point::new(
+                    -0.4 + i as f32 * 0.004,
+                    -0.4 + j as f32 * 0.004,
+                    0.0,
+                ));
+            }
+        }
+        pts
+    }
+
+    /// Points of a vertical cylinder's wall at bearings (degrees) in `bearings`, heights in `z`.
+    fn wall(
+        center: [f32; 2],
+        radius: f32,
+        bearings: std::ops::Range<i32>,
+        z: (f32, f32),
+    ) -> Vec<Point> {
+        let mut pts = Vec::new();
+        for b in bearings {
+            let a = (b as f32).to_radians();
+            let mut h = z.0;
+            while h <= z.1 {
+                pts.push(Point::new(
+                    center[0] + radius * a.cos(),
+                    center[1] + radius * a.sin(),
+                    h,
+                ));
+                h += 0.003;
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_bowls_inside_seen_over_its_rim_joins_its_wall_and_a_neighbour_does_not() {
+        const R: f32 = 0.08;
+        let mut pts = table();
+        // The outer wall's near side, its silhouette's edges lost (as a Kinect loses them).
+        let outer = wall([0.0, 0.0], R, -70..71, (0.005, 0.07));
+        // Over the rim: the far inner wall and the bottom's far part, the rim's ends lost, so
+        // more than the clustering's 2 cm lie between the inside and the wall.
+        let mut inside = wall([0.0, 0.0], R - 0.004, 125..236, (0.015, 0.068));
+        let mut r = 0.0;
+        while r <= R - 0.01 {
+            for b in 0..72 {
+                let a = (b as f32 * 5.0).to_radians();
+                let p = Point::new(r * a.cos(), r * a.sin(), 0.01);
+                if p.x < -0.02 {
+                    inside.push(p);
+                }
+            }
+            r += 0.004;
+        }
+        // A can standing 2.5 cm beside the bowl: its own cluster, not inside the bowl.
+        let can = wall([0.0, R + 0.025 + 0.035], 0.035, -90..91, (0.005, 0.12));
+        let first_inside = pts.len() + outer.len();
+        let first_can = first_inside + inside.len();
+        pts.extend(outer.iter().chain(&inside).chain(&can));
+        let input = SegmenterInput {
+            points: &pts,
+            sensor: Point::new(0.8, 0.0, 0.6),
+            hint: Point::new(-0.05, 0.0, 0.01),
+        };
+        let params = SegmenterParams::default();
+        let segments = segment(&input, &params).expect("segments");
+        let target: std::collections::HashSet<usize> = segments.target.iter().copied().collect();
+        let wall_held = (first_inside - outer.len()..first_inside)
+            .filter(|i| target.contains(i))
+            .count();
+        let inside_held = (first_inside..first_can)
+            .filter(|i| target.contains(i))
+            .count();
+        let can_held = (first_can..pts.len())
+            .filter(|i| target.contains(i))
+            .count();
+        assert_eq!(inside_held, inside.len(), "the hint's cluster, the inside");
+        assert!(
+            wall_held as f32 >= 0.95 * outer.len() as f32,
+            "the wall joins its inside: {wall_held} of {}",
+            outer.len()
+        );
+        assert_eq!(can_held, 0, "the can beside the bowl stays an obstacle");
+        // Without the rule the inside stands alone (what the test is about).
+        let apart = SegmenterParams {
+            inside_share: 2.0,
+            ..params
+        };
+        let alone = segment(&input, &apart).expect("segments");
+        assert!(
+            alone.target.iter().all(|&i| i >= first_inside),
+            "without the rule the wall is another cluster"
+        );
+    }
 }

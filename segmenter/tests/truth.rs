@@ -161,6 +161,21 @@ fn target_segment_matches_the_truth() {
             }
         }
         let score = iou(&found, &truth);
+        if !only.is_empty() {
+            let mut extra: std::collections::BTreeMap<u32, usize> = Default::default();
+            for &i in found.difference(&truth) {
+                *extra.entry(case.scan.truth[i] as u32).or_default() += 1;
+            }
+            println!(
+                "{}: target holds others {extra:?} of {:?}",
+                case.name,
+                case.scene
+                    .objects
+                    .iter()
+                    .map(|o| (o.name.as_str(), o.x, o.y))
+                    .collect::<Vec<_>>()
+            );
+        }
         if score < 0.95 {
             let class = case
                 .scene
