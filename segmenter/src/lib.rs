@@ -321,8 +321,13 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         .par_iter()
         .map(|&k| fit_cluster(k, &members[k]))
         .collect();
-    // A container's inside seen over its rim joins the container.
-    let container = insides(&grid.centroids, &clusters, &fitted, params);
+    // A container's inside seen over its rim joins the container, where asked (off by default:
+    // `SegmenterParams::join_insides` says why).
+    let container = if params.join_insides {
+        insides(&grid.centroids, &clusters, &fitted, params)
+    } else {
+        (0..clusters.len()).collect()
+    };
     let (clusters, members, footprints, fitted) =
         if container.iter().enumerate().all(|(k, &c)| c == k) {
             (clusters, members, footprints, fitted)
@@ -717,7 +722,10 @@ mod tests {
             sensor: Point::new(0.8, 0.0, 0.6),
             hint: Point::new(-0.05, 0.0, 0.01),
         };
-        let params = SegmenterParams::default();
+        let params = SegmenterParams {
+            join_insides: true,
+            ..SegmenterParams::default()
+        };
         let segments = segment(&input, &params).expect("segments");
         let target: std::collections::HashSet<usize> = segments.target.iter().copied().collect();
         let wall_held = (first_inside - outer.len()..first_inside)
@@ -738,7 +746,7 @@ mod tests {
         assert_eq!(can_held, 0, "the can beside the bowl stays an obstacle");
         // Without the rule the inside stands alone (what the test is about).
         let apart = SegmenterParams {
-            inside_share: 2.0,
+            join_insides: false,
             ..params
         };
         let alone = segment(&input, &apart).expect("segments");

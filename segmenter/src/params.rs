@@ -79,6 +79,15 @@ pub struct SegmenterParams {
     /// set down by hand stand a few centimetres apart.
     pub whole_fit_share: f32,
     pub neighbour_gap: f32,
+    /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs):
+    /// off by default. Measured on OSD (`vantage bench segment`): the learn split (tuned on)
+    /// gains, mean IoU 0.914 → 0.936, cylindric 0.899 → 0.965, every bowl and pot ≥ 0.8; but
+    /// the test split (held out, measured once) loses, 0.673 → 0.666 (boxes 0.938 → 0.885,
+    /// cylindric 0.848 → 0.814, complex 0.547 → 0.558), and on the simulator's random:100
+    /// seed 0 one saucepan ends "unknown" (its inside joined, the target then holds an
+    /// occluder the gap split had left with the inside). Left off until a cluttered
+    /// development set says where it misjoins.
+    pub join_insides: bool,
     /// A cluster is a container's inside, and joins it, when at least this share of its voxels
     /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
     /// (m). A bowl's inside seen over its rim lies wholly within its outer wall's cylinder; a
@@ -121,6 +130,7 @@ impl Default for SegmenterParams {
             max_hint_distance: 0.1,
             whole_fit_share: 0.8,
             neighbour_gap: 0.05,
+            join_insides: false,
             inside_share: 0.9,
             inside_margin: 0.01,
             table_cell: 0.01,
