@@ -492,7 +492,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
 /// millimetres thick and a depth camera loses it at the edge, so nothing links the inside to
 /// the outer wall within `cluster_tolerance` (OSD's bowls and pots, seen from above). Such a
 /// cluster lies within the upright cylinder or sphere fitted to the outer wall: at least
-/// `inside_share` of its voxels within `inside_margin` of that solid. Only round containers:
+/// `inside_share` of its voxels within `inside_margin` of that solid, the wall's own voxels
+/// around the axis at its radius over a quarter turn or more. Only round containers:
 /// a box is fitted to every point's footprint, so a neighbour that leans over it would be
 /// "inside" too. Chains resolve to the outermost container; of two clusters each inside the
 /// other (the inside fits a cylinder too), the larger is the container.
@@ -528,7 +529,32 @@ fn insides(
         }
         Primitive::Box { .. } => false,
     };
+    // A wall: the cluster lies around the primitive's axis, at its radius, over at least a
+    // quarter turn. A flat face fits a sphere or cylinder far wider than itself (a box's top
+    // fits a 30 cm ball's cap), whose solid then holds the neighbours beside and below it.
+    let wall = |q: usize| -> bool {
+        let (axis, radius) = match fitted[q].1 {
+            Primitive::Cylinder { center, radius, .. } => (center, radius),
+            Primitive::Sphere { center, radius, .. } => ([center[0], center[1]], radius),
+            Primitive::Box { .. } => return false,
+        };
+        let mut turns = [false; 36];
+        let mut widest = 0.0f32;
+        for &v in &clusters[q] {
+            let p = centroids[v as usize];
+            let (dx, dy) = (p.x - axis[0], p.y - axis[1]);
+            widest = widest.max(dx.hypot(dy));
+            let bin = ((dy.atan2(dx) + std::f32::consts::PI) / (2.0 * std::f32::consts::PI) * 36.0)
+                as usize;
+            turns[bin.min(35)] = true;
+        }
+        radius <= widest + margin && turns.iter().filter(|&&t| t).count() >= 9
+    };
+    let walls: Vec<bool> = (0..clusters.len()).map(wall).collect();
     let inside_of = |k: usize, q: usize| -> bool {
+        if !walls[q] {
+            return false;
+        }
         let c = &clusters[k];
         let held = c
             .iter()
