@@ -80,13 +80,16 @@ pub struct SegmenterParams {
     pub whole_fit_share: f32,
     pub neighbour_gap: f32,
     /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs):
-    /// off by default. Measured on OSD (`vantage bench segment`): the learn split (tuned on)
-    /// gains, mean IoU 0.914 → 0.936, cylindric 0.899 → 0.965, every bowl and pot ≥ 0.8; but
-    /// the test split (held out, measured once) loses, 0.673 → 0.666 (boxes 0.938 → 0.885,
-    /// cylindric 0.848 → 0.814, complex 0.547 → 0.558), and on the simulator's random:100
-    /// seed 0 one saucepan ends "unknown" (its inside joined, the target then holds an
-    /// occluder the gap split had left with the inside). Left off until a cluttered
-    /// development set says where it misjoins.
+    /// off by default. Measured on OSD (`vantage bench segment --params` with it on): the
+    /// learn split (tuned on) gains, mean IoU 0.914 → 0.936, cylindric 0.899 → 0.965, every
+    /// bowl and pot ≥ 0.8. The test split (held out) does not: 0.673 → 0.666 at first (boxes
+    /// 0.938 → 0.885: a box's flat top fits a wide sphere, whose solid held its neighbours),
+    /// then, with only a wall holding an inside, 0.672 (boxes 0.938 again, cylindric 0.848 →
+    /// 0.814, complex 0.547 → 0.556). The test split was measured with it twice, so it is no
+    /// longer a clean hold-out for this rule. In the simulator one saucepan (random-41, seed
+    /// 0) then ends "unknown": its inside joined, the target holds an occluder the gap split
+    /// had left with the inside. Left off until a cluttered development set says where it
+    /// misjoins cylinders.
     pub join_insides: bool,
     /// A cluster is a container's inside, and joins it, when at least this share of its voxels
     /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
