@@ -35,6 +35,42 @@ pub enum Primitive {
 }
 
 impl Primitive {
+    /// The primitive grown by `margin` (m) on every side: radius or half extents, and both
+    /// ends of its height.
+    pub fn inflated(&self, margin: f32) -> Primitive {
+        let mut grown = *self;
+        match &mut grown {
+            Primitive::Sphere {
+                radius,
+                z_min,
+                z_max,
+                ..
+            }
+            | Primitive::Cylinder {
+                radius,
+                z_min,
+                z_max,
+                ..
+            } => {
+                *radius += margin;
+                *z_min -= margin;
+                *z_max += margin;
+            }
+            Primitive::Box {
+                half_extents,
+                z_min,
+                z_max,
+                ..
+            } => {
+                half_extents[0] += margin;
+                half_extents[1] += margin;
+                *z_min -= margin;
+                *z_max += margin;
+            }
+        }
+        grown
+    }
+
     /// A sphere holding it: centre and radius.
     pub fn bounding_sphere(&self) -> (Point, f32) {
         match *self {
@@ -440,6 +476,49 @@ mod tests {
 
     /// Any of several is each of them in turn: none blocks when there is none, and one that
     /// blocks among others that do not is enough.
+    #[test]
+    fn an_inflated_primitive_holds_what_lies_within_its_margin() {
+        let shapes = [
+            Primitive::Sphere {
+                center: [0.0, 0.0, 0.1],
+                radius: 0.05,
+                z_min: 0.0,
+                z_max: 0.12,
+            },
+            Primitive::Cylinder {
+                center: [0.0, 0.0],
+                radius: 0.05,
+                z_min: 0.0,
+                z_max: 0.12,
+            },
+            Primitive::Box {
+                center: [0.0, 0.0],
+                half_extents: [0.05, 0.03],
+                yaw: 0.7,
+                z_min: 0.0,
+                z_max: 0.12,
+            },
+        ];
+        for shape in shapes {
+            let grown = shape.inflated(0.01);
+            // Just outside the side (along the box's first axis after its yaw) and the top.
+            let (s, c) = 0.7f32.sin_cos();
+            let side = |r: f32| match shape {
+                Primitive::Box { .. } => Point::new(c * r, s * r, 0.1),
+                _ => Point::new(r, 0.0, 0.1),
+            };
+            assert!(
+                !shape.contains(&side(0.055)) && grown.contains(&side(0.055)),
+                "{shape:?}"
+            );
+            assert!(!grown.contains(&side(0.065)), "{shape:?}");
+            let top = Point::new(0.0, 0.0, 0.125);
+            let above = Point::new(0.0, 0.0, 0.135);
+            assert!(!shape.contains(&top) && grown.contains(&top), "{shape:?}");
+            assert!(!grown.contains(&above), "{shape:?}");
+        }
+    }
+
     #[test]
     fn any_occludes_is_occludes_for_each() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);

@@ -504,31 +504,6 @@ fn insides(
     params: &SegmenterParams,
 ) -> Vec<usize> {
     let margin = params.inside_margin;
-    let within = |primitive: &Primitive, p: &Point| match *primitive {
-        Primitive::Cylinder {
-            center,
-            radius,
-            z_min,
-            z_max,
-        } => {
-            p.z >= z_min - margin
-                && p.z <= z_max + margin
-                && (p.x - center[0]).hypot(p.y - center[1]) <= radius + margin
-        }
-        // A bowl's wall, or a pot's short one, fits a sphere. A solid ball fits one too, but
-        // nothing can be seen inside a solid: a cluster within it is an inside.
-        Primitive::Sphere {
-            center,
-            radius,
-            z_min,
-            z_max,
-        } => {
-            p.z >= z_min - margin
-                && p.z <= z_max + margin
-                && p.distance(&Point::from(center)) <= radius + margin
-        }
-        Primitive::Box { .. } => false,
-    };
     // A wall: the cluster lies around the primitive's axis, at its radius, over at least a
     // quarter turn. A flat face fits a sphere or cylinder far wider than itself (a box's top
     // fits a 30 cm ball's cap), whose solid then holds the neighbours beside and below it.
@@ -551,6 +526,9 @@ fn insides(
         radius <= widest + margin && turns.iter().filter(|&&t| t).count() >= 9
     };
     let walls: Vec<bool> = (0..clusters.len()).map(wall).collect();
+    // A bowl's wall, or a pot's short one, fits a sphere. A solid ball fits one too, but
+    // nothing can be seen inside a solid: a cluster within it is an inside.
+    let grown: Vec<Primitive> = fitted.iter().map(|f| f.1.inflated(margin)).collect();
     let inside_of = |k: usize, q: usize| -> bool {
         if !walls[q] {
             return false;
@@ -558,7 +536,7 @@ fn insides(
         let c = &clusters[k];
         let held = c
             .iter()
-            .filter(|&&v| within(&fitted[q].1, &centroids[v as usize]))
+            .filter(|&&v| grown[q].contains(&centroids[v as usize]))
             .count();
         held as f32 >= params.inside_share * c.len() as f32
     };
