@@ -87,9 +87,9 @@ pub struct SegmenterParams {
     /// then, with only a wall holding an inside, 0.672 (boxes 0.938 again, cylindric 0.848 →
     /// 0.814, complex 0.547 → 0.556). The test split was measured with it twice, so it is no
     /// longer a clean hold-out for this rule. In the simulator one saucepan (random-41, seed
-    /// 0) then ends "unknown": its inside joined, the target holds an occluder the gap split
-    /// had left with the inside. Left off until a cluttered development set says where it
-    /// misjoins cylinders.
+    /// 0) then ends "unknown": with its wall joined the target is large enough that a whole
+    /// occluder standing 20 cm away, its gap hidden, passes `max_piece_ratio` and joins as a
+    /// piece. Left off until a cluttered development set says where it misjoins cylinders.
     pub join_insides: bool,
     /// A cluster is a container's inside, and joins it, when at least this share of its voxels
     /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
