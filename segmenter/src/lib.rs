@@ -332,41 +332,23 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         if container.iter().enumerate().all(|(k, &c)| c == k) {
             (clusters, members, footprints, fitted)
         } else {
-            let kept: Vec<usize> = (0..clusters.len()).filter(|&k| container[k] == k).collect();
-            let mut joined_clusters = Vec::with_capacity(kept.len());
-            let mut joined_members = Vec::with_capacity(kept.len());
-            for &q in &kept {
-                let mut voxels = Vec::new();
-                let mut points = Vec::new();
-                for k in (0..clusters.len()).filter(|&k| container[k] == q) {
-                    voxels.extend_from_slice(&clusters[k]);
-                    points.extend_from_slice(&members[k]);
-                }
-                voxels.sort_unstable();
-                points.sort_unstable();
-                joined_clusters.push(voxels);
-                joined_members.push(points);
-            }
+            let (clusters, members, kept) = merge_into_containers(&container, clusters, members);
             // Only a container that took an inside is fitted again; each keeps its seed.
-            let joined_fitted: Vec<(usize, Primitive, f32)> = kept
+            let took_inside = |q: usize| (0..container.len()).any(|k| k != q && container[k] == q);
+            let fitted: Vec<(usize, Primitive, f32)> = kept
                 .par_iter()
                 .enumerate()
                 .map(|(new_k, &q)| {
-                    let (_, primitive, share) = if joined_members[new_k].len() == members[q].len() {
-                        fitted[q]
+                    let (_, primitive, share) = if took_inside(q) {
+                        fit_cluster(q, &members[new_k])
                     } else {
-                        fit_cluster(q, &joined_members[new_k])
+                        fitted[q]
                     };
                     (new_k, primitive, share)
                 })
                 .collect();
-            let joined_footprints = joined_clusters.iter().map(|c| footprint_of(c)).collect();
-            (
-                joined_clusters,
-                joined_members,
-                joined_footprints,
-                joined_fitted,
-            )
+            let footprints = clusters.iter().map(|c| footprint_of(c)).collect();
+            (clusters, members, footprints, fitted)
         };
     let mut members = members;
     let cluster_points = |k: usize| -> Vec<Point> {
@@ -485,6 +467,32 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         table_points,
         non_finite,
     })
+}
+
+/// Every cluster merged into its container (`container[k]`, itself for most): the merged
+/// clusters' voxels and points (each sorted), and for each the index it had before, in the
+/// order of the containers.
+fn merge_into_containers(
+    container: &[usize],
+    clusters: Vec<Vec<u32>>,
+    members: Vec<Vec<usize>>,
+) -> (Vec<Vec<u32>>, Vec<Vec<usize>>, Vec<usize>) {
+    let kept: Vec<usize> = (0..clusters.len()).filter(|&k| container[k] == k).collect();
+    let mut merged_clusters = Vec::with_capacity(kept.len());
+    let mut merged_members = Vec::with_capacity(kept.len());
+    for &q in &kept {
+        let mut voxels = Vec::new();
+        let mut points = Vec::new();
+        for k in (0..clusters.len()).filter(|&k| container[k] == q) {
+            voxels.extend_from_slice(&clusters[k]);
+            points.extend_from_slice(&members[k]);
+        }
+        voxels.sort_unstable();
+        points.sort_unstable();
+        merged_clusters.push(voxels);
+        merged_members.push(points);
+    }
+    (merged_clusters, merged_members, kept)
 }
 
 /// For each cluster, the cluster whose container it is the inside of (itself if none). A
