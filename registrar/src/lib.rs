@@ -126,36 +126,51 @@ impl Registrar {
     /// record out per record in. No rotation search: the belief holds one hypothesis per
     /// rotation of an unresolved class, and one per record of a class with no axis.
     pub fn refine(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
-        let (points, _) =
-            cloud::voxel_downsample(target.points, self.params.voxel, cloud::VoxelMode::Centroid);
+        self.refine_voxels(&self.voxels(target), target.table_z, previous)
+    }
+
+    /// The target as ICP and the fitness take it.
+    fn voxels(&self, target: &Target) -> Vec<Point> {
+        cloud::voxel_downsample(target.points, self.params.voxel, cloud::VoxelMode::Centroid).0
+    }
+
+    fn refine_voxels(
+        &self,
+        points: &[Point],
+        table_z: f32,
+        previous: &[ClassFit],
+    ) -> Vec<ClassFit> {
         previous
             .par_iter()
             .map(|prev| {
                 let tmpl = &self.templates[prev.class_index];
                 let start = prev.fitness.error.is_finite().then_some(prev.pose);
-                self.fit_from(
-                    tmpl,
-                    &points,
-                    target.table_z,
-                    start,
-                    self.params.refine_iterations,
-                )
+                self.fit_from(tmpl, points, table_z, start, self.params.refine_iterations)
             })
             .collect()
     }
 
-    /// A later view: [`Self::refine`], and when no record then fits it within
-    /// `reregister_above` also [`Self::register`] afresh, keeping whichever set fits this view
-    /// better (the lower best e; the refined on a tie). A first view of a sliver can leave every
-    /// record of the true class far off, and ICP from there never reaches the truth.
+    /// A later view: [`Self::refine`], and also [`Self::register`] afresh, keeping whichever
+    /// set fits this view better (the lower best e; the refined on a tie), when no record then
+    /// fits it within `reregister_above` (a first view of a sliver can leave every record of the
+    /// true class far off, and ICP from there never reaches the truth) or when the target has
+    /// grown `reregister_growth` times past what any record matched before (ICP from a sliver's
+    /// fit stops in its local minimum).
     pub fn follow(&self, target: &Target, previous: &[ClassFit]) -> Vec<ClassFit> {
-        let refined = self.refine(target, previous);
+        let points = self.voxels(target);
+        let refined = self.refine_voxels(&points, target.table_z, previous);
         let best = |fits: &[ClassFit]| {
             fits.iter()
                 .map(|f| f.fitness.error)
                 .fold(f32::INFINITY, f32::min)
         };
-        if best(&refined) <= self.params.reregister_above {
+        let support = previous
+            .iter()
+            .map(|f| f.fitness.correspondences)
+            .max()
+            .unwrap_or(0);
+        let grown = points.len() as f32 >= self.params.reregister_growth * support as f32;
+        if best(&refined) <= self.params.reregister_above && !grown {
             return refined;
         }
         let fresh = self.register(target);

@@ -75,6 +75,18 @@ pub struct RegistrarParams {
     /// the box). A noisier sensor only makes this run more often: the fresh fits replace the
     /// refined ones only when they fit better.
     pub reregister_above: f32,
+    /// A later view whose target has at least this many times the voxels that the
+    /// best-supported record before it matched (`Fitness::correspondences`) is registered
+    /// afresh as well: ICP only refines, and a record fitted to a sliver stays in the local
+    /// minimum the sliver left it in once the object is in view. The case (third-party
+    /// `behind-126`, seed 100): a first view of 16 voxels left the duck 13° off; the second
+    /// showed 159 voxels, refined it stayed 12° off (e 2.0 mm), a fresh search found it 2° off
+    /// (1.6 mm), and it was grasped wrong at 1.00. A view that merely shows the target again
+    /// never doubles it, so this costs a second registration only after a sliver. Dev splits
+    /// (greedy): third-party behind:40 seed 100 38 → 39 of 40 right (no wrong grasp left),
+    /// behind:60 seed 200 58 → 59 (the random policy 58 → 57: a bunny's rival pose kept mass
+    /// for 12 views); built-in random:100 seed 0 and behind:40 seed 300 run for run the same.
+    pub reregister_growth: f32,
     /// When SAC-IA finds no pose, ICP starts from the class placed behind the segment at this
     /// many even turns: 8 puts the nearest within 22.5° of any yaw, inside ICP's reach.
     pub fallback_turns: usize,
@@ -127,6 +139,7 @@ impl Default for RegistrarParams {
             distinct_pose: [0.01, 10.0],
             same_surface: 0.002,
             reregister_above: 0.005,
+            reregister_growth: 2.0,
             fallback_turns: 8,
             model_spacing: 0.002,
             icp_points: 400,

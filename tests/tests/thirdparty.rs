@@ -79,6 +79,32 @@ fn third_party_targets_hidden_or_round_are_decided_right() {
     }
 }
 
+/// behind-126: a first view of 28 points leaves the duck 13° off. Refined only, ICP keeps it
+/// near there however much of it later views show, and it is grasped at 1.00 confidence,
+/// wrong; searched afresh once its target has grown (`reregister_growth`), it is grasped right.
+#[test]
+fn a_fit_to_a_sliver_is_searched_again_once_the_target_shows() {
+    let db = thirdparty();
+    let scene = family_scene(&db, "behind", 126).unwrap();
+    let run = |params: StageParams| {
+        let stages = Stages::new(&db, params);
+        let s = run_episode(&stages, &stages.planner(Policy::Greedy), &scene, 126).unwrap();
+        (s.outcome, s.correct, s.decision)
+    };
+    let mut refine_only = StageParams::default();
+    refine_only.registrar.reregister_growth = f32::INFINITY;
+    let (outcome, correct, decision) = run(refine_only);
+    assert!(
+        outcome == Outcome::Grasp && correct == Some(false),
+        "refined only: {outcome:?}, right {correct:?}, {decision:?}"
+    );
+    let (outcome, correct, decision) = run(StageParams::default());
+    assert!(
+        outcome == Outcome::Grasp && correct == Some(true),
+        "searched again: {outcome:?}, right {correct:?}, {decision:?}"
+    );
+}
+
 #[test]
 fn a_target_with_no_axis_is_held_in_several_poses_and_started_again_from_a_better_view() {
     let db = thirdparty();
