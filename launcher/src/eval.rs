@@ -90,7 +90,10 @@ pub struct PolicyStats {
     pub policy: String,
     pub episodes: usize,
     pub correct: usize,
+    /// Grasps that were not right: of another class, or of the right class too far off.
     pub wrong: usize,
+    /// Of those, the grasps of another class than the target's (a wrong object in the hand).
+    pub wrong_class: usize,
     pub gave_up: usize,
     pub mean_observations: f64,
     pub mean_cost: f64,
@@ -116,12 +119,19 @@ pub fn stats_by_name(summaries: &[Summary], policies: &[String]) -> Vec<PolicySt
                     .iter()
                     .filter(|s| s.outcome == Outcome::Grasp && s.correct != Some(true))
                     .count(),
+                wrong_class: mine.iter().filter(|s| grasped_another_class(s)).count(),
                 gave_up: mine.iter().filter(|s| s.outcome != Outcome::Grasp).count(),
                 mean_observations: mine.iter().map(|s| s.observations as f64).sum::<f64>() / n,
                 mean_cost: mine.iter().map(|s| s.total_cost as f64).sum::<f64>() / n,
             }
         })
         .collect()
+}
+
+/// A grasp of another class than the simulated target's.
+fn grasped_another_class(s: &Summary) -> bool {
+    s.outcome == Outcome::Grasp
+        && matches!((&s.decision, &s.truth), (Some(d), Some(t)) if d.class != t.class)
 }
 
 /// The confidence buckets of the calibration, [from, to) each, the last closed at 1.
@@ -136,6 +146,9 @@ pub struct CalibrationRow {
     pub to: f64,
     pub grasps: usize,
     pub right: usize,
+    /// Grasps of another class than the target's (the rest of the wrong ones were of its class,
+    /// too far off).
+    pub wrong_class: usize,
 }
 
 /// Per policy and [`CONFIDENCE_BUCKETS`] bucket: the grasps decided with that confidence and
@@ -164,6 +177,7 @@ pub fn calibration(summaries: &[Summary], policies: &[String]) -> Vec<Calibratio
                         to,
                         grasps: grasps.len(),
                         right: grasps.iter().filter(|s| s.correct == Some(true)).count(),
+                        wrong_class: grasps.iter().filter(|s| grasped_another_class(s)).count(),
                     }
                 })
         })
@@ -183,9 +197,9 @@ pub fn bucket_of(confidence: f64) -> Option<usize> {
 pub fn calibration_table(rows: &[CalibrationRow]) -> String {
     let mut out = format!(
         "grasps by confidence
-{:<8} {:>11} {:>7} {:>6} {:>12}
+{:<8} {:>11} {:>7} {:>6} {:>12} {:>12}
 ",
-        "policy", "confidence", "grasps", "right", "share right"
+        "policy", "confidence", "grasps", "right", "share right", "wrong class"
     );
     for r in rows {
         let share = if r.grasps == 0 {
@@ -194,13 +208,14 @@ pub fn calibration_table(rows: &[CalibrationRow]) -> String {
             format!("{:.1}%", 100.0 * r.right as f64 / r.grasps as f64)
         };
         out += &format!(
-            "{:<8} {:>11} {:>7} {:>6} {:>12}
+            "{:<8} {:>11} {:>7} {:>6} {:>12} {:>12}
 ",
             r.policy,
             format!("{:.2}–{:.2}", r.from, r.to),
             r.grasps,
             r.right,
-            share
+            share,
+            r.wrong_class
         );
     }
     out
@@ -221,19 +236,28 @@ pub fn table(stats: &[PolicyStats]) -> String {
         .find(|s| s.policy == "bfs")
         .map(|s| s.mean_cost);
     let mut out = format!(
-        "{:<8} {:>8} {:>9} {:>6} {:>8} {:>13} {:>10} {:>8}\n",
-        "policy", "scenes", "success", "wrong", "gave up", "observations", "cost (s)", "vs bfs"
+        "{:<8} {:>8} {:>9} {:>6} {:>12} {:>8} {:>13} {:>10} {:>8}\n",
+        "policy",
+        "scenes",
+        "success",
+        "wrong",
+        "wrong class",
+        "gave up",
+        "observations",
+        "cost (s)",
+        "vs bfs"
     );
     for s in stats {
         let ratio = bfs
             .filter(|&b| b > 0.0)
             .map_or("-".to_string(), |b| format!("{:.2}", s.mean_cost / b));
         out += &format!(
-            "{:<8} {:>8} {:>8.1}% {:>6} {:>8} {:>13.2} {:>10.2} {:>8}\n",
+            "{:<8} {:>8} {:>8.1}% {:>6} {:>12} {:>8} {:>13.2} {:>10.2} {:>8}\n",
             s.policy,
             s.episodes,
             100.0 * s.correct as f64 / s.episodes.max(1) as f64,
             s.wrong,
+            s.wrong_class,
             s.gave_up,
             s.mean_observations,
             s.mean_cost,
@@ -245,7 +269,57 @@ pub fn table(stats: &[PolicyStats]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::bucket_of;
+    use super::*;
+    use crate::summary::{DecisionRecord, ObjectPose};
+
+    /// A grasp of `class` at `confidence` of a mug target, right or not.
+    fn grasp(class: &str, confidence: f64, correct: bool) -> Summary {
+        let pose = |class: &str| ObjectPose {
+            class: class.into(),
+            x: 0.0,
+            y: 0.0,
+            yaw: 0.0,
+        };
+        Summary {
+            scene: "s".into(),
+            policy: "greedy".into(),
+            seed: 0,
+            outcome: Outcome::Grasp,
+            why: None,
+            truth: Some(pose("mug")),
+            decision: Some(DecisionRecord {
+                class: class.into(),
+                x: 0.0,
+                y: 0.0,
+                yaw: 0.0,
+                grasp_pose: [[0.0; 4]; 4],
+                confidence,
+            }),
+            correct: Some(correct),
+            steps: Vec::new(),
+            stop_utility: None,
+            layout: None,
+            total_cost: 0.0,
+            observations: 1,
+            processes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_wrong_grasp_of_the_targets_class_is_not_counted_as_another_class() {
+        let runs = [
+            grasp("mug", 0.97, true),
+            grasp("mug", 0.96, false),
+            grasp("tumbler", 0.98, false),
+            grasp("tumbler", 0.85, false),
+        ];
+        let stats = stats_by_name(&runs, &["greedy".to_string()]);
+        assert_eq!((stats[0].wrong, stats[0].wrong_class), (3, 2));
+        let rows = calibration(&runs, &["greedy".to_string()]);
+        let top = rows.iter().find(|r| r.from == 0.95).unwrap();
+        assert_eq!((top.grasps, top.right, top.wrong_class), (3, 1, 1));
+        assert!(calibration_table(&rows).contains("wrong class"));
+    }
 
     #[test]
     fn each_confidence_falls_in_one_bucket() {
