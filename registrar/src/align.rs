@@ -16,22 +16,22 @@ fn to_object(inverse: &Pose2, q: &Point, table_z: f32) -> Point {
 }
 
 /// Nearest model point (index, distance) of each world point within `radius`, for the object
-/// at `pose`. Bounded: a query far from the model would otherwise search the whole tree.
-fn nearest_model(
-    tmpl: &Template,
+/// at `pose`, in the points' order. Bounded: a query far from the model would otherwise search
+/// the whole tree.
+fn nearest_model<'a>(
+    tmpl: &'a Template,
     pose: &Pose2,
     table_z: f32,
-    points: &[Point],
+    points: &'a [Point],
     radius: f32,
-) -> Vec<Option<(usize, f32)>> {
+) -> impl Iterator<Item = (&'a Point, Option<(usize, f32)>)> + 'a {
     let inv = pose.inverse();
-    points
-        .iter()
-        .map(|q| {
-            tmpl.model_surface
-                .nearest_within(&to_object(&inv, q, table_z), radius)
-        })
-        .collect()
+    points.iter().map(move |q| {
+        let nearest = tmpl
+            .model_surface
+            .nearest_within(&to_object(&inv, q, table_z), radius);
+        (q, nearest)
+    })
 }
 
 /// Mean distance of the points to the coarse model at `pose`, each truncated at `truncation`:
@@ -155,24 +155,25 @@ pub fn icp(
     let target: Vec<Point> = target.iter().step_by(stride).copied().collect();
     let target = &target[..];
     let mut pose = init;
+    // One buffer for every iteration's pairs: ICP runs tens of iterations per start.
+    let mut pairs: Vec<([f32; 2], [f32; 2])> = Vec::with_capacity(target.len());
     for _ in 0..iterations {
-        let pairs: Vec<([f32; 2], [f32; 2])> = nearest_model(
-            tmpl,
-            &pose,
-            table_z,
-            target,
-            params.max_correspondence_distance,
-        )
-        .iter()
-        .zip(target)
-        .filter_map(|(m, q)| match m {
-            Some((i, _)) => {
-                let p = tmpl.model_points[*i];
-                Some(([p.x, p.y], [q.x, q.y]))
-            }
-            _ => None,
-        })
-        .collect();
+        pairs.clear();
+        pairs.extend(
+            nearest_model(
+                tmpl,
+                &pose,
+                table_z,
+                target,
+                params.max_correspondence_distance,
+            )
+            .filter_map(|(q, m)| {
+                m.map(|(i, _)| {
+                    let p = tmpl.model_points[i];
+                    ([p.x, p.y], [q.x, q.y])
+                })
+            }),
+        );
         let Some(next) = Pose2::from_pairs(&pairs) else {
             break;
         };
@@ -207,7 +208,7 @@ pub fn fitness(
 ) -> Fitness {
     let (mut sum, mut correspondences) = (0.0f64, 0usize);
     let mut per_label = [0usize; 32];
-    for m in nearest_model(tmpl, pose, table_z, target, params.fitness_cap) {
+    for (_, m) in nearest_model(tmpl, pose, table_z, target, params.fitness_cap) {
         let Some((i, d)) = m else {
             sum += params.fitness_cap as f64;
             continue;

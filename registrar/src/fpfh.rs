@@ -11,7 +11,9 @@ pub const FPFH_LEN: usize = 3 * BINS;
 pub type Fpfh = [f32; FPFH_LEN];
 
 fn bin(value: f32, lo: f32, hi: f32) -> usize {
-    (((value - lo) / (hi - lo) * BINS as f32).floor() as isize).clamp(0, BINS as isize - 1) as usize
+    // Truncation, not `floor`: the two differ only below 0, which the clamp takes to bin 0
+    // either way (NaN casts to 0 too), and `floor` is a libm call here.
+    (((value - lo) / (hi - lo) * BINS as f32) as isize).clamp(0, BINS as isize - 1) as usize
 }
 
 /// The three Darboux-frame angles of a pair, with the source chosen as in PCL (the point
@@ -111,4 +113,33 @@ pub fn fpfh(points: &[Point], normals: &[Vector3<f32>], tree: &KdTree, radius: f
             h
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bin_is_the_floor_of_its_place_clamped() {
+        let by_floor = |v: f32, lo: f32, hi: f32| {
+            (((v - lo) / (hi - lo) * BINS as f32).floor() as isize).clamp(0, BINS as isize - 1)
+                as usize
+        };
+        let mut values: Vec<f32> = (-3000..=3000).map(|k| k as f32 * 1e-3).collect();
+        values.extend([
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -1.0 - f32::EPSILON,
+            1.0 + f32::EPSILON,
+            -0.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+        ]);
+        for v in values {
+            for (lo, hi) in [(-1.0, 1.0), (-std::f32::consts::PI, std::f32::consts::PI)] {
+                assert_eq!(bin(v, lo, hi), by_floor(v, lo, hi), "{v} in [{lo}, {hi}]");
+            }
+        }
+    }
 }
