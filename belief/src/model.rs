@@ -1,8 +1,10 @@
 //! What the belief needs of each database class: its surface points for the fit, its convex
 //! hull for collisions, its mesh for self-occlusion, its footprint, axis and grasps.
 
+use std::sync::OnceLock;
+
 use cloud::planar::{convex_hull, ConvexPolygon};
-use cloud::{NearestGrid, Point};
+use cloud::{NearestGrid, Point, Pose2};
 use nalgebra::{Point3, Vector3};
 use parry3d::partitioning::TraversalAction;
 use parry3d::query::{Ray, RayCast};
@@ -47,6 +49,10 @@ pub struct ClassModel {
     pub axis: Option<[f32; 2]>,
     pub symmetric_whole: bool,
     pub grasps: Vec<Grasp>,
+    /// The indices of the points of each label present, symmetric first, made on first use:
+    /// [`ClassModel::part_samples`] runs for every hypothesis at every update and plan.
+    #[serde(skip)]
+    parts_by_label: OnceLock<Vec<(u8, Vec<usize>)>>,
 }
 
 /// How far from a model's surface its nearest-point grids reach (m): the default fitness cap,
@@ -126,6 +132,7 @@ pub fn class_models(db: &Database) -> Vec<ClassModel> {
             axis: o.axis,
             symmetric_whole: o.symmetric_whole(),
             grasps: o.grasps.clone(),
+            parts_by_label: OnceLock::new(),
         })
         .collect()
 }
@@ -156,17 +163,34 @@ impl ClassModel {
     /// handle) — each with its label, as up to `samples` evenly drawn point indices. A small part gets as many
     /// samples as a large one: the handle is what tells rotations apart.
     pub fn part_samples(&self, samples: usize) -> Vec<(u8, Vec<usize>)> {
-        [REVOLVE, ASYMMETRIC]
+        let parts = self.parts_by_label.get_or_init(|| {
+            [REVOLVE, ASYMMETRIC]
+                .iter()
+                .map(|&l| {
+                    let part = (0..self.points.len()).filter(|&i| self.labels[i] == l);
+                    (l, part.collect::<Vec<_>>())
+                })
+                .filter(|(_, p)| !p.is_empty())
+                .collect()
+        });
+        parts
             .iter()
-            .map(|&l| {
-                let part: Vec<usize> = (0..self.points.len())
-                    .filter(|&i| self.labels[i] == l)
-                    .collect();
+            .map(|(l, part)| {
                 let stride = (part.len() / samples.max(1)).max(1);
-                (l, part.into_iter().step_by(stride).collect::<Vec<_>>())
+                (*l, part.iter().copied().step_by(stride).collect())
             })
-            .filter(|(_, p)| !p.is_empty())
             .collect()
+    }
+
+    /// A ball (centre, radius; world frame) holding the whole class at `pose` on a table top at
+    /// `table_z`: its bounding cylinder's. [`crate::Camera::ball_in_view`] of it answers for
+    /// every model point at once.
+    pub fn bounding_ball(&self, pose: &Pose2, table_z: f32) -> (Point, f32) {
+        let half = self.height / 2.0;
+        (
+            Point::new(pose.x, pose.y, table_z + half),
+            self.radius.hypot(half),
+        )
     }
 
     /// Whether nothing of the class can stand between surface point `i` and a point `margin` or

@@ -186,9 +186,15 @@ fn part_candidates(
         unseen: Vec::new(),
         seen: Vec::new(),
     };
+    // The whole class in view (or out of it) answers for each of its points.
+    let (centre, reach) = model.bounding_ball(pose, obs.table_z);
+    let all_in_view = obs.camera.ball_in_view(&centre, reach);
+    if all_in_view == Some(false) {
+        return out;
+    }
     for &i in indices {
         let w = to_world.apply(&model.points[i]);
-        if !obs.camera.in_view(&w)
+        if (all_in_view.is_none() && !obs.camera.in_view(&w))
             || Primitive::any_occludes(obs.primitives, &w, &sensor, v.self_margin)
             || evidence.obstacle_depth.hides(&w, v.depth_margin)
         {

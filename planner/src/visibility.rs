@@ -275,9 +275,7 @@ impl<'a> Placed<'a> {
         let mut sensor_obj = self.pose.inverse().transform_point(&sensor);
         sensor_obj.z -= self.table_z;
         // Only primitives near the lines of sight to this hypothesis can hide any of it.
-        let half = self.model.height / 2.0;
-        let centre = Point::new(self.pose.x, self.pose.y, self.table_z + half);
-        let reach = self.model.radius.hypot(half);
+        let (centre, reach) = self.model.bounding_ball(&self.pose, self.table_z);
         let primitives: Vec<&Primitive> = primitives
             .iter()
             .filter(|p| {
