@@ -339,9 +339,28 @@ pub struct PlanState {
     /// The target's horizontal span and height above the table, the largest seen (m).
     #[serde(default)]
     pub target_size: Option<[f32; 2]>,
+    /// The same as at least two views showed it: per component the second largest of the
+    /// views' (m), `None` before a second view showed the target. One view's segment can hold
+    /// a neighbour merged into the target; what the planner takes as "larger than every class"
+    /// is this.
+    #[serde(default)]
+    pub target_size_again: Option<[f32; 2]>,
     /// Views that showed the target.
     #[serde(default)]
     pub target_views: usize,
+}
+
+impl PlanState {
+    /// One more view's target size into the largest and the second largest seen.
+    pub fn saw_target_size(&mut self, size: [f32; 2]) {
+        if let Some(largest) = self.target_size {
+            let again = self.target_size_again.unwrap_or([0.0; 2]);
+            self.target_size_again = Some([0, 1].map(|k| again[k].max(largest[k].min(size[k]))));
+            self.target_size = Some([0, 1].map(|k| largest[k].max(size[k])));
+        } else {
+            self.target_size = Some(size);
+        }
+    }
 }
 
 /// A target's horizontal span (its widest extent over 16 directions, within 2 % of its
@@ -442,9 +461,8 @@ impl Stage for PlanStage<'_, '_> {
             state.table_z = Some(table_z);
             state.table_height = Some(seg.info.table_z_at(0.0, 0.0).unwrap_or(table_z));
             state.primitives = seg.info.primitives.clone();
-            if let Some([span, height]) = target_size(&target, table_z) {
-                let [s0, h0] = state.target_size.unwrap_or([0.0; 2]);
-                state.target_size = Some([span.max(s0), height.max(h0)]);
+            if let Some(size) = target_size(&target, table_z) {
+                state.saw_target_size(size);
             }
         }
         // No view has shown the target yet: this view's table and obstacles are what to look
@@ -482,7 +500,7 @@ impl Stage for PlanStage<'_, '_> {
             table_z: state.table_z.unwrap_or(rig.table_height),
             history: &state.history,
             rig: &rig,
-            target_size: state.target_size,
+            target_size: state.target_size_again,
             target_views: state.target_views,
         };
         if searching && not_found {
@@ -512,8 +530,23 @@ impl Stage for PlanStage<'_, '_> {
 
 #[cfg(test)]
 mod tests {
-    use super::target_size;
+    use super::{target_size, PlanState};
     use cloud::Point;
+
+    #[test]
+    fn a_target_is_as_large_as_two_views_showed_it() {
+        let mut state = PlanState::default();
+        // The first view's segment took in a tall neighbour.
+        state.saw_target_size([0.55, 0.19]);
+        assert_eq!(state.target_size_again, None);
+        state.saw_target_size([0.2, 0.08]);
+        assert_eq!(state.target_size_again, Some([0.2, 0.08]));
+        assert_eq!(state.target_size, Some([0.55, 0.19]));
+        // Per component: a third view wider but lower than the first.
+        state.saw_target_size([0.6, 0.1]);
+        assert_eq!(state.target_size_again, Some([0.55, 0.1]));
+        assert_eq!(state.target_size, Some([0.6, 0.19]));
+    }
 
     #[test]
     fn a_target_size_is_its_widest_span_and_its_height_above_the_table() {

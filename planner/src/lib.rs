@@ -83,8 +83,9 @@ pub struct Situation<'a> {
     pub history: &'a [RobotPose],
     /// Where the robot can stand around this table.
     pub rig: &'a Rig,
-    /// The target's size as seen so far (largest over the views): horizontal span and height
-    /// above the table (m); `None` before any view showed it.
+    /// The target's size as at least two views showed it (per component the second largest
+    /// over the views; `PlanState::target_size_again`): horizontal span and height above the
+    /// table (m); `None` before two views showed it. One view's segment may hold a neighbour.
     pub target_size: Option<[f32; 2]>,
     /// How many of the views in `history` showed the target (those that looked for it and
     /// found nothing do not count towards "unknown").
@@ -273,9 +274,9 @@ impl<'m> Planner<'m> {
     }
 
     /// No class fits what the views so far showed. "Unknown" only once the target was seen
-    /// from `views_before_unknown` views, or is larger than every class; until then, the view
-    /// that shows it from a new side (its bearing at least `new_side_deg` from every view
-    /// taken) for the least motion per degree of novelty.
+    /// from `views_before_unknown` views, or two views showed it larger than every class; until
+    /// then, the view that shows it from a new side (its bearing at least `new_side_deg` from
+    /// every view taken) for the least motion per degree of novelty.
     fn look_before_unknown(&self, s: &Situation, here: RobotPose) -> Command {
         let largest = self.models.iter().fold([0.0f32; 2], |m, c| {
             [m[0].max(2.0 * c.radius), m[1].max(c.height)]

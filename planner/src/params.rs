@@ -66,9 +66,12 @@ pub struct PlannerParams {
     /// this far (deg) from every view taken.
     pub new_side_deg: f32,
     /// The target is larger than every class, and so none of them, when its seen horizontal
-    /// span or height exceeds the largest class's (diameter, height) by this factor: seen
-    /// points only ever add to its size, and the margin covers a segment that took in a few
-    /// table or neighbour points.
+    /// span or height exceeds the largest class's (diameter, height) by this factor in two
+    /// views: seen points only ever add to its size, and the margin covers a segment that took
+    /// in a few table or neighbour points. Not in one view: a segment that took in a whole
+    /// neighbour is larger too, and in 4 of 350 held-out runs (built-in random:100 seed 9300,
+    /// behind:100 seed 9200, third-party behind:50 seed 6666) one view's merged segment, 16–21 cm
+    /// high against 12 at most, made a target the database holds "unknown" at once.
     pub larger_than_classes: f32,
     /// Seed of the random policy (with the step number).
     pub seed: u64,
