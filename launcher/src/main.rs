@@ -78,6 +78,11 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    // `vantage eval | head` ends quietly when the reader goes, as Unix tools do, not with a
+    // panic at the next print (Rust ignores SIGPIPE, so each write fails instead). The graph's
+    // processes die with it (PR_SET_PDEATHSIG) and a cut log is recoverable.
+    // SAFETY: called first, before any thread exists; it only sets this signal's disposition.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     // Errors are for the user: the chain of causes, without a backtrace.
     match execute(Cli::parse().command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
