@@ -69,9 +69,10 @@ pub struct PlannerParams {
     /// span or height exceeds the largest class's (diameter, height) by this factor in two
     /// views: seen points only ever add to its size, and the margin covers a segment that took
     /// in a few table or neighbour points. Not in one view: a segment that took in a whole
-    /// neighbour is larger too, and in 4 of 350 held-out runs (built-in random:100 seed 9300,
-    /// behind:100 seed 9200, third-party behind:50 seed 6666) one view's merged segment, 16–21 cm
-    /// high against 12 at most, made a target the database holds "unknown" at once.
+    /// neighbour is larger too, and in 4 held-out scenes (8 of 450 runs: built-in random:100
+    /// seed 9300, behind:100 seed 9200, third-party behind:50 seed 6666) one view's merged
+    /// segment, 16–21 cm high against 12 at most, made a target the database holds "unknown"
+    /// at once; with two views greedy decided all 4 right.
     pub larger_than_classes: f32,
     /// Seed of the random policy (with the step number).
     pub seed: u64,
