@@ -240,10 +240,11 @@ impl<'m> Planner<'m> {
         let chosen = match self.params.policy {
             // No view predicted to help while the belief has not settled: the prediction is
             // missing something (a surface no view has seen, a part the segmenter cut off), so
-            // look from a new side before giving up.
+            // look from a new side, then at what no view has shown, before giving up.
             Policy::Greedy => self
                 .greedy(s, &grid, here)
-                .or_else(|| self.new_side_view(s, here).map(|to| (to, 0.0))),
+                .or_else(|| self.new_side_view(s, here).map(|to| (to, 0.0)))
+                .or_else(|| self.show_unseen(s, here).map(|to| (to, 0.0))),
             Policy::Bfs => bfs_order(&grid, s.history[0])
                 .into_iter()
                 .map(|k| grid[k])
@@ -266,7 +267,11 @@ impl<'m> Planner<'m> {
             },
             None => Command::GiveUp {
                 why: match self.params.policy {
-                    Policy::Greedy => "no view is expected to tell the hypotheses apart".into(),
+                    Policy::Greedy => format!(
+                        "no view is expected to tell the hypotheses apart, nor to show {:.0} % of \
+                         their surface that no view has shown",
+                        100.0 * self.params.unseen_min_share
+                    ),
                     _ => "every pose has been visited".into(),
                 },
             },

@@ -91,6 +91,11 @@ pub struct PlannerParams {
     /// handle hidden and a plain tumbler fit alike.
     pub min_seen_share: f32,
     pub closer_min_share: f32,
+    /// When greedy finds no view predicted to tell the states apart and no new side is left,
+    /// it takes the view that newly shows the most of their surface (weighted by their mass)
+    /// per cost, if one shows at least this share; it gives up only when none does. A tenth,
+    /// as for `closer_min_share`: less is a sliver that shows nothing new of a shape.
+    pub unseen_min_share: f32,
 }
 
 impl Default for PlannerParams {
@@ -111,6 +116,7 @@ impl Default for PlannerParams {
             search_min_share: 0.2,
             min_seen_share: 0.15,
             closer_min_share: 0.1,
+            unseen_min_share: 0.1,
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Views chosen by what they newly show of objects placed where the belief or the user puts
 //! them: the hint's place while no view has shown the target, the leading state while the views
-//! so far showed only a sliver of it, and the handle of a state that is settled but for it.
+//! so far showed only a sliver of it, the handle of a state that is settled but for it, and the
+//! states' unseen surface when no view is predicted to tell them apart.
 
 use belief::{Camera, Hypothesis};
 use cloud::{Point, Pose2};
@@ -177,6 +178,31 @@ impl Planner<'_> {
         let least = f64::from(self.params.closer_min_share);
         let (to, _) = self.newly_showing(s, here, &wanted, least)?;
         Some(self.move_to(s, here, to))
+    }
+
+    /// Greedy's last resort while the belief has not settled and no view is predicted to tell
+    /// the states apart (nor a new side is left): the view that newly shows the most of the
+    /// states' surface per cost, each state weighted by its share of the mass, if one shows at
+    /// least `unseen_min_share` of it. The prediction then misses something — surface no view
+    /// has seen, a part the segmenter cut off — and showing that is what is left to do.
+    pub fn show_unseen(&self, s: &Situation, here: RobotPose) -> Option<RobotPose> {
+        let mass = s.belief.mass();
+        if mass <= 0.0 {
+            return None;
+        }
+        let past = self.past_cameras(s);
+        let wanted: Vec<Wanted> = (s.belief.hypotheses.iter())
+            .filter(|h| h.p / mass >= self.params.min_share)
+            .map(|h| {
+                let view = &self.classes[h.class_index];
+                let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
+                let unit = h.p / mass / view.samples.len().max(1) as f64;
+                self.wanted(s, &past, placed, Box::new(|_| true), unit)
+            })
+            .collect();
+        let least = f64::from(self.params.unseen_min_share);
+        self.newly_showing(s, here, &wanted, least)
+            .map(|(to, _)| to)
     }
 
     /// The view that newly shows most of hypothesis `best`'s handle per cost, if any shows

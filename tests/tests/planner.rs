@@ -160,3 +160,67 @@ fn no_fit_is_unknown_only_after_looking_or_when_the_target_is_larger_than_every_
     };
     assert!(why.contains("more than every class"), "{why}");
 }
+
+/// Greedy's last resort: two states that no view tells apart (the same pan twice) still have
+/// surface that no view has shown, and `show_unseen` goes to see it; once every pose has been
+/// visited nothing is left, and the give-up says so.
+#[test]
+fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_giving_up() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let scene = builtin_scene("scene1").unwrap();
+    let pr2 = Pr2Params::default();
+    // Room for a view from every pose: the budget is not what ends it here.
+    let params = PlannerParams {
+        max_observations: 1000,
+        ..PlannerParams::default()
+    };
+    let planner = Planner::new(&models, pr2.camera.clone(), params, BeliefParams::default());
+    let pan = db.index_of("frying_pan").unwrap();
+    let truth = scene.target().pose();
+    let twins = Belief::uniform(&[(pan, truth), (pan, truth)]);
+    let rig = Rig::of(&scene, &pr2);
+    let start = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    fn on<'a>(belief: &'a Belief, rig: &'a Rig, history: &'a [RobotPose]) -> Situation<'a> {
+        Situation {
+            belief,
+            primitives: &[],
+            table_z: rig.table_height,
+            history,
+            rig,
+            target_size: None,
+            target_views: history.len(),
+        }
+    }
+    let situation = |history| on(&twins, &rig, history);
+    let one = [start];
+    let gains = planner.expected_gains(
+        &situation(&one),
+        &planner
+            .actions(&one)
+            .iter()
+            .map(|a| a.robot)
+            .collect::<Vec<_>>(),
+    );
+    // Below greedy's floor everywhere: no view is predicted to tell them apart.
+    let floor = PlannerParams::default().min_gain * twins.mass();
+    assert!(gains.iter().all(|&g| g <= floor), "twins: {gains:?}");
+    let to = planner
+        .show_unseen(&situation(&one), start)
+        .expect("the far side of the pan is unseen");
+    assert!(
+        (to.theta - start.theta).abs() > 0.1,
+        "another side, not {to:?}"
+    );
+    let everywhere: Vec<RobotPose> = std::iter::once(start)
+        .chain(planner.actions(&one).iter().map(|a| a.robot))
+        .collect();
+    assert_eq!(planner.show_unseen(&situation(&everywhere), start), None);
+    let planner::Command::GiveUp { why } = planner.next(&situation(&everywhere)) else {
+        panic!("every pose visited, and still moving");
+    };
+    assert!(why.contains("that no view has shown"), "{why}");
+}
