@@ -200,8 +200,8 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:.digits$}"))
 }
 
-/// The decision cycle without and with a live-view client, side by side (the same scenes, run
-/// in turn), and the bridge's cost.
+/// The decision cycle without and with a live-view client, side by side (the same scenes, each
+/// run plain, live, live, plain by `vantage bench`), and the bridge's cost.
 pub fn live_table(plain: &GraphBench, live: &GraphBench) -> String {
     let (a, b) = (&plain.decision_cycle_ms, &live.decision_cycle_ms);
     let bridge = live.others.iter().find(|(n, _)| n == "bridge");

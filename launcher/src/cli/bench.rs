@@ -81,6 +81,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         let dir = std::env::temp_dir().join(format!("vantage-bench-runs-{}", std::process::id()));
         let mut startup = None;
         let mut live_paths = Vec::new();
+        let mut plain_again = Vec::new();
         let paths = if args.log.is_empty() {
             std::fs::create_dir_all(&dir)?;
             eprintln!(
@@ -96,13 +97,20 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             let mut paths = Vec::new();
             for name in world::BUILTIN_SCENES {
                 let scene = Scene::resolve(name, &db)?;
-                // Each scene plain, then with the live view and a client: side by side, in
-                // turn, so that the host's drift hits both alike.
-                for live in [false, true] {
-                    if live && client.is_err() {
-                        continue;
-                    }
-                    let tag = if live { "-live" } else { "" };
+                // Each scene plain, with the live view and a client twice, and plain again
+                // (A B B A): a host whose speed drifts during the four runs slows both sides
+                // alike. The graph's own rows are the first plain run's.
+                let order: &[(bool, &str)] = if client.is_ok() {
+                    &[
+                        (false, ""),
+                        (true, "-live"),
+                        (true, "-live2"),
+                        (false, "-plain2"),
+                    ]
+                } else {
+                    &[(false, "")]
+                };
+                for &(live, tag) in order {
                     let path = dir.join(format!("{name}{tag}.mcap"));
                     eprintln!(
                         "running the graph on {name}{} …",
@@ -159,10 +167,10 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                         let _ = c.wait();
                     }
                     ran?;
-                    if live {
-                        live_paths.push(path);
-                    } else {
-                        paths.push(path);
+                    match (live, tag) {
+                        (true, _) => live_paths.push(path),
+                        (false, "") => paths.push(path),
+                        (false, _) => plain_again.push(path),
                     }
                 }
             }
@@ -179,21 +187,28 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         let live = if live_paths.is_empty() {
             None
         } else {
-            let logs = live_paths
-                .iter()
-                .map(|p| wire::log::read_log(p))
-                .collect::<Result<Vec<_>, _>>()?;
-            let l = launcher::bench::from_logs(&logs);
-            print!("{}", launcher::bench::live_table(&b, &l));
-            Some(l)
+            let read = |paths: &[std::path::PathBuf]| {
+                paths
+                    .iter()
+                    .map(|p| wire::log::read_log(p))
+                    .collect::<Result<Vec<_>, _>>()
+            };
+            // Both plain runs of each scene against both live ones.
+            let plain = launcher::bench::from_logs(&read(&[paths.clone(), plain_again].concat())?);
+            let l = launcher::bench::from_logs(&read(&live_paths)?);
+            print!("{}", launcher::bench::live_table(&plain, &l));
+            Some((plain, l))
         };
         if let Some(rows) = &startup {
             print!("{}", launcher::bench::startup_table(rows));
         }
         let _ = std::fs::remove_dir_all(&dir);
-        serde_json::to_string_pretty(
-            &serde_json::json!({ "graph": b, "live": live, "startup": startup }),
-        )?
+        serde_json::to_string_pretty(&serde_json::json!({
+            "graph": b,
+            "live": live.as_ref().map(|(_, l)| l),
+            "live_without": live.as_ref().map(|(plain, _)| plain),
+            "startup": startup
+        }))?
     };
     if let Some(path) = &args.json {
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
