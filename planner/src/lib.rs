@@ -34,7 +34,7 @@ pub mod visibility;
 
 use std::sync::Arc;
 
-use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision, Settled};
+use belief::{decide, Belief, BeliefParams, Camera, ClassModel, Decision, Hypothesis, Settled};
 use cloud::{Pose2, Primitive};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
@@ -166,14 +166,16 @@ impl<'m> Planner<'m> {
     }
 
     /// Δ(a) for moving to each of `to` (eq. 21–23).
-    pub fn expected_gains(&self, s: &Situation, to: &[RobotPose]) -> Vec<f64> {
+    /// The hypotheses a prediction weighs: those holding at least `min_share` of the mass.
+    pub(crate) fn taking_part<'s>(&self, s: &'s Situation) -> Vec<&'s Hypothesis> {
         let mass = s.belief.mass();
-        let taking_part: Vec<_> = s
-            .belief
-            .hypotheses
-            .iter()
+        (s.belief.hypotheses.iter())
             .filter(|h| mass > 0.0 && h.p / mass >= self.params.min_share)
-            .collect();
+            .collect()
+    }
+
+    pub fn expected_gains(&self, s: &Situation, to: &[RobotPose]) -> Vec<f64> {
+        let taking_part = self.taking_part(s);
         let past: Vec<Camera> = s
             .history
             .iter()

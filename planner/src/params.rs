@@ -94,7 +94,9 @@ pub struct PlannerParams {
     /// When greedy finds no view predicted to tell the states apart and no new side is left,
     /// it takes the view that newly shows the most of their surface (weighted by their mass)
     /// per cost, if one shows at least this share; it gives up only when none does. A tenth,
-    /// as for `closer_min_share`: less is a sliver that shows nothing new of a shape.
+    /// as for `closer_min_share`: less is a sliver that shows nothing new of a shape. Not tuned;
+    /// in 480 greedy runs (dev and held-out) no view reached it whenever it was asked, so it
+    /// changed only the reason of 4 give-ups, no outcome.
     pub unseen_min_share: f32,
 }
 

@@ -187,12 +187,8 @@ impl Planner<'_> {
     /// has seen, a part the segmenter cut off — and showing that is what is left to do.
     pub fn show_unseen(&self, s: &Situation, here: RobotPose) -> Option<RobotPose> {
         let mass = s.belief.mass();
-        if mass <= 0.0 {
-            return None;
-        }
         let past = self.past_cameras(s);
-        let wanted: Vec<Wanted> = (s.belief.hypotheses.iter())
-            .filter(|h| h.p / mass >= self.params.min_share)
+        let wanted: Vec<Wanted> = (self.taking_part(s).into_iter())
             .map(|h| {
                 let view = &self.classes[h.class_index];
                 let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
