@@ -12,6 +12,7 @@ pub mod ros2;
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use foxglove::websocket::ServerListener;
 use foxglove::{
@@ -102,11 +103,34 @@ impl Live {
 struct Quiet;
 impl ServerListener for Quiet {}
 
+/// The longest a message waits for its observation's command before the live view gets it
+/// anyway: a cycle that stalls (a stage restarting, a slow first view) still shows within a
+/// quarter of a second.
+pub const LIVE_HOLD_AT_MOST: Duration = Duration::from_millis(250);
+
 /// The graph's messages, encoded once as the log's records, to the live view and to DDS.
+///
+/// The live view gets an observation's messages once its command is out (or after
+/// [`LIVE_HOLD_AT_MOST`]): sending a cloud of megabytes, and the client's reading it, then
+/// overlap the robot's motion instead of the decision cycle, whose two cores they would
+/// otherwise share. A viewer sees each observation whole, one cycle (tens of milliseconds)
+/// late. DDS gets each message at once: other ROS 2 nodes may act on a scan.
 pub struct Bridge {
     encoder: Encoder,
     pub live: Option<Live>,
     pub ros2: Option<ros2::Ros2Out>,
+    /// Messages waiting for their observation's command, in arrival order, with log times.
+    held: Vec<(u64, Held)>,
+    /// When the oldest held message came.
+    held_since: Option<Instant>,
+}
+
+/// A message held for the live view: encoded already when DDS took it, else encoded when sent
+/// (in arrival order, as the encoder's memory of the table height needs).
+enum Held {
+    // Boxed: a segments message's header is large, and a held one is moved around.
+    Message(Box<LogMessage>),
+    Records(Vec<(Topic, Vec<u8>)>),
 }
 
 impl Bridge {
@@ -116,23 +140,72 @@ impl Bridge {
             encoder: Encoder::new(class_names),
             live,
             ros2,
+            held: Vec::new(),
+            held_since: None,
         }
     }
 
-    /// Publishes one message of the graph on every sink. With no live client subscribed and no
-    /// DDS, nothing is encoded (a cloud's CDR is megabytes); the encoder's one memory, the table
-    /// height for the hypothesis markers, is then a cycle late at most for a client that comes.
-    pub fn publish(&mut self, m: &LogMessage, log_time_ns: u64) {
-        let live = self.live.as_ref().filter(|l| l.wanted());
-        if live.is_none() && self.ros2.is_none() {
+    /// Publishes one message of the graph on every sink: on DDS now, to the live view with its
+    /// observation's command. With no live client subscribed and no DDS, nothing is encoded (a
+    /// cloud's CDR is megabytes); the encoder's one memory, the table height for the
+    /// hypothesis markers, is then a cycle late at most for a client that comes.
+    pub fn publish(&mut self, m: LogMessage, log_time_ns: u64) {
+        let live = self.live.as_ref().is_some_and(Live::wanted);
+        if !live && self.ros2.is_none() {
             return;
         }
-        for (topic, cdr) in self.encoder.encode(m) {
-            if let Some(l) = live {
-                l.publish(&topic, &cdr, log_time_ns);
+        let ends_cycle = matches!(m, LogMessage::Command(_));
+        let held = match self.ros2.as_mut() {
+            Some(r) => {
+                let records = self.encoder.encode(&m);
+                for (topic, cdr) in &records {
+                    r.publish(topic, cdr);
+                }
+                Held::Records(records)
             }
-            if let Some(r) = self.ros2.as_mut() {
-                r.publish(&topic, &cdr);
+            None => Held::Message(Box::new(m)),
+        };
+        if live {
+            self.held.push((log_time_ns, held));
+            self.held_since.get_or_insert_with(Instant::now);
+        }
+        if ends_cycle {
+            self.flush();
+        }
+    }
+
+    /// How long the caller may wait for the next message before [`Self::flush_if_due`] must
+    /// run, at most `idle`.
+    pub fn wait_at_most(&self, idle: Duration) -> Duration {
+        self.held_since.map_or(idle, |since| {
+            (since + LIVE_HOLD_AT_MOST)
+                .saturating_duration_since(Instant::now())
+                .min(idle)
+        })
+    }
+
+    /// Sends the held messages if the oldest has waited [`LIVE_HOLD_AT_MOST`].
+    pub fn flush_if_due(&mut self) {
+        if self
+            .held_since
+            .is_some_and(|since| since.elapsed() >= LIVE_HOLD_AT_MOST)
+        {
+            self.flush();
+        }
+    }
+
+    /// Sends every held message to the live view, in arrival order.
+    pub fn flush(&mut self) {
+        self.held_since = None;
+        for (log_time_ns, held) in std::mem::take(&mut self.held) {
+            let records = match held {
+                Held::Records(r) => r,
+                Held::Message(m) => self.encoder.encode(&m),
+            };
+            if let Some(l) = self.live.as_ref() {
+                for (topic, cdr) in &records {
+                    l.publish(topic, cdr, log_time_ns);
+                }
             }
         }
     }

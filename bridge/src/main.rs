@@ -84,12 +84,14 @@ fn run(args: Args) -> Result<()> {
     let tap = Tap::open(&services)?;
     let relayed = relay(&tap, args.queue, Duration::from_millis(500), move |rx| {
         loop {
-            match rx.recv_timeout(Duration::from_millis(500)) {
-                Ok((t, m)) => bridge.publish(&m, t),
+            match rx.recv_timeout(bridge.wait_at_most(Duration::from_millis(500))) {
+                Ok((t, m)) => bridge.publish(m, t),
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
+            bridge.flush_if_due();
         }
+        bridge.flush();
         let clients = bridge.live.as_ref().map_or(0, |l| l.clients());
         let failed = bridge.ros2.as_ref().map_or(0, |r| r.failed);
         if let Some(l) = bridge.live.take() {
