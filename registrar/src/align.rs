@@ -78,14 +78,15 @@ pub fn sac_ia(
     if n < 2 || tmpl.view_points.is_empty() {
         return None;
     }
-    let keypoints = keypoints(n, params);
+    let keypoints = &target.keypoints;
     // Per keypoint, its nearest template features among the view points at the same height
     // above the table: the height prerejection applied before the draw, not after it.
     let candidates: Vec<Vec<usize>> = keypoints
         .iter()
-        .map(|&i| {
+        .zip(&target.features)
+        .map(|(&i, feature)| {
             let h = target.points[i].z - table_z;
-            tmpl.feature_neighbours(&target.features[i], params.feature_pool)
+            tmpl.feature_neighbours(feature, params.feature_pool)
                 .into_iter()
                 .filter(|&j| (tmpl.view_points[j].z - h).abs() <= params.z_tolerance)
                 .take(params.feature_neighbours)

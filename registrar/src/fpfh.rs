@@ -52,14 +52,42 @@ fn pair_features(
 /// FPFH of every point. Each sub-histogram sums to 100 (PCL's scale), so features of views
 /// with different densities compare.
 pub fn fpfh(points: &[Point], normals: &[Vector3<f32>], tree: &KdTree, radius: f32) -> Vec<Fpfh> {
-    let neighbours: Vec<Vec<usize>> = points.par_iter().map(|p| tree.within(p, radius)).collect();
-    let spfh: Vec<Fpfh> = (0..points.len())
-        .into_par_iter()
-        .map(|i| {
+    let every: Vec<usize> = (0..points.len()).collect();
+    fpfh_at(points, normals, tree, radius, &every)
+}
+
+/// FPFH of the points `at` (indices into `points`), in their order, each exactly as [`fpfh`]
+/// gives it: only their own and their neighbours' simple histograms are made (a target's
+/// SAC-IA reads a hundred keypoints' features of a thousand or more points).
+pub fn fpfh_at(
+    points: &[Point],
+    normals: &[Vector3<f32>],
+    tree: &KdTree,
+    radius: f32,
+    at: &[usize],
+) -> Vec<Fpfh> {
+    // The points whose simple histograms the features read: `at` and their neighbours, in
+    // index order; `slot[i]` is point i's place among them.
+    let mut slot = vec![u32::MAX; points.len()];
+    let at_neighbours: Vec<Vec<usize>> = at
+        .par_iter()
+        .map(|&i| tree.within(&points[i], radius))
+        .collect();
+    for (&i, list) in at.iter().zip(&at_neighbours) {
+        slot[i] = 0;
+        list.iter().for_each(|&j| slot[j] = 0);
+    }
+    let support: Vec<usize> = (0..points.len()).filter(|&i| slot[i] == 0).collect();
+    for (k, &i) in support.iter().enumerate() {
+        slot[i] = k as u32;
+    }
+    let spfh: Vec<Fpfh> = support
+        .par_iter()
+        .map(|&i| {
             let mut h = [0.0f32; FPFH_LEN];
             let p = points[i].to_vector();
             let mut n = 0usize;
-            for &j in &neighbours[i] {
+            for j in tree.within(&points[i], radius) {
                 if j == i {
                     continue;
                 }
@@ -79,20 +107,21 @@ pub fn fpfh(points: &[Point], normals: &[Vector3<f32>], tree: &KdTree, radius: f
             h
         })
         .collect();
-    (0..points.len())
-        .into_par_iter()
-        .map(|i| {
-            let mut h = spfh[i];
+    at.par_iter()
+        .zip(&at_neighbours)
+        .map(|(&i, neighbours)| {
+            let mut h = spfh[slot[i] as usize];
             let mut acc = [0.0f32; FPFH_LEN];
             let mut wsum = 0.0f32;
-            for &j in &neighbours[i] {
+            for &j in neighbours {
                 if j == i {
                     continue;
                 }
                 let d = points[i].distance(&points[j]).max(1e-6);
                 let w = 1.0 / d;
+                let sj = &spfh[slot[j] as usize];
                 for k in 0..FPFH_LEN {
-                    acc[k] += w * spfh[j][k];
+                    acc[k] += w * sj[k];
                 }
                 wsum += w;
             }
@@ -141,5 +170,32 @@ mod tests {
                 assert_eq!(bin(v, lo, hi), by_floor(v, lo, hi), "{v} in [{lo}, {hi}]");
             }
         }
+    }
+
+    #[test]
+    fn the_features_of_some_points_are_those_of_every_point_at_them() {
+        // A bumpy patch, so that the histograms differ from point to point.
+        let points: Vec<Point> = (0..30)
+            .flat_map(|i| {
+                (0..30).map(move |j| {
+                    let (x, y) = (i as f32 * 0.007, j as f32 * 0.007);
+                    Point::new(x, y, 0.01 * (40.0 * x).sin() * (25.0 * y).cos())
+                })
+            })
+            .collect();
+        let tree = KdTree::new(&points);
+        let normals = cloud::estimate_normals(&points, &tree, 0.02, &Point::new(0.1, 0.1, 1.0));
+        let every = fpfh(&points, &normals, &tree, 0.03);
+        let at = [0, 17, 450, 451, 899, 17];
+        let some = fpfh_at(&points, &normals, &tree, 0.03, &at);
+        assert_eq!(some.len(), at.len());
+        for (k, &i) in at.iter().enumerate() {
+            assert_eq!(some[k], every[i], "point {i}");
+        }
+        assert_ne!(
+            every[0], every[450],
+            "the patch's features must differ for the check to tell"
+        );
+        assert!(fpfh_at(&points, &normals, &tree, 0.03, &[]).is_empty());
     }
 }

@@ -8,7 +8,8 @@
 //!
 //! Step 2. `params.rs`; `template.rs` renders each class alone from 8 azimuths × 2 torso heights
 //! with the simulated camera and describes each view on its own (`describe`: voxel, normals, FPFH),
-//! then keeps one described point per voxel of the merged views; scores and ICP use a dense (2 mm)
+//! then keeps one described point per voxel of the merged views (a target segment gets features at
+//! SAC-IA's keypoints only, `describe_target`); scores and ICP use a dense (2 mm)
 //! resampling of the mesh, SAC-IA's many scores the database's 5 mm points, each looked up in a
 //! `NearestGrid` built with the template; `feature_index.rs` finds SAC-IA's nearest template
 //! features exactly, skipping most on a bound from their principal components. `fpfh.rs` is Rusu's
@@ -35,7 +36,7 @@ use world::Database;
 
 pub use align::Fitness;
 pub use params::RegistrarParams;
-use template::{describe, Template, YawSearch};
+use template::{describe_target, Template, YawSearch};
 
 /// One class's registration.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -85,7 +86,7 @@ impl Registrar {
     /// that finds no pose gets an infinite error. The same seed gives the same fits on any
     /// number of threads.
     pub fn register(&self, target: &Target) -> Vec<ClassFit> {
-        let described = describe(target.points, &target.sensor, &self.params);
+        let described = describe_target(target.points, &target.sensor, &self.params);
         let per_class: Vec<Vec<ClassFit>> = self
             .templates
             .par_iter()

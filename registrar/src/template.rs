@@ -10,25 +10,47 @@ use world::scene::{RobotStart, Scene, SceneObject, Table};
 use world::{Database, Pr2Params, RobotPose, SimWorld};
 
 use crate::feature_index::FeatureIndex;
-use crate::fpfh::{fpfh, Fpfh};
+use crate::fpfh::{fpfh_at, Fpfh};
 use crate::params::RegistrarParams;
 
-/// A cloud reduced to the registrar's voxel, with normals toward `sensor` and FPFH.
+/// A cloud reduced to the registrar's voxel, and FPFH (normals toward the sensor) of some of
+/// its points.
 pub struct Described {
     pub points: Vec<Point>,
-    pub normals: Vec<Vector3<f32>>,
+    /// Indices into `points` of the described points: every one of a template's view, a
+    /// target's SAC-IA keypoints ([`align::keypoints`](crate::align::keypoints)).
+    pub keypoints: Vec<usize>,
+    /// The FPFH of each keypoint, in their order.
     pub features: Vec<Fpfh>,
 }
 
-/// The registrar's view of any cloud — a target segment or a template's virtual scan.
+/// A template's virtual scan as the registrar sees it: every point described.
 pub fn describe(points: &[Point], sensor: &Point, params: &RegistrarParams) -> Described {
+    describe_some(points, sensor, params, |n| (0..n).collect())
+}
+
+/// A target segment as SAC-IA reads it: only its keypoints described (the same features
+/// [`describe`] would give them).
+pub fn describe_target(points: &[Point], sensor: &Point, params: &RegistrarParams) -> Described {
+    describe_some(points, sensor, params, |n| {
+        crate::align::keypoints(n, params)
+    })
+}
+
+fn describe_some(
+    points: &[Point],
+    sensor: &Point,
+    params: &RegistrarParams,
+    keypoints_of: impl FnOnce(usize) -> Vec<usize>,
+) -> Described {
     let (points, _) = voxel_downsample(points, params.voxel, VoxelMode::Centroid);
     let tree = KdTree::new(&points);
     let normals = estimate_normals(&points, &tree, params.normal_radius, sensor);
-    let features = fpfh(&points, &normals, &tree, params.feature_radius);
+    let keypoints = keypoints_of(points.len());
+    let features = fpfh_at(&points, &normals, &tree, params.feature_radius, &keypoints);
     Described {
         points,
-        normals,
+        keypoints,
         features,
     }
 }

@@ -16,7 +16,7 @@ use cloud::Point;
 use launcher::episode::{run_episode, Stages};
 use pipeline::StageParams;
 use planner::Policy;
-use registrar::{align, template::describe, Registrar, RegistrarParams, Target};
+use registrar::{align, template::describe_target, Registrar, RegistrarParams, Target};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld, BUILTIN_SCENES};
 
 /// Milliseconds per call of `f`, the median of `runs`.
@@ -144,22 +144,19 @@ fn main() {
             sensor,
             table_z: v.table_z,
         };
-        let described = describe(&v.target, &sensor, &params);
+        let described = describe_target(&v.target, &sensor, &params);
         let describe_ms = median_ms(runs, || {
-            std::hint::black_box(describe(&v.target, &sensor, &params));
+            std::hint::black_box(describe_target(&v.target, &sensor, &params));
         });
         let sac_ms = median_ms(runs, || {
             for t in &reg.templates {
                 std::hint::black_box(align::sac_ia(&described, v.table_z, t, &params, 1));
             }
         });
-        let keypoints = align::keypoints(described.points.len(), &params);
         let neighbours_ms = median_ms(runs, || {
             for t in &reg.templates {
-                for &i in &keypoints {
-                    std::hint::black_box(
-                        t.feature_neighbours(&described.features[i], params.feature_pool),
-                    );
+                for feature in &described.features {
+                    std::hint::black_box(t.feature_neighbours(feature, params.feature_pool));
                 }
             }
         });
