@@ -88,8 +88,47 @@ pub fn ros2_qos() -> QosPolicies {
         .build()
 }
 
-fn participant(domain: u16) -> Result<DomainParticipant> {
-    DomainParticipantBuilder::new(domain)
+/// Whether discovery stays on this host, as ROS 2 decides it: `ROS_AUTOMATIC_DISCOVERY_RANGE`
+/// (Jazzy on) `LOCALHOST`, or the older `ROS_LOCALHOST_ONLY=1` (Humble, Iron); `SUBNET`, unset
+/// or empty means the network. `OFF` (no discovery even on this host) is refused, not guessed.
+pub fn localhost_only(range: Option<&str>, localhost_only: Option<&str>) -> Result<bool> {
+    match range.map(str::trim).filter(|r| !r.is_empty()) {
+        Some(r) if r.eq_ignore_ascii_case("LOCALHOST") => Ok(true),
+        Some(r) if r.eq_ignore_ascii_case("SUBNET") || r.eq_ignore_ascii_case("SYSTEM_DEFAULT") => {
+            Ok(false)
+        }
+        Some(r) if r.eq_ignore_ascii_case("OFF") => bail!(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE OFF (no discovery at all) is not supported: \
+             use LOCALHOST to stay on this machine, or SUBNET"
+        ),
+        Some(r) => bail!(
+            "ROS_AUTOMATIC_DISCOVERY_RANGE {r:?}: expected LOCALHOST, SUBNET or SYSTEM_DEFAULT"
+        ),
+        None => Ok(localhost_only.map(str::trim) == Some("1")),
+    }
+}
+
+/// [`localhost_only`] of this process's environment.
+pub fn localhost_only_from_env() -> Result<bool> {
+    localhost_only(
+        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            .ok()
+            .as_deref(),
+        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
+    )
+}
+
+/// A participant on `domain`; with discovery on this host only (see [`localhost_only`]) it
+/// advertises the loopback address alone, which also lets a writer send a large sample in
+/// datagrams of the loopback's size instead of an Ethernet MTU's (a 300k-point scan in
+/// ~60 datagrams instead of ~2500).
+pub fn participant(domain: u16) -> Result<DomainParticipant> {
+    let local = localhost_only_from_env()?;
+    let mut builder = DomainParticipantBuilder::new(domain);
+    if local {
+        builder = builder.with_only_networks([std::net::Ipv4Addr::LOCALHOST]);
+    }
+    builder
         .build()
         .map_err(|e| anyhow::anyhow!("DDS domain {domain}: {e:?}"))
 }
@@ -306,5 +345,17 @@ mod tests {
         );
         assert_eq!(dds_topic("/vantage/scan"), "rt/vantage/scan");
         assert_eq!(dds_topic("/tf"), "rt/tf");
+    }
+
+    #[test]
+    fn discovery_range_is_read_as_ros2_reads_it() {
+        assert!(!localhost_only(None, None).unwrap());
+        assert!(localhost_only(Some("LOCALHOST"), None).unwrap());
+        assert!(!localhost_only(Some("SUBNET"), Some("1")).unwrap());
+        assert!(localhost_only(Some(""), Some("1")).unwrap());
+        assert!(!localhost_only(None, Some("0")).unwrap());
+        let off = localhost_only(Some("OFF"), None).unwrap_err().to_string();
+        assert!(off.contains("OFF"), "{off}");
+        assert!(localhost_only(Some("everywhere"), None).is_err());
     }
 }

@@ -202,12 +202,18 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         if let Some(rows) = &startup {
             print!("{}", launcher::bench::startup_table(rows));
         }
+        let dds = if args.log.is_empty() {
+            dds_latency()
+        } else {
+            None
+        };
         let _ = std::fs::remove_dir_all(&dir);
         serde_json::to_string_pretty(&serde_json::json!({
             "graph": b,
             "live": live.as_ref().map(|(_, l)| l),
             "live_without": live.as_ref().map(|(plain, _)| plain),
-            "startup": startup
+            "startup": startup,
+            "dds": dds
         }))?
     };
     if let Some(path) = &args.json {
@@ -215,4 +221,55 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// Points of the DDS rows' scan (issue #19's goal: a 300k-point scan), and how many are sent.
+const DDS_POINTS: usize = 300_000;
+const DDS_SCANS: usize = 25;
+
+/// The DDS rows: `dds_latency` (the bridge crate's; the launcher speaks no DDS) sends 300k-point
+/// PointCloud2s through the bridge's writer to a reader in another process, once with ROS 2's
+/// default discovery (the reader advertises every interface: Ethernet-MTU datagrams) and once
+/// with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` on both ends (loopback-sized datagrams). Their
+/// figures as it printed them, or `None` (and why) when it is missing or fails.
+fn dds_latency() -> Option<serde_json::Value> {
+    let program = launcher::graph::find_binary("dds_latency");
+    let mut rows = serde_json::Map::new();
+    for (key, range) in [("subnet", "SUBNET"), ("localhost", "LOCALHOST")] {
+        eprintln!(
+            "sending {DDS_SCANS} scans of {DDS_POINTS} points over DDS to another process \
+             (discovery range {range}) …"
+        );
+        let out = std::process::Command::new(&program)
+            .args(["--points", &DDS_POINTS.to_string()])
+            .args(["--count", &DDS_SCANS.to_string(), "--json"])
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
+            .stderr(std::process::Stdio::inherit())
+            .output();
+        let parsed = match out {
+            Ok(o) if o.status.success() => {
+                serde_json::from_slice::<serde_json::Value>(&o.stdout).map_err(|e| e.to_string())
+            }
+            Ok(o) => Err(format!("it ended with {}", o.status)),
+            Err(e) => Err(e.to_string()),
+        };
+        match parsed {
+            Ok(v) => {
+                let ms = |k: &str| v[k].as_f64().map_or("-".to_string(), |x| format!("{x:.1}"));
+                println!(
+                    "DDS, a {DDS_POINTS}-point scan from the bridge's writer to a reader in another \
+                     process, discovery {range} ({} of {} received): p50 {} ms, p90 {} ms, \
+                     max {} ms (goal p50 < 20 ms)",
+                    v["received"],
+                    v["sent"],
+                    ms("p50_ms"),
+                    ms("p90_ms"),
+                    ms("max_ms")
+                );
+                rows.insert(key.into(), v);
+            }
+            Err(why) => eprintln!("no DDS row ({range}): {} failed: {why}", program.display()),
+        }
+    }
+    (!rows.is_empty()).then_some(serde_json::Value::Object(rows))
 }

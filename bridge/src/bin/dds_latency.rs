@@ -6,12 +6,18 @@
 //! With `--raw` the reader is `ros2source`'s instead: the sample's bytes as they came, then
 //! decoded and its points taken out by `wire::log::ros_in` (what `--source ros2:` pays).
 //!
-//!     cargo run --release -p bridge --example dds_latency [-- --points 300000 --count 50 --raw]
+//! Both ends take ROS 2's discovery range from the environment (`bridge::ros2::participant`):
+//! with `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST` the reader advertises loopback only and the
+//! writer sends loopback-sized datagrams; otherwise Ethernet-MTU-sized ones.
+//!
+//! With `--json` it prints one JSON object instead (`vantage bench` reads it for its DDS rows).
+//!
+//!     target/release/dds_latency [--points 300000 --count 50 --raw --json]
 
 use std::time::{Duration, Instant};
 
 use rustdds::bytes::Bytes;
-use rustdds::{DomainParticipantBuilder, TopicKind};
+use rustdds::TopicKind;
 use wire::log::ros::{self, Header, PointCloud2, PointField, Time};
 
 const TOPIC: &str = "/vantage/bench/scan";
@@ -40,7 +46,7 @@ fn bench_topic() -> (
     rustdds::QosPolicies,
     rustdds::Topic,
 ) {
-    let dp = DomainParticipantBuilder::new(domain()).build().unwrap();
+    let dp = bridge::ros2::participant(domain()).unwrap();
     let qos = bridge::ros2::ros2_qos();
     let topic = dp
         .create_topic(
@@ -92,6 +98,10 @@ fn subscribe(count: usize, raw: bool) {
 }
 
 fn main() {
+    if let Err(e) = bridge::ros2::localhost_only_from_env() {
+        eprintln!("dds_latency: {e:#}");
+        std::process::exit(2);
+    }
     let points = arg("--points", 300_000);
     let count = arg("--count", 50);
     let raw = std::env::args().any(|a| a == "--raw");
@@ -155,6 +165,24 @@ fn main() {
         v.get(((v.len() as f64 - 1.0) * p).round() as usize)
             .copied()
     };
+    let (p50, p90) = (q(&lat, 0.5), q(&lat, 0.9));
+    let max = lat.last().copied();
+    let write_p50 = q(&write_ms, 0.5);
+    let local = bridge::ros2::localhost_only_from_env().unwrap_or(false);
+    if std::env::args().any(|a| a == "--json") {
+        let num = |v: Option<f64>| v.map_or("null".to_string(), |v| format!("{v:.3}"));
+        println!(
+            "{{\"points\": {points}, \"sent\": {count}, \"received\": {}, \"reader\": \"{}\", \"localhost_only\": {}, \"p50_ms\": {}, \"p90_ms\": {}, \"max_ms\": {}, \"write_p50_ms\": {}}}",
+            lat.len(),
+            if raw { "ros2source" } else { "rustdds" },
+            local,
+            num(p50),
+            num(p90),
+            num(max),
+            num(write_p50)
+        );
+        return;
+    }
     println!(
         "{points}-point PointCloud2 ({:.1} MB), {count} sent at 5 Hz, {} received by {} in another process",
         (points * 12) as f64 / 1e6,
@@ -167,9 +195,9 @@ fn main() {
     );
     println!(
         "latency (stamp → taken): p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal p50 < 20 ms); encode + write p50 {:.1} ms",
-        q(&lat, 0.5).unwrap_or(f64::NAN),
-        q(&lat, 0.9).unwrap_or(f64::NAN),
-        lat.last().copied().unwrap_or(f64::NAN),
-        q(&write_ms, 0.5).unwrap_or(f64::NAN)
+        p50.unwrap_or(f64::NAN),
+        p90.unwrap_or(f64::NAN),
+        max.unwrap_or(f64::NAN),
+        write_p50.unwrap_or(f64::NAN)
     );
 }
