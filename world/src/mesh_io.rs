@@ -12,7 +12,7 @@ use crate::mesh::Mesh;
 
 /// Reads a mesh, choosing the format by the extension (obj, stl, ply; any case).
 pub fn read_mesh(path: &Path) -> Result<Mesh, FileError> {
-    let bytes = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
+    let bytes = cloud::io::read_bytes(path)?;
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

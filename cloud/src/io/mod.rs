@@ -89,10 +89,66 @@ pub fn read_cloud(path: &Path) -> Result<PcdData, FileError> {
     }
 }
 
-pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
-    std::fs::read(path).map_err(|e| FileError::io(path, e))
+/// A data file's bytes. An empty file, or a Git LFS or git-annex pointer where the data should
+/// be (a dataset cloned without its large files), is an error that says so, rather than a
+/// parse error at line 1.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
+    let bytes = std::fs::read(path).map_err(|e| FileError::io(path, e))?;
+    let whole = |what: &str| {
+        FileError::parse(
+            path,
+            ParseError {
+                at: "the whole file".into(),
+                what: what.into(),
+            },
+        )
+    };
+    if bytes.is_empty() {
+        return Err(whole("the file is empty (0 bytes)"));
+    }
+    if bytes.starts_with(b"version https://git-lfs.github.com/spec/") {
+        return Err(whole(
+            "a Git LFS pointer, not the data: fetch it with `git lfs pull`",
+        ));
+    }
+    let annex = b"/annex/objects/";
+    if bytes.len() < 1024 && bytes.windows(annex.len()).any(|w| w == annex) {
+        return Err(whole(
+            "a git-annex pointer, not the data: fetch it with `git annex get`",
+        ));
+    }
+    Ok(bytes)
 }
 
 pub(crate) fn write_bytes(path: &Path, data: &[u8]) -> Result<(), FileError> {
     std::fs::write(path, data).map_err(|e| FileError::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_file_or_a_pointer_is_named_for_what_it_is() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases: [(&str, &[u8], &str); 3] = [
+            ("empty.pcd", b"", "empty"),
+            (
+                "lfs.pcd",
+                b"version https://git-lfs.github.com/spec/v1\noid sha256:4d7a\nsize 123\n",
+                "git lfs pull",
+            ),
+            (
+                "annex.ply",
+                b"/annex/objects/SHA256E-s123--4d7a.ply\n",
+                "git annex get",
+            ),
+        ];
+        for (name, bytes, says) in cases {
+            let path = dir.path().join(name);
+            std::fs::write(&path, bytes).unwrap();
+            let err = read_cloud(&path).unwrap_err().to_string();
+            assert!(err.contains(says) && err.contains(name), "{name}: {err}");
+        }
+    }
 }
