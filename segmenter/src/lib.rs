@@ -300,10 +300,6 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     // Obstacles: a primitive each, fitted on a sample of the cluster's points. The target gets
     // one too: it only serves below, as an occluder (a handle whose junction the body hides
     // from the sensor is a piece cut off by the target itself).
-    let seen_table = fit::SeenTable {
-        points: &table_points,
-        sensor: input.sensor,
-    };
     let fit_cluster = |k: usize, m: &[usize]| -> (usize, Primitive, f32) {
         let cpts: Vec<Point> = m
             .iter()
@@ -316,14 +312,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor)
         };
         let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-        let (primitive, fit_share) = fit::fit_primitive(
-            &cpts,
-            normals,
-            &plane,
-            &seen_table,
-            &params.primitives,
-            seed,
-        );
+        let (primitive, fit_share) =
+            fit::fit_primitive(&cpts, normals, &plane, &params.primitives, seed);
         (k, primitive, fit_share)
     };
     let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
