@@ -146,12 +146,14 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .collect::<Vec<_>>(),
     ));
 
-    // Each point's class, in one parallel pass: above the table and within its extent; in the
-    // table band, low or high (only high ones can be an object's bottom); or neither.
+    // Each point's class, in one parallel pass: above the table and within its extent, or
+    // within `max_overhang` of it; in the table band, low or high (only high ones can be an
+    // object's bottom); or neither.
     const OTHER: u8 = 0;
     const ABOVE: u8 = 1;
     const BAND_LOW: u8 = 2;
     const BAND_HIGH: u8 = 3;
+    const OVERHANG: u8 = 4;
     let class: Vec<u8> = pts
         .par_iter()
         .map(|p| {
@@ -164,18 +166,23 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                 } else {
                     BAND_LOW
                 }
-            } else if h > 0.0
-                && h <= params.max_object_height
-                && table_hull.contains([p.x, p.y], params.table_margin)
-            {
-                ABOVE
+            } else if h > 0.0 && h <= params.max_object_height {
+                if table_hull.contains([p.x, p.y], params.table_margin) {
+                    ABOVE
+                } else if table_hull.contains([p.x, p.y], params.max_overhang) {
+                    OVERHANG
+                } else {
+                    OTHER
+                }
             } else {
                 OTHER
             }
         })
         .collect();
     let of_class = |c: u8| -> Vec<usize> { (0..pts.len()).filter(|&i| class[i] == c).collect() };
-    let above = of_class(ABOVE);
+    let above: Vec<usize> = (0..pts.len())
+        .filter(|&i| class[i] == ABOVE || class[i] == OVERHANG)
+        .collect();
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
     // One neighbour search serves the clustering and both splits.
@@ -186,12 +193,20 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .max(params.convexity.normal_radius);
     }
     let neighbours = cluster::Neighbours::new(&grid.centroids, reach);
-    let clusters = cluster::clusters_of(
+    let mut on_table = vec![false; grid.len()];
+    for (j, &i) in above.iter().enumerate() {
+        on_table[grid.voxel_of[j] as usize] |= class[i] == ABOVE;
+    }
+    // An overhang belongs to what stands on the table, or to nothing.
+    let clusters: Vec<Vec<u32>> = cluster::clusters_of(
         &grid.centroids,
         &neighbours,
         params.cluster_tolerance,
         params.min_cluster_voxels,
-    );
+    )
+    .into_iter()
+    .filter(|c| c.iter().any(|&v| on_table[v as usize]))
+    .collect();
     if clusters.is_empty() {
         return Err(SegmentError::NothingOnTable);
     }
@@ -702,6 +717,56 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn a_handle_over_the_tables_unseen_corner_stays_with_its_object_and_nothing_else_joins() {
+        // The table seen only where x > -0.2: the corner beyond is the object's shadow.
+        let mut pts: Vec<Point> = table().into_iter().filter(|p| p.x > -0.2).collect();
+        // A can (its whole wall) near that edge, and a 12 cm bar (a pan's handle) from its wall out over the
+        // unseen part, 10 cm past the seen table's hull.
+        let can = wall([-0.14, 0.0], 0.04, -180..180, (0.005, 0.1));
+        let mut handle = Vec::new();
+        for i in 0..=40 {
+            for k in 0..4 {
+                let (x, z) = (-0.18 - i as f32 * 0.003, 0.085 + k as f32 * 0.003);
+                handle.push(Point::new(x, 0.0, z));
+            }
+        }
+        // Something as tall, 10 cm past the hull too but touching nothing on the table.
+        let stray: Vec<Point> = (0..40)
+            .flat_map(|i| (0..10).map(move |k| (i, k)))
+            .map(|(i, k)| Point::new(-0.3, 0.2 + i as f32 * 0.003, 0.02 + k as f32 * 0.005))
+            .collect();
+        let first_handle = pts.len() + can.len();
+        let first_stray = first_handle + handle.len();
+        pts.extend(can.iter().chain(&handle).chain(&stray));
+        let input = SegmenterInput {
+            points: &pts,
+            sensor: Point::new(0.8, 0.0, 0.6),
+            hint: Point::new(-0.1, 0.0, 0.05),
+        };
+        let run = |params: &SegmenterParams| {
+            let s = segment(&input, params).expect("segments");
+            let target: std::collections::HashSet<usize> = s.target.iter().copied().collect();
+            let held = (first_handle..first_stray)
+                .filter(|i| target.contains(i))
+                .count();
+            let stray_anywhere = (first_stray..pts.len())
+                .filter(|i| target.contains(i) || s.obstacles.iter().any(|o| o.indices.contains(i)))
+                .count();
+            (held, stray_anywhere)
+        };
+        let (held, stray) = run(&SegmenterParams::default());
+        assert_eq!(held, handle.len(), "the handle's points in the target");
+        assert_eq!(stray, 0, "a cluster wholly off the seen table is nothing");
+        // Without the overhang, the handle's outer part is lost (what the belief then takes
+        // for a handle seen missing).
+        let strict = SegmenterParams {
+            max_overhang: 0.0,
+            ..SegmenterParams::default()
+        };
+        assert!(run(&strict).0 < handle.len() / 2);
     }
 
     #[test]

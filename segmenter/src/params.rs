@@ -25,6 +25,13 @@ pub struct SegmenterParams {
     pub max_object_height: f32,
     /// Points up to this far outside the table's hull still count as on it (m).
     pub table_margin: f32,
+    /// Points above the plane up to this far outside the table's hull (m) join a cluster that
+    /// stands on the table, never make one: the hull is that of the table *seen*, and an
+    /// object's own shadow on it cuts the hull short under a handle reaching toward the table's
+    /// edge (a saucepan's 16 cm handle at the far corner lost its outer half, and the belief
+    /// then counted the handle missing where the sensor had seen it). A pan's handle is the
+    /// longest overhang among the classes.
+    pub max_overhang: f32,
     /// Voxel edge for clustering (m): the clusters link voxel centroids, so a coarse grid keeps
     /// the neighbour lists short; 1 cm still resolves a mug's handle.
     pub voxel: f32,
@@ -119,6 +126,7 @@ impl Default for SegmenterParams {
             footprint_min_height: 0.002,
             max_object_height: 0.6,
             table_margin: 0.01,
+            max_overhang: 0.2,
             voxel: 0.01,
             fit_points: 1000,
             cluster_tolerance: 0.02,
