@@ -11,7 +11,8 @@
 //! Step 1. `params.rs` (every threshold, with why), `table.rs` (RANSAC plane below the hint),
 //! `cluster.rs` (Euclidean clusters of 1 cm voxel centroids over the KD-tree), `fit.rs` (sphere,
 //! cylinder, box), and `lib.rs::segment` which strings them together: classify each point (above
-//! the table / table band / other), cluster, let band points slightly above the plane inside an
+//! the table / past the seen table's edge by at most `max_overhang` / table band / other),
+//! cluster (a cluster must stand on the seen table; what overhangs only joins one), let band points slightly above the plane inside an
 //! object's footprint join it (a pan's bottom is 4 mm up), join target pieces that an occluder cut
 //! apart (no larger than the cluster at the hint, the gap between them hidden by other
 //! primitives or by the target's own), fit the obstacles. Degenerate input is
