@@ -1,6 +1,7 @@
 //! Obstacle primitives by RANSAC: sphere, else vertical cylinder (with normals), else the
 //! minimum-area oriented box of the footprint. Sphere and cylinder are bounded by the table and
-//! the highest point seen.
+//! the highest point seen; where asked, neither is kept where the sensor saw the table through
+//! it.
 
 use cloud::planar::min_area_rect;
 use cloud::{Point, Primitive};
@@ -11,44 +12,86 @@ use rand_chacha::ChaCha8Rng;
 use crate::params::PrimitiveParams;
 use crate::table::TablePlane;
 
+/// What the sensor saw of the table (points on it, a cell each) and from where: the free space
+/// a fitted shape must not fill.
+pub struct SeenTable<'a> {
+    pub points: &'a [Point],
+    pub sensor: Point,
+}
+
+/// How far inside a shape's surface (m) a line of sight must pass to count as seen through it:
+/// well above the range noise (`inlier_distance`, 4 mm), so that the table seen just past a
+/// real object's rim, or at its base, does not count.
+const SEEN_THROUGH_DEPTH: f32 = 0.01;
+
+/// Table cells seen through a shape before it is refused: more than one or two stray cells (a
+/// mislabelled point), fewer than any phantom worth refusing covers (a 1 cm cell each).
+const SEEN_THROUGH_CELLS: usize = 3;
+
+/// Whether the sensor saw at least `SEEN_THROUGH_CELLS` of the table through the shape's core
+/// (the shape less `SEEN_THROUGH_DEPTH` on every side). A few points of a rim or a corner fit
+/// an arc of a circle or sphere whose centre lies beside them, in space the sensor saw empty;
+/// the shape it stands for is not there, and as an occluder it would hide views for nothing.
+pub fn seen_through(primitive: &Primitive, seen: &SeenTable) -> bool {
+    if matches!(primitive, Primitive::Box { .. }) {
+        // A box encloses the points' own footprint: it is the last resort, kept as it is.
+        return false;
+    }
+    let core = primitive.inflated(-SEEN_THROUGH_DEPTH);
+    let (c, r) = core.bounding_sphere();
+    if r <= 0.0 {
+        return false;
+    }
+    let (s, c) = (seen.sensor.to_vector(), c.to_vector());
+    // A line of sight from the sensor to a point can only meet the core if it passes within
+    // the core's bounding ball: the exact test only for those.
+    let near_ball = |p: &Point| {
+        let d = p.to_vector() - s;
+        let t = ((c - s).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+        (s + d * t - c).norm_squared() <= r * r
+    };
+    seen.points
+        .iter()
+        .filter(|p| near_ball(p) && core.occludes(p, &seen.sensor, 0.0))
+        .take(SEEN_THROUGH_CELLS)
+        .count()
+        >= SEEN_THROUGH_CELLS
+}
+
 /// The primitive for an obstacle's points (`normals` gives theirs, asked for only when a
 /// cylinder is tried), and the share of inliers of the shape that was kept (1 for a box, which
-/// encloses every point).
+/// encloses every point). With `seen`, a sphere or cylinder that fits but that the sensor saw
+/// the table through ([`seen_through`]) gives way to the next shape.
 pub fn fit_primitive(
     points: &[Point],
     normals: impl FnOnce() -> Vec<Vector3<f32>>,
     table: &TablePlane,
+    seen: Option<&SeenTable>,
     params: &PrimitiveParams,
     seed: u64,
 ) -> (Primitive, f32) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let top = points.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max);
     if let Some((center, radius, share)) = fit_sphere(points, params, &mut rng) {
-        if share >= params.min_inlier_share {
-            let z_min = table.z_at(center.x, center.y);
-            return (
-                Primitive::Sphere {
-                    center: center.into(),
-                    radius,
-                    z_min,
-                    z_max: top,
-                },
-                share,
-            );
+        let sphere = Primitive::Sphere {
+            center: center.into(),
+            radius,
+            z_min: table.z_at(center.x, center.y),
+            z_max: top,
+        };
+        if share >= params.min_inlier_share && !seen.is_some_and(|s| seen_through(&sphere, s)) {
+            return (sphere, share);
         }
     }
     if let Some((center, radius, share)) = fit_cylinder(points, &normals(), params, &mut rng) {
-        if share >= params.min_inlier_share {
-            let z_min = table.z_at(center[0], center[1]);
-            return (
-                Primitive::Cylinder {
-                    center,
-                    radius,
-                    z_min,
-                    z_max: top,
-                },
-                share,
-            );
+        let cylinder = Primitive::Cylinder {
+            center,
+            radius,
+            z_min: table.z_at(center[0], center[1]),
+            z_max: top,
+        };
+        if share >= params.min_inlier_share && !seen.is_some_and(|s| seen_through(&cylinder, s)) {
+            return (cylinder, share);
         }
     }
     let rect = robust_footprint(points);
@@ -287,4 +330,65 @@ fn fit_cylinder(
     }
     let share = inliers_of(c, r).len() as f32 / side.len() as f32;
     Some((c, r, share))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A quarter of a can's wall (radius 5 cm, 2–14 cm high: no sphere fits it) facing a sensor in front and
+    /// above, with normals pointing outward.
+    fn quarter_wall() -> (Vec<Point>, Vec<Vector3<f32>>) {
+        let mut points = Vec::new();
+        let mut normals = Vec::new();
+        for i in 0..30 {
+            let a = -std::f32::consts::FRAC_PI_4 + i as f32 * std::f32::consts::FRAC_PI_2 / 29.0;
+            for j in 0..20 {
+                let z = 0.02 + j as f32 * 0.006;
+                points.push(Point::new(0.05 * a.cos(), 0.05 * a.sin(), z));
+                normals.push(Vector3::new(a.cos(), a.sin(), 0.0));
+            }
+        }
+        (points, normals)
+    }
+
+    fn fit(points: &[Point], normals: &[Vector3<f32>], seen: &[Point]) -> Primitive {
+        let table = TablePlane {
+            normal: Vector3::z(),
+            d: 0.0,
+        };
+        let seen = SeenTable {
+            points: seen,
+            sensor: Point::new(1.0, 0.0, 0.6),
+        };
+        let params = PrimitiveParams::default();
+        fit_primitive(points, || normals.to_vec(), &table, Some(&seen), &params, 7).0
+    }
+
+    #[test]
+    fn a_shape_the_sensor_saw_the_table_through_gives_way_to_a_box() {
+        let (points, normals) = quarter_wall();
+        // Nothing seen of the table: the arc is a cylinder.
+        let free = fit(&points, &normals, &[]);
+        assert!(
+            matches!(free, Primitive::Cylinder { radius, .. } if (radius - 0.05).abs() < 0.005),
+            "{free:?}"
+        );
+        // The table seen in 1 cm cells behind the wall, where the cylinder's far half would
+        // stand (a rim of a flat object, or a sliver of something else): not a cylinder.
+        let behind: Vec<Point> = (0..6)
+            .flat_map(|i| (0..6).map(move |j| (i, j)))
+            .map(|(i, j)| Point::new(-0.03 + i as f32 * 0.01, -0.03 + j as f32 * 0.01, 0.0))
+            .collect();
+        let refused = fit(&points, &normals, &behind);
+        assert!(matches!(refused, Primitive::Box { .. }), "{refused:?}");
+        // Table seen only in front of the wall, where a real can leaves it visible: kept.
+        let in_front: Vec<Point> = (0..6)
+            .map(|i| Point::new(0.08 + i as f32 * 0.01, 0.0, 0.0))
+            .collect();
+        assert!(matches!(
+            fit(&points, &normals, &in_front),
+            Primitive::Cylinder { .. }
+        ));
+    }
 }

@@ -12,11 +12,12 @@
 //! `cluster.rs` (Euclidean clusters of 1 cm voxel centroids over the KD-tree), `fit.rs` (sphere,
 //! cylinder, box), and `lib.rs::segment` which strings them together: classify each point (above
 //! the table / past the seen table's edge by at most `max_overhang` / table band / other),
-//! cluster (a cluster must stand on the seen table; what overhangs only joins one), let band points slightly above the plane inside an
-//! object's footprint join it (a pan's bottom is 4 mm up), join target pieces that an occluder cut
-//! apart (no larger than the cluster at the hint, the gap between them hidden by other
-//! primitives or by the target's own), fit the obstacles. Degenerate input is
-//! a `SegmentError`, never a panic.
+//! cluster (a cluster must stand on the seen table; what overhangs only joins one), let band
+//! points slightly above the plane inside an object's footprint join it (a pan's bottom is 4 mm
+//! up), join target pieces that an occluder cut apart (no larger than the cluster at the hint,
+//! the gap between them hidden by other primitives or by the target's own), and hand on the
+//! obstacles, a sphere or cylinder the sensor saw the table through replaced by the next shape.
+//! Degenerate input is a `SegmentError`, never a panic.
 //!
 //! `frame.rs`: the table frame of a cloud in its sensor's frame (the dominant plane by RANSAC, z
 //! up on the sensor's side, the table top at z = 0, the sensor on +x), for real clouds that come
@@ -316,7 +317,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     // Obstacles: a primitive each, fitted on a sample of the cluster's points. The target gets
     // one too: it only serves below, as an occluder (a handle whose junction the body hides
     // from the sensor is a piece cut off by the target itself).
-    let fit_cluster = |k: usize, m: &[usize]| -> (usize, Primitive, f32) {
+    let fit_cluster = |k: usize, m: &[usize], seen: Option<&fit::SeenTable>| {
         let cpts: Vec<Point> = m
             .iter()
             .step_by((m.len() / params.fit_points.max(1)).max(1))
@@ -329,13 +330,29 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         };
         let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
         let (primitive, fit_share) =
-            fit::fit_primitive(&cpts, normals, &plane, &params.primitives, seed);
+            fit::fit_primitive(&cpts, normals, &plane, seen, &params.primitives, seed);
         (k, primitive, fit_share)
+    };
+    // What goes out as an obstacle must not fill space the sensor saw empty (a rim's few points
+    // fit a circle beside them): such a sphere or cylinder gives way to the next shape. Only
+    // the obstacles handed on: the target and piece rules below keep the first fits, which
+    // they were made with (a piece's join can rest on its neighbour's sphere as an occluder).
+    let seen_table = fit::SeenTable {
+        points: &table_points,
+        sensor: input.sensor,
+    };
+    let settle = |k: usize, primitive: &Primitive, share: f32, indices: &[usize]| {
+        if fit::seen_through(primitive, &seen_table) {
+            let (_, primitive, share) = fit_cluster(k, indices, Some(&seen_table));
+            (primitive, share)
+        } else {
+            (*primitive, share)
+        }
     };
     let fitted: Vec<(usize, Primitive, f32)> = (0..clusters.len())
         .collect::<Vec<_>>()
         .par_iter()
-        .map(|&k| fit_cluster(k, &members[k]))
+        .map(|&k| fit_cluster(k, &members[k], None))
         .collect();
     // A container's inside seen over its rim joins the container, where asked (off by default:
     // `SegmenterParams::join_insides` says why).
@@ -356,7 +373,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                 .enumerate()
                 .map(|(new_k, &q)| {
                     let (_, primitive, share) = if took_inside(q) {
-                        fit_cluster(q, &members[new_k])
+                        fit_cluster(q, &members[new_k], None)
                     } else {
                         fitted[q]
                     };
@@ -422,10 +439,14 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     if !found {
         let obstacles = fitted
             .iter()
-            .map(|(k, primitive, fit_share)| Obstacle {
-                indices: std::mem::take(&mut members[*k]),
-                primitive: *primitive,
-                fit_share: *fit_share,
+            .map(|(k, primitive, fit_share)| {
+                let indices = std::mem::take(&mut members[*k]);
+                let (primitive, fit_share) = settle(*k, primitive, *fit_share, &indices);
+                Obstacle {
+                    indices,
+                    primitive,
+                    fit_share,
+                }
             })
             .collect();
         return Err(SegmentError::TargetNotFound {
@@ -467,10 +488,12 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         {
             target.extend_from_slice(&members[*k]);
         } else {
+            let indices = std::mem::take(&mut members[*k]);
+            let (primitive, fit_share) = settle(*k, primitive, *fit_share, &indices);
             obstacles.push(Obstacle {
-                indices: std::mem::take(&mut members[*k]),
-                primitive: *primitive,
-                fit_share: *fit_share,
+                indices,
+                primitive,
+                fit_share,
             });
         }
     }
@@ -718,6 +741,33 @@ mod tests {
             }
         }
         pts
+    }
+
+    #[test]
+    fn an_obstacle_handed_on_is_no_cylinder_the_table_was_seen_through() {
+        // The table seen everywhere, so also where a cylinder through the arc would stand.
+        let mut pts = table();
+        // The target: a can's front, facing the sensor on +x.
+        pts.extend(wall([0.1, 0.1], 0.04, -90..91, (0.005, 0.12)));
+        // An obstacle's few centimetres of rim: a 30° arc of a 6 cm circle, 8 cm high.
+        let first_arc = pts.len();
+        pts.extend(wall([-0.1, -0.15], 0.06, -15..16, (0.005, 0.08)));
+        let input = SegmenterInput {
+            points: &pts,
+            sensor: Point::new(0.8, 0.0, 0.6),
+            hint: Point::new(0.06, 0.1, 0.05),
+        };
+        let segments = segment(&input, &SegmenterParams::default()).expect("segments");
+        let arc = segments
+            .obstacles
+            .iter()
+            .find(|o| o.indices.iter().any(|&i| i >= first_arc))
+            .expect("the arc is an obstacle");
+        assert!(
+            matches!(arc.primitive, Primitive::Box { .. }),
+            "{:?}",
+            arc.primitive
+        );
     }
 
     #[test]
