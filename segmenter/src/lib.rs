@@ -183,7 +183,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         .collect();
     let of_class = |c: u8| -> Vec<usize> { (0..pts.len()).filter(|&i| class[i] == c).collect() };
     let above: Vec<usize> = (0..pts.len())
-        .filter(|&i| class[i] == ABOVE || class[i] == OVERHANG)
+        .filter(|&i| matches!(class[i], ABOVE | OVERHANG))
         .collect();
     let above_pts: Vec<Point> = above.iter().map(|&i| pts[i]).collect();
     let grid = VoxelGrid::new(&above_pts, params.voxel);
@@ -774,8 +774,8 @@ mod tests {
     fn a_handle_over_the_tables_unseen_corner_stays_with_its_object_and_nothing_else_joins() {
         // The table seen only where x > -0.2: the corner beyond is the object's shadow.
         let mut pts: Vec<Point> = table().into_iter().filter(|p| p.x > -0.2).collect();
-        // A can (its whole wall) near that edge, and a 12 cm bar (a pan's handle) from its wall out over the
-        // unseen part, 10 cm past the seen table's hull.
+        // A can (its whole wall) near that edge, and a 12 cm bar (a pan's handle) from its wall
+        // out over the unseen part, 10 cm past the seen table's hull.
         let can = wall([-0.14, 0.0], 0.04, -180..180, (0.005, 0.1));
         let mut handle = Vec::new();
         for i in 0..=40 {

@@ -98,10 +98,14 @@ fn subscribe(count: usize, raw: bool) {
 }
 
 fn main() {
-    if let Err(e) = bridge::ros2::localhost_only_from_env() {
-        eprintln!("dds_latency: {e:#}");
-        std::process::exit(2);
-    }
+    // Read once: both ends (this process and its child) build their participant from it.
+    let local = match bridge::ros2::localhost_only_from_env() {
+        Ok(local) => local,
+        Err(e) => {
+            eprintln!("dds_latency: {e:#}");
+            std::process::exit(2);
+        }
+    };
     let points = arg("--points", 300_000);
     let count = arg("--count", 50);
     let raw = std::env::args().any(|a| a == "--raw");
@@ -168,7 +172,6 @@ fn main() {
     let (p50, p90) = (q(&lat, 0.5), q(&lat, 0.9));
     let max = lat.last().copied();
     let write_p50 = q(&write_ms, 0.5);
-    let local = bridge::ros2::localhost_only_from_env().unwrap_or(false);
     if std::env::args().any(|a| a == "--json") {
         let num = |v: Option<f64>| v.map_or("null".to_string(), |v| format!("{v:.3}"));
         println!(
