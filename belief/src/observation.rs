@@ -1,6 +1,6 @@
 //! One observation as the belief sees it: the segments of a scan and where the camera was.
 
-use cloud::{voxel_downsample, Point, Primitive, RadiusGrid, VoxelMode};
+use cloud::{voxel_downsample, Occluders, Point, Primitive, RadiusGrid, VoxelMode};
 
 use crate::BeliefParams;
 use nalgebra::Isometry3;
@@ -133,6 +133,8 @@ pub struct Evidence<'a> {
     /// The target's points, asked whether one lies within `visibility.seen_radius`.
     pub target_near: RadiusGrid,
     pub obstacle_depth: ObservedDepth,
+    /// The observation's primitives, made ready for a sight line per model point.
+    pub occluders: Occluders,
 }
 
 impl<'a> Evidence<'a> {
@@ -144,6 +146,7 @@ impl<'a> Evidence<'a> {
                 obs.obstacle_points,
                 params.visibility.depth_cells,
             ),
+            occluders: Occluders::new(obs.primitives),
             obs,
         }
     }

@@ -2,7 +2,7 @@
 //! planner calls them on predicted observations.
 
 use cloud::pose::Lifted;
-use cloud::{Point, Pose2, Primitive};
+use cloud::{Point, Pose2};
 use nalgebra::Point3;
 use parry3d::query::Ray;
 
@@ -195,7 +195,7 @@ fn part_candidates(
     for &i in indices {
         let w = to_world.apply(&model.points[i]);
         if (all_in_view.is_none() && !obs.camera.in_view(&w))
-            || Primitive::any_occludes(obs.primitives, &w, &sensor, v.self_margin)
+            || evidence.occluders.block(&w, &sensor, v.self_margin)
             || evidence.obstacle_depth.hides(&w, v.depth_margin)
         {
             continue;

@@ -22,6 +22,6 @@ pub use nearest_grid::NearestGrid;
 pub use normals::estimate_normals;
 pub use point::{bounds, centroid, Point};
 pub use pose::Pose2;
-pub use primitives::Primitive;
+pub use primitives::{Occluders, Primitive};
 pub use radius_grid::RadiusGrid;
 pub use voxel::{voxel_downsample, VoxelGrid, VoxelMode};

@@ -158,7 +158,7 @@ fn rotate_to_box((s, c): (f32, f32), v: [f32; 2]) -> [f32; 2] {
 
 /// The straight line from a point to a sensor, less its first `end_margin` at the point (so
 /// that a surface point lying on a primitive's boundary does not occlude itself): what
-/// [`Primitive::any_occludes`] tests, worked out once for every primitive.
+/// [`Occluders::block`] tests, worked out once for every primitive.
 struct SightLine {
     start: Point3<f32>,
     dir: Vector3<f32>,
@@ -180,6 +180,86 @@ impl SightLine {
             dir,
             length: len - end_margin,
         })
+    }
+}
+
+/// Primitives made ready for many sight lines ([`Primitive::occludes`] for each, the same
+/// verdicts): a box's yaw turned into its sine and cosine once, and each shape's bounding ball,
+/// which a line that passes wide of it (most lines, past most obstacles) is not tested against.
+pub struct Occluders {
+    items: Vec<Occluder>,
+}
+
+struct Occluder {
+    primitive: Primitive,
+    turn: Option<(f32, f32)>,
+    centre: Vector3<f32>,
+    /// The bounding ball's radius with room for rounding (infinite for a shape that is not
+    /// finite: always tested).
+    reach: f32,
+}
+
+/// Room (relative, and absolute in m) past a bounding ball within which a line is still tested
+/// exactly: far above the rounding of a ray test at a metre, so that the ball never culls a
+/// line the shape blocks.
+const BALL_SLACK: (f32, f32) = (1e-4, 1e-4);
+
+impl Occluders {
+    pub fn new<'a>(primitives: impl IntoIterator<Item = &'a Primitive>) -> Self {
+        let items = primitives
+            .into_iter()
+            .map(|p| {
+                let (c, r) = p.bounding_sphere();
+                let finite = c.is_finite() && r.is_finite();
+                Occluder {
+                    primitive: *p,
+                    turn: match *p {
+                        Primitive::Box { yaw, .. } => Some(yaw.sin_cos()),
+                        _ => None,
+                    },
+                    centre: c.to_vector(),
+                    reach: if finite {
+                        r.abs() * (1.0 + BALL_SLACK.0) + BALL_SLACK.1
+                    } else {
+                        f32::INFINITY
+                    },
+                }
+            })
+            .collect();
+        Self { items }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Whether any of them blocks the straight line from `point` to `sensor`, its first
+    /// `end_margin` at the point not tested ([`Primitive::occludes`]).
+    pub fn block(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {
+        if self.items.is_empty() {
+            return false;
+        }
+        let Some(line) = SightLine::new(point, sensor, end_margin) else {
+            return false;
+        };
+        self.items.iter().any(|o| {
+            o.near(&line)
+                && (o.primitive)
+                    .ray_hit_turned(&line.start, &line.dir, line.length, o.turn)
+                    .is_some()
+        })
+    }
+}
+
+impl Occluder {
+    /// Whether the line passes within the bounding ball (and its slack).
+    fn near(&self, line: &SightLine) -> bool {
+        if self.reach == f32::INFINITY {
+            return true;
+        }
+        let oc = self.centre - line.start.coords;
+        let t = oc.dot(&line.dir).clamp(0.0, line.length);
+        (oc - line.dir * t).norm_squared() <= self.reach * self.reach
     }
 }
 
@@ -219,6 +299,17 @@ fn quadratic_interval(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
 impl Primitive {
     /// The interval of t for which `origin + t·dir` lies inside the primitive (closed set).
     pub fn ray_interval(&self, origin: &Point3<f32>, dir: &Vector3<f32>) -> Option<(f32, f32)> {
+        self.ray_interval_turned(origin, dir, None)
+    }
+
+    /// [`Self::ray_interval`], a box's yaw given as its (sine, cosine) when worked out already
+    /// (the same values: the verdicts are the same bits).
+    fn ray_interval_turned(
+        &self,
+        origin: &Point3<f32>,
+        dir: &Vector3<f32>,
+        turn: Option<(f32, f32)>,
+    ) -> Option<(f32, f32)> {
         match *self {
             Primitive::Sphere {
                 center,
@@ -255,7 +346,7 @@ impl Primitive {
                 z_max,
             } => {
                 // Into the box frame: rotate by −yaw about the footprint centre.
-                let turn = yaw.sin_cos();
+                let turn = turn.unwrap_or_else(|| yaw.sin_cos());
                 let local_o = rotate_to_box(turn, [origin.x - center[0], origin.y - center[1]]);
                 let local_d = rotate_to_box(turn, [dir.x, dir.y]);
                 let mut iv = slab_interval(origin.z, dir.z, z_min, z_max)?;
@@ -272,7 +363,17 @@ impl Primitive {
 
     /// First t ≥ 0 at which the ray enters (0 when it starts inside), if within `t_max`.
     pub fn ray_hit(&self, origin: &Point3<f32>, dir: &Vector3<f32>, t_max: f32) -> Option<f32> {
-        let (t0, t1) = self.ray_interval(origin, dir)?;
+        self.ray_hit_turned(origin, dir, t_max, None)
+    }
+
+    fn ray_hit_turned(
+        &self,
+        origin: &Point3<f32>,
+        dir: &Vector3<f32>,
+        t_max: f32,
+        turn: Option<(f32, f32)>,
+    ) -> Option<f32> {
+        let (t0, t1) = self.ray_interval_turned(origin, dir, turn)?;
         if t1 < 0.0 {
             return None;
         }
@@ -284,22 +385,18 @@ impl Primitive {
     /// millimetres at the point's end are not tested, so that a surface point lying on a
     /// primitive's boundary does not occlude itself.
     pub fn occludes(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {
-        Self::any_occludes(std::iter::once(self), point, sensor, end_margin)
+        Occluders::new([self]).block(point, sensor, end_margin)
     }
 
-    /// Whether any of `primitives` blocks that line ([`Self::occludes`] for each): the line is
-    /// worked out once for them all, and not at all when there is none.
+    /// Whether any of `primitives` blocks that line ([`Self::occludes`] for each). For many
+    /// lines against the same primitives, make [`Occluders`] once.
     pub fn any_occludes<'a>(
         primitives: impl IntoIterator<Item = &'a Primitive>,
         point: &Point,
         sensor: &Point,
         end_margin: f32,
     ) -> bool {
-        let mut primitives = primitives.into_iter().peekable();
-        primitives.peek().is_some()
-            && SightLine::new(point, sensor, end_margin).is_some_and(|line| {
-                primitives.any(|p| p.ray_hit(&line.start, &line.dir, line.length).is_some())
-            })
+        Occluders::new(primitives).block(point, sensor, end_margin)
     }
 
     /// Whether the point lies inside (boundary included).
@@ -347,6 +444,60 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn prepared_occluders_give_every_verdict_of_the_exact_ray_tests() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut r = |lo: f32, hi: f32| rng.random_range(lo..hi);
+        let mut blocked = 0;
+        for _ in 0..200 {
+            let prims: Vec<Primitive> = (0..4)
+                .map(|k| {
+                    let (x, y, z0) = (r(-0.3, 0.3), r(-0.3, 0.3), r(0.7, 0.8));
+                    let z1 = z0 + r(0.0, 0.3);
+                    match k % 3 {
+                        0 => Primitive::Sphere {
+                            center: [x, y, z0 + 0.05],
+                            radius: r(0.01, 0.1),
+                            z_min: z0,
+                            z_max: z1,
+                        },
+                        1 => Primitive::Cylinder {
+                            center: [x, y],
+                            radius: r(0.01, 0.1),
+                            z_min: z0,
+                            z_max: z1,
+                        },
+                        _ => Primitive::Box {
+                            center: [x, y],
+                            half_extents: [r(0.005, 0.1), r(0.005, 0.1)],
+                            yaw: r(-3.2, 3.2),
+                            z_min: z0,
+                            z_max: z1,
+                        },
+                    }
+                })
+                .collect();
+            let occluders = Occluders::new(&prims);
+            for _ in 0..200 {
+                let point = Point::new(r(-0.4, 0.4), r(-0.4, 0.4), r(0.7, 1.0));
+                let sensor = Point::new(r(-1.5, 1.5), r(-1.5, 1.5), r(1.0, 1.6));
+                let margin = r(0.0, 0.01);
+                let exact = SightLine::new(&point, &sensor, margin).is_some_and(|line| {
+                    prims
+                        .iter()
+                        .any(|p| p.ray_hit(&line.start, &line.dir, line.length).is_some())
+                });
+                assert_eq!(occluders.block(&point, &sensor, margin), exact);
+                blocked += exact as usize;
+            }
+        }
+        // Both verdicts are common, so the comparison says something.
+        assert!(
+            (2_000..38_000).contains(&blocked),
+            "{blocked} of 40000 blocked"
+        );
+    }
 
     fn shapes() -> Vec<Primitive> {
         vec![

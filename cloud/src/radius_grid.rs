@@ -119,6 +119,15 @@ impl RadiusGrid {
         out
     }
 
+    /// Calls `visit` with the index of every point within the radius of `q` (inclusive), in
+    /// the grid's order (by cell), without collecting them: for sums over a neighbourhood.
+    pub fn for_each_within(&self, q: &Point, mut visit: impl FnMut(u32)) {
+        self.visit_within(q, &mut |i| {
+            visit(i);
+            false
+        });
+    }
+
     /// Calls `found` with each point's index within the radius of `q` until it returns true;
     /// whether it did.
     fn visit_within(&self, q: &Point, found: &mut dyn FnMut(u32) -> bool) -> bool {

@@ -23,7 +23,7 @@ const HIDDEN: u8 = 2;
 const MAX_BINS: usize = 1 << 20;
 
 use belief::{Camera, ClassModel};
-use cloud::{Point, Pose2, Primitive};
+use cloud::{Occluders, Point, Pose2, Primitive};
 use nalgebra::{Point3, Vector3};
 use parry3d::query::Ray;
 use rayon::prelude::*;
@@ -276,13 +276,10 @@ impl<'a> Placed<'a> {
         sensor_obj.z -= self.table_z;
         // Only primitives near the lines of sight to this hypothesis can hide any of it.
         let (centre, reach) = self.model.bounding_ball(&self.pose, self.table_z);
-        let primitives: Vec<&Primitive> = primitives
-            .iter()
-            .filter(|p| {
-                let (c, r) = p.bounding_sphere();
-                distance_to_segment(&c, &sensor, &centre) <= r + reach
-            })
-            .collect();
+        let occluders = Occluders::new(primitives.iter().filter(|p| {
+            let (c, r) = p.bounding_sphere();
+            distance_to_segment(&c, &sensor, &centre) <= r + reach
+        }));
         let in_view = camera.ball_in_view(&centre, reach);
         if in_view == Some(false) {
             return vec![false; self.view.samples.len()];
@@ -303,7 +300,7 @@ impl<'a> Placed<'a> {
                 {
                     return false;
                 }
-                !Primitive::any_occludes(primitives.iter().copied(), &w, &sensor, margin)
+                !occluders.block(&w, &sensor, margin)
             })
             .collect()
     }

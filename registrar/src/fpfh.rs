@@ -2,7 +2,7 @@
 //! histograms of 11 bins over each point's radius neighbourhood, reweighted by the neighbours'
 //! own histograms.
 
-use cloud::{KdTree, Point};
+use cloud::{Point, RadiusGrid};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -51,31 +51,24 @@ fn pair_features(
 
 /// FPFH of every point. Each sub-histogram sums to 100 (PCL's scale), so features of views
 /// with different densities compare.
-pub fn fpfh(points: &[Point], normals: &[Vector3<f32>], tree: &KdTree, radius: f32) -> Vec<Fpfh> {
+pub fn fpfh(points: &[Point], normals: &[Vector3<f32>], radius: f32) -> Vec<Fpfh> {
     let every: Vec<usize> = (0..points.len()).collect();
-    fpfh_at(points, normals, tree, radius, &every)
+    fpfh_at(points, normals, radius, &every)
 }
 
 /// FPFH of the points `at` (indices into `points`), in their order, each exactly as [`fpfh`]
 /// gives it: only their own and their neighbours' simple histograms are made (a target's
 /// SAC-IA reads a hundred keypoints' features of a thousand or more points).
-pub fn fpfh_at(
-    points: &[Point],
-    normals: &[Vector3<f32>],
-    tree: &KdTree,
-    radius: f32,
-    at: &[usize],
-) -> Vec<Fpfh> {
+pub fn fpfh_at(points: &[Point], normals: &[Vector3<f32>], radius: f32, at: &[usize]) -> Vec<Fpfh> {
+    // Every neighbourhood has the one radius: a grid of cells that wide answers in a few reads.
+    let grid = RadiusGrid::new(points, radius);
     // The points whose simple histograms the features read: `at` and their neighbours, in
     // index order; `slot[i]` is point i's place among them.
     let mut slot = vec![u32::MAX; points.len()];
-    let at_neighbours: Vec<Vec<usize>> = at
-        .par_iter()
-        .map(|&i| tree.within(&points[i], radius))
-        .collect();
+    let at_neighbours: Vec<Vec<u32>> = at.par_iter().map(|&i| grid.within(&points[i])).collect();
     for (&i, list) in at.iter().zip(&at_neighbours) {
         slot[i] = 0;
-        list.iter().for_each(|&j| slot[j] = 0);
+        list.iter().for_each(|&j| slot[j as usize] = 0);
     }
     let support: Vec<usize> = (0..points.len()).filter(|&i| slot[i] == 0).collect();
     for (k, &i) in support.iter().enumerate() {
@@ -87,9 +80,10 @@ pub fn fpfh_at(
             let mut h = [0.0f32; FPFH_LEN];
             let p = points[i].to_vector();
             let mut n = 0usize;
-            for j in tree.within(&points[i], radius) {
+            grid.for_each_within(&points[i], |j| {
+                let j = j as usize;
                 if j == i {
-                    continue;
+                    return;
                 }
                 if let Some((a, f, t)) =
                     pair_features(&p, &normals[i], &points[j].to_vector(), &normals[j])
@@ -99,7 +93,7 @@ pub fn fpfh_at(
                     h[2 * BINS + bin(t, -std::f32::consts::PI, std::f32::consts::PI)] += 1.0;
                     n += 1;
                 }
-            }
+            });
             if n > 0 {
                 let s = 100.0 / n as f32;
                 h.iter_mut().for_each(|x| *x *= s);
@@ -113,7 +107,7 @@ pub fn fpfh_at(
             let mut h = spfh[slot[i] as usize];
             let mut acc = [0.0f32; FPFH_LEN];
             let mut wsum = 0.0f32;
-            for &j in neighbours {
+            for j in neighbours.iter().map(|&j| j as usize) {
                 if j == i {
                     continue;
                 }
@@ -183,11 +177,10 @@ mod tests {
                 })
             })
             .collect();
-        let tree = KdTree::new(&points);
-        let normals = cloud::estimate_normals(&points, &tree, 0.02, &Point::new(0.1, 0.1, 1.0));
-        let every = fpfh(&points, &normals, &tree, 0.03);
+        let normals = cloud::estimate_normals(&points, 0.02, &Point::new(0.1, 0.1, 1.0));
+        let every = fpfh(&points, &normals, 0.03);
         let at = [0, 17, 450, 451, 899, 17];
-        let some = fpfh_at(&points, &normals, &tree, 0.03, &at);
+        let some = fpfh_at(&points, &normals, 0.03, &at);
         assert_eq!(some.len(), at.len());
         for (k, &i) in at.iter().enumerate() {
             assert_eq!(some[k], every[i], "point {i}");
@@ -196,6 +189,6 @@ mod tests {
             every[0], every[450],
             "the patch's features must differ for the check to tell"
         );
-        assert!(fpfh_at(&points, &normals, &tree, 0.03, &[]).is_empty());
+        assert!(fpfh_at(&points, &normals, 0.03, &[]).is_empty());
     }
 }

@@ -4,7 +4,7 @@
 
 use std::sync::OnceLock;
 
-use cloud::{estimate_normals, voxel_downsample, KdTree, NearestGrid, Point, VoxelMode};
+use cloud::{estimate_normals, voxel_downsample, NearestGrid, Point, VoxelMode};
 use nalgebra::Vector3;
 use world::scene::{RobotStart, Scene, SceneObject, Table};
 use world::{Database, Pr2Params, RobotPose, SimWorld};
@@ -44,10 +44,9 @@ fn describe_some(
     keypoints_of: impl FnOnce(usize) -> Vec<usize>,
 ) -> Described {
     let (points, _) = voxel_downsample(points, params.voxel, VoxelMode::Centroid);
-    let tree = KdTree::new(&points);
-    let normals = estimate_normals(&points, &tree, params.normal_radius, sensor);
+    let normals = estimate_normals(&points, params.normal_radius, sensor);
     let keypoints = keypoints_of(points.len());
-    let features = fpfh_at(&points, &normals, &tree, params.feature_radius, &keypoints);
+    let features = fpfh_at(&points, &normals, params.feature_radius, &keypoints);
     Described {
         points,
         keypoints,

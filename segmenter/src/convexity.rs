@@ -14,7 +14,7 @@
 //! noise at an edge) joins the neighbouring part it shares most links with, and a part within
 //! the footprint of the parts around it that rise above it (a pan's bottom) joins them.
 
-use cloud::normals::plane_normal;
+use cloud::normals::{plane_normal, Moments};
 use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::Point;
 
@@ -368,50 +368,26 @@ pub fn voxel_normals(
     min_points: u32,
     max_curvature: f32,
 ) -> Vec<VoxelSurface> {
-    // Sums of p and of p pᵀ relative to the voxel's first point (f64: no cancellation).
-    let mut first: Vec<Option<Point>> = vec![None; voxels];
-    let mut count = vec![0u32; voxels];
-    let mut sum = vec![nalgebra::Vector3::<f64>::zeros(); voxels];
-    let mut outer = vec![nalgebra::Matrix3::<f64>::zeros(); voxels];
+    let mut moments: Vec<Option<Moments>> = vec![None; voxels];
     for (p, &v) in points.iter().zip(voxel_of) {
-        let Some(slot) = first.get_mut(v as usize) else {
-            continue;
-        };
-        let o = *slot.get_or_insert(*p);
-        let d = nalgebra::Vector3::new((p.x - o.x) as f64, (p.y - o.y) as f64, (p.z - o.z) as f64);
-        count[v as usize] += 1;
-        sum[v as usize] += d;
-        outer[v as usize] += d * d.transpose();
+        if let Some(slot) = moments.get_mut(v as usize) {
+            slot.get_or_insert_with(|| Moments::about(p)).add(p);
+        }
     }
-    (0..voxels)
+    moments
         .into_par_iter()
-        .map(|v| {
-            if count[v] < min_points.max(3) {
-                return VoxelSurface::Sparse;
-            }
-            let n = count[v] as f64;
-            let mean = sum[v] / n;
-            let cov = outer[v] / n - mean * mean.transpose();
-            let eig = nalgebra::SymmetricEigen::new(cov);
-            let Some((k, &low)) = eig
-                .eigenvalues
-                .iter()
-                .enumerate()
-                .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|m| {
+            let Some(plane) = m
+                .filter(|m| m.count() >= min_points.max(3) as usize)
+                .and_then(|m| m.plane())
             else {
                 return VoxelSurface::Sparse;
             };
-            let total = eig.eigenvalues.sum();
-            if total.is_nan() || total <= 0.0 {
-                return VoxelSurface::Sparse;
+            match plane.curvature() {
+                None => VoxelSurface::Sparse,
+                Some(c) if c > max_curvature as f64 => VoxelSurface::Crease,
+                Some(_) => VoxelSurface::Plane(plane.normal),
             }
-            if low / total > max_curvature as f64 {
-                return VoxelSurface::Crease;
-            }
-            let c = eig.eigenvectors.column(k);
-            Vector3::new(c[0] as f32, c[1] as f32, c[2] as f32)
-                .try_normalize(1e-12)
-                .map_or(VoxelSurface::Sparse, VoxelSurface::Plane)
         })
         .collect()
 }

@@ -4,7 +4,7 @@
 //! it.
 
 use cloud::planar::min_area_rect;
-use cloud::{Point, Primitive};
+use cloud::{Occluders, Point, Primitive};
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,9 +50,10 @@ pub fn seen_through(primitive: &Primitive, seen: &SeenTable) -> bool {
         let t = ((c - s).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
         (s + d * t - c).norm_squared() <= r * r
     };
+    let occluders = Occluders::new([&core]);
     seen.points
         .iter()
-        .filter(|p| near_ball(p) && core.occludes(p, &seen.sensor, 0.0))
+        .filter(|p| near_ball(p) && occluders.block(p, &seen.sensor, 0.0))
         .take(SEEN_THROUGH_CELLS)
         .count()
         >= SEEN_THROUGH_CELLS

@@ -43,7 +43,7 @@ pub mod params;
 pub mod table;
 
 use cloud::planar::{convex_hull, ConvexPolygon};
-use cloud::{estimate_normals, KdTree, Point, Primitive, VoxelGrid};
+use cloud::{estimate_normals, KdTree, Occluders, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
 pub use convexity::{ConvexityParams, VoxelSurface};
@@ -324,10 +324,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             .map(|&i| pts[i])
             .collect();
         // Only the cylinder needs normals: a sphere is tried first, without them.
-        let normals = || {
-            let tree = KdTree::new(&cpts);
-            estimate_normals(&cpts, &tree, params.normal_radius, &input.sensor)
-        };
+        let normals = || estimate_normals(&cpts, params.normal_radius, &input.sensor);
         let seed = params.seed ^ (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
         let (primitive, fit_share) =
             fit::fit_primitive(&cpts, normals, &plane, seen, &params.primitives, seed);
@@ -649,7 +646,8 @@ fn split_by_occlusion(
     }
     let a = target[a_idx];
     let steps = (gap / params.voxel).ceil() as usize;
-    let hidden = |s: &Point| Primitive::any_occludes(occluders.iter().copied(), s, sensor, 0.0);
+    let occluders = Occluders::new(occluders.iter().copied());
+    let hidden = |s: &Point| occluders.block(s, sensor, 0.0);
     let interior: Vec<Point> = (0..=steps)
         .map(|i| {
             let t = i as f32 / steps.max(1) as f32;
