@@ -74,33 +74,7 @@ pub fn fpfh_at(points: &[Point], normals: &[Vector3<f32>], radius: f32, at: &[us
     for (k, &i) in support.iter().enumerate() {
         slot[i] = k as u32;
     }
-    let spfh: Vec<Fpfh> = support
-        .par_iter()
-        .map(|&i| {
-            let mut h = [0.0f32; FPFH_LEN];
-            let p = points[i].to_vector();
-            let mut n = 0usize;
-            grid.for_each_within(&points[i], |j| {
-                let j = j as usize;
-                if j == i {
-                    return;
-                }
-                if let Some((a, f, t)) =
-                    pair_features(&p, &normals[i], &points[j].to_vector(), &normals[j])
-                {
-                    h[bin(a, -1.0, 1.0)] += 1.0;
-                    h[BINS + bin(f, -1.0, 1.0)] += 1.0;
-                    h[2 * BINS + bin(t, -std::f32::consts::PI, std::f32::consts::PI)] += 1.0;
-                    n += 1;
-                }
-            });
-            if n > 0 {
-                let s = 100.0 / n as f32;
-                h.iter_mut().for_each(|x| *x *= s);
-            }
-            h
-        })
-        .collect();
+    let spfh = simple_histograms(points, normals, &grid, &support, &slot);
     at.par_iter()
         .zip(&at_neighbours)
         .map(|(&i, neighbours)| {
@@ -138,6 +112,91 @@ pub fn fpfh_at(points: &[Point], normals: &[Vector3<f32>], radius: f32, at: &[us
         .collect()
 }
 
+/// The three bins of a pair's features.
+type PairBins = [u8; 3];
+
+fn pair_bins(p: &Point, np: &Vector3<f32>, q: &Point, nq: &Vector3<f32>) -> Option<PairBins> {
+    let (a, f, t) = pair_features(&p.to_vector(), np, &q.to_vector(), nq)?;
+    Some([
+        bin(a, -1.0, 1.0) as u8,
+        (BINS + bin(f, -1.0, 1.0)) as u8,
+        (2 * BINS + bin(t, -std::f32::consts::PI, std::f32::consts::PI)) as u8,
+    ])
+}
+
+/// The simple histogram (SPFH) of each of `support` (sorted; `slot[i]` is point i's place
+/// among them): its pairs with every neighbour within the grid's radius, binned and scaled to
+/// 100 per sub-histogram.
+///
+/// A pair's features do not depend on which end asks (the source is the end whose normal
+/// makes the smaller angle with the line between them, and swapping the ends negates the line
+/// exactly), so a pair of two support points is computed once, for both; only on an exact
+/// tie of the two angles does each end take itself as the source, and both are computed.
+fn simple_histograms(
+    points: &[Point],
+    normals: &[Vector3<f32>],
+    grid: &RadiusGrid,
+    support: &[usize],
+    slot: &[u32],
+) -> Vec<Fpfh> {
+    let in_support = |j: usize| slot[j] != u32::MAX;
+    // Per support point: its own pairs' bins, and what its pairs with later support points
+    // give those (their place among the support, the bins).
+    let per_point: Vec<(Vec<PairBins>, Vec<(u32, PairBins)>)> = support
+        .par_iter()
+        .map(|&i| {
+            let mut own = Vec::new();
+            let mut theirs = Vec::new();
+            grid.for_each_within(&points[i], |j| {
+                let j = j as usize;
+                let shared = in_support(j);
+                if j == i || (shared && j < i) {
+                    return;
+                }
+                let Some(bins) = pair_bins(&points[i], &normals[i], &points[j], &normals[j]) else {
+                    return;
+                };
+                own.push(bins);
+                if shared {
+                    // The line as `pair_features` normalises it, so that a tie is its tie.
+                    let mut d = points[j].to_vector() - points[i].to_vector();
+                    d /= d.norm();
+                    let tie = normals[i].dot(&d).abs() == normals[j].dot(&d).abs();
+                    let back = if tie {
+                        pair_bins(&points[j], &normals[j], &points[i], &normals[i])
+                    } else {
+                        Some(bins)
+                    };
+                    if let Some(back) = back {
+                        theirs.push((slot[j], back));
+                    }
+                }
+            });
+            (own, theirs)
+        })
+        .collect();
+    let mut counts = vec![([0u32; FPFH_LEN], 0u32); support.len()];
+    for (k, (own, theirs)) in per_point.iter().enumerate() {
+        for bins in own {
+            bins.iter().for_each(|&b| counts[k].0[b as usize] += 1);
+            counts[k].1 += 1;
+        }
+        for (to, bins) in theirs {
+            let c = &mut counts[*to as usize];
+            bins.iter().for_each(|&b| c.0[b as usize] += 1);
+            c.1 += 1;
+        }
+    }
+    counts
+        .into_iter()
+        .map(|(count, n)| {
+            // Counts as f32 are exact; scaled as a sum of ones would be.
+            let s = if n > 0 { 100.0 / n as f32 } else { 1.0 };
+            count.map(|c| c as f32 * s)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,6 +223,69 @@ mod tests {
                 assert_eq!(bin(v, lo, hi), by_floor(v, lo, hi), "{v} in [{lo}, {hi}]");
             }
         }
+    }
+
+    #[test]
+    fn simple_histograms_shared_by_pairs_are_those_of_each_point_alone() {
+        // A bumpy patch with a flat strip, where normals repeat and ties between the ends'
+        // angles happen.
+        let points: Vec<Point> = (0..25)
+            .flat_map(|i| {
+                (0..25).map(move |j| {
+                    let (x, y) = (i as f32 * 0.006, j as f32 * 0.006);
+                    let z = if i < 5 {
+                        0.0
+                    } else {
+                        0.01 * (40.0 * x).sin() * (25.0 * y).cos()
+                    };
+                    Point::new(x, y, z)
+                })
+            })
+            .collect();
+        let normals = cloud::estimate_normals(&points, 0.015, &Point::new(0.1, 0.1, 1.0));
+        let radius = 0.02;
+        let grid = RadiusGrid::new(&points, radius);
+        // Every third point is a support point, the rest only neighbours.
+        let support: Vec<usize> = (0..points.len()).step_by(3).collect();
+        let mut slot = vec![u32::MAX; points.len()];
+        support
+            .iter()
+            .enumerate()
+            .for_each(|(k, &i)| slot[i] = k as u32);
+        let shared = simple_histograms(&points, &normals, &grid, &support, &slot);
+        for (k, &i) in support.iter().enumerate() {
+            // Each point's own pairs, one by one, as the histogram is defined.
+            let mut h = [0.0f32; FPFH_LEN];
+            let mut n = 0;
+            for j in grid.within(&points[i]).into_iter().map(|j| j as usize) {
+                if j == i {
+                    continue;
+                }
+                if let Some(bins) = pair_bins(&points[i], &normals[i], &points[j], &normals[j]) {
+                    bins.iter().for_each(|&b| h[b as usize] += 1.0);
+                    n += 1;
+                }
+            }
+            if n > 0 {
+                h.iter_mut().for_each(|x| *x *= 100.0 / n as f32);
+            }
+            assert_eq!(shared[k], h, "point {i}");
+        }
+        // An exact tie of the two ends' angles with the line: each end is its own pair's
+        // source, and the two histograms differ.
+        let pair = [Point::new(0.0, 0.0, 0.0), Point::new(0.01, 0.0, 0.0)];
+        let tied = [Vector3::new(0.6, 0.0, 0.8), Vector3::new(0.6, 0.8, 0.0)];
+        let forth = pair_bins(&pair[0], &tied[0], &pair[1], &tied[1]);
+        let back = pair_bins(&pair[1], &tied[1], &pair[0], &tied[0]);
+        assert_ne!(forth, back);
+        let grid = RadiusGrid::new(&pair, radius);
+        let both = simple_histograms(&pair, &tied, &grid, &[0, 1], &[0, 1]);
+        let alone = |bins: Option<PairBins>| {
+            let mut h = [0.0f32; FPFH_LEN];
+            bins.unwrap().iter().for_each(|&b| h[b as usize] = 100.0);
+            h
+        };
+        assert_eq!(both, vec![alone(forth), alone(back)]);
     }
 
     #[test]
