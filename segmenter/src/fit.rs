@@ -10,6 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::params::PrimitiveParams;
+use crate::ransac::count_reaching;
 use crate::table::TablePlane;
 
 /// What the sensor saw of the table (points on it, a cell each) and from where: the free space
@@ -139,19 +140,6 @@ fn robust_footprint(points: &[Point]) -> cloud::planar::Rect {
         half_extents: [(u1 - u0) / 2.0, (v1 - v0) / 2.0],
         yaw: rect.yaw,
     }
-}
-
-/// How many of `0..n` pass `test`, or `None` as soon as fewer than `needed` can: a RANSAC
-/// draw that cannot beat the best so far stops being scored (the same best is found).
-fn count_reaching(n: usize, needed: usize, test: impl Fn(usize) -> bool) -> Option<usize> {
-    let mut count = 0;
-    for i in 0..n {
-        if count + (n - i) < needed {
-            return None;
-        }
-        count += test(i) as usize;
-    }
-    (count >= needed).then_some(count)
 }
 
 fn sphere_through(p: [&Point; 4]) -> Option<(Vector3<f32>, f32)> {

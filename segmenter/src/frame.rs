@@ -13,6 +13,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::ransac::count_reaching;
 use crate::SegmentError;
 
 /// How the dominant plane is searched.
@@ -73,10 +74,12 @@ pub fn table_frame(
             continue;
         };
         let d = -n.dot(&a);
-        let inliers = samples
-            .iter()
-            .filter(|p| (n.dot(&p.to_vector()) + d).abs() <= params.threshold)
-            .count();
+        let to_beat = best.map_or(0, |(_, _, m)| m + 1);
+        let Some(inliers) = count_reaching(samples.len(), to_beat, |i| {
+            (n.dot(&samples[i].to_vector()) + d).abs() <= params.threshold
+        }) else {
+            continue;
+        };
         if best.is_none_or(|(_, _, m)| inliers > m) {
             best = Some((n, d, inliers));
         }

@@ -40,6 +40,7 @@ pub mod convexity;
 pub mod fit;
 pub mod frame;
 pub mod params;
+mod ransac;
 pub mod table;
 
 use cloud::planar::{convex_hull, ConvexPolygon};
