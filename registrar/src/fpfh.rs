@@ -115,6 +115,10 @@ pub fn fpfh_at(points: &[Point], normals: &[Vector3<f32>], radius: f32, at: &[us
 /// The three bins of a pair's features.
 type PairBins = [u8; 3];
 
+/// A support point's pairs: its own bins, and what its pairs with later support points give
+/// those (their place among the support, the bins).
+type PointPairs = (Vec<PairBins>, Vec<(u32, PairBins)>);
+
 fn pair_bins(p: &Point, np: &Vector3<f32>, q: &Point, nq: &Vector3<f32>) -> Option<PairBins> {
     let (a, f, t) = pair_features(&p.to_vector(), np, &q.to_vector(), nq)?;
     Some([
@@ -140,9 +144,7 @@ fn simple_histograms(
     slot: &[u32],
 ) -> Vec<Fpfh> {
     let in_support = |j: usize| slot[j] != u32::MAX;
-    // Per support point: its own pairs' bins, and what its pairs with later support points
-    // give those (their place among the support, the bins).
-    let per_point: Vec<(Vec<PairBins>, Vec<(u32, PairBins)>)> = support
+    let per_point: Vec<PointPairs> = support
         .par_iter()
         .map(|&i| {
             let mut own = Vec::new();

@@ -21,7 +21,7 @@ mod tests {
 
     #[test]
     fn a_draw_is_counted_in_full_or_given_up_when_it_cannot_reach() {
-        let even = |i: usize| i % 2 == 0;
+        let even = |i: usize| i.is_multiple_of(2);
         assert_eq!(count_reaching(10, 0, even), Some(5));
         assert_eq!(count_reaching(10, 5, even), Some(5));
         assert_eq!(count_reaching(10, 6, even), None);
