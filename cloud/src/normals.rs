@@ -222,37 +222,18 @@ fn vector_in_complement(a: &Matrix3<f64>, w: &Vector3<f64>, lambda: f64) -> Vect
     };
     let v = w.cross(&u);
     let (au, av) = (a * u, a * v);
-    let (mut m00, mut m01, mut m11) = (u.dot(&au) - lambda, u.dot(&av), v.dot(&av) - lambda);
-    let (abs00, abs01, abs11) = (m00.abs(), m01.abs(), m11.abs());
-    if abs00 >= abs11 {
-        if abs00.max(abs01) == 0.0 {
-            return u;
-        }
-        if abs00 >= abs01 {
-            m01 /= m00;
-            m00 = 1.0 / (1.0 + m01 * m01).sqrt();
-            m01 *= m00;
-        } else {
-            m00 /= m01;
-            m01 = 1.0 / (1.0 + m00 * m00).sqrt();
-            m00 *= m01;
-        }
-        u * m01 - v * m00
+    let (m00, m01, m11) = (u.dot(&au) - lambda, u.dot(&av), v.dot(&av) - lambda);
+    // The null vector of the 2 × 2 matrix: orthogonal to its row with the larger entries.
+    let row = if m00.abs() >= m11.abs() {
+        [m00, m01]
     } else {
-        if abs11.max(abs01) == 0.0 {
-            return u;
-        }
-        if abs11 >= abs01 {
-            m01 /= m11;
-            m11 = 1.0 / (1.0 + m01 * m01).sqrt();
-            m01 *= m11;
-        } else {
-            m11 /= m01;
-            m01 = 1.0 / (1.0 + m11 * m11).sqrt();
-            m11 *= m01;
-        }
-        u * m11 - v * m01
+        [m01, m11]
+    };
+    let len = row[0].hypot(row[1]);
+    if len == 0.0 {
+        return u;
     }
+    u * (row[1] / len) - v * (row[0] / len)
 }
 
 #[cfg(test)]
