@@ -47,8 +47,9 @@ pub fn plane_normal(points: &[Point], indices: &[usize]) -> Option<Vector3<f32>>
     moments.plane().map(|plane| plane.normal)
 }
 
-/// The count, sum and sum of outer products of points taken about an origin near them (in
-/// f64: the covariance of a 2 cm neighbourhood a metre from the sensor loses nothing).
+/// The count, sum and sum of outer products of points taken about an origin near them: each
+/// difference from the origin in f32 (as the points are), the sums in f64, so that a 2 cm
+/// neighbourhood a metre from the sensor keeps its covariance.
 #[derive(Clone, Copy, Debug)]
 pub struct Moments {
     origin: Point,

@@ -276,14 +276,14 @@ impl<'a> Placed<'a> {
         sensor_obj.z -= self.table_z;
         // Only primitives near the lines of sight to this hypothesis can hide any of it.
         let (centre, reach) = self.model.bounding_ball(&self.pose, self.table_z);
-        let occluders = Occluders::new(primitives.iter().filter(|p| {
-            let (c, r) = p.bounding_sphere();
-            distance_to_segment(&c, &sensor, &centre) <= r + reach
-        }));
         let in_view = camera.ball_in_view(&centre, reach);
         if in_view == Some(false) {
             return vec![false; self.view.samples.len()];
         }
+        let occluders = Occluders::new(primitives.iter().filter(|p| {
+            let (c, r) = p.bounding_sphere();
+            distance_to_segment(&c, &sensor, &centre) <= r + reach
+        }));
         (0..self.view.samples.len())
             .map(|i| {
                 let w = self.world(i);

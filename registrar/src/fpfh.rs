@@ -227,15 +227,13 @@ mod tests {
         }
     }
 
-    #[test]
-    fn simple_histograms_shared_by_pairs_are_those_of_each_point_alone() {
-        // A bumpy patch with a flat strip, where normals repeat and ties between the ends'
-        // angles happen.
-        let points: Vec<Point> = (0..25)
+    /// An n × n grid `spacing` apart, bumped by 1 cm sines except its first `flat` rows.
+    fn bumpy_patch(n: usize, spacing: f32, flat: usize) -> Vec<Point> {
+        (0..n)
             .flat_map(|i| {
-                (0..25).map(move |j| {
-                    let (x, y) = (i as f32 * 0.006, j as f32 * 0.006);
-                    let z = if i < 5 {
+                (0..n).map(move |j| {
+                    let (x, y) = (i as f32 * spacing, j as f32 * spacing);
+                    let z = if i < flat {
                         0.0
                     } else {
                         0.01 * (40.0 * x).sin() * (25.0 * y).cos()
@@ -243,7 +241,14 @@ mod tests {
                     Point::new(x, y, z)
                 })
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn simple_histograms_shared_by_pairs_are_those_of_each_point_alone() {
+        // A bumpy patch with a flat strip, where normals repeat and ties between the ends'
+        // angles happen.
+        let points = bumpy_patch(25, 0.006, 5);
         let normals = cloud::estimate_normals(&points, 0.015, &Point::new(0.1, 0.1, 1.0));
         let radius = 0.02;
         let grid = RadiusGrid::new(&points, radius);
@@ -293,14 +298,7 @@ mod tests {
     #[test]
     fn the_features_of_some_points_are_those_of_every_point_at_them() {
         // A bumpy patch, so that the histograms differ from point to point.
-        let points: Vec<Point> = (0..30)
-            .flat_map(|i| {
-                (0..30).map(move |j| {
-                    let (x, y) = (i as f32 * 0.007, j as f32 * 0.007);
-                    Point::new(x, y, 0.01 * (40.0 * x).sin() * (25.0 * y).cos())
-                })
-            })
-            .collect();
+        let points = bumpy_patch(30, 0.007, 0);
         let normals = cloud::estimate_normals(&points, 0.02, &Point::new(0.1, 0.1, 1.0));
         let every = fpfh(&points, &normals, 0.03);
         let at = [0, 17, 450, 451, 899, 17];

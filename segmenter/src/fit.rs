@@ -39,22 +39,14 @@ pub fn seen_through(primitive: &Primitive, seen: &SeenTable) -> bool {
         return false;
     }
     let core = primitive.inflated(-SEEN_THROUGH_DEPTH);
-    let (c, r) = core.bounding_sphere();
-    if r <= 0.0 {
+    if core.bounding_sphere().1 <= 0.0 {
         return false;
     }
-    let (s, c) = (seen.sensor.to_vector(), c.to_vector());
-    // A line of sight from the sensor to a point can only meet the core if it passes within
-    // the core's bounding ball: the exact test only for those.
-    let near_ball = |p: &Point| {
-        let d = p.to_vector() - s;
-        let t = ((c - s).dot(&d) / d.norm_squared().max(1e-12)).clamp(0.0, 1.0);
-        (s + d * t - c).norm_squared() <= r * r
-    };
+    // Occluders tests exactly only the lines of sight that pass near the core's bounding ball.
     let occluders = Occluders::new([&core]);
     seen.points
         .iter()
-        .filter(|p| near_ball(p) && occluders.block(p, &seen.sensor, 0.0))
+        .filter(|p| occluders.block(p, &seen.sensor, 0.0))
         .take(SEEN_THROUGH_CELLS)
         .count()
         >= SEEN_THROUGH_CELLS
