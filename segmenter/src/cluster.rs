@@ -5,18 +5,75 @@ use cloud::planar::min_area_rect;
 use cloud::{KdTree, Point, RadiusGrid};
 use rayon::prelude::*;
 
+/// Lists kept one after another in one vector, list i at `items[offsets[i]..offsets[i + 1]]`:
+/// tens of thousands of short lists (a voxel's neighbours) without as many allocations.
+pub(crate) struct FlatLists<T> {
+    offsets: Vec<usize>,
+    items: Vec<T>,
+}
+
+impl<T> FlatLists<T> {
+    pub(crate) fn with_capacity(lists: usize) -> Self {
+        let mut offsets = Vec::with_capacity(lists + 1);
+        offsets.push(0);
+        Self {
+            offsets,
+            items: Vec::new(),
+        }
+    }
+
+    /// Appends the next list, which `fill` pushes onto the end of the items; returns it, to be
+    /// reordered in place.
+    pub(crate) fn push_with(&mut self, fill: impl FnOnce(&mut Vec<T>)) -> &mut [T] {
+        let start = self.items.len();
+        fill(&mut self.items);
+        self.offsets.push(self.items.len());
+        &mut self.items[start..]
+    }
+
+    /// Appends every list of `other`, in order.
+    fn append(&mut self, other: FlatLists<T>) {
+        let base = self.items.len();
+        self.offsets
+            .extend(other.offsets[1..].iter().map(|&o| base + o));
+        self.items.extend(other.items);
+    }
+
+    pub(crate) fn get(&self, i: usize) -> &[T] {
+        &self.items[self.offsets[i]..self.offsets[i + 1]]
+    }
+}
+
 /// Each point's neighbours within `radius` (itself included), found once and shared by the
 /// clustering, the gap split and the convexity split, each of which links at most this far.
 pub struct Neighbours {
     pub radius: f32,
-    lists: Vec<Vec<u32>>,
+    lists: FlatLists<u32>,
 }
+
+/// Points per parallel piece of [`Neighbours::new`]: each piece fills lists of its own.
+const NEIGHBOURS_CHUNK: usize = 1024;
 
 impl Neighbours {
     /// Each list in increasing index order.
     pub fn new(points: &[Point], radius: f32) -> Self {
         let grid = RadiusGrid::new(points, radius);
-        let lists = points.par_iter().map(|p| grid.within(p)).collect();
+        let pieces: Vec<FlatLists<u32>> = points
+            .par_chunks(NEIGHBOURS_CHUNK)
+            .map(|chunk| {
+                let mut lists = FlatLists::with_capacity(chunk.len());
+                for p in chunk {
+                    lists
+                        .push_with(|out| grid.for_each_within(p, |j| out.push(j)))
+                        .sort_unstable();
+                }
+                lists
+            })
+            .collect();
+        let mut lists = FlatLists::with_capacity(points.len());
+        for piece in pieces {
+            lists.append(piece);
+        }
         Self { radius, lists }
     }
 
@@ -29,7 +86,8 @@ impl Neighbours {
     ) -> impl Iterator<Item = u32> + 'a {
         let p = points[i];
         let all = r >= self.radius;
-        self.lists[i]
+        self.lists
+            .get(i)
             .iter()
             .copied()
             .filter(move |&j| all || points[j as usize].distance(&p) <= r)

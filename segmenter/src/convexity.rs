@@ -18,7 +18,7 @@ use cloud::normals::{plane_normal, Moments};
 use cloud::planar::{convex_hull, ConvexPolygon};
 use cloud::Point;
 
-use crate::cluster::{Dsu, Neighbours};
+use crate::cluster::{Dsu, FlatLists, Neighbours};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -158,28 +158,24 @@ fn split_one(
     let pts: Vec<Point> = cluster.iter().map(|&v| centroids[v as usize]).collect();
     // Each voxel's neighbours in this cluster, as positions in it (the cluster is sorted).
     let reach = params.link_distance.max(params.normal_radius);
-    let neighbours: Vec<Vec<usize>> = cluster
-        .par_iter()
-        .map(|&v| {
-            all_neighbours
-                .of(centroids, v as usize, reach)
-                .filter_map(|j| {
-                    let b = position[j as usize] as usize;
-                    (b < cluster.len() && cluster[b] == j).then_some(b)
-                })
-                .collect()
-        })
-        .collect();
-    let normals: Vec<Vector3<f32>> = pts
-        .par_iter()
-        .zip(&neighbours)
+    let mut near = FlatLists::with_capacity(cluster.len());
+    for &v in cluster {
+        near.push_with(|out| {
+            out.extend(
+                all_neighbours
+                    .of(centroids, v as usize, reach)
+                    .filter_map(|j| {
+                        let b = position[j as usize] as usize;
+                        (b < cluster.len() && cluster[b] == j).then_some(b)
+                    }),
+            )
+        });
+    }
+    let normals: Vec<Vector3<f32>> = (0..pts.len())
+        .into_par_iter()
         .zip(cluster)
-        .map(|((p, near), &v)| {
-            let close: Vec<usize> = near
-                .iter()
-                .copied()
-                .filter(|&j| pts[j].distance(p) <= params.normal_radius)
-                .collect();
+        .map(|(i, &v)| {
+            let p = &pts[i];
             let to_sensor = (sensor.to_vector() - p.to_vector())
                 .try_normalize(1e-12)
                 .unwrap_or_else(Vector3::z);
@@ -189,7 +185,16 @@ fn split_one(
                 Some(VoxelSurface::Plane(n)) => Some(*n),
                 _ => None,
             };
-            match own.or_else(|| plane_normal(&pts, &close)) {
+            let neighbourhood = || {
+                let close: Vec<usize> = near
+                    .get(i)
+                    .iter()
+                    .copied()
+                    .filter(|&j| pts[j].distance(p) <= params.normal_radius)
+                    .collect();
+                plane_normal(&pts, &close)
+            };
+            match own.or_else(neighbourhood) {
                 Some(n) if n.dot(&to_sensor) < 0.0 => -n,
                 Some(n) => n,
                 None => to_sensor,
@@ -204,12 +209,12 @@ fn split_one(
         .map(|&v| matches!(own_normals.get(v as usize), Some(VoxelSurface::Crease)))
         .collect();
     // Links (i < j) and their kind.
-    let links: Vec<(u32, u32, Link)> = neighbours
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(i, near)| {
+    let links: Vec<(u32, u32, Link)> = (0..pts.len())
+        .into_par_iter()
+        .flat_map_iter(|i| {
             let (pts, normals, creased) = (&pts, &normals, &creased);
-            near.iter()
+            near.get(i)
+                .iter()
                 .copied()
                 .filter(move |&j| j > i && pts[j].distance(&pts[i]) <= params.link_distance)
                 .map(move |j| {
@@ -282,7 +287,7 @@ fn split_one(
         }
     }
     let roots = (0..pts.len() as u32).filter(|&i| dsu.root(i) == i).count();
-    let isolated = (0..pts.len()).filter(|&i| neighbours[i].len() <= 1).count();
+    let isolated = (0..pts.len()).filter(|&i| near.get(i).len() <= 1).count();
     if roots <= 1 + isolated {
         // Nothing the cuts parted beyond voxels that had no neighbour anyway.
         return vec![cluster.to_vec()];
