@@ -8,6 +8,11 @@
 //! 10 ms slower in the graph than in one process, most of it in the kernel clearing pages.
 //! Raising both thresholds keeps freed blocks in the heap, ready for the next cycle, at the
 //! cost of holding the process's peak (tens of MiB: `vantage bench`'s peak MiB column).
+//!
+//! A fresh process still takes those faults once, in its first cycle (the segmenter's first
+//! view of scene 1: about 1,500). Writing the heap and the shared-memory samples at start
+//! took them out of the cycle but left the graph's first-view latency as it was, over 72
+//! cycles side by side, while doubling the segmenter's peak: not kept.
 
 /// Blocks up to this size come from the heap, and a free top up to this size stays.
 const KEEP_BYTES: i32 = 512 << 20;
