@@ -412,6 +412,11 @@ impl Level {
                     if j == NONE {
                         return None;
                     }
+                    // Neighbouring corners mostly hold the same point: its distance is the
+                    // best's already, and would change nothing.
+                    if j == best.0 {
+                        continue;
+                    }
                     let d = points[j as usize].distance_squared(q);
                     // The lower index among equals: the same answer whatever the order.
                     if d < best.1 || (d == best.1 && j < best.0) {
