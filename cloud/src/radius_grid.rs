@@ -111,10 +111,7 @@ impl RadiusGrid {
     /// `q` (inclusive), in increasing order.
     pub fn within(&self, q: &Point) -> Vec<u32> {
         let mut out = Vec::new();
-        self.visit_within(q, &mut |i| {
-            out.push(i);
-            false
-        });
+        self.for_each_within(q, |i| out.push(i));
         out.sort_unstable();
         out
     }

@@ -10,7 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::params::PrimitiveParams;
-use crate::ransac::count_reaching;
+use crate::ransac::count_beating;
 use crate::table::TablePlane;
 
 /// What the sensor saw of the table (points on it, a cell each) and from where: the free space
@@ -194,15 +194,12 @@ fn fit_sphere(
         if !plausible(r) {
             continue;
         }
-        let to_beat = best.map_or(0, |b| b.2 + 1);
-        let Some(n) = count_reaching(points.len(), to_beat, |i| inlier(i, &c, r)) else {
+        let Some(n) = count_beating(points.len(), best.map(|b| b.2), |i| inlier(i, &c, r)) else {
             continue;
         };
-        if best.is_none_or(|b| n > b.2) {
-            best = Some((c, r, n));
-            if n as f32 >= params.good_enough_share * points.len() as f32 {
-                break;
-            }
+        best = Some((c, r, n));
+        if n as f32 >= params.good_enough_share * points.len() as f32 {
+            break;
         }
     }
     let (c, r, _) = best?;
@@ -282,15 +279,13 @@ fn fit_cylinder(
         if !plausible(r) {
             continue;
         }
-        let to_beat = best.map_or(0, |b| b.2 + 1);
-        let Some(n) = count_reaching(side.len(), to_beat, |k| inlier(side[k], c, r)) else {
+        let Some(n) = count_beating(side.len(), best.map(|b| b.2), |k| inlier(side[k], c, r))
+        else {
             continue;
         };
-        if best.is_none_or(|b| n > b.2) {
-            best = Some((c, r, n));
-            if n as f32 >= params.good_enough_share * side.len() as f32 {
-                break;
-            }
+        best = Some((c, r, n));
+        if n as f32 >= params.good_enough_share * side.len() as f32 {
+            break;
         }
     }
     let (c, r, _) = best?;

@@ -13,7 +13,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::ransac::count_reaching;
+use crate::ransac::count_beating;
 use crate::SegmentError;
 
 /// How the dominant plane is searched.
@@ -74,15 +74,12 @@ pub fn table_frame(
             continue;
         };
         let d = -n.dot(&a);
-        let to_beat = best.map_or(0, |(_, _, m)| m + 1);
-        let Some(inliers) = count_reaching(samples.len(), to_beat, |i| {
+        let Some(inliers) = count_beating(samples.len(), best.map(|(_, _, m)| m), |i| {
             (n.dot(&samples[i].to_vector()) + d).abs() <= params.threshold
         }) else {
             continue;
         };
-        if best.is_none_or(|(_, _, m)| inliers > m) {
-            best = Some((n, d, inliers));
-        }
+        best = Some((n, d, inliers));
     }
     let (n, d, count) = best.ok_or_else(|| no_plane(0))?;
     let share = count as f32 / samples.len() as f32;

@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::params::SegmenterParams;
-use crate::ransac::count_reaching;
+use crate::ransac::count_beating;
 
 /// The plane n·p + d = 0 with n pointing up.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -65,15 +65,12 @@ pub fn find_table(
         if !(0.0..=params.max_object_height).contains(&below_hint) {
             continue;
         }
-        let to_beat = best.as_ref().map_or(0, |(_, n)| n + 1);
-        let Some(inliers) = count_reaching(samples.len(), to_beat, |i| {
+        let Some(inliers) = count_beating(samples.len(), best.map(|(_, n)| n), |i| {
             plane.height_of(&samples[i]).abs() <= params.plane_threshold
         }) else {
             continue;
         };
-        if best.is_none_or(|(_, n)| inliers > n) {
-            best = Some((plane, inliers));
-        }
+        best = Some((plane, inliers));
     }
     let (plane, _) = best?;
     let inlier_idx: Vec<usize> = (0..samples.len())
