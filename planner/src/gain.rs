@@ -111,6 +111,92 @@ pub fn expected_gain(p: &[f64], weight: impl Fn(usize, usize) -> f32) -> f64 {
     gain
 }
 
+/// Hypotheses holding less than this share of the mass between them may be left out of a first
+/// prediction that bounds Δ (see [`Bounds`]): most of a plan's work goes to hypotheses the
+/// belief has all but ruled out, which can change Δ only by what their mass allows.
+const LIGHT_SHARE: f64 = 0.05;
+
+/// Room for rounding in the bounds, as a share of the mass: far above the error of summing a
+/// few hundred terms in f64, far below any difference in Δ that decides a choice.
+const BOUND_SLACK: f64 = 1e-12;
+
+/// Bounds on Δ(a) (eq. 21–23, as [`expected_gain`] sums it) from a prediction over the heavy
+/// hypotheses alone (those holding all but [`LIGHT_SHARE`] of the mass), for a choice that
+/// needs the exact Δ only of the actions that could win. With every weight in [0, 1], the
+/// heavy pairs' terms are the heavy prediction's Δ scaled by their share of the mass, and every
+/// pair with a light member adds between nothing and all its mass.
+pub struct Bounds {
+    /// The heavy hypotheses (indices into `p`, in order).
+    pub heavy: Vec<usize>,
+    /// The heavy hypotheses' share of the mass.
+    share: f64,
+    /// The most the pairs with a light member can add to Δ.
+    light_most: f64,
+    slack: f64,
+}
+
+impl Bounds {
+    /// `None` when no hypothesis is light enough to leave out (every one is then predicted).
+    pub fn new(p: &[f64]) -> Option<Self> {
+        let mass: f64 = p.iter().sum();
+        if !(mass > 0.0 && mass.is_finite()) {
+            return None;
+        }
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by(|&a, &b| p[b].total_cmp(&p[a]));
+        let mut heavy = Vec::new();
+        let mut held = 0.0;
+        for &k in &order {
+            if held >= (1.0 - LIGHT_SHARE) * mass {
+                break;
+            }
+            held += p[k];
+            heavy.push(k);
+        }
+        if heavy.len() == p.len() {
+            return None;
+        }
+        heavy.sort_unstable();
+        let heavy_mass: f64 = heavy.iter().map(|&k| p[k]).sum();
+        // Σ_φ p_φ/M Σ_{ψ≠φ} p_ψ over every pair, less over the heavy pairs.
+        let every: f64 = p.iter().map(|&q| q / mass * (mass - q)).sum();
+        let heavy_pairs: f64 = heavy
+            .iter()
+            .map(|&k| p[k] / mass * (heavy_mass - p[k]))
+            .sum();
+        let light_most = every - heavy_pairs;
+        Some(Self {
+            heavy,
+            share: heavy_mass / mass,
+            light_most: light_most.max(0.0),
+            slack: BOUND_SLACK * mass,
+        })
+    }
+
+    /// The least Δ can be, given the heavy prediction's Δ.
+    pub fn lower(&self, heavy_gain: f64) -> f64 {
+        heavy_gain * self.share - self.slack
+    }
+
+    /// The most Δ can be, given the heavy prediction's Δ.
+    pub fn upper(&self, heavy_gain: f64) -> f64 {
+        heavy_gain * self.share + self.light_most + self.slack
+    }
+}
+
+/// The actions that could have the greatest Δ per cost above `floor`, given bounds on their Δ:
+/// all but those whose most per cost is below the best least per cost of an action above the
+/// floor.
+pub fn could_win(lower: &[f64], upper: &[f64], costs: &[f64], floor: f64) -> Vec<usize> {
+    let best_least = (0..costs.len())
+        .filter(|&k| lower[k] > floor)
+        .map(|k| lower[k] / costs[k])
+        .fold(f64::NEG_INFINITY, f64::max);
+    (0..costs.len())
+        .filter(|&k| upper[k] > floor && upper[k] / costs[k] >= best_least)
+        .collect()
+}
+
 /// What one action would show of one hypothesis.
 struct ViewSummary {
     /// Samples visible now and never before.
@@ -219,4 +305,95 @@ fn distances(pred: &Prediction, needed: &[Vec<bool>], cap: f32) -> Distances {
         })
         .collect();
     Distances { n, table }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The first of the greatest Δ per cost above `floor` among `actions`, as greedy takes it.
+    fn best(actions: &[usize], gain: &[f64], costs: &[f64], floor: f64) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for &k in actions.iter().filter(|&&k| gain[k] > floor) {
+            let ratio = gain[k] / costs[k];
+            if best.is_none_or(|b| ratio > b.1) {
+                best = Some((k, ratio));
+            }
+        }
+        best.map(|b| b.0)
+    }
+
+    #[test]
+    fn the_heavy_prediction_bounds_every_gain_and_the_actions_that_could_win_hold_the_best() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut bounded, mut pruned) = (0, 0);
+        for _ in 0..3000 {
+            let n = rng.random_range(1..14);
+            let heavy_n = rng.random_range(1..=n);
+            // A few hypotheses holding most of the mass, the rest all but ruled out (some
+            // instances have none: nothing is then left out).
+            let mut p: Vec<f64> = (0..n)
+                .map(|k| match k < heavy_n {
+                    true => rng.random_range(0.05..1.0),
+                    false => rng.random_range(0.0..0.003),
+                })
+                .collect();
+            p.rotate_left(rng.random_range(0..n));
+            let actions = rng.random_range(1..40);
+            // Weights in [0, 1], the ends included (a view that shows nothing new weighs 1).
+            let w: Vec<Vec<f32>> = (0..actions)
+                .map(|_| {
+                    (0..n * n)
+                        .map(|_| match rng.random_range(0..6) {
+                            0 => 0.0,
+                            1 => 1.0,
+                            _ => rng.random::<f32>(),
+                        })
+                        .collect()
+                })
+                .collect();
+            let costs: Vec<f64> = (0..actions).map(|_| rng.random_range(1.0..12.0)).collect();
+            let mass: f64 = p.iter().sum();
+            let floor = rng.random_range(0.0..0.3) * mass;
+            let exact: Vec<f64> = (w.iter())
+                .map(|w| expected_gain(&p, |i, j| w[i * n + j]))
+                .collect();
+            let Some(bounds) = Bounds::new(&p) else {
+                continue;
+            };
+            bounded += 1;
+            let h = &bounds.heavy;
+            let heavy_p: Vec<f64> = h.iter().map(|&k| p[k]).collect();
+            let heavy_gain: Vec<f64> = (w.iter())
+                .map(|w| expected_gain(&heavy_p, |i, j| w[h[i] * n + h[j]]))
+                .collect();
+            let lower: Vec<f64> = heavy_gain.iter().map(|&g| bounds.lower(g)).collect();
+            let upper: Vec<f64> = heavy_gain.iter().map(|&g| bounds.upper(g)).collect();
+            for k in 0..actions {
+                assert!(
+                    lower[k] <= exact[k] && exact[k] <= upper[k],
+                    "{p:?}, action {k}"
+                );
+            }
+            let open = could_win(&lower, &upper, &costs, floor);
+            pruned += (open.len() < actions) as usize;
+            let all: Vec<usize> = (0..actions).collect();
+            assert_eq!(
+                best(&open, &exact, &costs, floor),
+                best(&all, &exact, &costs, floor),
+                "{p:?}"
+            );
+        }
+        assert!(
+            bounded > 1000,
+            "only {bounded} instances left a hypothesis out"
+        );
+        assert!(
+            pruned > 500,
+            "only {pruned} of {bounded} left an action out"
+        );
+        println!("{pruned} of {bounded} left an action out");
+    }
 }

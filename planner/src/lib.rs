@@ -165,7 +165,6 @@ impl<'m> Planner<'m> {
         }
     }
 
-    /// Δ(a) for moving to each of `to` (eq. 21–23).
     /// The hypotheses a prediction weighs: those holding at least `min_share` of the mass.
     pub(crate) fn taking_part<'s>(&self, s: &'s Situation) -> Vec<&'s Hypothesis> {
         let mass = s.belief.mass();
@@ -174,15 +173,20 @@ impl<'m> Planner<'m> {
             .collect()
     }
 
+    /// Δ(a) for moving to each of `to` (eq. 21–23).
     pub fn expected_gains(&self, s: &Situation, to: &[RobotPose]) -> Vec<f64> {
-        let taking_part = self.taking_part(s);
+        self.gains_over(s, &self.taking_part(s), to)
+    }
+
+    /// Δ(a) for each of `to`, predicted over `hypotheses` alone (their mass normalising).
+    fn gains_over(&self, s: &Situation, hypotheses: &[&Hypothesis], to: &[RobotPose]) -> Vec<f64> {
         let past: Vec<Camera> = s
             .history
             .iter()
             .map(|&r| self.camera_at(s.rig, r))
             .collect();
         let prediction = gain::Prediction {
-            placed: taking_part
+            placed: hypotheses
                 .iter()
                 .map(|h| {
                     Placed::new(
@@ -193,7 +197,7 @@ impl<'m> Planner<'m> {
                     )
                 })
                 .collect(),
-            p: taking_part.iter().map(|h| h.p).collect(),
+            p: hypotheses.iter().map(|h| h.p).collect(),
             primitives: s.primitives,
             past: &past,
         };
@@ -403,18 +407,61 @@ impl<'m> Planner<'m> {
     /// choice does not depend on the thread count.
     fn greedy(&self, s: &Situation, grid: &[Action], here: RobotPose) -> Option<(RobotPose, f64)> {
         let to: Vec<RobotPose> = grid.iter().map(|a| a.robot).collect();
-        let gains = self.expected_gains(s, &to);
+        let costs: Vec<f64> = (to.iter())
+            .map(|&robot| cost(here, robot, &self.params.cost) as f64)
+            .collect();
         let floor = self.params.min_gain * s.belief.mass();
+        let gains = self.gains_that_could_win(s, &to, &costs, floor);
         let mut best: Option<(RobotPose, f64, f64)> = None;
-        for (&robot, &g) in to.iter().zip(&gains) {
-            if g <= floor {
+        for ((&robot, &c), g) in to.iter().zip(&costs).zip(gains) {
+            let Some(g) = g.filter(|&g| g > floor) else {
                 continue;
-            }
-            let ratio = g / cost(here, robot, &self.params.cost) as f64;
+            };
+            let ratio = g / c;
             if best.is_none_or(|b| ratio > b.2) {
                 best = Some((robot, g, ratio));
             }
         }
         best.map(|(r, g, _)| (r, g))
+    }
+
+    /// Δ(a) for each of `to` that could have the greatest Δ per cost (`costs`) above `floor`,
+    /// `None` for the others: [`gain::Bounds`] from the hypotheses that hold most of the mass,
+    /// then the exact Δ (that of [`Self::expected_gains`], bit for bit) of the actions whose
+    /// bound reaches the best. The same choice as over every action's Δ, for a fraction of
+    /// the work when the belief has all but ruled out most hypotheses.
+    fn gains_that_could_win(
+        &self,
+        s: &Situation,
+        to: &[RobotPose],
+        costs: &[f64],
+        floor: f64,
+    ) -> Vec<Option<f64>> {
+        let taking_part = self.taking_part(s);
+        let p: Vec<f64> = taking_part.iter().map(|h| h.p).collect();
+        // The bounds hold while every predicted weight lies in [0, 1] and costs are positive.
+        let b = &self.belief_params;
+        let bounded = b.e_t > 0.0
+            && (0.0..=1.0).contains(&b.epsilon_p)
+            && costs.iter().all(|&c| c > 0.0 && c.is_finite());
+        let Some(bounds) = gain::Bounds::new(&p).filter(|_| bounded) else {
+            return (self.gains_over(s, &taking_part, to).into_iter())
+                .map(Some)
+                .collect();
+        };
+        let heavy: Vec<&Hypothesis> = bounds.heavy.iter().map(|&k| taking_part[k]).collect();
+        let heavy_gains = self.gains_over(s, &heavy, to);
+        let lower: Vec<f64> = heavy_gains.iter().map(|&g| bounds.lower(g)).collect();
+        let upper: Vec<f64> = heavy_gains.iter().map(|&g| bounds.upper(g)).collect();
+        let open = gain::could_win(&lower, &upper, costs, floor);
+        let open_to: Vec<RobotPose> = open.iter().map(|&k| to[k]).collect();
+        let mut gains = vec![None; to.len()];
+        for (k, g) in open
+            .into_iter()
+            .zip(self.gains_over(s, &taking_part, &open_to))
+        {
+            gains[k] = Some(g);
+        }
+        gains
     }
 }

@@ -224,3 +224,67 @@ fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_givi
     };
     assert!(why.contains("that no view has shown"), "{why}");
 }
+
+/// Greedy predicts in full only the views that could win (the hypotheses the first update all
+/// but ruled out bound Δ, `gain::Bounds`): its choice and its Δ are those of the argmax over
+/// every view's full Δ per cost. Scene 3's first view leaves four of sixteen hypotheses with
+/// nearly all the mass.
+#[test]
+fn greedy_over_the_views_that_could_win_chooses_as_over_every_view() {
+    use registrar::{Registrar, RegistrarParams};
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let scene = builtin_scene("scene3").unwrap();
+    let pr2 = Pr2Params::default();
+    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
+    let start = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    let v = common::view(&sim, &scene, &db, start, 0).unwrap();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let mut belief = Belief::spawn(&common::candidates(&reg, &v), &models, &params);
+    belief.update(&v.observation(), &models, &params);
+    let mass = belief.mass();
+    let light = (belief.hypotheses.iter())
+        .filter(|h| h.p / mass < 0.01)
+        .count();
+    assert!(light >= 4, "{light} hypotheses all but ruled out");
+    let planner = Planner::new(
+        &models,
+        pr2.camera.clone(),
+        PlannerParams::default(),
+        params,
+    );
+    let rig = Rig::of(&scene, &pr2);
+    let history = [start];
+    let situation = Situation {
+        belief: &belief,
+        primitives: &v.primitives,
+        table_z: v.table_z,
+        history: &history,
+        rig: &rig,
+        target_size: None,
+        target_views: history.len(),
+    };
+    let grid: Vec<RobotPose> = planner.actions(&history).iter().map(|a| a.robot).collect();
+    let gains = planner.expected_gains(&situation, &grid);
+    let floor = planner.params.min_gain * mass;
+    let mut best: Option<(RobotPose, f64, f64)> = None;
+    for (&robot, &g) in grid.iter().zip(&gains).filter(|(_, &g)| g > floor) {
+        let ratio = g / planner::cost(start, robot, &planner.params.cost) as f64;
+        if best.is_none_or(|b| ratio > b.2) {
+            best = Some((robot, g, ratio));
+        }
+    }
+    let (to, gain, _) = best.expect("a view worth taking");
+    match planner.next(&situation) {
+        planner::Command::Move {
+            to: chosen,
+            expected_gain,
+            ..
+        } => assert_eq!((chosen, expected_gain), (to, gain)),
+        other => panic!("expected a move to {to:?}, got {other:?}"),
+    }
+}
