@@ -13,9 +13,10 @@
 //! it, self-occlusion looked up per direction bin in the object frame and cast once per sample
 //! and bin, on demand, then kept; primitives near the lines of sight); `gain.rs` (Δ(a), eq.
 //! 21–23 with the normalised belief, on what a view would show that no earlier view showed;
-//! `expected_gain` is the sum itself); `search.rs` (while no view has shown the target: the
-//! view expected to show most of the hint's place per cost); `optimal.rs` (small abstract instances of the problem:
-//! greedy against the optimal adaptive policy by memoised exhaustive search, and §IV-C's bound);
+//! `expected_gain` is the sum itself; `Bounds` bound it from the hypotheses holding most of
+//! the mass, so that greedy predicts in full only the views that could win); `search.rs`
+//! (while no view has shown the target: the view expected to show most of the hint's place per
+//! cost); `optimal.rs` (small abstract instances of the problem: greedy against the optimal adaptive policy by memoised exhaustive search, and §IV-C's bound);
 //! `lib.rs::Planner::next`: grasp when settled (from where the robot stands, else the nearest
 //! grid pose that reaches), a verification view when only the handle is unconfirmed, else the
 //! policy (greedy argmax Δ/c, BFS, random) or give up.
