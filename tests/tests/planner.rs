@@ -8,20 +8,76 @@ use planner::{Planner, PlannerParams, Situation};
 use world::truth::target_coverage;
 use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, SimWorld};
 
-#[test]
-fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
+/// A built-in scene, the robot at its start, and the view it has from there.
+struct FirstView {
+    db: Database,
+    models: Vec<belief::ClassModel>,
+    scene: world::Scene,
+    pr2: Pr2Params,
+    sim: SimWorld,
+    start: RobotPose,
+    view: common::View,
+}
+
+fn first_view(scene: &str) -> FirstView {
     let db = Database::builtin();
     let models = class_models(&db);
-    let params = BeliefParams::default();
-    let scene = builtin_scene("scene1").unwrap();
+    let scene = builtin_scene(scene).unwrap();
     let pr2 = Pr2Params::default();
     let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
     let start = RobotPose {
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
-    // The obstacles as the segmenter sees them from the start.
-    let first = common::view(&sim, &scene, &db, start, 0).unwrap();
+    let view = common::view(&sim, &scene, &db, start, 0).unwrap();
+    FirstView {
+        db,
+        models,
+        scene,
+        pr2,
+        sim,
+        start,
+        view,
+    }
+}
+
+impl FirstView {
+    fn planner(&self) -> Planner<'_> {
+        Planner::new(
+            &self.models,
+            self.pr2.camera.clone(),
+            PlannerParams::default(),
+            BeliefParams::default(),
+        )
+    }
+
+    fn rig(&self) -> Rig {
+        Rig::of(&self.scene, &self.pr2)
+    }
+}
+
+/// The planner's situation after `view`, observed from `history`.
+fn after<'a>(
+    belief: &'a Belief,
+    view: &'a common::View,
+    rig: &'a Rig,
+    history: &'a [RobotPose],
+) -> Situation<'a> {
+    Situation {
+        belief,
+        primitives: &view.primitives,
+        table_z: view.table_z,
+        history,
+        rig,
+        target_size: None,
+        target_views: history.len(),
+    }
+}
+
+#[test]
+fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
+    let f = first_view("scene1");
+    let (db, models, scene, start) = (&f.db, &f.models, &f.scene, f.start);
     // Constructed: the true pan at eight rotations about its axis, and a bowl where it is.
     let pan = db.index_of("frying_pan").unwrap();
     let bowl = db.index_of("bowl").unwrap();
@@ -34,23 +90,10 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
         .collect();
     poses.push((bowl, truth));
     let belief = Belief::uniform(&poses);
-    let planner = Planner::new(
-        &models,
-        pr2.camera.clone(),
-        PlannerParams::default(),
-        params,
-    );
-    let rig = Rig::of(&scene, &pr2);
+    let planner = f.planner();
+    let rig = f.rig();
     let history = [start];
-    let situation = Situation {
-        belief: &belief,
-        primitives: &first.primitives,
-        table_z: first.table_z,
-        history: &history,
-        rig: &rig,
-        target_size: None,
-        target_views: history.len(),
-    };
+    let situation = after(&belief, &f.view, &rig, &history);
     let here = planner.expected_gains(&situation, &[start]);
     assert_eq!(
         here,
@@ -63,7 +106,7 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
     // What each view really shows of the true pan's handle.
     let handle: Vec<f32> = grid
         .iter()
-        .map(|&r| target_coverage(&sim.scan(r, 1), &sim, &scene, &db, 0.006).seen_asymmetric)
+        .map(|&r| target_coverage(&f.sim.scan(r, 1), &f.sim, scene, db, 0.006).seen_asymmetric)
         .collect();
     for ((r, g), h) in grid.iter().zip(&gains).zip(&handle) {
         println!(
@@ -232,42 +275,21 @@ fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_givi
 #[test]
 fn greedy_over_the_views_that_could_win_chooses_as_over_every_view() {
     use registrar::{Registrar, RegistrarParams};
-    let db = Database::builtin();
-    let models = class_models(&db);
+    let f = first_view("scene3");
+    let (models, start) = (&f.models, f.start);
     let params = BeliefParams::default();
-    let scene = builtin_scene("scene3").unwrap();
-    let pr2 = Pr2Params::default();
-    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
-    let start = RobotPose {
-        theta: scene.robot.theta,
-        torso: scene.robot.torso,
-    };
-    let v = common::view(&sim, &scene, &db, start, 0).unwrap();
-    let reg = Registrar::new(&db, RegistrarParams::default());
-    let mut belief = Belief::spawn(&common::candidates(&reg, &v), &models, &params);
-    belief.update(&v.observation(), &models, &params);
+    let reg = Registrar::new(&f.db, RegistrarParams::default());
+    let mut belief = Belief::spawn(&common::candidates(&reg, &f.view), models, &params);
+    belief.update(&f.view.observation(), models, &params);
     let mass = belief.mass();
     let light = (belief.hypotheses.iter())
         .filter(|h| h.p / mass < 0.01)
         .count();
     assert!(light >= 4, "{light} hypotheses all but ruled out");
-    let planner = Planner::new(
-        &models,
-        pr2.camera.clone(),
-        PlannerParams::default(),
-        params,
-    );
-    let rig = Rig::of(&scene, &pr2);
+    let planner = f.planner();
+    let rig = f.rig();
     let history = [start];
-    let situation = Situation {
-        belief: &belief,
-        primitives: &v.primitives,
-        table_z: v.table_z,
-        history: &history,
-        rig: &rig,
-        target_size: None,
-        target_views: history.len(),
-    };
+    let situation = after(&belief, &f.view, &rig, &history);
     let grid: Vec<RobotPose> = planner.actions(&history).iter().map(|a| a.robot).collect();
     let gains = planner.expected_gains(&situation, &grid);
     let floor = planner.params.min_gain * mass;
