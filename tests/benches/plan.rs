@@ -3,53 +3,35 @@
 //! Goal: under 100 ms here. "cold" builds the planner each time (every self-occlusion bin is
 //! cast anew, as at a process's first plan); "warm" reuses it (every later step and scene).
 //!
+//! Then scene 3 after its first update, where four of sixteen hypotheses hold nearly all the
+//! mass (issue #20: the planner's p99): greedy's next view, which predicts in full only the
+//! views that could win, beside Δ over every view of the grid.
+//!
 //! `cargo bench -p tests --bench plan`
 
 #[path = "../tests/common.rs"]
 mod common;
 
-use belief::{class_models, Belief, BeliefParams};
+use belief::{Belief, BeliefParams};
 use criterion::{criterion_group, criterion_main, Criterion};
-use planner::{Planner, PlannerParams, Situation};
 use registrar::{Registrar, RegistrarParams};
-use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, SimWorld};
+use world::RobotPose;
 
 fn bench(c: &mut Criterion) {
-    let db = Database::builtin();
-    let models = class_models(&db);
-    let params = BeliefParams::default();
-    let reg = Registrar::new(&db, RegistrarParams::default());
-    let scene = builtin_scene("scene1").unwrap();
-    let pr2 = Pr2Params::default();
-    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
-    let start = RobotPose {
-        theta: scene.robot.theta,
-        torso: scene.robot.torso,
-    };
-    let v = common::view(&sim, &scene, &db, start, 0).unwrap();
-    let mut belief = Belief::spawn(&common::candidates(&reg, &v), &models, &params);
+    let f = common::first_view("scene1");
+    let reg = Registrar::new(&f.db, RegistrarParams::default());
+    let mut belief = Belief::spawn(
+        &common::candidates(&reg, &f.view),
+        &f.models,
+        &BeliefParams::default(),
+    );
     // Sixteen hypotheses, all with mass (before any update: p = 1/N each).
     belief.hypotheses.truncate(16);
     assert_eq!(belief.hypotheses.len(), 16, "scene 1 spawns 16 rotations");
-    let rig = Rig::of(&scene, &pr2);
-    let history = [start];
-    let situation = Situation {
-        belief: &belief,
-        primitives: &v.primitives,
-        table_z: v.table_z,
-        history: &history,
-        rig: &rig,
-        target_size: None,
-        target_views: history.len(),
-    };
-    let new_planner = || {
-        Planner::new(
-            &models,
-            pr2.camera.clone(),
-            PlannerParams::default(),
-            params.clone(),
-        )
-    };
+    let rig = f.rig();
+    let history = [f.start];
+    let situation = f.after(&belief, &rig, &history);
+    let new_planner = || f.planner();
     let planner = new_planner();
     let actions: Vec<RobotPose> = (0..16)
         .flat_map(|i| {
@@ -65,7 +47,7 @@ fn bench(c: &mut Criterion) {
         "{} actions × {} hypotheses, {} primitives; largest Δ = {best:.4}",
         actions.len(),
         belief.hypotheses.len(),
-        v.primitives.len()
+        f.view.primitives.len()
     );
     let mut group = c.benchmark_group("plan_48_actions_16_hypotheses");
     group.sample_size(10);
@@ -74,6 +56,33 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("cold", |b| {
         b.iter(|| new_planner().expected_gains(&situation, &actions))
+    });
+    group.finish();
+    greedy_after_an_update(c);
+}
+
+fn greedy_after_an_update(c: &mut Criterion) {
+    let f = common::first_view("scene3");
+    let params = BeliefParams::default();
+    let reg = Registrar::new(&f.db, RegistrarParams::default());
+    let mut belief = Belief::spawn(&common::candidates(&reg, &f.view), &f.models, &params);
+    belief.update(&f.view.observation(), &f.models, &params);
+    let rig = f.rig();
+    let history = [f.start];
+    let situation = f.after(&belief, &rig, &history);
+    let planner = f.planner();
+    let grid: Vec<RobotPose> = planner.actions(&history).iter().map(|a| a.robot).collect();
+    println!(
+        "scene 3 after its first update: {} hypotheses, {} views; greedy: {:?}",
+        belief.hypotheses.len(),
+        grid.len(),
+        planner.next(&situation)
+    );
+    let mut group = c.benchmark_group("plan_scene3_after_its_first_update");
+    group.sample_size(10);
+    group.bench_function("greedy_next", |b| b.iter(|| planner.next(&situation)));
+    group.bench_function("gains_of_every_view", |b| {
+        b.iter(|| planner.expected_gains(&situation, &grid))
     });
     group.finish();
 }

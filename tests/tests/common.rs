@@ -2,11 +2,12 @@
 
 #![allow(dead_code)]
 
-use belief::{Camera, Candidate, Observation};
+use belief::{class_models, Belief, BeliefParams, Camera, Candidate, Observation};
 use cloud::{Point, Primitive};
+use planner::{Planner, PlannerParams, Situation};
 use registrar::{Registrar, Target};
 use segmenter::{segment, SegmenterInput, SegmenterParams, Segments};
-use world::{Database, Pr2Params, RobotPose, Scan, Scene, SimWorld};
+use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, Scan, Scene, SimWorld};
 
 /// A view's segments, owned, so that an `Observation` can borrow them.
 pub struct View {
@@ -137,4 +138,70 @@ pub fn vantage_with<S: AsRef<str>>(args: &[S], env: &[(&str, &str)]) -> std::pro
         String::from_utf8_lossy(&out.stderr)
     );
     out
+}
+
+/// A built-in scene, the robot at its start, and the view it has from there.
+pub struct FirstView {
+    pub db: Database,
+    pub models: Vec<belief::ClassModel>,
+    pub scene: world::Scene,
+    pub pr2: Pr2Params,
+    pub sim: SimWorld,
+    pub start: RobotPose,
+    pub view: View,
+}
+
+pub fn first_view(scene: &str) -> FirstView {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let scene = builtin_scene(scene).unwrap();
+    let pr2 = Pr2Params::default();
+    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
+    let start = RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    let view = view(&sim, &scene, &db, start, 0).unwrap();
+    FirstView {
+        db,
+        models,
+        scene,
+        pr2,
+        sim,
+        start,
+        view,
+    }
+}
+
+impl FirstView {
+    pub fn planner(&self) -> Planner<'_> {
+        Planner::new(
+            &self.models,
+            self.pr2.camera.clone(),
+            PlannerParams::default(),
+            BeliefParams::default(),
+        )
+    }
+
+    pub fn rig(&self) -> Rig {
+        Rig::of(&self.scene, &self.pr2)
+    }
+
+    /// The planner's situation after this view, observed from `history`.
+    pub fn after<'a>(
+        &'a self,
+        belief: &'a Belief,
+        rig: &'a Rig,
+        history: &'a [RobotPose],
+    ) -> Situation<'a> {
+        Situation {
+            belief,
+            primitives: &self.view.primitives,
+            table_z: self.view.table_z,
+            history,
+            rig,
+            target_size: None,
+            target_views: history.len(),
+        }
+    }
 }

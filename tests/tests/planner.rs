@@ -4,75 +4,10 @@
 mod common;
 
 use belief::{class_models, Belief, BeliefParams};
+use common::first_view;
 use planner::{Planner, PlannerParams, Situation};
 use world::truth::target_coverage;
-use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose, SimWorld};
-
-/// A built-in scene, the robot at its start, and the view it has from there.
-struct FirstView {
-    db: Database,
-    models: Vec<belief::ClassModel>,
-    scene: world::Scene,
-    pr2: Pr2Params,
-    sim: SimWorld,
-    start: RobotPose,
-    view: common::View,
-}
-
-fn first_view(scene: &str) -> FirstView {
-    let db = Database::builtin();
-    let models = class_models(&db);
-    let scene = builtin_scene(scene).unwrap();
-    let pr2 = Pr2Params::default();
-    let sim = SimWorld::new(&scene, &db, pr2.clone()).unwrap();
-    let start = RobotPose {
-        theta: scene.robot.theta,
-        torso: scene.robot.torso,
-    };
-    let view = common::view(&sim, &scene, &db, start, 0).unwrap();
-    FirstView {
-        db,
-        models,
-        scene,
-        pr2,
-        sim,
-        start,
-        view,
-    }
-}
-
-impl FirstView {
-    fn planner(&self) -> Planner<'_> {
-        Planner::new(
-            &self.models,
-            self.pr2.camera.clone(),
-            PlannerParams::default(),
-            BeliefParams::default(),
-        )
-    }
-
-    fn rig(&self) -> Rig {
-        Rig::of(&self.scene, &self.pr2)
-    }
-}
-
-/// The planner's situation after `view`, observed from `history`.
-fn after<'a>(
-    belief: &'a Belief,
-    view: &'a common::View,
-    rig: &'a Rig,
-    history: &'a [RobotPose],
-) -> Situation<'a> {
-    Situation {
-        belief,
-        primitives: &view.primitives,
-        table_z: view.table_z,
-        history,
-        rig,
-        target_size: None,
-        target_views: history.len(),
-    }
-}
+use world::{builtin_scene, Database, Pr2Params, Rig, RobotPose};
 
 #[test]
 fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
@@ -93,7 +28,7 @@ fn gain_is_zero_where_the_robot_stands_and_largest_where_the_handle_shows() {
     let planner = f.planner();
     let rig = f.rig();
     let history = [start];
-    let situation = after(&belief, &f.view, &rig, &history);
+    let situation = f.after(&belief, &rig, &history);
     let here = planner.expected_gains(&situation, &[start]);
     assert_eq!(
         here,
@@ -289,7 +224,7 @@ fn greedy_over_the_views_that_could_win_chooses_as_over_every_view() {
     let planner = f.planner();
     let rig = f.rig();
     let history = [start];
-    let situation = after(&belief, &f.view, &rig, &history);
+    let situation = f.after(&belief, &rig, &history);
     let grid: Vec<RobotPose> = planner.actions(&history).iter().map(|a| a.robot).collect();
     let gains = planner.expected_gains(&situation, &grid);
     let floor = planner.params.min_gain * mass;
