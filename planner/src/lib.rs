@@ -236,9 +236,10 @@ impl<'m> Planner<'m> {
         if s.history.len() >= self.params.max_observations {
             return Command::GiveUp {
                 why: format!(
-                    "the belief has not settled after {} observations (f = {:.3})",
+                    "the belief has not settled after {} observations (f = {:.3}); {}",
                     s.history.len(),
-                    s.belief.utility()
+                    s.belief.utility(),
+                    self.what_is_known(s.belief)
                 ),
             };
         }
@@ -276,13 +277,42 @@ impl<'m> Planner<'m> {
                 why: match self.params.policy {
                     Policy::Greedy => format!(
                         "no view is expected to tell the hypotheses apart, nor to show {:.0} % of \
-                         their surface that no view has shown",
-                        100.0 * self.params.unseen_min_share
+                         their surface that no view has shown; {}",
+                        100.0 * self.params.unseen_min_share,
+                        self.what_is_known(s.belief)
                     ),
-                    _ => "every pose has been visited".into(),
+                    _ => format!(
+                        "every pose has been visited; {}",
+                        self.what_is_known(s.belief)
+                    ),
                 },
             },
         }
+    }
+
+    /// What the belief does hold when the planner gives up: the leading class's share of the
+    /// mass and its most probable state's, so that a user reads "the class is known, its pose
+    /// is not" apart from "the class is not known either".
+    fn what_is_known(&self, belief: &Belief) -> String {
+        let mass = belief.mass();
+        let Some((best, state_share)) = belief.best(self.models, &self.belief_params) else {
+            return "no state holds any mass".into();
+        };
+        let class_mass: f64 = belief
+            .hypotheses
+            .iter()
+            .filter(|h| h.class_index == best.class_index)
+            .map(|h| h.p)
+            .sum();
+        let name = self
+            .models
+            .get(best.class_index)
+            .map_or("?", |m| m.name.as_str());
+        format!(
+            "{name} holds {:.0} % of the mass, its most probable pose {:.0} %",
+            100.0 * class_mass / mass,
+            100.0 * state_share
+        )
     }
 
     /// No class fits what the views so far showed. "Unknown" only once the target was seen

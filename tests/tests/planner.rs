@@ -139,9 +139,27 @@ fn no_fit_is_unknown_only_after_looking_or_when_the_target_is_larger_than_every_
     assert!(why.contains("more than every class"), "{why}");
 }
 
+/// The situation after `history` with nothing around the target but the table: every view
+/// showed the target.
+fn without_obstacles<'a>(
+    belief: &'a Belief,
+    rig: &'a Rig,
+    history: &'a [RobotPose],
+) -> Situation<'a> {
+    Situation {
+        belief,
+        primitives: &[],
+        table_z: rig.table_height,
+        history,
+        rig,
+        target_size: None,
+        target_views: history.len(),
+    }
+}
+
 /// Greedy's last resort: two states that no view tells apart (the same pan twice) still have
 /// surface that no view has shown, and `show_unseen` goes to see it; once every pose has been
-/// visited nothing is left, and the give-up says so.
+/// visited nothing is left, and the give-up says so, with what the belief holds.
 #[test]
 fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_giving_up() {
     let db = Database::builtin();
@@ -162,18 +180,7 @@ fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_givi
         theta: scene.robot.theta,
         torso: scene.robot.torso,
     };
-    fn on<'a>(belief: &'a Belief, rig: &'a Rig, history: &'a [RobotPose]) -> Situation<'a> {
-        Situation {
-            belief,
-            primitives: &[],
-            table_z: rig.table_height,
-            history,
-            rig,
-            target_size: None,
-            target_views: history.len(),
-        }
-    }
-    let situation = |history| on(&twins, &rig, history);
+    let situation = |history| without_obstacles(&twins, &rig, history);
     let one = [start];
     let gains = planner.expected_gains(
         &situation(&one),
@@ -201,6 +208,55 @@ fn with_nothing_to_tell_apart_greedy_looks_at_what_no_view_has_shown_before_givi
         panic!("every pose visited, and still moving");
     };
     assert!(why.contains("that no view has shown"), "{why}");
+    // And what it does know: the class, and that the twins are one state.
+    assert!(
+        why.ends_with("frying_pan holds 100 % of the mass, its most probable pose 100 %"),
+        "{why}"
+    );
+}
+
+/// At the observation budget the give-up says what the belief does hold: the leading class's
+/// share of the mass apart from its most probable state's (two pan poses a quarter-turn apart
+/// and a mug, equally likely: the pan is two thirds of the mass, each of its poses a third).
+#[test]
+fn a_give_up_tells_the_class_it_knows_from_the_pose_it_does_not() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let scene = builtin_scene("scene1").unwrap();
+    let pr2 = Pr2Params::default();
+    let params = PlannerParams {
+        max_observations: 1,
+        ..PlannerParams::default()
+    };
+    let planner = Planner::new(&models, pr2.camera.clone(), params, BeliefParams::default());
+    let (pan, mug) = (
+        db.index_of("frying_pan").unwrap(),
+        db.index_of("mug").unwrap(),
+    );
+    let truth = scene.target().pose();
+    let turned = cloud::Pose2 {
+        yaw: truth.yaw + std::f32::consts::FRAC_PI_2,
+        ..truth
+    };
+    let belief = Belief::uniform(&[(pan, truth), (pan, turned), (mug, truth)]);
+    let rig = Rig::of(&scene, &pr2);
+    let history = [RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    }];
+    let planner::Command::GiveUp { why } =
+        planner.next(&without_obstacles(&belief, &rig, &history))
+    else {
+        panic!("the budget is spent, and still moving");
+    };
+    assert!(
+        why.starts_with("the belief has not settled after 1 observations"),
+        "{why}"
+    );
+    assert!(
+        why.ends_with("frying_pan holds 67 % of the mass, its most probable pose 33 %"),
+        "{why}"
+    );
 }
 
 /// Greedy predicts in full only the views that could win (the hypotheses the first update all
