@@ -194,14 +194,32 @@ impl FirstView {
         rig: &'a Rig,
         history: &'a [RobotPose],
     ) -> Situation<'a> {
-        Situation {
+        situation(
             belief,
-            primitives: &self.view.primitives,
-            table_z: self.view.table_z,
-            history,
             rig,
-            target_size: None,
-            target_views: history.len(),
-        }
+            history,
+            &self.view.primitives,
+            self.view.table_z,
+        )
+    }
+}
+
+/// The planner's situation with `belief`, observed from `history` (every view showed the
+/// target), among `primitives` on a table top at `table_z`.
+pub fn situation<'a>(
+    belief: &'a Belief,
+    rig: &'a Rig,
+    history: &'a [RobotPose],
+    primitives: &'a [Primitive],
+    table_z: f32,
+) -> Situation<'a> {
+    Situation {
+        belief,
+        primitives,
+        table_z,
+        history,
+        rig,
+        target_size: None,
+        target_views: history.len(),
     }
 }

@@ -139,22 +139,13 @@ fn no_fit_is_unknown_only_after_looking_or_when_the_target_is_larger_than_every_
     assert!(why.contains("more than every class"), "{why}");
 }
 
-/// The situation after `history` with nothing around the target but the table: every view
-/// showed the target.
+/// The situation after `history` with nothing around the target but the table.
 fn without_obstacles<'a>(
     belief: &'a Belief,
     rig: &'a Rig,
     history: &'a [RobotPose],
 ) -> Situation<'a> {
-    Situation {
-        belief,
-        primitives: &[],
-        table_z: rig.table_height,
-        history,
-        rig,
-        target_size: None,
-        target_views: history.len(),
-    }
+    common::situation(belief, rig, history, &[], rig.table_height)
 }
 
 /// Greedy's last resort: two states that no view tells apart (the same pan twice) still have
