@@ -95,6 +95,10 @@ pub struct PolicyStats {
     /// Of those, the grasps of another class than the target's (a wrong object in the hand).
     pub wrong_class: usize,
     pub gave_up: usize,
+    /// Episodes whose target the first scan did not show at all (simulator's truth), and how
+    /// many of them were decided right: found by looking, then grasped as what it is.
+    pub hidden_at_start: usize,
+    pub hidden_right: usize,
     pub mean_observations: f64,
     pub mean_cost: f64,
 }
@@ -111,6 +115,10 @@ pub fn stats_by_name(summaries: &[Summary], policies: &[String]) -> Vec<PolicySt
         .map(|p| {
             let mine: Vec<&Summary> = summaries.iter().filter(|s| &s.policy == p).collect();
             let n = mine.len().max(1) as f64;
+            let hidden: Vec<&&Summary> = mine
+                .iter()
+                .filter(|s| s.target_points_at_start == Some(0))
+                .collect();
             PolicyStats {
                 policy: p.clone(),
                 episodes: mine.len(),
@@ -121,6 +129,8 @@ pub fn stats_by_name(summaries: &[Summary], policies: &[String]) -> Vec<PolicySt
                     .count(),
                 wrong_class: mine.iter().filter(|s| grasped_another_class(s)).count(),
                 gave_up: mine.iter().filter(|s| s.outcome != Outcome::Grasp).count(),
+                hidden_at_start: hidden.len(),
+                hidden_right: hidden.iter().filter(|s| s.correct == Some(true)).count(),
                 mean_observations: mine.iter().map(|s| s.observations as f64).sum::<f64>() / n,
                 mean_cost: mine.iter().map(|s| s.total_cost as f64).sum::<f64>() / n,
             }
@@ -229,20 +239,22 @@ pub struct EvalFile<'a> {
     pub calibration: Vec<CalibrationRow>,
 }
 
-/// The table `vantage eval` prints; costs also as a ratio to BFS's when BFS ran.
+/// The table `vantage eval` prints; costs also as a ratio to BFS's when BFS ran; "hidden
+/// right": of the targets the first scan did not show, how many were decided right.
 pub fn table(stats: &[PolicyStats]) -> String {
     let bfs = stats
         .iter()
         .find(|s| s.policy == "bfs")
         .map(|s| s.mean_cost);
     let mut out = format!(
-        "{:<8} {:>8} {:>9} {:>6} {:>12} {:>8} {:>13} {:>10} {:>8}\n",
+        "{:<8} {:>8} {:>9} {:>6} {:>12} {:>8} {:>13} {:>13} {:>10} {:>8}\n",
         "policy",
         "scenes",
         "success",
         "wrong",
         "wrong class",
         "gave up",
+        "hidden right",
         "observations",
         "cost (s)",
         "vs bfs"
@@ -252,13 +264,14 @@ pub fn table(stats: &[PolicyStats]) -> String {
             .filter(|&b| b > 0.0)
             .map_or("-".to_string(), |b| format!("{:.2}", s.mean_cost / b));
         out += &format!(
-            "{:<8} {:>8} {:>8.1}% {:>6} {:>12} {:>8} {:>13.2} {:>10.2} {:>8}\n",
+            "{:<8} {:>8} {:>8.1}% {:>6} {:>12} {:>8} {:>13} {:>13.2} {:>10.2} {:>8}\n",
             s.policy,
             s.episodes,
             100.0 * s.correct as f64 / s.episodes.max(1) as f64,
             s.wrong,
             s.wrong_class,
             s.gave_up,
+            format!("{}/{}", s.hidden_right, s.hidden_at_start),
             s.mean_observations,
             s.mean_cost,
             ratio
@@ -301,8 +314,26 @@ mod tests {
             layout: None,
             total_cost: 0.0,
             observations: 1,
+            target_points_at_start: None,
             processes: Vec::new(),
         }
+    }
+
+    #[test]
+    fn only_targets_the_first_scan_did_not_show_count_as_hidden() {
+        let shown = |n, correct| Summary {
+            target_points_at_start: Some(n),
+            ..grasp("mug", 0.97, correct)
+        };
+        let runs = [
+            shown(0, true),
+            shown(0, false),
+            shown(1, false),
+            grasp("mug", 0.97, true),
+        ];
+        let stats = stats_by_name(&runs, &["greedy".to_string()]);
+        assert_eq!((stats[0].hidden_right, stats[0].hidden_at_start), (1, 2));
+        assert!(table(&stats).contains("1/2"), "{}", table(&stats));
     }
 
     #[test]

@@ -125,6 +125,10 @@ pub struct Summary {
     pub layout: Option<world::Scene>,
     pub total_cost: f32,
     pub observations: usize,
+    /// Points of the target in the first scan, by the simulator's truth (simulation in one
+    /// process only): 0 when the scene hides it wholly from the start pose.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_points_at_start: Option<usize>,
     /// Per process of a graph run (`vantage run`; empty in one process): what it cost.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub processes: Vec<ProcessRecord>,

@@ -280,6 +280,7 @@ impl Watch {
             layout: run.truth.map(|(scene, _)| scene.clone()),
             steps: self.steps,
             total_cost: self.total_cost,
+            target_points_at_start: None,
             processes: Vec::new(),
         }
     }
