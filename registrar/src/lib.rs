@@ -17,12 +17,16 @@
 //! correspondences filtered by height above the table before the draw, ICP, and the fitness e.
 //! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
 //! each of the three best of 72 rotations about its axis, the lowest e kept; for a class with no
-//! axis from eight well-scored turns 45° apart, each distinct fit a record of its own; else ICP),
-//! `refine` (later views: ICP from each record's previous pose) and `follow` (`refine`, and
-//! `register` again when no record fits the view).
+//! axis from eight well-scored turns 45° apart, each distinct fit a record of its own; else ICP;
+//! then a class with a handle that a round class out-fits is fitted again with its body's axis on
+//! that class's, the better fit kept: a hidden handle leaves a round body), `refine` (later
+//! views: ICP from each record's previous pose) and `follow` (`refine`, and `register` again when
+//! no record fits the view).
 //!
 //! *Invariant*: each class runs alone on its own seeded RNG, so rayon's scheduling never changes
-//! a fit; every nearest-neighbour query is bounded (a far query would walk the whole tree).
+//! a fit (the second fit of a class with a handle starts from the other classes' first fits,
+//! which are fixed by then, and draws nothing); every nearest-neighbour query is bounded (a far
+//! query would walk the whole tree).
 
 pub mod align;
 pub mod feature_index;
@@ -92,7 +96,78 @@ impl Registrar {
             .par_iter()
             .map(|tmpl| self.register_class(tmpl, &described, target))
             .collect();
+        let round = (self.params.round_body_below > 0.0)
+            .then(|| self.best_round_axis(&per_class))
+            .flatten();
+        let per_class: Vec<Vec<ClassFit>> = match round {
+            Some(round) => per_class
+                .into_par_iter()
+                .zip(&self.templates)
+                .map(|(fits, tmpl)| {
+                    self.handle_at_round_axis(tmpl, fits, round, &described.points, target)
+                })
+                .collect(),
+            None => per_class,
+        };
         per_class.into_iter().flatten().collect()
+    }
+
+    /// Where the best-fitting wholly round class ([`YawSearch::None`]) has its axis in the
+    /// world, and its error; the first of equals. Such a class's surface samples are centred
+    /// on its axis.
+    fn best_round_axis(&self, per_class: &[Vec<ClassFit>]) -> Option<([f32; 2], f32)> {
+        let mut best: Option<(&ClassFit, &Template)> = None;
+        for (fits, tmpl) in per_class.iter().zip(&self.templates) {
+            if tmpl.yaw_search != YawSearch::None {
+                continue;
+            }
+            for fit in fits.iter().filter(|f| f.fitness.error.is_finite()) {
+                if best.is_none_or(|(b, _)| fit.fitness.error < b.fitness.error) {
+                    best = Some((fit, tmpl));
+                }
+            }
+        }
+        let (fit, tmpl) = best?;
+        let c = cloud::centroid(&tmpl.model_points)?;
+        let axis = fit.pose.transform_point(&Point::new(c.x, c.y, 0.0));
+        Some(([axis.x, axis.y], fit.fitness.error))
+    }
+
+    /// A class with a handle fitted again with its body's axis at `round`'s (a round class's
+    /// axis and error, [`Self::best_round_axis`]) when that class fits the view better than
+    /// these `fits` do and they are under `round_body_below`; the new fit replaces them if its
+    /// error is lower (`RegistrarParams::round_body_below`).
+    fn handle_at_round_axis(
+        &self,
+        tmpl: &Template,
+        fits: Vec<ClassFit>,
+        (round_axis, round_error): ([f32; 2], f32),
+        points: &[Point],
+        target: &Target,
+    ) -> Vec<ClassFit> {
+        let YawSearch::Handle(axis) = tmpl.yaw_search else {
+            return fits;
+        };
+        let own = fits
+            .iter()
+            .map(|f| f.fitness.error)
+            .fold(f32::INFINITY, f32::min);
+        if !(round_error < own && own < self.params.round_body_below) || points.is_empty() {
+            return fits;
+        }
+        let Some(held) = fits.first().filter(|f| f.fitness.error.is_finite()) else {
+            return fits;
+        };
+        let start = placed_at(axis, round_axis, held.pose.yaw);
+        let table_z = target.table_z;
+        // From the best-scored rotation alone: this is a second opinion, not a search.
+        let mut starts = self.best_rotations(points, table_z, tmpl, start, axis);
+        starts.truncate(1);
+        let again = self.icp_from(tmpl, points, table_z, starts, self.params.icp_iterations);
+        match again.first() {
+            Some(fit) if fit.fitness.error < own => again,
+            _ => fits,
+        }
     }
 
     /// One class's records of a first view: SAC-IA, then ICP as [`Self::finish`] does, or
@@ -207,12 +282,7 @@ impl Registrar {
             .into_par_iter()
             .map(|k| {
                 let yaw = std::f32::consts::TAU * k as f32 / turns as f32;
-                let (s, co) = yaw.sin_cos();
-                let start = Pose2 {
-                    x: centre.x - (co * m.x - s * m.y),
-                    y: centre.y - (s * m.x + co * m.y),
-                    yaw,
-                };
+                let start = placed_at([m.x, m.y], [centre.x, centre.y], yaw);
                 self.fit_from(
                     tmpl,
                     points,
@@ -319,13 +389,30 @@ impl Registrar {
             Some(axis) => self.best_rotations(points, table_z, tmpl, init, axis),
             None => vec![init],
         };
-        // The starts run in parallel (a class with a handle has several, and is most of a
-        // first view), each fit kept in order.
+        self.icp_from(tmpl, points, table_z, starts, iterations)
+    }
+
+    /// ICP from each start, kept as [`Self::records`] keeps them. The starts run in parallel
+    /// (a class with a handle has several, and is most of a first view), each fit in order.
+    fn icp_from(
+        &self,
+        tmpl: &Template,
+        points: &[Point],
+        table_z: f32,
+        starts: Vec<Pose2>,
+        iterations: usize,
+    ) -> Vec<ClassFit> {
         let fits: Vec<ClassFit> = starts
             .into_par_iter()
             .map(|start| self.fit_from(tmpl, points, table_z, Some(start), iterations))
             .collect();
         self.records(tmpl, fits)
+    }
+
+    /// The few target points (`score_points`, evenly drawn) that starts are scored on.
+    fn score_probe(&self, points: &[Point]) -> Vec<Point> {
+        let step = (points.len() / self.params.score_points.max(1)).max(1);
+        points.iter().step_by(step).copied().collect()
     }
 
     /// The starts of a yaw search: turns of `init` about `axis` (`axis_rotations` of them)
@@ -340,8 +427,7 @@ impl Registrar {
         init: Pose2,
         axis: [f32; 2],
     ) -> Vec<Pose2> {
-        let step = (points.len() / self.params.score_points.max(1)).max(1);
-        let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
+        let probe = self.score_probe(points);
         let turns = self.params.axis_rotations.max(1);
         let mut scored: Vec<(f32, usize, Pose2)> = (0..turns)
             .into_par_iter()
@@ -381,6 +467,16 @@ impl Registrar {
             }
         }
         taken.into_iter().map(|(_, pose)| pose).collect()
+    }
+}
+
+/// The pose of yaw `yaw` that puts the object-frame point `at` on the world point `on`.
+fn placed_at(at: [f32; 2], on: [f32; 2], yaw: f32) -> Pose2 {
+    let (s, c) = yaw.sin_cos();
+    Pose2 {
+        x: on[0] - (c * at[0] - s * at[1]),
+        y: on[1] - (s * at[0] + c * at[1]),
+        yaw,
     }
 }
 

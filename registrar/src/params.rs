@@ -49,6 +49,16 @@ pub struct RegistrarParams {
     /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
     /// step next to the best is then nearer the truth. 0 is taken as 1.
     pub rotation_starts: usize,
+    /// A class with a handle is also fitted (ICP from the best of `axis_rotations` turns) with
+    /// its body's axis where the best-fitting wholly round class has its axis, when that class
+    /// fits the view better and the handle class's own fit is under this (m; 0: never). A mug
+    /// whose handle a view hides is a round body there, and SAC-IA had placed it 6–7 cm off
+    /// (fits of 3.6–5.5 mm) in three scenes of the dev splits; it then fell to the visibility
+    /// prior in one view, and a drinking glass or tumbler was grasped at 0.89–0.99. The fit with
+    /// the lower error is kept. Over 1024 such second fits on the dev splits, none from a fit of
+    /// 9.5 mm or more came under 5.4 mm (a class of another size: a pan where a glass stands),
+    /// so 1 cm spares those, two thirds of them.
+    pub round_body_below: f32,
     /// A class with no revolve axis (a bunny) keeps up to this many distinct fits of the first
     /// view as records of their own, lowest e first: nothing turns its fit later as the belief
     /// turns a handle's, so a first view that fits it about 5 cm and a half-turn off (a sliver,
@@ -136,6 +146,7 @@ impl Default for RegistrarParams {
             truncation: 0.02,
             axis_rotations: 72,
             rotation_starts: 3,
+            round_body_below: 0.01,
             pose_records: 8,
             record_turn_gap: 45.0,
             distinct_pose: [0.01, 10.0],

@@ -1,6 +1,8 @@
 //! The in-process closed loop (`vantage eval`) against the simulator's truth: scene 1 in a
 //! few looks, greedy against BFS on random scenes, and the same decisions for the same seed.
 
+mod common;
+
 use launcher::episode::{run_episode, StageParams, Stages};
 use launcher::eval::{evaluate, load_scenes, stats, table};
 use launcher::summary::Outcome;
@@ -119,4 +121,47 @@ fn derived_data_read_from_the_cache_decides_as_data_built_in_memory() {
             assert_eq!(x.decision, y.decision, "{policy:?} on {}", scene.name);
         }
     }
+}
+
+/// behind-21040 (built-in): a tall box hides the mug's handle from the start pose. SAC-IA put
+/// the mug 7 cm off its body; the glass fit the body, the mug's hypotheses fell to the
+/// visibility prior in one view and the glass was grasped at 0.99. The mug fitted again with
+/// its axis where the glass's is (`RegistrarParams::round_body_below`) keeps its body in
+/// place, and greedy looks for the handle.
+#[test]
+fn a_mug_whose_handle_is_hidden_is_fitted_where_its_round_body_is() {
+    let db = Database::builtin();
+    let seed = 21040;
+    let scene = world::random_scene::family_scene(&db, "behind", seed).unwrap();
+    assert_eq!(scene.target().name, "mug");
+    let sim = world::SimWorld::new(&scene, &db, world::Pr2Params::default()).unwrap();
+    let start = world::RobotPose {
+        theta: scene.robot.theta,
+        torso: scene.robot.torso,
+    };
+    let v = common::view(&sim, &scene, &db, start, world::sim::scan_seed(seed, 0)).unwrap();
+    let mug = db.objects.iter().position(|o| o.name == "mug").unwrap();
+    let mug_offset = |params: registrar::RegistrarParams| {
+        let reg = registrar::Registrar::new(&db, params);
+        let fits = reg.register(&registrar::Target {
+            points: &v.target,
+            sensor: cloud::Point::from(v.scan.sensor_pose.translation.vector),
+            table_z: v.table_z,
+        });
+        let fit = fits.iter().find(|f| f.class_index == mug).unwrap();
+        world::truth::pose_error(&db.objects[mug], &fit.pose, &scene.target().pose()).0
+    };
+    let off = mug_offset(registrar::RegistrarParams {
+        round_body_below: 0.0,
+        ..Default::default()
+    });
+    let on = mug_offset(registrar::RegistrarParams::default());
+    assert!(off > 0.04, "without the second fit the mug is {off} m off");
+    assert!(on < 0.015, "the mug's body is {on} m off");
+
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    let s = run_episode(&stages, &planner, &scene, seed).unwrap();
+    assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
+    assert_eq!(s.correct, Some(true), "decision {:?}", s.decision);
 }
