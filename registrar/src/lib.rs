@@ -18,10 +18,10 @@
 //! `lib.rs::Registrar`: `register` (first view: SAC-IA, then for a class with a handle ICP from
 //! each of the three best of 72 rotations about its axis, the lowest e kept; for a class with no
 //! axis from eight well-scored turns 45° apart, each distinct fit a record of its own; else ICP;
-//! then a class with a handle that a round class out-fits is fitted again with its body's axis on
-//! that class's, the better fit kept: a hidden handle leaves a round body), `refine` (later
-//! views: ICP from each record's previous pose) and `follow` (`refine`, and `register` again when
-//! no record fits the view).
+//! then a class with a handle, its body most of it, that a round class out-fits is fitted again
+//! with its body's axis on that class's, the better fit kept: a hidden handle leaves a round
+//! body), `refine` (later views: ICP from each record's previous pose) and `follow` (`refine`,
+//! and `register` again when no record fits the view).
 //!
 //! *Invariant*: each class runs alone on its own seeded RNG, so rayon's scheduling never changes
 //! a fit (the second fit of a class with a handle starts from the other classes' first fits,
@@ -148,6 +148,9 @@ impl Registrar {
         let YawSearch::Handle(axis) = tmpl.yaw_search else {
             return fits;
         };
+        if !mostly_body(tmpl) {
+            return fits;
+        }
         let own = fits
             .iter()
             .map(|f| f.fitness.error)
@@ -468,6 +471,16 @@ impl Registrar {
         }
         taken.into_iter().map(|(_, pose)| pose).collect()
     }
+}
+
+/// Whether most of a class's surface is its round body (a mug, a pan: 91–95 % of their samples
+/// are symmetric), so that with the asymmetric part hidden it looks like a round class; a
+/// duck's roundish body is 39 % of it, and the rest shows from most sides.
+fn mostly_body(tmpl: &Template) -> bool {
+    let symmetric = (tmpl.model_labels.iter())
+        .filter(|&&l| l != world::symmetry::ASYMMETRIC)
+        .count();
+    2 * symmetric > tmpl.model_labels.len()
 }
 
 /// The pose of yaw `yaw` that puts the object-frame point `at` on the world point `on`.

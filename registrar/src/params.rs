@@ -49,9 +49,10 @@ pub struct RegistrarParams {
     /// (22 %) left a mug 6.8° off with e 1.53 mm where ICP from the truth reached 1.50 mm: the
     /// step next to the best is then nearer the truth. 0 is taken as 1.
     pub rotation_starts: usize,
-    /// A class with a handle is also fitted (ICP from the best of `axis_rotations` turns) with
-    /// its body's axis where the best-fitting wholly round class has its axis, when that class
-    /// fits the view better and the handle class's own fit is under this (m; 0: never). A mug
+    /// A class with a handle whose round body is most of it (a mug, a pan; not a duck) is also
+    /// fitted (ICP from the best of `axis_rotations` turns) with its body's axis where the
+    /// best-fitting wholly round class has its axis, when that class fits the view better and
+    /// the handle class's own fit is under this (m; 0: never). A mug
     /// whose handle a view hides is a round body there, and SAC-IA had placed it 6–7 cm off
     /// (fits of 3.6–5.5 mm) in three scenes of the dev splits; it then fell to the visibility
     /// prior in one view, and a drinking glass or tumbler was grasped at 0.89–0.99. The fit with
