@@ -139,3 +139,19 @@ fn a_target_with_no_axis_is_held_in_several_poses_and_started_again_from_a_bette
         assert_eq!(s.correct, Some(true), "{}: {:?}", scene.name, s.decision);
     }
 }
+
+/// behind-138: the duck's roundish body is 39 % of it. Fitted again with that body's axis on
+/// the tumbler's (the second fit meant for a mug whose handle is hidden), it fitted the first
+/// view better 25° off, no later view was registered afresh, and it was grasped 19° off at
+/// 0.975. The second fit is for a class whose round body is most of it.
+#[test]
+fn a_duck_is_not_fitted_as_a_round_body_with_a_handle() {
+    let db = thirdparty();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Greedy);
+    let scene = family_scene(&db, "behind", 138).unwrap();
+    assert_eq!(scene.target().name, "duck");
+    let s = run_episode(&stages, &planner, &scene, 138).unwrap();
+    assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
+    assert_eq!(s.correct, Some(true), "{:?}", s.decision);
+}
