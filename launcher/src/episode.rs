@@ -165,12 +165,12 @@ pub fn run_episode_in(
     let mut steps: Vec<StepRecord> = Vec::new();
     let mut total_cost = 0.0;
     let mut observations = 0;
+    let target_id = sim.target_id();
     let mut target_points_at_start = None;
     let (outcome, why, decision) = loop {
         let t = std::time::Instant::now();
         let scan = sim.scan(robot, world::sim::scan_seed(seed, observations));
         let scan_ms = t.elapsed().as_secs_f64() * 1e3;
-        let target_id = sim.target_id();
         target_points_at_start
             .get_or_insert_with(|| scan.truth.iter().filter(|&&id| id == target_id).count());
         observations += 1;

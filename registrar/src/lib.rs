@@ -145,22 +145,14 @@ impl Registrar {
         points: &[Point],
         target: &Target,
     ) -> Vec<ClassFit> {
-        let YawSearch::Handle(axis) = tmpl.yaw_search else {
+        // A class with a handle has one record, its lowest error ([`Self::records`]).
+        let (YawSearch::Handle(axis), Some(held)) = (tmpl.yaw_search, fits.first()) else {
             return fits;
         };
-        if !mostly_body(tmpl) {
+        let own = held.fitness.error;
+        if !(round_error < own && own < self.params.round_body_below && mostly_body(tmpl)) {
             return fits;
         }
-        let own = fits
-            .iter()
-            .map(|f| f.fitness.error)
-            .fold(f32::INFINITY, f32::min);
-        if !(round_error < own && own < self.params.round_body_below) || points.is_empty() {
-            return fits;
-        }
-        let Some(held) = fits.first().filter(|f| f.fitness.error.is_finite()) else {
-            return fits;
-        };
         let start = placed_at(axis, round_axis, held.pose.yaw);
         let table_z = target.table_z;
         // From the best-scored rotation alone: this is a second opinion, not a search.
@@ -412,12 +404,6 @@ impl Registrar {
         self.records(tmpl, fits)
     }
 
-    /// The few target points (`score_points`, evenly drawn) that starts are scored on.
-    fn score_probe(&self, points: &[Point]) -> Vec<Point> {
-        let step = (points.len() / self.params.score_points.max(1)).max(1);
-        points.iter().step_by(step).copied().collect()
-    }
-
     /// The starts of a yaw search: turns of `init` about `axis` (`axis_rotations` of them)
     /// ranked by the truncated score on a few target points, best first (ties: the smaller
     /// turn). For a handle the `rotation_starts` best; for a class with no axis the best
@@ -430,7 +416,8 @@ impl Registrar {
         init: Pose2,
         axis: [f32; 2],
     ) -> Vec<Pose2> {
-        let probe = self.score_probe(points);
+        let step = (points.len() / self.params.score_points.max(1)).max(1);
+        let probe: Vec<Point> = points.iter().step_by(step).copied().collect();
         let turns = self.params.axis_rotations.max(1);
         let mut scored: Vec<(f32, usize, Pose2)> = (0..turns)
             .into_par_iter()
