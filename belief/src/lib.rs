@@ -24,7 +24,8 @@
 //! rotations share their distances to its symmetric body, `BodyDistances`: the same at every turn
 //! about the axis; only the handle is looked up per rotation), multiplies
 //! (a later view that contradicts every hypothesis is not applied), and says when it is
-//! `settled`: f ≥ Q·(1 − 1/N), the best state (same-pose hypotheses merged) holds
+//! `settled`: f ≥ Q·(1 − 1/N), the best state (same-pose hypotheses merged, and a rotation
+//! held at its sector's edge with the neighbour whose minimum lies past it) holds
 //! `min_confidence`, is not ruled out, fitted the last view within `accept_error` (normalised
 //! confidence alone would make a lone look-alike of an object the database lacks "certain"), was
 //! neither moved past `same_state` nor started afresh by the last view (`Hypothesis::moved`),
@@ -97,6 +98,43 @@ fn same_state(
     let axis = model.axis.filter(|_| model.symmetric_whole);
     let (d, yaw) = a.pose.error_modulo(&b.pose, axis);
     a.class_index == b.class_index && d <= distance && yaw <= yaw_deg.to_radians()
+}
+
+/// Whether rotation hypothesis `b` is held at the edge of its sector that borders `a`'s, while
+/// `a` has found its best turn inside its own: `b`'s best fit lies past its sector, in `a`'s,
+/// so the two stand for one minimum of the fit, not two (see `BeliefParams::edge_joins`). A
+/// duck's views fit turns 20–30° apart almost alike (w 0.87 against 0.84), and its sector
+/// neighbours, each pinned at the edge nearest the truth, kept a third of the mass each view
+/// after view: the class certain, the pose "unresolved" after twelve views.
+fn pinned_toward(
+    b: &Hypothesis,
+    a: &Hypothesis,
+    models: &[ClassModel],
+    params: &BeliefParams,
+) -> bool {
+    let model = &models[b.class_index];
+    let Some(axis) = model.axis.filter(|_| !model.symmetric_whole) else {
+        return false;
+    };
+    if !params.edge_joins || params.rotations < 2 || a.class_index != b.class_index {
+        return false;
+    }
+    let half = std::f32::consts::PI / params.rotations as f32;
+    let step = params.sector_step.max(1e-3);
+    // The farthest turn `best_in_sector` tries; a little less, for rounding.
+    let edge = (half / step).floor() * step - 1e-4;
+    let turn = |h: &Hypothesis| cloud::pose::wrap_angle(h.pose.yaw - h.anchor.yaw);
+    let (turn_b, turn_a) = (turn(b), turn(a));
+    let borders =
+        cloud::pose::wrap_angle(a.anchor.yaw - b.anchor.yaw - turn_b.signum() * 2.0 * half).abs()
+            <= 1e-3;
+    turn_b.abs() >= edge
+        && turn_a.abs() < edge
+        && borders
+        && same_axis(
+            axis_in_world(&a.anchor, axis),
+            axis_in_world(&b.anchor, axis),
+        )
 }
 
 /// Whether the belief may stop ([`Belief::settled`]).
@@ -473,8 +511,9 @@ impl Belief {
     }
 
     /// The most probable state — the hypothesis whose own and same-state companions' mass
-    /// (see `BeliefParams::same_state`) is largest, the most probable of them — and that
-    /// mass's normalised share, the confidence.
+    /// (see `BeliefParams::same_state`; a rotation held at its sector's edge counts with the
+    /// neighbour it leans on, `BeliefParams::edge_joins`) is largest, the most probable of
+    /// them — and that mass's normalised share, the confidence.
     pub fn best(&self, models: &[ClassModel], params: &BeliefParams) -> Option<(&Hypothesis, f64)> {
         let m = self.mass();
         if m <= 0.0 {
@@ -483,7 +522,7 @@ impl Belief {
         let state_mass = |a: &Hypothesis| {
             self.hypotheses
                 .iter()
-                .filter(|b| same_state(a, b, models, params))
+                .filter(|b| same_state(a, b, models, params) || pinned_toward(b, a, models, params))
                 .map(|b| b.p)
                 .sum::<f64>()
         };
@@ -812,6 +851,51 @@ mod tests {
         assert_eq!(belief.settled(&models, &params), Settled::Yes);
         belief.hypotheses[0].moved = true;
         assert_eq!(belief.settled(&models, &params), Settled::No);
+    }
+
+    #[test]
+    fn a_rotation_held_at_its_sector_edge_joins_the_neighbour_that_found_its_best_turn_inside() {
+        let db = Database::builtin();
+        let models = class_models(&db);
+        let mug = db.index_of("mug").unwrap();
+        let mut params = BeliefParams::default();
+        let axis = models[mug].axis.expect("the mug has an axis");
+        let start = pose(0.1, -0.2, 0.3);
+        let mut belief = Belief::uniform(
+            &start
+                .turns_about(axis, params.rotations)
+                .into_iter()
+                .map(|p| (mug, p))
+                .collect::<Vec<_>>(),
+        );
+        let half = std::f32::consts::PI / params.rotations as f32;
+        let edge = (half / params.sector_step).floor() * params.sector_step;
+        let turn = |h: &mut Hypothesis, angle: f32| h.pose = h.anchor.rotated_about(axis, angle);
+        // Sector 1 found its best turn inside; sector 0 is held at the edge it shares with 1,
+        // sector 2 at the edge it shares with 3 (away from 1); the rest hold nothing.
+        let hs = &mut belief.hypotheses;
+        turn(&mut hs[1], 0.1);
+        turn(&mut hs[0], edge);
+        turn(&mut hs[2], edge);
+        for (h, p) in hs.iter_mut().zip([0.3, 0.4, 0.3]) {
+            h.p = p;
+        }
+        for h in &mut hs[3..] {
+            h.p = 0.0;
+        }
+        let (best, share) = belief.best(&models, &params).unwrap();
+        assert_eq!(best.anchor, belief.hypotheses[1].anchor);
+        assert!((share - 0.7).abs() < 1e-9, "{share}");
+        // Inside its sector, not at the edge: a state of its own.
+        turn(&mut belief.hypotheses[0], edge - 2.0 * params.sector_step);
+        assert!((belief.best(&models, &params).unwrap().1 - 0.4).abs() < 1e-9);
+        turn(&mut belief.hypotheses[0], edge);
+        // The neighbour held at its far edge found no minimum inside either.
+        turn(&mut belief.hypotheses[1], edge);
+        assert!((belief.best(&models, &params).unwrap().1 - 0.4).abs() < 1e-9);
+        turn(&mut belief.hypotheses[1], 0.1);
+        params.edge_joins = false;
+        assert!((belief.best(&models, &params).unwrap().1 - 0.4).abs() < 1e-9);
     }
 
     #[test]

@@ -70,6 +70,14 @@ pub struct BeliefParams {
     pub sector_min_gain: f32,
     /// Target points (evenly drawn) used for that search.
     pub sector_probe: usize,
+    /// A rotation held at the edge of its sector next to one that found its best turn inside
+    /// its own is one state with it when the belief's confidence is reckoned (`Belief::best`):
+    /// its best fit lies past the edge, in its neighbour's sector. Without it a shape whose
+    /// views fit turns 20–30° apart almost alike (a duck) splits the mass of one minimum over
+    /// three sectors, and the belief never settles though every view agrees. The hypotheses
+    /// themselves stay where they are, so a later view that favours the pinned sector is still
+    /// heard.
+    pub edge_joins: bool,
     /// A hypothesis of a class with no revolve axis is re-fitted to every view's probe points
     /// by this many ICP iterations at most, pairing points within `refit_pair_distance` (m),
     /// and moves at most `refit_reach` (m, degrees) from where it was spawned: a first view of a
@@ -114,6 +122,7 @@ impl Default for BeliefParams {
             sector_step: 0.035,
             sector_min_gain: 0.00005,
             sector_probe: 1000,
+            edge_joins: true,
             refit_iterations: 10,
             refit_pair_distance: 0.015,
             refit_reach: [0.04, 40.0],

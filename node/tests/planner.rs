@@ -132,6 +132,7 @@ fn planner_process_matches_the_library() {
                     prior_flags: 0,
                     asymmetric_seen: 1,
                     moved: 0,
+                    anchor: WirePose2::from(hs[i].anchor),
                 },
             )
             .unwrap();

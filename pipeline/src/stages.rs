@@ -241,8 +241,8 @@ pub struct Believed {
 }
 
 /// The belief as its channel carries it: per hypothesis what the planner reads (class, pose,
-/// probability, weight, prior flags, whether the handle was seen) and the counts; not the
-/// anchors and probes that only the belief's own next update uses. The closed loop hands the
+/// anchor, probability, weight, prior flags, whether the handle was seen) and the counts; not
+/// the fitness errors and probes that only the belief's own next update uses. The closed loop hands the
 /// planner this too, so that both modes plan from the same thing.
 pub fn as_sent(b: &Belief) -> Belief {
     Belief {
@@ -250,7 +250,6 @@ pub fn as_sent(b: &Belief) -> Belief {
             .hypotheses
             .iter()
             .map(|h| belief::Hypothesis {
-                anchor: h.pose,
                 last_error: 0.0,
                 ..*h
             })

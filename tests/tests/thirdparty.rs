@@ -155,3 +155,28 @@ fn a_duck_is_not_fitted_as_a_round_body_with_a_handle() {
     assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
     assert_eq!(s.correct, Some(true), "{:?}", s.decision);
 }
+
+/// random-12030: the duck's views fit turns 20–30° apart almost alike. Its two sector
+/// neighbours, each held at the edge nearest the truth, kept a third of the mass each view
+/// after view, and greedy gave up after 11 views ("duck holds 100 % of the mass, its most
+/// probable pose 4x %"). Reckoned one state with the sector that found its best turn inside
+/// (`BeliefParams::edge_joins`), the duck is grasped, sooner.
+#[test]
+fn a_duck_whose_sector_neighbours_lean_on_its_sector_is_grasped() {
+    let db = thirdparty();
+    let scene = family_scene(&db, "random", 12030).unwrap();
+    assert_eq!(scene.target().name, "duck");
+    let run = |edge_joins: bool| {
+        let mut params = StageParams::default();
+        params.belief.edge_joins = edge_joins;
+        let stages = Stages::new(&db, params);
+        let planner = stages.planner(Policy::Greedy);
+        run_episode(&stages, &planner, &scene, 12030).unwrap()
+    };
+    let apart = run(false);
+    assert_eq!(apart.outcome, Outcome::GaveUp, "{:?}", apart.decision);
+    let joined = run(true);
+    assert_eq!(joined.outcome, Outcome::Grasp, "{:?}", joined.why);
+    assert_eq!(joined.correct, Some(true), "{:?}", joined.decision);
+    assert!(joined.observations < apart.observations);
+}

@@ -24,7 +24,7 @@ impl Input for BeliefChannel {
                 .map(|r| Hypothesis {
                     class_index: r.class_index as usize,
                     pose: r.pose.into(),
-                    anchor: r.pose.into(),
+                    anchor: r.anchor.into(),
                     p: r.probability,
                     last_weight: r.last_weight,
                     last_error: 0.0,
@@ -71,6 +71,7 @@ impl Output for BeliefChannel {
             prior_flags: h.prior_flags,
             asymmetric_seen: h.asymmetric_seen as u32,
             moved: h.moved as u32,
+            anchor: WirePose2::from(h.anchor),
         }
     }
 }

@@ -41,6 +41,10 @@ pub struct HypothesisRecord {
     /// Non-zero when the last view moved it farther than the belief's `same_state` or started
     /// it afresh (`belief::Hypothesis::moved`): not a state to grasp yet.
     pub moved: u32,
+    /// The pose it was spawned at, the centre of its sector of rotations
+    /// (`belief::Hypothesis::anchor`): the planner tells by it a rotation held at its sector's
+    /// edge, one state with the neighbour past that edge. The pose itself when it has no sector.
+    pub anchor: WirePose2,
 }
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
@@ -50,10 +54,19 @@ pub const BELIEF_MARKERS: Topic =
     Topic::new("/vantage/belief/markers", "visualization_msgs/MarkerArray");
 
 /// A `vantage_msgs/Hypothesis`, the fields before `moved` (all that logs written before
-/// commit 9125093 hold) apart: CDR nests a struct without padding of its own, so the two are
-/// one layout on the wire.
+/// commit 9125093 hold) and before the anchor apart: CDR nests a struct without padding of its
+/// own, so they are one layout on the wire.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosHypothesis {
+    before_anchor: RosHypothesisMoved,
+    anchor_x: f32,
+    anchor_y: f32,
+    anchor_yaw: f32,
+}
+
+/// A `vantage_msgs/Hypothesis` as logs held it before the anchor (schema version 3).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct RosHypothesisMoved {
     fields: RosHypothesisFields,
     moved: bool,
 }
@@ -111,18 +124,23 @@ pub(crate) fn encode(
             .payload
             .iter()
             .map(|x| RosHypothesis {
-                fields: RosHypothesisFields {
-                    class_index: x.class_index,
-                    class_name: enc.name(x.class_index),
-                    x: x.pose.x,
-                    y: x.pose.y,
-                    yaw: x.pose.yaw,
-                    probability: x.probability,
-                    last_weight: x.last_weight,
-                    prior_flags: x.prior_flags,
-                    asymmetric_seen: x.asymmetric_seen != 0,
+                before_anchor: RosHypothesisMoved {
+                    fields: RosHypothesisFields {
+                        class_index: x.class_index,
+                        class_name: enc.name(x.class_index),
+                        x: x.pose.x,
+                        y: x.pose.y,
+                        yaw: x.pose.yaw,
+                        probability: x.probability,
+                        last_weight: x.last_weight,
+                        prior_flags: x.prior_flags,
+                        asymmetric_seen: x.asymmetric_seen != 0,
+                    },
+                    moved: x.moved != 0,
                 },
-                moved: x.moved != 0,
+                anchor_x: x.anchor.x,
+                anchor_y: x.anchor.y,
+                anchor_yaw: x.anchor.yaw,
             })
             .collect(),
     };
@@ -134,15 +152,32 @@ pub(crate) fn encode(
 }
 
 pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeError> {
-    // The current layout first: a record of the old one is always too short for it (one
-    // byte more per hypothesis, at the end), while a current record read the old way would
-    // leave bytes over unread. An old record's hypotheses are all at rest.
+    // The current layout first, then the older ones: a record of an older one is always too
+    // short for a newer (bytes more per hypothesis, at its end), while a newer record read an
+    // older way would leave bytes over unread. In a record from before `moved` every
+    // hypothesis is at rest; in one from before the anchor each is its own anchor (what the
+    // planner was handed then).
+    let anchored = |before_anchor: RosHypothesisMoved| {
+        let f = &before_anchor.fields;
+        let (anchor_x, anchor_y, anchor_yaw) = (f.x, f.y, f.yaw);
+        RosHypothesis {
+            before_anchor,
+            anchor_x,
+            anchor_y,
+            anchor_yaw,
+        }
+    };
     let b: RosBelief = decode(&BELIEF_TOPIC, bytes).or_else(|current| {
-        decode::<RosBelief<RosHypothesisFields>>(&BELIEF_TOPIC, bytes)
-            .map(|old| {
-                old.map_hypotheses(|fields| RosHypothesis {
-                    fields,
-                    moved: false,
+        decode::<RosBelief<RosHypothesisMoved>>(&BELIEF_TOPIC, bytes)
+            .map(|old| old.map_hypotheses(anchored))
+            .or_else(|_| {
+                decode::<RosBelief<RosHypothesisFields>>(&BELIEF_TOPIC, bytes).map(|old| {
+                    old.map_hypotheses(|fields| {
+                        anchored(RosHypothesisMoved {
+                            fields,
+                            moved: false,
+                        })
+                    })
                 })
             })
             .map_err(|_| current)
@@ -159,7 +194,7 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
             .hypotheses
             .iter()
             .map(|h| {
-                let x = &h.fields;
+                let x = &h.before_anchor.fields;
                 HypothesisRecord {
                     class_index: x.class_index,
                     pose: WirePose2 {
@@ -171,7 +206,12 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
                     last_weight: x.last_weight,
                     prior_flags: x.prior_flags,
                     asymmetric_seen: x.asymmetric_seen as u32,
-                    moved: h.moved as u32,
+                    moved: h.before_anchor.moved as u32,
+                    anchor: WirePose2 {
+                        x: h.anchor_x,
+                        y: h.anchor_y,
+                        yaw: h.anchor_yaw,
+                    },
                 }
             })
             .collect(),
@@ -284,9 +324,10 @@ fn hypotheses(a: &[HypothesisRecord], b: &[HypothesisRecord], out: &mut Vec<Stri
 mod tests {
     use super::*;
 
-    /// A belief logged before hypotheses carried `moved` still reads, every one at rest.
+    /// A belief logged before hypotheses carried `moved` still reads, every one at rest and its
+    /// own anchor; so does one logged before the anchor; a current one reads as it was.
     #[test]
-    fn a_belief_logged_before_moved_reads() {
+    fn beliefs_logged_before_moved_and_before_the_anchor_read() {
         let fields = |k: u32| RosHypothesisFields {
             class_index: k,
             class_name: format!("class{k}"),
@@ -298,38 +339,59 @@ mod tests {
             prior_flags: k % 2,
             asymmetric_seen: k == 1,
         };
-        let old = RosBelief {
-            step: 3,
-            initial_count: 4,
-            hypotheses: (0..3).map(fields).collect(),
-            ..Default::default()
+        let moved = |k: u32| RosHypothesisMoved {
+            fields: fields(k),
+            moved: k == 2,
         };
-        let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&old)).unwrap() else {
-            panic!("not a belief");
+        fn belief<H: Default>(hypotheses: Vec<H>) -> RosBelief<H> {
+            RosBelief {
+                step: 3,
+                initial_count: 4,
+                hypotheses,
+                ..Default::default()
+            }
+        }
+        let read = |bytes: Vec<u8>| match decode_record(&bytes).unwrap() {
+            Some(LogMessage::Belief(m)) => m,
+            _ => panic!("not a belief"),
         };
-        assert_eq!(m.header.step, 3);
-        assert_eq!(m.payload.len(), 3);
-        assert!(m.payload.iter().all(|h| h.moved == 0));
-        assert_eq!(m.payload[1].asymmetric_seen, 1);
-        assert_eq!(m.payload[2].pose.x, 0.2);
-        // And a current record is read as current.
-        let current = RosBelief {
-            hypotheses: (0..3)
+        let own_anchors = |m: &Owned<BeliefHeader, HypothesisRecord>| {
+            m.payload.iter().all(|h| h.anchor == h.pose)
+        };
+
+        let oldest = read(ros::encode(&belief((0..3).map(fields).collect())));
+        assert_eq!(oldest.header.step, 3);
+        assert_eq!(oldest.payload.len(), 3);
+        assert!(oldest.payload.iter().all(|h| h.moved == 0));
+        assert_eq!(oldest.payload[1].asymmetric_seen, 1);
+        assert_eq!(oldest.payload[2].pose.x, 0.2);
+        assert!(own_anchors(&oldest));
+
+        let before_anchor = read(ros::encode(&belief((0..3).map(moved).collect())));
+        let moved_of = |m: &Owned<BeliefHeader, HypothesisRecord>| {
+            m.payload.iter().map(|h| h.moved).collect::<Vec<_>>()
+        };
+        assert_eq!(moved_of(&before_anchor), [0, 0, 1]);
+        assert!(own_anchors(&before_anchor));
+
+        let current = read(ros::encode(&belief(
+            (0..3)
                 .map(|k| RosHypothesis {
-                    fields: fields(k),
-                    moved: k == 2,
+                    before_anchor: moved(k),
+                    anchor_x: 1.0,
+                    anchor_y: 2.0,
+                    anchor_yaw: k as f32,
                 })
                 .collect(),
-            step: 3,
-            initial_count: 4,
-            ..Default::default()
-        };
-        let Some(LogMessage::Belief(m)) = decode_record(&ros::encode(&current)).unwrap() else {
-            panic!("not a belief");
-        };
+        )));
+        assert_eq!(moved_of(&current), [0, 0, 1]);
         assert_eq!(
-            m.payload.iter().map(|h| h.moved).collect::<Vec<_>>(),
-            [0, 0, 1]
+            current.payload[2].anchor,
+            WirePose2 {
+                x: 1.0,
+                y: 2.0,
+                yaw: 2.0
+            }
         );
     }
 }

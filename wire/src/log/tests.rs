@@ -115,6 +115,11 @@ fn one_of_each(seq: u64) -> Vec<LogMessage> {
                     prior_flags: k % 3,
                     asymmetric_seen: k % 2,
                     moved: k % 5 / 4,
+                    anchor: WirePose2 {
+                        x: 0.1,
+                        y: 0.2,
+                        yaw: (k / 8 * 8) as f32 * 0.785,
+                    },
                 })
                 .collect(),
         }),
