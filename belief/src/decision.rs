@@ -65,19 +65,29 @@ pub fn decide(
     }
     let model = &models[best.class_index];
     let pose = best.pose;
-    // An "obstacle" standing within the decided object's own footprint is a piece of it that
-    // the segmenter cut off (a handle past an occluder): it does not block its grasps.
+    let world_of_object = pose.to_isometry(table_z);
+    // An "obstacle" standing within the decided object's own footprint, or holding a share of
+    // its surface, is a piece of it that the segmenter cut off (a handle past an occluder, or
+    // parted from its body at their concave junction): it does not block its grasps.
     let inverse = pose.inverse();
+    let surface: Vec<Point> = model
+        .points
+        .iter()
+        .map(|p| Point::from(world_of_object * nalgebra::Point3::from(p.to_vector())))
+        .collect();
+    let holds_a_piece = |primitive: &Primitive| {
+        let inside = surface.iter().filter(|p| primitive.contains(p)).count();
+        inside as f32 >= params.piece_of_object * surface.len() as f32
+    };
     let primitives: Vec<Primitive> = primitives
         .iter()
         .filter(|p| {
             let [x, y] = p.footprint_center();
             let q = inverse.transform_point(&Point::new(x, y, 0.0));
-            !model.footprint.contains([q.x, q.y], 0.0)
+            !model.footprint.contains([q.x, q.y], 0.0) && !holds_a_piece(p)
         })
         .copied()
         .collect();
-    let world_of_object = pose.to_isometry(table_z);
     let grasps: Vec<Isometry3<f32>> = model
         .grasps
         .iter()
@@ -105,5 +115,71 @@ pub fn decide(
             model.name,
             bases.len()
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::class_models;
+    use cloud::Pose2;
+    use world::Database;
+
+    /// A mug's handle parted from its body comes out as a sphere over the handle, its centre
+    /// past the mug's footprint: it is a piece of the mug and blocks nothing. A sphere on the
+    /// handle's way in that holds next to none of the mug still blocks it.
+    #[test]
+    fn an_obstacle_holding_a_piece_of_the_object_does_not_block_its_grasps() {
+        let db = Database::builtin();
+        let models = class_models(&db);
+        let mug = db.index_of("mug").unwrap();
+        let [handle] = &models[mug].grasps[..] else {
+            panic!("the built-in mug has one grasp, by its handle");
+        };
+        let table_z = 0.75;
+        let pose = Pose2::new(0.1, -0.2, 0.7);
+        let belief = Belief::uniform(&[(mug, pose)]);
+        let world = pose.to_isometry(table_z);
+        let sphere = |object_frame: Point, radius: f32| {
+            let c = Point::from(world * nalgebra::Point3::from(object_frame.to_vector()));
+            Primitive::Sphere {
+                center: [c.x, c.y, c.z],
+                radius,
+                z_min: table_z,
+                z_max: c.z + radius,
+            }
+        };
+        let grasp = handle.pose.translation.vector;
+        assert!(
+            grasp.x > 0.05 && models[mug].radius < 0.08,
+            "the handle runs along +x"
+        );
+        // Centred 8.5 cm out, past the footprint (the handle ends at 7.3 cm), over the handle.
+        let over_handle = sphere(Point::new(0.085, 0.0, grasp.z), 0.045);
+        // The gripper comes down on the handle; a ball beside its way, over the handle's end.
+        let approach = handle.pose.rotation * nalgebra::Vector3::x();
+        assert!(approach.z < -0.99, "{approach:?}");
+        let ahead = sphere(Point::new(0.095, 0.0, grasp.z + 0.07), 0.035);
+        let base = Point::new(0.8, -0.2, 0.0);
+        let decided = |primitives: &[Primitive], params: &BeliefParams| {
+            decide(&belief, &models, table_z, primitives, &[base], params)
+        };
+        let params = BeliefParams::default();
+        assert!(matches!(
+            decided(&[over_handle], &params),
+            Decision::Grasp { .. }
+        ));
+        assert!(matches!(
+            decided(&[ahead], &params),
+            Decision::Unknown { .. }
+        ));
+        let never = BeliefParams {
+            piece_of_object: 2.0,
+            ..BeliefParams::default()
+        };
+        assert!(matches!(
+            decided(&[over_handle], &never),
+            Decision::Unknown { .. }
+        ));
     }
 }

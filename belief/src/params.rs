@@ -104,6 +104,13 @@ pub struct BeliefParams {
     pub unexplained: UnexplainedParams,
     /// Arm reach from the robot's base (m): a grasp farther away is not feasible.
     pub reach: f32,
+    /// An obstacle whose primitive holds at least this share of the decided state's surface
+    /// points is a piece of the object the segmenter cut off, and blocks none of its grasps. A
+    /// mug's handle parted from its body at their concave junction came out as a 4 cm sphere
+    /// beside it, over the handle, and "no feasible grasp" ended a run the belief had right;
+    /// an object beside it, fitted by its own primitive, holds none of its surface but where
+    /// noise puts a few points through the contact.
+    pub piece_of_object: f32,
 }
 
 impl Default for BeliefParams {
@@ -135,6 +142,7 @@ impl Default for BeliefParams {
             table: TableParams::default(),
             unexplained: UnexplainedParams::default(),
             reach: 1.3,
+            piece_of_object: 0.05,
         }
     }
 }
