@@ -218,12 +218,21 @@ impl<'m> Planner<'m> {
             return self.look_before_unknown(s, here);
         }
         match s.belief.settled(self.models, &self.belief_params) {
-            // Settled on a sliver: greedy looks closer first.
+            // Settled on a sliver: greedy looks closer first; the baselines keep to their order
+            // (a duck was grasped as a bunny at 0.90 on one view's 445 points).
             Settled::Yes => {
                 let best = s.belief.best(self.models, &self.belief_params);
-                return (best.filter(|_| self.params.policy == Policy::Greedy))
-                    .and_then(|(h, _)| self.look_closer(s, here, h))
-                    .unwrap_or_else(|| self.grasp(s, here));
+                let sliver = best.and_then(|(h, _)| self.on_a_sliver(s, h));
+                match self.params.policy {
+                    Policy::Greedy => {
+                        return (sliver.and_then(|w| self.look_closer(s, here, w)))
+                            .unwrap_or_else(|| self.grasp(s, here))
+                    }
+                    _ if sliver.is_none() || s.history.len() >= self.params.max_observations => {
+                        return self.grasp(s, here)
+                    }
+                    _ => {}
+                }
             }
             // The baselines keep to their order until a view happens to show the handle.
             Settled::Unconfirmed(best) if self.params.policy == Policy::Greedy => {

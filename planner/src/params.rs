@@ -83,10 +83,11 @@ pub struct PlannerParams {
     /// classes, each placed at the hint): a fifth of a mug is a handle or a side, enough for
     /// the segmenter to find it; less is a glimpse past an occluder's edge.
     pub search_min_share: f32,
-    /// Greedy grasps a settled state only once the views so far could show at least this share
+    /// No policy grasps a settled state before the views so far could show at least this share
     /// of it (its samples in view, neither self-occluded nor behind an obstacle, from some
-    /// view); until then it takes the view that newly shows the most of it per cost, if one
-    /// shows at least `closer_min_share` more. An unobstructed view shows a third to a half of
+    /// view); until then greedy takes the view that newly shows the most of it per cost, if one
+    /// shows at least `closer_min_share` more, and the baselines keep to their order (a
+    /// baseline grasped a duck as a bunny at 0.90 on one view's 445 points). An unobstructed view shows a third to a half of
     /// an object's surface; a tenth is a sliver past an occluder, on which a mug with its
     /// handle hidden and a plain tumbler fit alike.
     pub min_seen_share: f32,

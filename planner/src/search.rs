@@ -14,7 +14,7 @@ use crate::{Command, Planner, Situation};
 
 /// One object the view should show, which of its samples count, and which of them the views
 /// taken could already show.
-struct Wanted<'a> {
+pub(crate) struct Wanted<'a> {
     placed: Placed<'a>,
     counts: Box<dyn Fn(usize) -> bool + 'a>,
     /// What one shown sample is worth: 1 to count samples, 1 / n for a share of n.
@@ -149,34 +149,36 @@ impl Planner<'_> {
         }
     }
 
-    /// Before a grasp: if the views so far could show less than `min_seen_share` of the
-    /// leading state `h` (a sliver past an occluder), the view that newly shows the most of it
-    /// per cost, if one shows at least `closer_min_share` more.
-    pub(crate) fn look_closer(
-        &self,
-        s: &Situation,
-        here: RobotPose,
-        h: &Hypothesis,
-    ) -> Option<Command> {
-        if s.history.len() >= self.params.max_observations {
-            return None;
-        }
+    /// If the views so far could show less than `min_seen_share` of state `h` (a sliver past
+    /// an occluder: not a state to grasp yet), its surface as [`Self::look_closer`] wants it.
+    pub(crate) fn on_a_sliver(&self, s: &Situation, h: &Hypothesis) -> Option<Wanted<'_>> {
         let view = &self.classes[h.class_index];
         let placed = Placed::new(&self.models[h.class_index], view, h.pose, s.table_z);
         let n = view.samples.len().max(1) as f64;
-        let wanted = [self.wanted(
+        let wanted = self.wanted(
             s,
             &self.past_cameras(s),
             placed,
             Box::new(|_| true),
             1.0 / n,
-        )];
-        let seen = wanted[0].before.iter().filter(|&&b| b).count() as f64 / n;
-        if seen >= f64::from(self.params.min_seen_share) {
+        );
+        let seen = wanted.before.iter().filter(|&&b| b).count() as f64 / n;
+        (seen < f64::from(self.params.min_seen_share)).then_some(wanted)
+    }
+
+    /// Before a grasp on a sliver ([`Self::on_a_sliver`]): the view that newly shows the most of
+    /// it per cost, if one shows at least `closer_min_share` more.
+    pub(crate) fn look_closer(
+        &self,
+        s: &Situation,
+        here: RobotPose,
+        sliver: Wanted<'_>,
+    ) -> Option<Command> {
+        if s.history.len() >= self.params.max_observations {
             return None;
         }
         let least = f64::from(self.params.closer_min_share);
-        let (to, _) = self.newly_showing(s, here, &wanted, least)?;
+        let (to, _) = self.newly_showing(s, here, &[sliver], least)?;
         Some(self.move_to(s, here, to))
     }
 

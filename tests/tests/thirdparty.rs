@@ -180,3 +180,20 @@ fn a_duck_whose_sector_neighbours_lean_on_its_sector_is_grasped() {
     assert_eq!(joined.correct, Some(true), "{:?}", joined.decision);
     assert!(joined.observations < apart.observations);
 }
+
+/// random-29078 under the random policy: the first view showed 445 points of a duck, a bunny
+/// fitted them, and the baseline grasped the bunny at 0.90 on that sliver. Greedy looked closer
+/// first (`min_seen_share`); now a baseline, too, does not grasp a state the views could show
+/// only a sliver of: it keeps to its order, and grasps the duck once a view shows it.
+#[test]
+fn a_baseline_does_not_grasp_a_sliver() {
+    let db = thirdparty();
+    let stages = Stages::new(&db, StageParams::default());
+    let planner = stages.planner(Policy::Random);
+    let scene = family_scene(&db, "random", 29078).unwrap();
+    assert_eq!(scene.target().name, "duck");
+    let s = run_episode(&stages, &planner, &scene, 29078).unwrap();
+    assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
+    assert_eq!(s.correct, Some(true), "{:?}", s.decision);
+    assert!(s.observations > 1);
+}
