@@ -65,16 +65,12 @@ pub fn decide(
     }
     let model = &models[best.class_index];
     let pose = best.pose;
-    let world_of_object = pose.to_isometry(table_z);
     // An "obstacle" standing within the decided object's own footprint, or holding a share of
     // its surface, is a piece of it that the segmenter cut off (a handle past an occluder, or
     // parted from its body at their concave junction): it does not block its grasps.
     let inverse = pose.inverse();
-    let surface: Vec<Point> = model
-        .points
-        .iter()
-        .map(|p| Point::from(world_of_object * nalgebra::Point3::from(p.to_vector())))
-        .collect();
+    let to_world = pose.lifted(table_z);
+    let surface: Vec<Point> = model.points.iter().map(|p| to_world.apply(p)).collect();
     let holds_a_piece = |primitive: &Primitive| {
         let inside = surface.iter().filter(|p| primitive.contains(p)).count();
         inside as f32 >= params.piece_of_object * surface.len() as f32
@@ -88,6 +84,7 @@ pub fn decide(
         })
         .copied()
         .collect();
+    let world_of_object = pose.to_isometry(table_z);
     let grasps: Vec<Isometry3<f32>> = model
         .grasps
         .iter()
@@ -139,9 +136,9 @@ mod tests {
         let table_z = 0.75;
         let pose = Pose2::new(0.1, -0.2, 0.7);
         let belief = Belief::uniform(&[(mug, pose)]);
-        let world = pose.to_isometry(table_z);
+        let to_world = pose.lifted(table_z);
         let sphere = |object_frame: Point, radius: f32| {
-            let c = Point::from(world * nalgebra::Point3::from(object_frame.to_vector()));
+            let c = to_world.apply(&object_frame);
             Primitive::Sphere {
                 center: [c.x, c.y, c.z],
                 radius,

@@ -119,10 +119,9 @@ fn pinned_toward(
     if !params.edge_joins || params.rotations < 2 || a.class_index != b.class_index {
         return false;
     }
-    let half = std::f32::consts::PI / params.rotations as f32;
-    let step = params.sector_step.max(1e-3);
+    let half = sector_half(params);
     // The farthest turn `best_in_sector` tries; a little less, for rounding.
-    let edge = (half / step).floor() * step - 1e-4;
+    let edge = sector_steps(params) as f32 * params.sector_step - 1e-4;
     let turn = |h: &Hypothesis| cloud::pose::wrap_angle(h.pose.yaw - h.anchor.yaw);
     let (turn_b, turn_a) = (turn(b), turn(a));
     let borders =
@@ -135,6 +134,16 @@ fn pinned_toward(
             axis_in_world(&a.anchor, axis),
             axis_in_world(&b.anchor, axis),
         )
+}
+
+/// Half a rotation hypothesis's sector: it stands for turns within ±this of its anchor (rad).
+fn sector_half(params: &BeliefParams) -> f32 {
+    std::f32::consts::PI / params.rotations as f32
+}
+
+/// The steps of `sector_step` each way from the anchor that [`best_in_sector`] tries.
+fn sector_steps(params: &BeliefParams) -> i32 {
+    (sector_half(params) / params.sector_step.max(1e-3)).floor() as i32
 }
 
 /// Whether the belief may stop ([`Belief::settled`]).
@@ -672,8 +681,7 @@ fn hidden_in_sector(
     // Twice the re-alignment's step: a handle's visibility changes over several degrees, and
     // each turn tried costs a visibility test (the whole weighing only for one that passes).
     let step = 2.0 * params.sector_step.max(1e-3);
-    let half = std::f32::consts::PI / params.rotations as f32;
-    let steps = (half / step).floor() as i32;
+    let steps = (sector_half(params) / step).floor() as i32;
     let from = cloud::pose::wrap_angle(pose.yaw - h.anchor.yaw);
     let mut turns: Vec<f32> = (-steps..=steps).map(|k| k as f32 * step).collect();
     // Nearest first: the first that passes is the one.
@@ -706,8 +714,7 @@ fn best_in_sector(
     params: &BeliefParams,
 ) -> Pose2 {
     let (current, anchor) = (&h.pose, &h.anchor);
-    let half = std::f32::consts::PI / params.rotations as f32;
-    let steps = (half / params.sector_step.max(1e-3)).floor() as i32;
+    let steps = sector_steps(params);
     let Some(parts) = &model.parts else {
         return *current;
     };
@@ -868,8 +875,7 @@ mod tests {
                 .map(|p| (mug, p))
                 .collect::<Vec<_>>(),
         );
-        let half = std::f32::consts::PI / params.rotations as f32;
-        let edge = (half / params.sector_step).floor() * params.sector_step;
+        let edge = sector_steps(&params) as f32 * params.sector_step;
         let turn = |h: &mut Hypothesis, angle: f32| h.pose = h.anchor.rotated_about(axis, angle);
         // Sector 1 found its best turn inside; sector 0 is held at the edge it shares with 1,
         // sector 2 at the edge it shares with 3 (away from 1); the rest hold nothing.

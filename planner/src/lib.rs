@@ -221,15 +221,17 @@ impl<'m> Planner<'m> {
             // Settled on a sliver: greedy looks closer first; the baselines keep to their order
             // (a duck was grasped as a bunny at 0.90 on one view's 445 points).
             Settled::Yes => {
-                let best = s.belief.best(self.models, &self.belief_params);
-                let sliver = best.and_then(|(h, _)| self.on_a_sliver(s, h));
-                match self.params.policy {
-                    Policy::Greedy => {
-                        return (sliver.and_then(|w| self.look_closer(s, here, w)))
+                // Past the last observation there is no looking again.
+                let sliver = (s.history.len() < self.params.max_observations)
+                    .then(|| s.belief.best(self.models, &self.belief_params))
+                    .flatten()
+                    .and_then(|(h, _)| self.on_a_sliver(s, h));
+                match (self.params.policy, sliver) {
+                    (_, None) => return self.grasp(s, here),
+                    (Policy::Greedy, Some(w)) => {
+                        return self
+                            .look_closer(s, here, w)
                             .unwrap_or_else(|| self.grasp(s, here))
-                    }
-                    _ if sliver.is_none() || s.history.len() >= self.params.max_observations => {
-                        return self.grasp(s, here)
                     }
                     _ => {}
                 }

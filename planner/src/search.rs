@@ -174,9 +174,6 @@ impl Planner<'_> {
         here: RobotPose,
         sliver: Wanted<'_>,
     ) -> Option<Command> {
-        if s.history.len() >= self.params.max_observations {
-            return None;
-        }
         let least = f64::from(self.params.closer_min_share);
         let (to, _) = self.newly_showing(s, here, &[sliver], least)?;
         Some(self.move_to(s, here, to))

@@ -18,6 +18,20 @@ fn thirdparty() -> Database {
     Database::load(manifest).unwrap()
 }
 
+/// One closed-loop episode of the family scene `family`-`seed` (its target asserted to be
+/// `target`) under `policy` and `params`.
+fn episode(
+    db: &Database,
+    (family, seed, target): (&str, u64, &str),
+    policy: Policy,
+    params: StageParams,
+) -> launcher::summary::Summary {
+    let scene = family_scene(db, family, seed).unwrap();
+    assert_eq!(scene.target().name, target);
+    let stages = Stages::new(db, params);
+    run_episode(&stages, &stages.planner(policy), &scene, seed).unwrap()
+}
+
 #[test]
 fn third_party_meshes_get_labels_that_hold_up() {
     let db = thirdparty();
@@ -146,12 +160,12 @@ fn a_target_with_no_axis_is_held_in_several_poses_and_started_again_from_a_bette
 /// 0.975. The second fit is for a class whose round body is most of it.
 #[test]
 fn a_duck_is_not_fitted_as_a_round_body_with_a_handle() {
-    let db = thirdparty();
-    let stages = Stages::new(&db, StageParams::default());
-    let planner = stages.planner(Policy::Greedy);
-    let scene = family_scene(&db, "behind", 138).unwrap();
-    assert_eq!(scene.target().name, "duck");
-    let s = run_episode(&stages, &planner, &scene, 138).unwrap();
+    let s = episode(
+        &thirdparty(),
+        ("behind", 138, "duck"),
+        Policy::Greedy,
+        StageParams::default(),
+    );
     assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
     assert_eq!(s.correct, Some(true), "{:?}", s.decision);
 }
@@ -164,14 +178,10 @@ fn a_duck_is_not_fitted_as_a_round_body_with_a_handle() {
 #[test]
 fn a_duck_whose_sector_neighbours_lean_on_its_sector_is_grasped() {
     let db = thirdparty();
-    let scene = family_scene(&db, "random", 12030).unwrap();
-    assert_eq!(scene.target().name, "duck");
     let run = |edge_joins: bool| {
         let mut params = StageParams::default();
         params.belief.edge_joins = edge_joins;
-        let stages = Stages::new(&db, params);
-        let planner = stages.planner(Policy::Greedy);
-        run_episode(&stages, &planner, &scene, 12030).unwrap()
+        episode(&db, ("random", 12030, "duck"), Policy::Greedy, params)
     };
     let apart = run(false);
     assert_eq!(apart.outcome, Outcome::GaveUp, "{:?}", apart.decision);
@@ -187,12 +197,12 @@ fn a_duck_whose_sector_neighbours_lean_on_its_sector_is_grasped() {
 /// only a sliver of: it keeps to its order, and grasps the duck once a view shows it.
 #[test]
 fn a_baseline_does_not_grasp_a_sliver() {
-    let db = thirdparty();
-    let stages = Stages::new(&db, StageParams::default());
-    let planner = stages.planner(Policy::Random);
-    let scene = family_scene(&db, "random", 29078).unwrap();
-    assert_eq!(scene.target().name, "duck");
-    let s = run_episode(&stages, &planner, &scene, 29078).unwrap();
+    let s = episode(
+        &thirdparty(),
+        ("random", 29078, "duck"),
+        Policy::Random,
+        StageParams::default(),
+    );
     assert_eq!(s.outcome, Outcome::Grasp, "{:?}", s.why);
     assert_eq!(s.correct, Some(true), "{:?}", s.decision);
     assert!(s.observations > 1);
