@@ -84,6 +84,14 @@ pub struct Hypothesis {
     /// (`--state`) by an older build has none: at rest.
     #[serde(default)]
     pub moved: bool,
+    /// The applied views it fitted within `accept_error`, priors included: bit 0 the latest,
+    /// one bit per view, the last 32 kept.
+    #[serde(default)]
+    pub fitted: u32,
+    /// ... and those it fitted worse than `accept_error + outfit_margin`: clearly not well
+    /// ([`outfitted`]).
+    #[serde(default)]
+    pub misfitted: u32,
 }
 
 /// Whether two hypotheses are one state (see `BeliefParams::same_state`).
@@ -199,6 +207,23 @@ fn fits_well(h: &Hypothesis, params: &BeliefParams) -> bool {
     h.last_weight >= weight::weight_of_error(params.accept_error, params.e_t)
 }
 
+/// The hypothesis fitted the last view worse than `accept_error + outfit_margin`.
+fn fits_clearly_worse(h: &Hypothesis, params: &BeliefParams) -> bool {
+    h.last_weight < weight::weight_of_error(params.accept_error + params.outfit_margin, params.e_t)
+}
+
+/// Whether `rival` is no rival to `best` (see `BeliefParams::outfit_views`): `best` fitted each
+/// of the last `outfit_views` views within `accept_error`, and `rival` fitted each of them
+/// clearly worse.
+fn outfitted(rival: &Hypothesis, best: &Hypothesis, params: &BeliefParams) -> bool {
+    let k = params.outfit_views;
+    if k == 0 || k > 32 {
+        return false;
+    }
+    let views = (u64::MAX >> (64 - k)) as u32;
+    best.fitted & views == views && rival.misfitted & views == views
+}
+
 /// Q·(1 − 1/N): the utility a belief of N first-view hypotheses stops at (see
 /// `BeliefParams::q`); what reports draw as the goal line.
 pub fn stop_utility(q: f32, initial_count: usize) -> f64 {
@@ -243,6 +268,8 @@ impl Belief {
                 prior_flags: 0,
                 asymmetric_seen: false,
                 moved: false,
+                fitted: 0,
+                misfitted: 0,
             })
             .collect::<Vec<_>>();
         Self {
@@ -351,6 +378,8 @@ impl Belief {
             h.last_error = w.error;
             h.prior_flags = w.prior_flags;
             h.asymmetric_seen |= w.asymmetric_seen;
+            h.fitted = h.fitted << 1 | fits_well(h, params) as u32;
+            h.misfitted = h.misfitted << 1 | fits_clearly_worse(h, params) as u32;
         }
         self.steps += 1;
         self.probes = probes;
@@ -505,8 +534,8 @@ impl Belief {
     /// candidate that every view contradicts keeps a confidence of 1).
     pub fn viable(&self, models: &[ClassModel], params: &BeliefParams) -> bool {
         let n = self.initial_count.max(1) as f64;
-        self.best(models, params)
-            .is_some_and(|(_, share)| share * self.mass() >= params.ruled_out / n)
+        self.best_state(models, params)
+            .is_some_and(|(_, state, _)| state >= params.ruled_out / n)
     }
 
     /// Whether some class fits the target: a state is not ruled out and the most probable one
@@ -524,14 +553,28 @@ impl Belief {
     /// neighbour it leans on, `BeliefParams::edge_joins`) is largest, the most probable of
     /// them — and that mass's normalised share, the confidence.
     pub fn best(&self, models: &[ClassModel], params: &BeliefParams) -> Option<(&Hypothesis, f64)> {
+        self.best_state(models, params)
+            .map(|(h, state, reckoned)| (h, state / reckoned))
+    }
+
+    /// The most probable state ([`Self::best`]), its mass, and the mass its confidence is a
+    /// share of: all of it but the hypotheses it has outfitted ([`outfitted`]).
+    fn best_state(
+        &self,
+        models: &[ClassModel],
+        params: &BeliefParams,
+    ) -> Option<(&Hypothesis, f64, f64)> {
         let m = self.mass();
         if m <= 0.0 {
             return None;
         }
+        let in_state = |a: &Hypothesis, b: &Hypothesis| {
+            same_state(a, b, models, params) || pinned_toward(b, a, models, params)
+        };
         let state_mass = |a: &Hypothesis| {
             self.hypotheses
                 .iter()
-                .filter(|b| same_state(a, b, models, params) || pinned_toward(b, a, models, params))
+                .filter(|b| in_state(a, b))
                 .map(|b| b.p)
                 .sum::<f64>()
         };
@@ -547,7 +590,14 @@ impl Belief {
                 best = Some((h, s));
             }
         }
-        best.map(|(h, s)| (h, s / m))
+        let (h, s) = best?;
+        let outfitted_mass: f64 = self
+            .hypotheses
+            .iter()
+            .filter(|r| !in_state(h, r) && outfitted(r, h, params))
+            .map(|r| r.p)
+            .sum();
+        Some((h, s, m - outfitted_mass))
     }
 }
 
@@ -902,6 +952,49 @@ mod tests {
         turn(&mut belief.hypotheses[1], 0.1);
         params.edge_joins = false;
         assert!((belief.best(&models, &params).unwrap().1 - 0.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_state_that_fitted_the_last_views_well_outfits_a_rival_that_fitted_each_clearly_worse() {
+        let db = Database::builtin();
+        let models = class_models(&db);
+        let mug = db.index_of("mug").unwrap();
+        let mut params = BeliefParams::default();
+        assert_eq!(params.outfit_views, 3);
+        let mut belief = Belief::uniform(&[
+            (mug, pose(0.1, -0.2, 0.3)),
+            (mug, pose(0.1, -0.2, 0.3 + std::f32::consts::PI)),
+            (mug, pose(0.2, -0.2, 0.3)),
+        ]);
+        let hs = &mut belief.hypotheses;
+        for (h, (p, fitted, misfitted)) in hs.iter_mut().zip([
+            (0.5, 0b1111, 0),
+            (0.3, 0b1000, 0b0111),
+            (0.2, 0b0100, 0b1011),
+        ]) {
+            (h.p, h.fitted, h.misfitted) = (p, fitted, misfitted);
+        }
+        let share = |b: &Belief, params: &BeliefParams| b.best(&models, params).unwrap().1;
+        // The flip fitted each of the last three views clearly worse: its mass does not count;
+        // the third missed one of them by less (bit 2 clear), so it does.
+        assert!((share(&belief, &params) - 0.5 / 0.7).abs() < 1e-9);
+        // The best state missed the latest view: nothing is dismissed.
+        belief.hypotheses[0].fitted = 0b1110;
+        assert!((share(&belief, &params) - 0.5).abs() < 1e-9);
+        belief.hypotheses[0].fitted = 0b1111;
+        // Only two views asked of the third: it is dismissed too.
+        params.outfit_views = 2;
+        assert!((share(&belief, &params) - 1.0).abs() < 1e-9);
+        params.outfit_views = 0;
+        assert!((share(&belief, &params) - 0.5).abs() < 1e-9);
+        // Whether a state is ruled out reads its own mass (here 2.5·10⁻⁴ against the floor
+        // 10⁻³/3), not its share of the mass reckoned (the whole 5·10⁻⁴).
+        params.outfit_views = 2;
+        for h in &mut belief.hypotheses {
+            h.p *= 5e-4;
+        }
+        assert!((share(&belief, &params) - 1.0).abs() < 1e-9);
+        assert!(!belief.viable(&models, &params));
     }
 
     #[test]

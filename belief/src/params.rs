@@ -78,6 +78,18 @@ pub struct BeliefParams {
     /// themselves stay where they are, so a later view that favours the pinned sector is still
     /// heard.
     pub edge_joins: bool,
+    /// A state that fitted each of the last `outfit_views` views within `accept_error` has
+    /// outfitted a rival that fitted each of them worse than `accept_error + outfit_margin`:
+    /// the rival's mass no longer counts against its confidence (`Belief::best`). The weight
+    /// w = 1 − e/e_T barely tells 3 mm from 7 mm (0.88 against 0.72 a view), so a bunny's
+    /// 180° flip, fitting every view 3–4 mm worse than the truth, kept a fifth to a quarter of
+    /// the mass after twelve views and the belief never settled. The margin keeps a dead band
+    /// between "fits" and "clearly does not", so that no state is dismissed for falling just
+    /// past the threshold the best state just met; several views, so that one partial view's
+    /// bias (a sliver behind a box fits many poses alike, or none) dismisses nothing. 0 views:
+    /// every hypothesis counts, as in the paper.
+    pub outfit_views: usize,
+    pub outfit_margin: f32,
     /// A hypothesis of a class with no revolve axis is re-fitted to every view's probe points
     /// by this many ICP iterations at most, pairing points within `refit_pair_distance` (m),
     /// and moves at most `refit_reach` (m, degrees) from where it was spawned: a first view of a
@@ -130,6 +142,8 @@ impl Default for BeliefParams {
             sector_min_gain: 0.00005,
             sector_probe: 1000,
             edge_joins: true,
+            outfit_views: 3,
+            outfit_margin: 0.001,
             refit_iterations: 10,
             refit_pair_distance: 0.015,
             refit_reach: [0.04, 40.0],

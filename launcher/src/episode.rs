@@ -229,6 +229,8 @@ pub fn run_episode_in(
                     prior_flags: h.prior_flags,
                     asymmetric_seen: h.asymmetric_seen,
                     moved: h.moved,
+                    fitted: h.fitted,
+                    misfitted: h.misfitted,
                 })
                 .collect(),
             latency: Latency {

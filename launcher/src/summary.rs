@@ -53,6 +53,12 @@ pub struct HypothesisRecord {
     /// not a state to grasp yet.
     #[serde(default)]
     pub moved: bool,
+    /// The views (bit 0 the latest) it fitted within `accept_error`, and clearly worse
+    /// (`belief::Hypothesis::fitted`, `misfitted`).
+    #[serde(default)]
+    pub fitted: u32,
+    #[serde(default)]
+    pub misfitted: u32,
 }
 
 /// What the planner commanded after an observation.

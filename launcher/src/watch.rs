@@ -179,6 +179,8 @@ impl Watch {
                     prior_flags: r.prior_flags,
                     asymmetric_seen: r.asymmetric_seen != 0,
                     moved: r.moved != 0,
+                    fitted: r.fitted,
+                    misfitted: r.misfitted,
                 })
                 .collect(),
             latency: Latency {

@@ -191,6 +191,32 @@ fn a_duck_whose_sector_neighbours_lean_on_its_sector_is_grasped() {
     assert!(joined.observations < apart.observations);
 }
 
+/// Dev random-23015: a bunny, no revolve axis, whose 180° flip fitted every view at 6–7 mm
+/// while the truth fitted each at about 3 mm. The linear weight moved the odds by only 1.2 a
+/// view: after twelve views the truth held 78 %, under `min_confidence`, and greedy gave up.
+/// The flip has fitted the last three views clearly worse than the truth fitted them well: it
+/// no longer counts against the truth's confidence (`BeliefParams::outfit_views`).
+#[test]
+fn a_bunny_whose_flip_fits_every_view_clearly_worse_is_grasped() {
+    let db = thirdparty();
+    let run = |outfit_views: usize| {
+        let mut params = StageParams::default();
+        params.belief.outfit_views = outfit_views;
+        episode(&db, ("random", 23015, "bunny"), Policy::Greedy, params)
+    };
+    let every_mass = run(0);
+    assert_eq!(
+        every_mass.outcome,
+        Outcome::GaveUp,
+        "{:?}",
+        every_mass.decision
+    );
+    let outfitted = run(3);
+    assert_eq!(outfitted.outcome, Outcome::Grasp, "{:?}", outfitted.why);
+    assert_eq!(outfitted.correct, Some(true), "{:?}", outfitted.decision);
+    assert!(outfitted.observations < every_mass.observations);
+}
+
 /// random-29078 under the random policy: the first view showed 445 points of a duck, a bunny
 /// fitted them, and the baseline grasped the bunny at 0.90 on that sliver. Greedy looked closer
 /// first (`min_seen_share`); now a baseline, too, does not grasp a state the views could show

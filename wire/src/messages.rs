@@ -4,7 +4,7 @@ use cloud::{Point, Pose2};
 use iceoryx2::prelude::*;
 
 /// Bumped whenever a message layout changes; a receiver rejects any other version.
-pub const SCHEMA_VERSION: u32 = 4;
+pub const SCHEMA_VERSION: u32 = 5;
 
 /// The fields every header starts with.
 #[repr(C)]

@@ -31,6 +31,8 @@ impl Input for BeliefChannel {
                     prior_flags: r.prior_flags,
                     asymmetric_seen: r.asymmetric_seen != 0,
                     moved: r.moved != 0,
+                    fitted: r.fitted,
+                    misfitted: r.misfitted,
                 })
                 .collect(),
             initial_count: h.initial_count as usize,
@@ -72,6 +74,8 @@ impl Output for BeliefChannel {
             asymmetric_seen: h.asymmetric_seen as u32,
             moved: h.moved as u32,
             anchor: WirePose2::from(h.anchor),
+            fitted: h.fitted,
+            misfitted: h.misfitted,
         }
     }
 }

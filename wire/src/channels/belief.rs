@@ -45,6 +45,11 @@ pub struct HypothesisRecord {
     /// (`belief::Hypothesis::anchor`): the planner tells by it a rotation held at its sector's
     /// edge, one state with the neighbour past that edge. The pose itself when it has no sector.
     pub anchor: WirePose2,
+    /// The views (bit 0 the latest, the last 32) it fitted within the belief's
+    /// `accept_error`, and those it fitted clearly worse (`belief::Hypothesis::fitted`,
+    /// `misfitted`): the planner reckons confidence from them as the belief does.
+    pub fitted: u32,
+    pub misfitted: u32,
 }
 
 // The log (DESIGN §5): its topics, its ROS 2 records, and the way back.
@@ -54,10 +59,18 @@ pub const BELIEF_MARKERS: Topic =
     Topic::new("/vantage/belief/markers", "visualization_msgs/MarkerArray");
 
 /// A `vantage_msgs/Hypothesis`, the fields before `moved` (all that logs written before
-/// commit 9125093 hold) and before the anchor apart: CDR nests a struct without padding of its
-/// own, so they are one layout on the wire.
+/// commit 9125093 hold), before the anchor and before the fit histories apart: CDR nests a
+/// struct without padding of its own, so they are one layout on the wire.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct RosHypothesis {
+    before_fits: RosHypothesisAnchored,
+    fitted: u32,
+    misfitted: u32,
+}
+
+/// A `vantage_msgs/Hypothesis` as logs held it before the fit histories (schema version 4).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct RosHypothesisAnchored {
     before_anchor: RosHypothesisMoved,
     anchor_x: f32,
     anchor_y: f32,
@@ -124,23 +137,27 @@ pub(crate) fn encode(
             .payload
             .iter()
             .map(|x| RosHypothesis {
-                before_anchor: RosHypothesisMoved {
-                    fields: RosHypothesisFields {
-                        class_index: x.class_index,
-                        class_name: enc.name(x.class_index),
-                        x: x.pose.x,
-                        y: x.pose.y,
-                        yaw: x.pose.yaw,
-                        probability: x.probability,
-                        last_weight: x.last_weight,
-                        prior_flags: x.prior_flags,
-                        asymmetric_seen: x.asymmetric_seen != 0,
+                before_fits: RosHypothesisAnchored {
+                    before_anchor: RosHypothesisMoved {
+                        fields: RosHypothesisFields {
+                            class_index: x.class_index,
+                            class_name: enc.name(x.class_index),
+                            x: x.pose.x,
+                            y: x.pose.y,
+                            yaw: x.pose.yaw,
+                            probability: x.probability,
+                            last_weight: x.last_weight,
+                            prior_flags: x.prior_flags,
+                            asymmetric_seen: x.asymmetric_seen != 0,
+                        },
+                        moved: x.moved != 0,
                     },
-                    moved: x.moved != 0,
+                    anchor_x: x.anchor.x,
+                    anchor_y: x.anchor.y,
+                    anchor_yaw: x.anchor.yaw,
                 },
-                anchor_x: x.anchor.x,
-                anchor_y: x.anchor.y,
-                anchor_yaw: x.anchor.yaw,
+                fitted: x.fitted,
+                misfitted: x.misfitted,
             })
             .collect(),
     };
@@ -156,27 +173,37 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
     // short for a newer (bytes more per hypothesis, at its end), while a newer record read an
     // older way would leave bytes over unread. In a record from before `moved` every
     // hypothesis is at rest; in one from before the anchor each is its own anchor (what the
-    // planner was handed then).
+    // planner was handed then); in one from before the fit histories none has any (the
+    // planner then reckoned every hypothesis's mass, as an empty history does).
     let anchored = |before_anchor: RosHypothesisMoved| {
         let f = &before_anchor.fields;
         let (anchor_x, anchor_y, anchor_yaw) = (f.x, f.y, f.yaw);
-        RosHypothesis {
+        RosHypothesisAnchored {
             before_anchor,
             anchor_x,
             anchor_y,
             anchor_yaw,
         }
     };
+    let without_fits = |before_fits: RosHypothesisAnchored| RosHypothesis {
+        before_fits,
+        fitted: 0,
+        misfitted: 0,
+    };
     let b: RosBelief = decode(&BELIEF_TOPIC, bytes).or_else(|current| {
-        decode::<RosBelief<RosHypothesisMoved>>(&BELIEF_TOPIC, bytes)
-            .map(|old| old.map_hypotheses(anchored))
+        decode::<RosBelief<RosHypothesisAnchored>>(&BELIEF_TOPIC, bytes)
+            .map(|old| old.map_hypotheses(without_fits))
+            .or_else(|_| {
+                decode::<RosBelief<RosHypothesisMoved>>(&BELIEF_TOPIC, bytes)
+                    .map(|old| old.map_hypotheses(|h| without_fits(anchored(h))))
+            })
             .or_else(|_| {
                 decode::<RosBelief<RosHypothesisFields>>(&BELIEF_TOPIC, bytes).map(|old| {
                     old.map_hypotheses(|fields| {
-                        anchored(RosHypothesisMoved {
+                        without_fits(anchored(RosHypothesisMoved {
                             fields,
                             moved: false,
-                        })
+                        }))
                     })
                 })
             })
@@ -194,7 +221,8 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
             .hypotheses
             .iter()
             .map(|h| {
-                let x = &h.before_anchor.fields;
+                let a = &h.before_fits;
+                let x = &a.before_anchor.fields;
                 HypothesisRecord {
                     class_index: x.class_index,
                     pose: WirePose2 {
@@ -206,12 +234,14 @@ pub(crate) fn decode_record(bytes: &[u8]) -> Result<Option<LogMessage>, DecodeEr
                     last_weight: x.last_weight,
                     prior_flags: x.prior_flags,
                     asymmetric_seen: x.asymmetric_seen as u32,
-                    moved: h.before_anchor.moved as u32,
+                    moved: a.before_anchor.moved as u32,
                     anchor: WirePose2 {
-                        x: h.anchor_x,
-                        y: h.anchor_y,
-                        yaw: h.anchor_yaw,
+                        x: a.anchor_x,
+                        y: a.anchor_y,
+                        yaw: a.anchor_yaw,
                     },
+                    fitted: h.fitted,
+                    misfitted: h.misfitted,
                 }
             })
             .collect(),
@@ -325,9 +355,10 @@ mod tests {
     use super::*;
 
     /// A belief logged before hypotheses carried `moved` still reads, every one at rest and its
-    /// own anchor; so does one logged before the anchor; a current one reads as it was.
+    /// own anchor; so does one logged before the anchor, and one logged before the fit
+    /// histories (none fitted or misfitted any view); a current one reads as it was.
     #[test]
-    fn beliefs_logged_before_moved_and_before_the_anchor_read() {
+    fn beliefs_logged_before_moved_before_the_anchor_and_before_the_fit_histories_read() {
         let fields = |k: u32| RosHypothesisFields {
             class_index: k,
             class_name: format!("class{k}"),
@@ -374,24 +405,44 @@ mod tests {
         assert_eq!(moved_of(&before_anchor), [0, 0, 1]);
         assert!(own_anchors(&before_anchor));
 
-        let current = read(ros::encode(&belief(
-            (0..3)
-                .map(|k| RosHypothesis {
-                    before_anchor: moved(k),
-                    anchor_x: 1.0,
-                    anchor_y: 2.0,
-                    anchor_yaw: k as f32,
-                })
-                .collect(),
-        )));
-        assert_eq!(moved_of(&current), [0, 0, 1]);
+        let anchored = |k: u32| RosHypothesisAnchored {
+            before_anchor: moved(k),
+            anchor_x: 1.0,
+            anchor_y: 2.0,
+            anchor_yaw: k as f32,
+        };
+        let before_fits = read(ros::encode(&belief((0..3).map(anchored).collect())));
+        assert_eq!(moved_of(&before_fits), [0, 0, 1]);
         assert_eq!(
-            current.payload[2].anchor,
+            before_fits.payload[2].anchor,
             WirePose2 {
                 x: 1.0,
                 y: 2.0,
                 yaw: 2.0
             }
         );
+        assert!(before_fits
+            .payload
+            .iter()
+            .all(|h| (h.fitted, h.misfitted) == (0, 0)));
+
+        let current = read(ros::encode(&belief(
+            (0..3)
+                .map(|k| RosHypothesis {
+                    before_fits: anchored(k),
+                    fitted: 0b101 << k,
+                    misfitted: k,
+                })
+                .collect(),
+        )));
+        assert_eq!(moved_of(&current), [0, 0, 1]);
+        assert_eq!(current.payload[2].anchor, before_fits.payload[2].anchor);
+        let fits = |m: &Owned<BeliefHeader, HypothesisRecord>| {
+            m.payload
+                .iter()
+                .map(|h| (h.fitted, h.misfitted))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(fits(&current), [(0b101, 0), (0b1010, 1), (0b10100, 2)]);
     }
 }

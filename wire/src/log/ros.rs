@@ -336,7 +336,9 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "uint32 class_index\nstring class_name\nfloat32 x\nfloat32 y\nfloat32 yaw\n\
          float64 probability\nfloat32 last_weight\nuint32 prior_flags\nbool asymmetric_seen\nbool moved\n\
          # the pose it was spawned at: the centre of its sector of rotations\n\
-         float32 anchor_x\nfloat32 anchor_y\nfloat32 anchor_yaw\n",
+         float32 anchor_x\nfloat32 anchor_y\nfloat32 anchor_yaw\n\
+         # the views (bit 0 the latest) it fitted within accept_error, and clearly worse\n\
+         uint32 fitted\nuint32 misfitted\n",
     ),
     (
         "vantage_msgs/Belief",

@@ -120,6 +120,8 @@ fn one_of_each(seq: u64) -> Vec<LogMessage> {
                         y: 0.2,
                         yaw: (k / 8 * 8) as f32 * 0.785,
                     },
+                    fitted: 0b1011 >> (k % 3),
+                    misfitted: k % 4,
                 })
                 .collect(),
         }),
