@@ -133,6 +133,8 @@ fn planner_process_matches_the_library() {
                     asymmetric_seen: 1,
                     moved: 0,
                     anchor: WirePose2::from(hs[i].anchor),
+                    fitted: hs[i].fitted,
+                    misfitted: hs[i].misfitted,
                 },
             )
             .unwrap();
