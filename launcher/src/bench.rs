@@ -83,6 +83,10 @@ pub struct GraphBench {
     pub slowest: Vec<SlowCycle>,
     /// The other processes (pr2sim, recorder): CPU and memory.
     pub others: Vec<(String, Usage)>,
+    /// Every decision cycle: (run, seq, ms), in log order; runs of the same scenes pair up
+    /// cycle for cycle (the same seed gives the same decisions).
+    #[serde(skip)]
+    pub cycles: Vec<(String, u64, f64)>,
 }
 
 /// How many of the slowest cycles the table breaks down.
@@ -126,6 +130,7 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
     let mut per_stage: Vec<Vec<f64>> = vec![Vec::new(); stages().count()];
     let mut cycle = Vec::new();
     let mut slowest = Vec::new();
+    let mut cycles = Vec::new();
     let mut usage: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     let mut observations = 0;
     for (index, log) in logs.iter().enumerate() {
@@ -146,6 +151,7 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
             }
             if let Some(x) = ms(t.get(&("scan", seq)), t.get(&("command", seq))) {
                 cycle.push(x);
+                cycles.push((run_name(log, index), seq, x));
                 slowest.push(SlowCycle {
                     run: run_name(log, index),
                     seq,
@@ -193,7 +199,43 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
         decision_cycle_ms: Percentiles::of(&cycle),
         slowest,
         others,
+        cycles,
     }
+}
+
+/// Cycle for cycle, `with` against `without` (runs of the same scenes): per cycle the mean
+/// over `with`'s runs of it over the mean over `without`'s, and the median of those ratios with
+/// the number of cycles paired. A p50 of a few dozen cycles falls between the cheap follow-up
+/// views and the first ones, where a few milliseconds of the host move it; the paired ratio
+/// compares each cycle with itself.
+pub fn paired_ratio(without: &GraphBench, with: &GraphBench) -> Option<(f64, usize)> {
+    fn means(b: &GraphBench) -> BTreeMap<(&str, u64), f64> {
+        let mut sums: BTreeMap<(&str, u64), (f64, usize)> = BTreeMap::new();
+        for (run, seq, ms) in &b.cycles {
+            let e = sums.entry((run.as_str(), *seq)).or_default();
+            e.0 += ms;
+            e.1 += 1;
+        }
+        sums.into_iter()
+            .map(|(k, (sum, n))| (k, sum / n as f64))
+            .collect()
+    }
+    let (a, b) = (means(without), means(with));
+    let mut ratios: Vec<f64> = a
+        .iter()
+        .filter_map(|(k, &x)| b.get(k).map(|&y| y / x))
+        .filter(|r| r.is_finite())
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    (n > 0).then(|| {
+        let median = if n % 2 == 1 {
+            ratios[n / 2]
+        } else {
+            0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
+        };
+        (median, n)
+    })
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -201,16 +243,17 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// The decision cycle without and with a live-view client, side by side (the same scenes, each
-/// run plain, live, live, plain by `vantage bench`), and the bridge's cost.
-pub fn live_table(plain: &GraphBench, live: &GraphBench) -> String {
+/// run plain, live, live, plain by `vantage bench`; `how` the robot paced them), and the
+/// bridge's cost.
+pub fn live_table(plain: &GraphBench, live: &GraphBench, how: &str) -> String {
     let (a, b) = (&plain.decision_cycle_ms, &live.decision_cycle_ms);
     let bridge = live.others.iter().find(|(n, _)| n == "bridge");
     format!(
-        "live view (a Foxglove client subscribed to every channel), decision cycle:\n\
+        "live view (a Foxglove client subscribed to every channel), decision cycle, {how}:\n\
          {:<18} {:>4} {:>9} {:>9} {:>9}\n\
          {:<18} {:>4} {:>9.1} {:>9.1} {:>9.1}\n\
          {:<18} {:>4} {:>9.1} {:>9.1} {:>9.1}\n\
-         p50 with / without: {:.3} (goal ≤ 1.05){}\n",
+         p50 with / without: {:.3} (goal ≤ 1.05); cycle for cycle, the median of with / without: {}{}\n",
         "",
         "n",
         "p50 ms",
@@ -227,6 +270,7 @@ pub fn live_table(plain: &GraphBench, live: &GraphBench) -> String {
         b.p90,
         b.p99,
         b.p50 / a.p50,
+        paired_ratio(plain, live).map_or("-".into(), |(r, n)| format!("{r:.3} over {n} cycles")),
         bridge.map_or(String::new(), |(_, u)| format!(
             "; bridge {:.2} CPU s, peak {:.0} MiB",
             u.cpu_s, u.peak_mib
@@ -544,6 +588,39 @@ mod tests {
         let one = Percentiles::of(&[7.0, f64::NAN]);
         assert_eq!((one.n, one.p50, one.max), (1, 7.0, 7.0));
         assert!(Percentiles::of(&[]).p50.is_nan());
+    }
+
+    #[test]
+    fn runs_of_the_same_scenes_pair_cycle_for_cycle() {
+        let bench = |cycles: &[(&str, u64, f64)]| GraphBench {
+            logs: 0,
+            observations: cycles.len(),
+            stages: Vec::new(),
+            decision_cycle_ms: Percentiles::default(),
+            slowest: Vec::new(),
+            others: Vec::new(),
+            cycles: cycles.iter().map(|&(r, s, ms)| (r.into(), s, ms)).collect(),
+        };
+        // Two plain runs of scene1 (means 20 and 100 ms), one of scene2; with a client the
+        // cheap cycle is 10 % dearer, the first view 2 % and scene2's 4 %; a cycle that only
+        // one side has is left out.
+        let without = bench(&[
+            ("scene1", 1, 18.0),
+            ("scene1", 2, 100.0),
+            ("scene1", 1, 22.0),
+            ("scene1", 2, 100.0),
+            ("scene2", 1, 50.0),
+        ]);
+        let with = bench(&[
+            ("scene1", 1, 22.0),
+            ("scene1", 2, 102.0),
+            ("scene2", 1, 52.0),
+            ("scene2", 2, 40.0),
+        ]);
+        let (ratio, n) = paired_ratio(&without, &with).unwrap();
+        assert_eq!(n, 3);
+        assert!((ratio - 1.04).abs() < 1e-9, "{ratio}");
+        assert!(paired_ratio(&without, &bench(&[])).is_none());
     }
 }
 

@@ -269,6 +269,15 @@ impl Graph {
         self
     }
 
+    /// The same graph with these arguments added to its robot's (pr2sim's) own; unchanged when
+    /// it has no pr2sim.
+    pub fn with_robot_args(mut self, args: &[String]) -> Self {
+        if let Some(robot) = self.nodes.iter_mut().find(|n| n.role == Role::Pr2sim) {
+            robot.args.extend(args.iter().cloned());
+        }
+        self
+    }
+
     /// The same graph with every channel published as ROS 2 topics over DDS (`--ros2`).
     pub fn with_ros2(mut self) -> Self {
         let b = self.bridge();

@@ -82,6 +82,7 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         let mut startup = None;
         let mut live_paths = Vec::new();
         let mut plain_again = Vec::new();
+        let (mut paced_live, mut paced_plain) = (Vec::new(), Vec::new());
         let paths = if args.log.is_empty() {
             std::fs::create_dir_all(&dir)?;
             eprintln!(
@@ -99,23 +100,37 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                 let scene = Scene::resolve(name, &db)?;
                 // Each scene plain, with the live view and a client twice, and plain again
                 // (A B B A): a host whose speed drifts during the four runs slows both sides
-                // alike. The graph's own rows are the first plain run's.
-                let order: &[(bool, &str)] = if client.is_ok() {
+                // alike. The graph's own rows are the first plain run's. Then the same four
+                // with pr2sim pausing after each move (`PACED_SETTLE_MS`), as a robot that
+                // moves between views leaves the bridge a gap to send the last observation in.
+                let order: &[(bool, &str, u64)] = if client.is_ok() {
                     &[
-                        (false, ""),
-                        (true, "-live"),
-                        (true, "-live2"),
-                        (false, "-plain2"),
+                        (false, "", 0),
+                        (true, "-live", 0),
+                        (true, "-live2", 0),
+                        (false, "-plain2", 0),
+                        (false, "-paced", PACED_SETTLE_MS),
+                        (true, "-paced-live", PACED_SETTLE_MS),
+                        (true, "-paced-live2", PACED_SETTLE_MS),
+                        (false, "-paced-plain2", PACED_SETTLE_MS),
                     ]
                 } else {
-                    &[(false, "")]
+                    &[(false, "", 0)]
                 };
-                for &(live, tag) in order {
+                for &(live, tag, settle_ms) in order {
                     let path = dir.join(format!("{name}{tag}.mcap"));
                     eprintln!(
-                        "running the graph on {name}{} …",
-                        if live { " with a live client" } else { "" }
+                        "running the graph on {name}{}{} …",
+                        if live { " with a live client" } else { "" },
+                        if settle_ms > 0 {
+                            format!(", {settle_ms} ms after each move")
+                        } else {
+                            String::new()
+                        }
                     );
+                    let graph = graph
+                        .clone()
+                        .with_robot_args(&["--settle-ms".to_string(), settle_ms.to_string()]);
                     let mut settings = launcher::graph::RunSettings::new(
                         format!("vantage-bench-{}", std::process::id()),
                         name,
@@ -167,10 +182,12 @@ pub fn bench(args: BenchArgs) -> Result<()> {
                         let _ = c.wait();
                     }
                     ran?;
-                    match (live, tag) {
-                        (true, _) => live_paths.push(path),
-                        (false, "") => paths.push(path),
-                        (false, _) => plain_again.push(path),
+                    match (live, settle_ms > 0, tag) {
+                        (true, false, _) => live_paths.push(path),
+                        (false, false, "") => paths.push(path),
+                        (false, false, _) => plain_again.push(path),
+                        (true, true, _) => paced_live.push(path),
+                        (false, true, _) => paced_plain.push(path),
                     }
                 }
             }
@@ -184,19 +201,37 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             .collect::<Result<Vec<_>, _>>()?;
         let b = launcher::bench::from_logs(&logs);
         print!("{}", launcher::bench::graph_table(&b));
+        let read = |paths: &[std::path::PathBuf]| {
+            paths
+                .iter()
+                .map(|p| wire::log::read_log(p))
+                .collect::<Result<Vec<_>, _>>()
+        };
         let live = if live_paths.is_empty() {
             None
         } else {
-            let read = |paths: &[std::path::PathBuf]| {
-                paths
-                    .iter()
-                    .map(|p| wire::log::read_log(p))
-                    .collect::<Result<Vec<_>, _>>()
-            };
             // Both plain runs of each scene against both live ones.
             let plain = launcher::bench::from_logs(&read(&[paths.clone(), plain_again].concat())?);
             let l = launcher::bench::from_logs(&read(&live_paths)?);
-            print!("{}", launcher::bench::live_table(&plain, &l));
+            print!(
+                "{}",
+                launcher::bench::live_table(&plain, &l, "cycle after cycle")
+            );
+            Some((plain, l))
+        };
+        let paced = if paced_live.is_empty() {
+            None
+        } else {
+            let plain = launcher::bench::from_logs(&read(&paced_plain)?);
+            let l = launcher::bench::from_logs(&read(&paced_live)?);
+            print!(
+                "{}",
+                launcher::bench::live_table(
+                    &plain,
+                    &l,
+                    &format!("pr2sim waiting {PACED_SETTLE_MS} ms after each move")
+                )
+            );
             Some((plain, l))
         };
         if let Some(rows) = &startup {
@@ -212,6 +247,16 @@ pub fn bench(args: BenchArgs) -> Result<()> {
             "graph": b,
             "live": live.as_ref().map(|(_, l)| l),
             "live_without": live.as_ref().map(|(plain, _)| plain),
+            "live_paired_ratio": live
+                .as_ref()
+                .and_then(|(plain, l)| launcher::bench::paired_ratio(plain, l))
+                .map(|(ratio, cycles)| serde_json::json!({ "median": ratio, "cycles": cycles })),
+            "live_paced": paced.as_ref().map(|(_, l)| l),
+            "live_paced_without": paced.as_ref().map(|(plain, _)| plain),
+            "live_paced_paired_ratio": paced
+                .as_ref()
+                .and_then(|(plain, l)| launcher::bench::paired_ratio(plain, l))
+                .map(|(ratio, cycles)| serde_json::json!({ "median": ratio, "cycles": cycles })),
             "startup": startup,
             "dds": dds
         }))?
@@ -222,6 +267,11 @@ pub fn bench(args: BenchArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// How long pr2sim waits after each move in the paced live-view rows (ms): a fraction of the
+/// seconds a PR2's base and torso take (the moves cost 2.6–9 s), enough for the bridge to send
+/// an observation of a 640 × 480 scan before the next scan comes.
+const PACED_SETTLE_MS: u64 = 200;
 
 /// Points of the DDS rows' scan (issue #19's goal: a 300k-point scan), and how many are sent.
 const DDS_POINTS: usize = 300_000;

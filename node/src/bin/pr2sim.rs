@@ -47,6 +47,11 @@ struct Args {
     /// ignoring grasps and give-ups. 0: the closed loop (a scan per move).
     #[arg(long, default_value_t = 0.0)]
     rate: f64,
+    /// Wait this long (ms) after following a move before scanning: the base and torso moving
+    /// and the camera settling, which takes a real PR2 seconds (the moves' costs). 0: scan at
+    /// once, cycle after cycle (what `vantage run` and the graph's bench rows do).
+    #[arg(long, default_value_t = 0)]
+    settle_ms: u64,
 }
 
 fn main() -> ExitCode {
@@ -100,6 +105,7 @@ fn run(args: &Args) -> Result<()> {
         match &d.command {
             Command::Move { .. } => {
                 follow(&d, &db, &scene, &mut robot, &mut hint);
+                std::thread::sleep(Duration::from_millis(args.settle_ms));
                 seq += 1;
                 publish(&scans, &sim, robot, hint, seq, args.seed)?;
                 sent = Instant::now();
