@@ -245,18 +245,8 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         let _ = std::fs::remove_dir_all(&dir);
         serde_json::to_string_pretty(&serde_json::json!({
             "graph": b,
-            "live": live.as_ref().map(|(_, l)| l),
-            "live_without": live.as_ref().map(|(plain, _)| plain),
-            "live_paired_ratio": live
-                .as_ref()
-                .and_then(|(plain, l)| launcher::bench::paired_ratio(plain, l))
-                .map(|(ratio, cycles)| serde_json::json!({ "median": ratio, "cycles": cycles })),
-            "live_paced": paced.as_ref().map(|(_, l)| l),
-            "live_paced_without": paced.as_ref().map(|(plain, _)| plain),
-            "live_paced_paired_ratio": paced
-                .as_ref()
-                .and_then(|(plain, l)| launcher::bench::paired_ratio(plain, l))
-                .map(|(ratio, cycles)| serde_json::json!({ "median": ratio, "cycles": cycles })),
+            "live": live.as_ref().map(live_json),
+            "live_paced": paced.as_ref().map(live_json),
             "startup": startup,
             "dds": dds
         }))?
@@ -266,6 +256,19 @@ pub fn bench(args: BenchArgs) -> Result<()> {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// One live-view comparison as JSON: the runs without a client and with one, and the paired
+/// ratio ([`launcher::bench::paired_ratio`]).
+fn live_json(
+    (without, with): &(launcher::bench::GraphBench, launcher::bench::GraphBench),
+) -> serde_json::Value {
+    serde_json::json!({
+        "with": with,
+        "without": without,
+        "paired_ratio": launcher::bench::paired_ratio(without, with)
+            .map(|(median, cycles)| serde_json::json!({ "median": median, "cycles": cycles })),
+    })
 }
 
 /// How long pr2sim waits after each move in the paced live-view rows (ms): a fraction of the
