@@ -4,7 +4,8 @@
 //! ROS 2 topics over DDS ([`ros2::Ros2Out`]).
 //!
 //! A slow client never slows the pipeline: the process copies each sample out of shared memory
-//! into a bounded queue (full: dropped and counted, `wire::tap::relay`); the WebSocket server
+//! into a bounded queue (full: dropped and counted, `wire::tap::relay`) — for the live view
+//! alone, once the observation's command is out (`Tap::holding_until_command`); the WebSocket server
 //! keeps a bounded backlog per client, dropping the oldest message when it is full; a DDS write
 //! that a slow reliable reader holds up is dropped after a few milliseconds and counted.
 

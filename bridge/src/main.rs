@@ -80,8 +80,16 @@ fn run(args: Args) -> Result<()> {
         .into_iter()
         .filter(|n| !n.is_empty())
         .collect();
-    let mut bridge = bridge::Bridge::new(names, live, ros2);
+    // DDS takes each message at once (other ROS 2 nodes may act on a scan); the live view
+    // alone waits for each observation's command, and then the samples wait in shared memory
+    // too instead of being copied out as the stages start on them.
     let tap = Tap::open(&services)?;
+    let tap = if ros2.is_none() {
+        tap.holding_until_command(bridge::LIVE_HOLD_AT_MOST)
+    } else {
+        tap
+    };
+    let mut bridge = bridge::Bridge::new(names, live, ros2);
     let relayed = relay(&tap, args.queue, Duration::from_millis(500), move |rx| {
         loop {
             match rx.recv_timeout(bridge.wait_at_most(Duration::from_millis(500))) {

@@ -89,19 +89,30 @@ where
 
     /// Hands every sample waiting now to `each`, consuming the events that announced them (so
     /// that a WaitSet does not wake again for them).
-    pub fn drain(&self, mut each: impl FnMut(Received<T, H>)) -> Result<(), ServiceError> {
-        let err = |what: String| ServiceError {
-            service: "inbox".into(),
-            what,
-        };
+    pub fn drain(&self, each: impl FnMut(Received<T, H>)) -> Result<(), ServiceError> {
+        self.take_events()?;
+        self.receive_all(each)
+    }
+
+    /// Consumes the events that announced samples, leaving the samples where they are (in the
+    /// service's shared memory, up to the subscriber's buffer): whether any came.
+    pub fn take_events(&self) -> Result<bool, ServiceError> {
+        let mut any = false;
         self.listener
-            .try_wait(|_| {})
-            .map_err(|e| err(format!("events: {e:?}")))?;
-        while let Some(s) = self
-            .subscriber
-            .receive()
-            .map_err(|e| err(format!("receive: {e:?}")))?
-        {
+            .try_wait(|_| any = true)
+            .map_err(|e| ServiceError {
+                service: "inbox".into(),
+                what: format!("events: {e:?}"),
+            })?;
+        Ok(any)
+    }
+
+    /// Hands every sample waiting now to `each`.
+    pub fn receive_all(&self, mut each: impl FnMut(Received<T, H>)) -> Result<(), ServiceError> {
+        while let Some(s) = self.subscriber.receive().map_err(|e| ServiceError {
+            service: "inbox".into(),
+            what: format!("receive: {e:?}"),
+        })? {
             each(s);
         }
         Ok(())

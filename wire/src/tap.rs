@@ -24,9 +24,12 @@ pub struct Tap {
     /// Copy the clouds' points too (the recorder, replay), or their headers only (a watcher:
     /// a scan's 300k points are 3.6 MB a message it would only drop).
     clouds: bool,
+    /// [`Tap::watch`] leaves what arrives in shared memory until a command comes, or this long
+    /// after the first sample it left (see [`Tap::holding_until_command`]).
+    hold: Option<std::time::Duration>,
 }
 
-fn drain_into<T, H>(
+fn receive_into<T, H>(
     inbox: &Option<Inbox<T, H>>,
     payload: bool,
     each: &mut impl FnMut(LogMessage),
@@ -37,7 +40,7 @@ where
     H: Debug + Copy + Default + ZeroCopySend + 'static,
 {
     match inbox {
-        Some(inbox) => inbox.drain(|s| {
+        Some(inbox) => inbox.receive_all(|s| {
             each(wrap(Owned {
                 header: *s.user_header(),
                 payload: if payload {
@@ -85,7 +88,40 @@ impl Tap {
                 .map(|s| Inbox::open(services, s))
                 .transpose()?,
             clouds: true,
+            hold: None,
         })
+    }
+
+    /// This tap, its [`watch`](Self::watch) copying an observation's samples out only once its
+    /// command has come (or `at_most` after the first of them came, for a cycle that stalls):
+    /// copying a scan of megabytes as it arrives shares the two cores and the memory bus with
+    /// the segmenter that starts on it (a live view's bridge added 4–5 % to the decision cycle
+    /// with no client subscribed). The samples wait in the services' shared memory, up to each
+    /// subscriber's buffer (two samples: one cycle's wait fits).
+    pub fn holding_until_command(self, at_most: std::time::Duration) -> Self {
+        Self {
+            hold: Some(at_most),
+            ..self
+        }
+    }
+
+    /// Consumes every service's "ready" events without taking the samples: whether a command
+    /// was announced, and whether anything was.
+    fn take_events(&self) -> Result<(bool, bool), ServiceError> {
+        fn took<T, H>(inbox: &Option<Inbox<T, H>>) -> Result<bool, ServiceError>
+        where
+            T: Debug + Clone + ZeroCopySend + 'static,
+            H: Debug + Copy + Default + ZeroCopySend + 'static,
+        {
+            inbox.as_ref().map_or(Ok(false), Inbox::take_events)
+        }
+        let command = took(&self.commands)?;
+        let mut any = command;
+        any |= took(&self.scans)?;
+        any |= took(&self.segments)?;
+        any |= took(&self.registrations)?;
+        any |= took(&self.beliefs)?;
+        Ok((command, any))
     }
 
     /// The "ready" events of the services it reads, to attach to a WaitSet.
@@ -100,17 +136,23 @@ impl Tap {
     }
 
     /// Every sample waiting now, copied, in pipeline order of the services.
-    pub fn drain(&self, mut each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
-        drain_into(&self.scans, self.clouds, &mut each, LogMessage::Scan)?;
-        drain_into(&self.segments, self.clouds, &mut each, LogMessage::Segments)?;
-        drain_into(
+    pub fn drain(&self, each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
+        self.take_events()?;
+        self.receive_all(each)
+    }
+
+    /// [`drain`](Self::drain) without consuming the events (taken already).
+    fn receive_all(&self, mut each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
+        receive_into(&self.scans, self.clouds, &mut each, LogMessage::Scan)?;
+        receive_into(&self.segments, self.clouds, &mut each, LogMessage::Segments)?;
+        receive_into(
             &self.registrations,
             true,
             &mut each,
             LogMessage::Registrations,
         )?;
-        drain_into(&self.beliefs, true, &mut each, LogMessage::Belief)?;
-        drain_into(&self.commands, true, &mut each, LogMessage::Command)
+        receive_into(&self.beliefs, true, &mut each, LogMessage::Belief)?;
+        receive_into(&self.commands, true, &mut each, LogMessage::Command)
     }
 }
 
@@ -146,9 +188,13 @@ impl Tap {
             .map(|l| waitset.attach_notification(l))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| err(format!("cannot attach a service: {e:?}")))?;
+        // A hold is timed by the tick too.
+        let tick = self.hold.map_or(tick, |hold| tick.min(hold));
         let _tick = waitset
             .attach_interval(tick)
             .map_err(|e| err(format!("cannot attach a tick: {e:?}")))?;
+        // When the first sample left in shared memory was announced (with a hold).
+        let mut held_since: Option<std::time::Instant> = None;
         loop {
             // Which attachment woke us does not matter: every service is drained after.
             match waitset.wait_and_process_once(|_| CallbackProgression::Continue) {
@@ -159,7 +205,19 @@ impl Tap {
                 Err(e) => return Err(err(format!("wait: {e:?}"))),
             }
             let mut got = Vec::new();
-            self.drain(|m| got.push(m))?;
+            match self.hold {
+                None => self.drain(|m| got.push(m))?,
+                Some(at_most) => {
+                    let (command, any) = self.take_events()?;
+                    if any {
+                        held_since.get_or_insert_with(std::time::Instant::now);
+                    }
+                    if command || held_since.is_some_and(|t| t.elapsed() >= at_most) {
+                        held_since = None;
+                        self.receive_all(|m| got.push(m))?;
+                    }
+                }
+            }
             if on_wake(got).is_break() {
                 return Ok(Ended::Stopped);
             }
