@@ -342,9 +342,9 @@ fn hypotheses(a: &[HypothesisRecord], b: &[HypothesisRecord], out: &mut Vec<Stri
     for (k, (x, y)) in a.iter().zip(b).enumerate() {
         if x != y {
             out.push(format!(
-                "hypothesis {k}: class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b} → class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b}",
-                x.class_index, x.pose.x, x.pose.y, x.pose.yaw, x.probability, x.prior_flags,
-                y.class_index, y.pose.x, y.pose.y, y.pose.yaw, y.probability, y.prior_flags,
+                "hypothesis {k}: class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b} fits {:#b}/{:#b} → class {} ({:.4}, {:.4}, {:+.3}) p {:.6e} flags {:#b} fits {:#b}/{:#b}",
+                x.class_index, x.pose.x, x.pose.y, x.pose.yaw, x.probability, x.prior_flags, x.fitted, x.misfitted,
+                y.class_index, y.pose.x, y.pose.y, y.pose.yaw, y.probability, y.prior_flags, y.fitted, y.misfitted,
             ));
         }
     }
