@@ -85,7 +85,7 @@ pub struct Hypothesis {
     #[serde(default)]
     pub moved: bool,
     /// The applied views it fitted within `accept_error`, priors included: bit 0 the latest,
-    /// one bit per view, the last 32 kept.
+    /// one bit per view, the last 32 kept; a view from where the last was taken replaces it.
     #[serde(default)]
     pub fitted: u32,
     /// ... and those it fitted worse than `accept_error + outfit_margin`: clearly not well
@@ -308,6 +308,13 @@ impl Belief {
                 .sum::<f32>()
                 .sqrt()
         };
+        // A view from where the last one was taken shows the same surface again (a robot
+        // scanning on from one spot): it replaces that view in the fit histories, as in the
+        // probes, rather than counting as another view.
+        let again = self
+            .probes
+            .last()
+            .is_some_and(|p| distance(&p.from) < SAME_VIEWPOINT);
         probes.retain(|p| distance(&p.from) >= SAME_VIEWPOINT);
         probes.push(Probe {
             points: probe,
@@ -378,8 +385,9 @@ impl Belief {
             h.last_error = w.error;
             h.prior_flags = w.prior_flags;
             h.asymmetric_seen |= w.asymmetric_seen;
-            h.fitted = h.fitted << 1 | fits_well(h, params) as u32;
-            h.misfitted = h.misfitted << 1 | fits_clearly_worse(h, params) as u32;
+            let kept = |history: u32| if again { history & !1 } else { history << 1 };
+            h.fitted = kept(h.fitted) | fits_well(h, params) as u32;
+            h.misfitted = kept(h.misfitted) | fits_clearly_worse(h, params) as u32;
         }
         self.steps += 1;
         self.probes = probes;

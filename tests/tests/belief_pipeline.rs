@@ -10,6 +10,49 @@ use registrar::{Registrar, RegistrarParams};
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
 
+/// The fit histories count views from distinct viewpoints: a scan again from where the last
+/// was taken (a robot scanning on from one spot) replaces that view, so that one viewpoint's
+/// bias never counts as the several views `outfit_views` asks for.
+#[test]
+fn a_view_again_from_the_same_spot_replaces_the_last_in_the_fit_histories() {
+    let db = Database::builtin();
+    let models = class_models(&db);
+    let params = BeliefParams::default();
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let scene = builtin_scene("scene1").unwrap();
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let at = |theta: f32, seed: u64| {
+        let robot = RobotPose {
+            theta,
+            torso: scene.robot.torso,
+        };
+        common::view(&sim, &scene, &db, robot, seed).unwrap()
+    };
+    let first = at(0.0, 0);
+    let mut belief = Belief::spawn(&common::candidates(&reg, &first), &models, &params);
+    let histories = |b: &Belief| {
+        b.hypotheses
+            .iter()
+            .map(|h| (h.fitted, h.misfitted))
+            .collect::<Vec<_>>()
+    };
+    belief.update(&first.observation(), &models, &params);
+    let once = histories(&belief);
+    assert!(once.iter().all(|&(f, m)| f | m <= 1), "{once:?}");
+    assert!(
+        once.iter().any(|&(f, _)| f == 1),
+        "some state fits the first view"
+    );
+    // The same spot again, another scan's noise: still one view.
+    belief.update(&at(0.0, 1).observation(), &models, &params);
+    assert!(histories(&belief).iter().all(|&(f, m)| f | m <= 1));
+    // A new spot: a second view.
+    belief.update(&at(1.2, 2).observation(), &models, &params);
+    let twice = histories(&belief);
+    assert!(twice.iter().all(|&(f, m)| f | m <= 0b11), "{twice:?}");
+    assert!(twice.iter().any(|&(f, _)| f == 0b11), "{twice:?}");
+}
+
 #[test]
 fn scene1_pan_and_bowl_then_the_handle_decides() {
     let db = Database::builtin();
