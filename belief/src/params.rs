@@ -85,7 +85,8 @@ pub struct BeliefParams {
     /// 180° flip, fitting every view 3–4 mm worse than the truth, kept a fifth to a quarter of
     /// the mass after twelve views and the belief never settled. The margin keeps a dead band
     /// between "fits" and "clearly does not", so that no state is dismissed for falling just
-    /// past the threshold the best state just met; several views, so that one partial view's
+    /// past the threshold the best state just met; several views (from distinct spots: a scan again
+    /// from where the last was taken replaces it), so that one partial view's
     /// bias (a sliver behind a box fits many poses alike, or none) dismisses nothing. 0 views:
     /// every hypothesis counts, as in the paper.
     pub outfit_views: usize,
