@@ -199,7 +199,13 @@ impl Tap {
             // Which attachment woke us does not matter: every service is drained after.
             match waitset.wait_and_process_once(|_| CallbackProgression::Continue) {
                 Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => {
-                    return Ok(Ended::Signal)
+                    // What a hold left in shared memory is handed over before the end.
+                    if self.hold.is_some() {
+                        let mut got = Vec::new();
+                        self.drain(|m| got.push(m))?;
+                        let _ = on_wake(got);
+                    }
+                    return Ok(Ended::Signal);
                 }
                 Ok(_) => {}
                 Err(e) => return Err(err(format!("wait: {e:?}"))),
