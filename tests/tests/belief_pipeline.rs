@@ -10,17 +10,30 @@ use registrar::{Registrar, RegistrarParams};
 use world::random_scene::{random_scene, RandomSceneParams};
 use world::{builtin_scene, Database, Pr2Params, RobotPose, SimWorld};
 
+/// Scene 1 with the built-in database: its class models, the default belief parameters, the
+/// registrar and the simulator, as the tests of one scene's views take them.
+fn scene1() -> (
+    Database,
+    Vec<belief::ClassModel>,
+    BeliefParams,
+    Registrar,
+    world::Scene,
+    SimWorld,
+) {
+    let db = Database::builtin();
+    let scene = builtin_scene("scene1").unwrap();
+    let models = class_models(&db);
+    let reg = Registrar::new(&db, RegistrarParams::default());
+    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    (db, models, BeliefParams::default(), reg, scene, sim)
+}
+
 /// The fit histories count views from distinct viewpoints: a scan again from where the last
 /// was taken (a robot scanning on from one spot) replaces that view, so that one viewpoint's
 /// bias never counts as the several views `outfit_views` asks for.
 #[test]
 fn a_view_again_from_the_same_spot_replaces_the_last_in_the_fit_histories() {
-    let db = Database::builtin();
-    let models = class_models(&db);
-    let params = BeliefParams::default();
-    let reg = Registrar::new(&db, RegistrarParams::default());
-    let scene = builtin_scene("scene1").unwrap();
-    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let (db, models, params, reg, scene, sim) = scene1();
     let at = |theta: f32, seed: u64| {
         let robot = RobotPose {
             theta,
@@ -55,12 +68,7 @@ fn a_view_again_from_the_same_spot_replaces_the_last_in_the_fit_histories() {
 
 #[test]
 fn scene1_pan_and_bowl_then_the_handle_decides() {
-    let db = Database::builtin();
-    let models = class_models(&db);
-    let params = BeliefParams::default();
-    let reg = Registrar::new(&db, RegistrarParams::default());
-    let scene = builtin_scene("scene1").unwrap();
-    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let (db, models, params, reg, scene, sim) = scene1();
     let pan = db.index_of("frying_pan").unwrap();
     let bowl = db.index_of("bowl").unwrap();
 
@@ -270,12 +278,7 @@ fn each_prior_fires_on_a_violating_hypothesis_and_not_on_the_truth() {
 #[test]
 fn stop_and_grasp_or_unknown() {
     use belief::{decide, Decision};
-    let db = Database::builtin();
-    let models = class_models(&db);
-    let params = BeliefParams::default();
-    let reg = Registrar::new(&db, RegistrarParams::default());
-    let scene = builtin_scene("scene1").unwrap();
-    let sim = SimWorld::new(&scene, &db, Pr2Params::default()).unwrap();
+    let (db, models, params, reg, scene, sim) = scene1();
     let mut belief = None::<Belief>;
     let robot = RobotPose {
         theta: 1.2,
