@@ -216,8 +216,9 @@ fn fits_clearly_worse(h: &Hypothesis, params: &BeliefParams) -> bool {
 /// of the last `outfit_views` views within `accept_error`, and `rival` fitted each of them
 /// clearly worse.
 fn outfitted(rival: &Hypothesis, best: &Hypothesis, params: &BeliefParams) -> bool {
-    let k = params.outfit_views;
-    if k == 0 || k > 32 {
+    // The histories keep 32 views.
+    let k = params.outfit_views.min(32);
+    if k == 0 {
         return false;
     }
     let views = (u64::MAX >> (64 - k)) as u32;

@@ -88,7 +88,8 @@ pub struct BeliefParams {
     /// past the threshold the best state just met; several views (from distinct spots: a scan again
     /// from where the last was taken replaces it), so that one partial view's
     /// bias (a sliver behind a box fits many poses alike, or none) dismisses nothing. 0 views:
-    /// every hypothesis counts, as in the paper.
+    /// every hypothesis counts, as in the paper; more than 32 (the views the histories keep)
+    /// asks for 32.
     pub outfit_views: usize,
     pub outfit_margin: f32,
     /// A hypothesis of a class with no revolve axis is re-fitted to every view's probe points

@@ -135,6 +135,7 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
     let mut observations = 0;
     for (index, log) in logs.iter().enumerate() {
         let t = publish_times(log);
+        let run = run_name(log, index);
         let ms = |a: Option<&u64>, b: Option<&u64>| match (a, b) {
             (Some(&a), Some(&b)) if b >= a && a > 0 => Some((b - a) as f64 / 1e6),
             _ => None,
@@ -151,9 +152,9 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
             }
             if let Some(x) = ms(t.get(&("scan", seq)), t.get(&("command", seq))) {
                 cycle.push(x);
-                cycles.push((run_name(log, index), seq, x));
+                cycles.push((run.clone(), seq, x));
                 slowest.push(SlowCycle {
-                    run: run_name(log, index),
+                    run: run.clone(),
                     seq,
                     cycle_ms: x,
                     stage_ms,
@@ -204,8 +205,8 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
 }
 
 /// Cycle for cycle, `with` against `without` (runs of the same scenes): per cycle the mean
-/// over `with`'s runs of it over the mean over `without`'s, and the median of those ratios with
-/// the number of cycles paired. A p50 of a few dozen cycles falls between the cheap follow-up
+/// over `with`'s runs of it over the mean over `without`'s, and the median of those ratios (the
+/// p50 by nearest rank, as every figure here) with the number of cycles paired. A p50 of a few dozen cycles falls between the cheap follow-up
 /// views and the first ones, where a few milliseconds of the host move it; the paired ratio
 /// compares each cycle with itself.
 pub fn paired_ratio(without: &GraphBench, with: &GraphBench) -> Option<(f64, usize)> {
@@ -221,21 +222,12 @@ pub fn paired_ratio(without: &GraphBench, with: &GraphBench) -> Option<(f64, usi
             .collect()
     }
     let (a, b) = (means(without), means(with));
-    let mut ratios: Vec<f64> = a
+    let ratios: Vec<f64> = a
         .iter()
         .filter_map(|(k, &x)| b.get(k).map(|&y| y / x))
-        .filter(|r| r.is_finite())
         .collect();
-    ratios.sort_by(f64::total_cmp);
-    let n = ratios.len();
-    (n > 0).then(|| {
-        let median = if n % 2 == 1 {
-            ratios[n / 2]
-        } else {
-            0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
-        };
-        (median, n)
-    })
+    let p = Percentiles::of(&ratios);
+    (p.n > 0).then_some((p.p50, p.n))
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {

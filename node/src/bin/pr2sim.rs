@@ -105,7 +105,9 @@ fn run(args: &Args) -> Result<()> {
         match &d.command {
             Command::Move { .. } => {
                 follow(&d, &db, &scene, &mut robot, &mut hint);
-                std::thread::sleep(Duration::from_millis(args.settle_ms));
+                if args.settle_ms > 0 {
+                    std::thread::sleep(Duration::from_millis(args.settle_ms));
+                }
                 seq += 1;
                 publish(&scans, &sim, robot, hint, seq, args.seed)?;
                 sent = Instant::now();
