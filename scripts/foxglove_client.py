@@ -6,13 +6,15 @@ messages received and decoded and what the first one held.
 
     python3 scripts/foxglove_client.py ws://127.0.0.1:8765 [--seconds 60]
                                        [--want /vantage/scan,/vantage/command] [--stall S]
+                                       [--only /tf,/vantage/scan/info]
 
 It ends once every wanted topic has decoded a message (or after --seconds, or when the server
 closes). It decodes the first message of each topic and receives the rest (--decode all: every
 one; Python takes a core for a while on each 300k-point cloud; --decode none: receives and
 counts only, as `vantage bench` runs it, so that Python's decoding is not what is measured). With --stall S it
 subscribes and then reads nothing for S seconds, as a slow or frozen client would, before it
-reads on: the server must neither block the pipeline nor fall over.
+reads on: the server must neither block the pipeline nor fall over. With --only it subscribes
+to those topics alone (a viewer showing the robot's frames, not its clouds).
 """
 
 import argparse
@@ -56,7 +58,7 @@ def describe(topic, msg):
     return out
 
 
-async def run(url, seconds, want, stall, decode):
+async def run(url, seconds, want, stall, decode, only=()):
     deadline = time.monotonic() + seconds
     # The server may still be starting.
     while True:
@@ -87,6 +89,8 @@ async def run(url, seconds, want, stall, decode):
                     continue
                 subs = []
                 for ch in msg["channels"]:
+                    if only and ch["topic"] not in only:
+                        continue
                     schema = Schema(
                         id=ch["id"],
                         name=ch["schemaName"],
@@ -134,11 +138,13 @@ def main():
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--want", default="")
     ap.add_argument("--stall", type=float, default=0.0)
+    ap.add_argument("--only", default="", help="subscribe to these topics alone (comma-separated)")
     ap.add_argument("--decode", choices=["first", "all", "none"], default="first",
                     help="which messages of each topic to decode (default: the first)")
     args = ap.parse_args()
     want = [t for t in args.want.split(",") if t]
-    result = asyncio.run(run(args.url, args.seconds, want, args.stall, args.decode))
+    only = [t for t in args.only.split(",") if t]
+    result = asyncio.run(run(args.url, args.seconds, want, args.stall, args.decode, only))
     json.dump(result, sys.stdout, indent=1)
     print()
     missing = [t for t in want if result["topics"].get(t, {}).get("decoded", 0) == 0]

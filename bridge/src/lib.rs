@@ -5,7 +5,8 @@
 //!
 //! A slow client never slows the pipeline: the process copies each sample out of shared memory
 //! into a bounded queue (full: dropped and counted, `wire::tap::relay`) — for the live view
-//! alone, once the observation's command is out (`Tap::holding_until_command`); the WebSocket server
+//! alone, once the observation's command is out (`Tap::holding_until_command`), and a cloud's
+//! points only while a client is subscribed to it (`Tap::copying_clouds_while`); the WebSocket server
 //! keeps a bounded backlog per client, dropping the oldest message when it is full; a DDS write
 //! that a slow reliable reader holds up is dropped after a few milliseconds and counted.
 
@@ -19,9 +20,12 @@ use foxglove::websocket::ServerListener;
 use foxglove::{
     Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
 };
+use wire::channels::scan::SCAN_CLOUD;
+use wire::channels::segments::SEGMENTS_CLOUD;
 use wire::log::codec::{Encoder, Topic, TOPICS};
 use wire::log::ros::{schema, schema_name};
 use wire::log::LogMessage;
+use wire::ChannelId;
 
 /// Messages a client may have queued before its oldest are dropped: a few seconds of a run
 /// (each observation is about a dozen messages).
@@ -82,6 +86,22 @@ impl Live {
         self.channels.values().any(|c| c.has_sinks())
     }
 
+    /// For [`wire::Tap::copying_clouds_while`], asked from the tap's thread: whether some
+    /// client is subscribed to the cloud a scan or segments sample carries (its other records,
+    /// `/tf` and the markers among them, come from its header). Every other channel is wanted.
+    pub fn clouds_wanted(&self) -> impl Fn(ChannelId) -> bool + Send + Sync + 'static {
+        let scan = self.channels.get(SCAN_CLOUD.name).cloned();
+        let segments = self.channels.get(SEGMENTS_CLOUD.name).cloned();
+        move |c| {
+            let cloud = match c {
+                ChannelId::Scan => &scan,
+                ChannelId::Segments => &segments,
+                _ => return true,
+            };
+            cloud.as_ref().is_some_and(|c| c.has_sinks())
+        }
+    }
+
     /// Sends one record to every client subscribed to its topic; it never waits for a client.
     pub fn publish(&self, topic: &Topic, cdr: &[u8], log_time_ns: u64) {
         if let Some(c) = self.channels.get(topic.name) {
@@ -103,6 +123,21 @@ impl Live {
 /// The server's events are not the pipeline's business.
 struct Quiet;
 impl ServerListener for Quiet {}
+
+/// `records` of `m` without its cloud when `m` came without points: the live view's tap copies
+/// a cloud's points only while some client is subscribed to it, and one that subscribed since
+/// must not be sent an empty cloud. (An empty scan is not sent live either: the two look alike.)
+fn without_uncopied_cloud(m: &LogMessage, records: Vec<(Topic, Vec<u8>)>) -> Vec<(Topic, Vec<u8>)> {
+    let uncopied = match m {
+        LogMessage::Scan(s) if s.payload.is_empty() => Some(SCAN_CLOUD.name),
+        LogMessage::Segments(s) if s.payload.is_empty() => Some(SEGMENTS_CLOUD.name),
+        _ => None,
+    };
+    records
+        .into_iter()
+        .filter(|(topic, _)| Some(topic.name) != uncopied)
+        .collect()
+}
 
 /// The longest a message waits for its observation's command before the live view gets it
 /// anyway: a cycle that stalls (a stage restarting, a slow first view) still shows within a
@@ -201,7 +236,7 @@ impl Bridge {
         for (log_time_ns, held) in std::mem::take(&mut self.held) {
             let records = match held {
                 Held::Records(r) => r,
-                Held::Message(m) => self.encoder.encode(&m),
+                Held::Message(m) => without_uncopied_cloud(&m, self.encoder.encode(&m)),
             };
             if let Some(l) = self.live.as_ref() {
                 for (topic, cdr) in &records {

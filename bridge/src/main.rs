@@ -80,14 +80,16 @@ fn run(args: Args) -> Result<()> {
         .into_iter()
         .filter(|n| !n.is_empty())
         .collect();
-    // DDS takes each message at once (other ROS 2 nodes may act on a scan); the live view
-    // alone waits for each observation's command, and then the samples wait in shared memory
-    // too instead of being copied out as the stages start on them.
+    // DDS takes each message at once and whole (other ROS 2 nodes may act on a scan; the
+    // bridge does not know its readers). The live view alone waits for each observation's
+    // command, the samples waiting in shared memory too instead of being copied out as the
+    // stages start on them, and then copies a cloud's points only if a client subscribes to it.
     let tap = Tap::open(&services)?;
-    let tap = if ros2.is_none() {
-        tap.holding_until_command(bridge::LIVE_HOLD_AT_MOST)
-    } else {
-        tap
+    let tap = match (&live, &ros2) {
+        (Some(live), None) => tap
+            .holding_until_command(bridge::LIVE_HOLD_AT_MOST)
+            .copying_clouds_while(live.clouds_wanted()),
+        _ => tap,
     };
     let mut bridge = bridge::Bridge::new(names, live, ros2);
     let relayed = relay(&tap, args.queue, Duration::from_millis(500), move |rx| {

@@ -2,7 +2,10 @@
 //! one here wrote the protocol side of — `scripts/foxglove_client.py`, the `websockets` package
 //! speaking the Foxglove WebSocket protocol as documented, decoding with `mcap-ros2-support`
 //! from the schemas the server advertises. A second client subscribes and then reads nothing
-//! for a while (a frozen Foxglove tab): the pipeline must not slow down for it.
+//! for a while (a frozen Foxglove tab): the pipeline must not slow down for it. Before them a
+//! client subscribes to what comes of the clouds' headers alone (`/tf`, the scan's and the
+//! segments' info): with no client on a cloud the bridge takes it without its points, and the
+//! records made from its header must still come.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -22,12 +25,15 @@ fn free_port() -> u16 {
         .port()
 }
 
+/// What the clouds' headers make: the live view's records of a cloud taken without its points.
+const FROM_HEADERS: &str = "/tf,/vantage/scan/info,/vantage/segments/info";
+
 fn client(url: &str, extra: &[&str]) -> std::process::Child {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/foxglove_client.py");
     Command::new("python3")
         .arg(script)
         .arg(url)
-        .args(["--seconds", "90", "--want", WANT])
+        .args(["--seconds", "90"])
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -50,9 +56,23 @@ fn a_foxglove_client_decodes_every_channel_of_a_live_soak() {
         .spawn()
         .unwrap();
     let url = format!("ws://127.0.0.1:{port}");
+    let headers = client(&url, &["--only", FROM_HEADERS, "--want", FROM_HEADERS])
+        .wait_with_output()
+        .unwrap();
+    eprintln!(
+        "headers-only client:\n{}\n{}",
+        String::from_utf8_lossy(&headers.stdout),
+        String::from_utf8_lossy(&headers.stderr)
+    );
+    assert!(
+        headers.status.success(),
+        "with no client on the clouds, their headers' records did not all come"
+    );
+    let got: serde_json::Value = serde_json::from_slice(&headers.stdout).unwrap();
+    assert!(got["topics"].get("/vantage/scan").is_none(), "{got}");
     // The frozen one first, so that it stalls while the other reads.
-    let frozen = client(&url, &["--stall", "15"]);
-    let reader = client(&url, &[]);
+    let frozen = client(&url, &["--want", WANT, "--stall", "15"]);
+    let reader = client(&url, &["--want", WANT]);
     let read = reader.wait_with_output().unwrap();
     let out = String::from_utf8_lossy(&read.stdout);
     eprintln!("client:\n{out}\n{}", String::from_utf8_lossy(&read.stderr));

@@ -21,12 +21,31 @@ pub struct Tap {
     registrations: Option<Inbox<Registration, RegistrationsHeader>>,
     beliefs: Option<Inbox<HypothesisRecord, BeliefHeader>>,
     commands: Option<Inbox<u8, CommandHeader>>,
-    /// Copy the clouds' points too (the recorder, replay), or their headers only (a watcher:
-    /// a scan's 300k points are 3.6 MB a message it would only drop).
-    clouds: bool,
+    /// Whether to copy the clouds' points too (the recorder, replay) or their headers only (a
+    /// watcher: a scan's 300k points are 3.6 MB a message it would only drop).
+    clouds: Clouds,
     /// [`Tap::watch`] leaves what arrives in shared memory until a command comes, or this long
     /// after the first sample it left (see [`Tap::holding_until_command`]).
     hold: Option<std::time::Duration>,
+}
+
+/// Whether a [`Tap`] copies the points of the scans and segments, or their headers only.
+enum Clouds {
+    Always,
+    Never,
+    /// As this says of the channel at the moment its sample is taken (a live view copies the
+    /// points of a cloud only while some client is subscribed to it).
+    While(Box<dyn Fn(ChannelId) -> bool + Send + Sync>),
+}
+
+impl Clouds {
+    fn copy(&self, channel: ChannelId) -> bool {
+        match self {
+            Clouds::Always => true,
+            Clouds::Never => false,
+            Clouds::While(wanted) => wanted(channel),
+        }
+    }
 }
 
 fn receive_into<T, H>(
@@ -63,9 +82,22 @@ impl Tap {
     /// Subscribes to every channel, keeping of the scans and segments their headers only.
     pub fn open_headers_of_clouds(services: &Services) -> Result<Self, ServiceError> {
         Ok(Self {
-            clouds: false,
+            clouds: Clouds::Never,
             ..Self::open(services)?
         })
+    }
+
+    /// This tap, copying the points of a scan or segments sample only when `wanted` says so of
+    /// its channel as the sample is taken, else its header alone (its payload then empty). A
+    /// live view with no client subscribed to a cloud then costs no copy of it.
+    pub fn copying_clouds_while(
+        self,
+        wanted: impl Fn(ChannelId) -> bool + Send + Sync + 'static,
+    ) -> Self {
+        Self {
+            clouds: Clouds::While(Box::new(wanted)),
+            ..self
+        }
     }
 
     /// Subscribes to `channels` only.
@@ -87,7 +119,7 @@ impl Tap {
             commands: open(ChannelId::Command)
                 .map(|s| Inbox::open(services, s))
                 .transpose()?,
-            clouds: true,
+            clouds: Clouds::Always,
             hold: None,
         })
     }
@@ -143,8 +175,10 @@ impl Tap {
 
     /// [`drain`](Self::drain) without consuming the events (taken already).
     fn receive_all(&self, mut each: impl FnMut(LogMessage)) -> Result<(), ServiceError> {
-        receive_into(&self.scans, self.clouds, &mut each, LogMessage::Scan)?;
-        receive_into(&self.segments, self.clouds, &mut each, LogMessage::Segments)?;
+        let scans = self.clouds.copy(ChannelId::Scan);
+        receive_into(&self.scans, scans, &mut each, LogMessage::Scan)?;
+        let segments = self.clouds.copy(ChannelId::Segments);
+        receive_into(&self.segments, segments, &mut each, LogMessage::Segments)?;
         receive_into(
             &self.registrations,
             true,
