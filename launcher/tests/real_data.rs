@@ -284,3 +284,52 @@ fn an_unorganised_ply_cloud_is_perceived_with_a_top_view() {
     let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
     assert_ne!(w, 640, "a top view, not the camera image");
 }
+
+/// PCL's own tutorial frame of a mug on a table (data/pcl: a stereo camera's, not OSD's Kinect,
+/// nothing here modelled the mug): one view perceived whole with the built-in database.
+#[test]
+fn perceive_recognises_the_mug_of_pcls_tutorial_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/pcl/table_scene_mug_stereo_textured.pcd");
+    // A point on the mug's body (pixel 380, 300), in the camera frame.
+    let o = vantage()
+        .arg("perceive")
+        .arg(&input)
+        .arg("--hint=0.0447,0.0570,0.7167")
+        .arg("--out")
+        .arg(dir.path())
+        .env("VANTAGE_CACHE", dir.path().join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["frame"]["source"], "table_plane");
+    // A mug is about 11 cm high.
+    let height = json["target"]["size"][2].as_f64().unwrap();
+    assert!((0.09..0.13).contains(&height), "target height {height}");
+    // The mug fits within a few millimetres, every other class clearly worse.
+    let fits = json["registrations"].as_array().unwrap();
+    let error_of = |class: &str| {
+        fits.iter()
+            .filter(|f| f["class"] == class)
+            .map(|f| f["error"].as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mug = error_of("mug");
+    assert!(mug < 0.005, "mug error {mug}");
+    for f in fits.iter().filter(|f| f["class"] != "mug") {
+        let e = f["error"].as_f64().unwrap();
+        assert!(
+            e > 2.0 * mug,
+            "{} fits at {e}, the mug at {mug}",
+            f["class"]
+        );
+    }
+    let next = &json["next"];
+    assert_eq!(next["action"], "grasp", "{next}");
+    assert_eq!(next["class"], "mug", "{next}");
+    assert!(next["confidence"].as_f64().unwrap() >= 0.9, "{next}");
+}
