@@ -337,12 +337,30 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
             h.len(),
             serde_json::to_string(&report.next)?
         );
+        if let (true, Some(closest)) = (h.is_empty(), closest_fit(&report.registrations)) {
+            println!(
+                "no class of the database fits the target: the closest, {}, at {:.1} mm \
+                 (a hypothesis needs under e_T = {:.1} mm) — an object the database does not \
+                 hold, or a segment that is not one object",
+                closest.class,
+                closest.error * 1e3,
+                params.belief.e_t * 1e3
+            );
+        }
     }
     println!(
         "wrote segments.pcd, perception.json and overlay.png in {}",
         args.out.display()
     );
     Ok(())
+}
+
+/// The registration that fits the target best, if any fits at all.
+fn closest_fit(fits: &Option<Vec<RegistrationReport>>) -> Option<&RegistrationReport> {
+    fits.iter()
+        .flatten()
+        .filter(|f| f.error.is_finite())
+        .min_by(|a, b| a.error.total_cmp(&b.error))
 }
 
 /// Registration, hypotheses and the next view for the segmented target: the stages' own

@@ -333,3 +333,31 @@ fn perceive_recognises_the_mug_of_pcls_tutorial_scene() {
     assert_eq!(next["class"], "mug", "{next}");
     assert!(next["confidence"].as_f64().unwrap() >= 0.9, "{next}");
 }
+
+/// A box (OSD learn20, object 3) perceived with the built-in database, which holds no box: no
+/// hypothesis, no grasp, and the output says that nothing fits rather than leaving a bare zero.
+#[test]
+fn perceive_says_when_no_class_of_the_database_fits_the_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, hint) = object("learn20.pcd", 3);
+    let o = vantage()
+        .arg("perceive")
+        .arg(frame("learn20.pcd"))
+        .arg(format!("--hint={},{},{}", hint.x, hint.y, hint.z))
+        .arg("--out")
+        .arg(dir.path())
+        .env("VANTAGE_CACHE", dir.path().join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("no class of the database fits the target: the closest,"),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["hypotheses"].as_array().unwrap().len(), 0);
+    assert_ne!(json["next"]["action"], "grasp", "{}", json["next"]);
+}
