@@ -160,6 +160,80 @@ pub fn min_area_rect(points: &[[f32; 2]]) -> Option<Rect> {
     best.map(|(_, r)| r)
 }
 
+/// Axis-aligned boxes (`[x_min, y_min, x_max, y_max]`) indexed by a coarse grid, for asking of
+/// many points which boxes may hold each: [`BoxGrid::candidates`] gives, in increasing order,
+/// every box whose extent reaches the point's cell — a superset of those that hold it — so that
+/// "the first box that holds q" is found among a few instead of all. Boxes that are not finite
+/// are never candidates.
+pub struct BoxGrid {
+    origin: [f32; 2],
+    inv_cell: f32,
+    dims: [usize; 2],
+    /// Per cell (x fastest), the boxes reaching it, in increasing order.
+    cells: Vec<Vec<u32>>,
+}
+
+/// Cells per axis at most: a few thousand lists whatever the boxes.
+const BOX_GRID_MAX_CELLS: usize = 64;
+
+impl BoxGrid {
+    pub fn new(boxes: &[[f32; 4]]) -> Self {
+        let finite = |b: &[f32; 4]| b.iter().all(|v| v.is_finite()) && b[0] <= b[2] && b[1] <= b[3];
+        let (lo, hi) = boxes.iter().filter(|b| finite(b)).fold(
+            ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]),
+            |(lo, hi), b| {
+                (
+                    [lo[0].min(b[0]), lo[1].min(b[1])],
+                    [hi[0].max(b[2]), hi[1].max(b[3])],
+                )
+            },
+        );
+        let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if !extent.is_finite() {
+            return Self {
+                origin: [0.0; 2],
+                inv_cell: 0.0,
+                dims: [0, 0],
+                cells: Vec::new(),
+            };
+        }
+        let cell = (extent / BOX_GRID_MAX_CELLS as f32).max(1e-6);
+        let inv_cell = 1.0 / cell;
+        let count = |a: usize| (((hi[a] - lo[a]) * inv_cell) as usize + 1).min(BOX_GRID_MAX_CELLS);
+        let dims = [count(0), count(1)];
+        let mut cells = vec![Vec::new(); dims[0] * dims[1]];
+        let at = |v: f32, a: usize| (((v - lo[a]) * inv_cell) as usize).min(dims[a] - 1);
+        for (k, b) in boxes.iter().enumerate().filter(|(_, b)| finite(b)) {
+            for y in at(b[1], 1)..=at(b[3], 1) {
+                for x in at(b[0], 0)..=at(b[2], 0) {
+                    cells[y * dims[0] + x].push(k as u32);
+                }
+            }
+        }
+        Self {
+            origin: lo,
+            inv_cell,
+            dims,
+            cells,
+        }
+    }
+
+    /// The boxes that may hold `q`, in increasing order; none when `q` lies outside them all.
+    pub fn candidates(&self, q: [f32; 2]) -> impl Iterator<Item = usize> + '_ {
+        // Past the far edges, the last cells (a superset still); before the near ones, and for
+        // NaN, nothing.
+        let cell = |a: usize| {
+            let f = (q[a] - self.origin[a]) * self.inv_cell;
+            (f >= 0.0 && self.dims[a] > 0).then(|| (f as usize).min(self.dims[a] - 1))
+        };
+        let list = match (cell(0), cell(1)) {
+            (Some(x), Some(y)) => &self.cells[y * self.dims[0] + x][..],
+            _ => &[],
+        };
+        list.iter().map(|&k| k as usize)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,5 +289,47 @@ mod tests {
             "{r:?}"
         );
         assert!(r.contains([cx, cy]) && !r.contains([cx + 0.2, cy]));
+    }
+
+    #[test]
+    fn a_box_grid_offers_every_box_that_holds_a_point_in_order() {
+        let mut rng = 17u64;
+        let mut next = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let boxes: Vec<[f32; 4]> = (0..300)
+            .map(|_| {
+                let (x, y, w, h) = (
+                    next() * 2.0 - 1.0,
+                    next() * 2.0 - 1.0,
+                    next() * 0.2,
+                    next() * 0.2,
+                );
+                [x, y, x + w, y + h]
+            })
+            .chain([[f32::NAN, 0.0, 1.0, 1.0], [0.5, 0.5, 0.4, 0.6]])
+            .collect();
+        let grid = BoxGrid::new(&boxes);
+        let holds = |b: &[f32; 4], q: [f32; 2]| {
+            q[0] >= b[0] && q[0] <= b[2] && q[1] >= b[1] && q[1] <= b[3]
+        };
+        for _ in 0..20_000 {
+            let q = [next() * 2.6 - 1.3, next() * 2.6 - 1.3];
+            let offered: Vec<usize> = grid.candidates(q).collect();
+            assert!(offered.windows(2).all(|w| w[0] < w[1]));
+            let holding: Vec<usize> = (0..boxes.len()).filter(|&k| holds(&boxes[k], q)).collect();
+            assert!(holding.iter().all(|k| offered.contains(k)), "{q:?}");
+        }
+        // A box's own corners and edges are offered it.
+        for (k, b) in boxes.iter().enumerate().take(300) {
+            for q in [[b[0], b[1]], [b[2], b[3]], [b[0], b[3]], [b[2], b[1]]] {
+                assert!(grid.candidates(q).any(|j| j == k), "box {k} at {q:?}");
+            }
+        }
+        assert_eq!(grid.candidates([f32::NAN, 0.0]).count(), 0);
+        assert_eq!(BoxGrid::new(&[]).candidates([0.0, 0.0]).count(), 0);
     }
 }

@@ -43,7 +43,7 @@ pub mod params;
 mod ransac;
 pub mod table;
 
-use cloud::planar::{convex_hull, ConvexPolygon};
+use cloud::planar::{convex_hull, BoxGrid, ConvexPolygon};
 use cloud::{estimate_normals, KdTree, Occluders, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
@@ -288,11 +288,20 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let footprints: Vec<(ConvexPolygon, [f32; 4])> =
         clusters.iter().map(|c| footprint_of(c)).collect();
     let band_high = of_class(BAND_HIGH);
+    // The first footprint that holds each band point; a grid of their bounding boxes offers
+    // the few that may (a cluttered frame has hundreds of clusters).
+    let boxes = BoxGrid::new(
+        &footprints
+            .iter()
+            .map(|(_, bb)| *bb)
+            .collect::<Vec<[f32; 4]>>(),
+    );
     let owner: Vec<Option<usize>> = band_high
         .par_iter()
         .map(|&i| {
             let q = [pts[i].x, pts[i].y];
-            footprints.iter().position(|(hull, bb)| {
+            boxes.candidates(q).find(|&k| {
+                let (hull, bb) = &footprints[k];
                 q[0] >= bb[0]
                     && q[0] <= bb[2]
                     && q[1] >= bb[1]
@@ -464,22 +473,32 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     // Pieces of the target that an occluder cut off join it.
     let target_pts = cluster_points(target_k);
     let target_tree = KdTree::new(&target_pts);
+    let target_box = bounds_of(&target_pts);
     let mut target = std::mem::take(&mut members[target_k]);
     let at_hint = target.len().max(1) as f32;
     let mut obstacles = Vec::new();
     for (k, primitive, fit_share) in fitted.iter().filter(|(k, _, _)| *k != target_k) {
-        let occluders: Vec<&Primitive> = fitted
-            .iter()
-            .filter(|(j, _, _)| j != k)
-            .map(|(_, p, _)| p)
-            .collect();
         let small_enough = (members[*k].len() as f32) <= params.max_piece_ratio * at_hint;
+        // A piece whose bounds lie farther from the target's than `max_occluded_gap` has no
+        // point that near the target: `split_by_occlusion` would measure it to say no.
+        let within_reach = || {
+            box_gap(&target_box, &bounds_of(&cluster_points(*k)))
+                <= params.max_occluded_gap * (1.0 + 1e-4) + 1e-6
+        };
+        let occluders = || -> Vec<&Primitive> {
+            fitted
+                .iter()
+                .filter(|(j, _, _)| j != k)
+                .map(|(_, p, _)| p)
+                .collect()
+        };
         if small_enough
+            && within_reach()
             && split_by_occlusion(
                 &target_tree,
                 &target_pts,
                 &cluster_points(*k),
-                &occluders,
+                &occluders(),
                 &input.sensor,
                 params,
             )
@@ -622,6 +641,25 @@ pub(crate) fn finite_samples(points: &[Point], finite: usize, wanted: usize) -> 
         .step_by(stride)
         .copied()
         .collect()
+}
+
+/// The bounds of `points` (infinite ones when there are none).
+fn bounds_of(points: &[Point]) -> (Point, Point) {
+    cloud::bounds(points).unwrap_or((
+        Point::new(f32::INFINITY, f32::INFINITY, f32::INFINITY),
+        Point::new(f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY),
+    ))
+}
+
+/// The distance between two boxes (0 when they meet): no point of one is nearer the other.
+fn box_gap(a: &(Point, Point), b: &(Point, Point)) -> f32 {
+    let gap = |alo: f32, ahi: f32, blo: f32, bhi: f32| (blo - ahi).max(alo - bhi).max(0.0);
+    let (x, y, z) = (
+        gap(a.0.x, a.1.x, b.0.x, b.1.x),
+        gap(a.0.y, a.1.y, b.0.y, b.1.y),
+        gap(a.0.z, a.1.z, b.0.z, b.1.z),
+    );
+    (x * x + y * y + z * z).sqrt()
 }
 
 /// Whether `piece` is part of the target seen around an occluder: the straight gap between
