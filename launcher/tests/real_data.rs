@@ -25,20 +25,38 @@ fn object(name: &str, k: u32) -> (Vec<usize>, cloud::Point) {
     (idx, hint)
 }
 
+/// `vantage perceive INPUT --hint HINT [--only segment] --out DIR` (its own cache in DIR), which
+/// must succeed: what it printed and its perception.json.
+fn perceived(
+    input: &Path,
+    hint: &str,
+    only_segment: bool,
+    dir: &Path,
+) -> (String, serde_json::Value) {
+    let mut cmd = vantage();
+    cmd.arg("perceive").arg(input).arg(format!("--hint={hint}"));
+    if only_segment {
+        cmd.args(["--only", "segment"]);
+    }
+    let o = cmd
+        .arg("--out")
+        .arg(dir)
+        .env("VANTAGE_CACHE", dir.join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json =
+        serde_json::from_slice(&std::fs::read(dir.join("perception.json")).unwrap()).unwrap();
+    (String::from_utf8_lossy(&o.stdout).into_owned(), json)
+}
+
 #[test]
 fn perceive_segments_a_real_kinect_frame_and_keeps_its_organisation() {
     let dir = tempfile::tempdir().unwrap();
     // learn36: cans and a mug on a table; object 2 stands alone.
     let (truth, hint) = object("learn36.pcd", 2);
-    let o = vantage()
-        .arg("perceive")
-        .arg(frame("learn36.pcd"))
-        .arg(format!("--hint={},{},{}", hint.x, hint.y, hint.z))
-        .args(["--only", "segment", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let hint = format!("{},{},{}", hint.x, hint.y, hint.z);
+    let (_, json) = perceived(&frame("learn36.pcd"), &hint, true, dir.path());
     let seg = cloud::io::read_pcd(&dir.path().join("segments.pcd")).unwrap();
     assert_eq!((seg.width, seg.height), (640, 480));
     let labels: Vec<u32> = seg
@@ -61,9 +79,6 @@ fn perceive_segments_a_real_kinect_frame_and_keeps_its_organisation() {
     // The table is found and labelled, and there are obstacles (the other objects).
     assert!(labels.iter().filter(|&&l| l == 1).count() > 50_000);
     assert!(labels.iter().any(|&l| l >= 3));
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
-            .unwrap();
     assert_eq!(json["frame"]["source"], "table_plane");
     assert!(json["obstacles"].as_array().unwrap().len() >= 2);
     assert_eq!(json["input"]["organised"], true);
@@ -293,19 +308,7 @@ fn perceive_recognises_the_mug_of_pcls_tutorial_scene() {
     let input = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../data/pcl/table_scene_mug_stereo_textured.pcd");
     // A point on the mug's body (pixel 380, 300), in the camera frame.
-    let o = vantage()
-        .arg("perceive")
-        .arg(&input)
-        .arg("--hint=0.0447,0.0570,0.7167")
-        .arg("--out")
-        .arg(dir.path())
-        .env("VANTAGE_CACHE", dir.path().join("cache"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
-            .unwrap();
+    let (_, json) = perceived(&input, "0.0447,0.0570,0.7167", false, dir.path());
     assert_eq!(json["frame"]["source"], "table_plane");
     // A mug is about 11 cm high.
     let height = json["target"]["size"][2].as_f64().unwrap();
@@ -340,24 +343,12 @@ fn perceive_recognises_the_mug_of_pcls_tutorial_scene() {
 fn perceive_says_when_no_class_of_the_database_fits_the_target() {
     let dir = tempfile::tempdir().unwrap();
     let (_, hint) = object("learn20.pcd", 3);
-    let o = vantage()
-        .arg("perceive")
-        .arg(frame("learn20.pcd"))
-        .arg(format!("--hint={},{},{}", hint.x, hint.y, hint.z))
-        .arg("--out")
-        .arg(dir.path())
-        .env("VANTAGE_CACHE", dir.path().join("cache"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let hint = format!("{},{},{}", hint.x, hint.y, hint.z);
+    let (stdout, json) = perceived(&frame("learn20.pcd"), &hint, false, dir.path());
     assert!(
         stdout.contains("no class of the database fits the target: the closest,"),
         "{stdout}"
     );
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("perception.json")).unwrap())
-            .unwrap();
     assert_eq!(json["hypotheses"].as_array().unwrap().len(), 0);
     assert_ne!(json["next"]["action"], "grasp", "{}", json["next"]);
 }
