@@ -1,6 +1,6 @@
 //! Point-cloud kernel: points, KD-tree, nearest-point grid, fixed-radius grid, voxel grid,
 //! normals, table-frame poses, planar footprints, obstacle primitives with exact ray
-//! intersection, and PCD/PLY I/O.
+//! intersection, points indexed by their direction from an eye, and PCD/PLY I/O.
 //!
 //! Everything here is pure computation over plain data; the only I/O is the file readers and
 //! writers in [`io`], which take a path and report errors that name it.
@@ -15,6 +15,7 @@ pub mod point;
 pub mod pose;
 pub mod primitives;
 pub mod radius_grid;
+pub mod sight;
 pub mod voxel;
 
 pub use kdtree::KdTree;

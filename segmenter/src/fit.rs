@@ -4,6 +4,7 @@
 //! it.
 
 use cloud::planar::min_area_rect;
+use cloud::sight::SightIndex;
 use cloud::{Occluders, Point, Primitive};
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use rand::{Rng, SeedableRng};
@@ -18,7 +19,42 @@ use crate::table::TablePlane;
 pub struct SeenTable<'a> {
     pub points: &'a [Point],
     pub sensor: Point,
+    /// The points by their direction from the sensor, built once shapes keep being tested
+    /// against many points (a cluttered frame over a floor: hundreds of shapes, 100k cells).
+    sight: std::sync::OnceLock<SightIndex>,
+    tested: std::sync::atomic::AtomicUsize,
 }
+
+impl<'a> SeenTable<'a> {
+    pub fn new(points: &'a [Point], sensor: Point) -> Self {
+        Self {
+            points,
+            sensor,
+            sight: std::sync::OnceLock::new(),
+            tested: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    /// Every point whose line of sight may pass through the ball (a superset, any order): all
+    /// of them for the first few shapes, then those the index offers (building it costs about
+    /// what testing every point against a handful of shapes does).
+    fn behind_ball(&self, centre: Point, radius: f32) -> Option<Vec<usize>> {
+        use std::sync::atomic::Ordering;
+        let tested = self.tested.fetch_add(1, Ordering::Relaxed);
+        (self.points.len() >= SIGHT_INDEX_POINTS && tested >= SIGHT_INDEX_AFTER).then(|| {
+            self.sight
+                .get_or_init(|| SightIndex::new(self.points, self.sensor))
+                .behind_ball(centre, radius)
+        })
+    }
+}
+
+/// A table seen as this many cells or more, tested against more than this many shapes, is
+/// indexed by direction. Indexing a cell (an arcsine and an arctangent) costs about what
+/// testing it against ten shapes does; below, every cell is tested, as on a table top with a
+/// few dozen obstacles (OSD's frames), so that only a cluttered frame pays for the index.
+const SIGHT_INDEX_POINTS: usize = 4096;
+const SIGHT_INDEX_AFTER: usize = 32;
 
 /// How far inside a shape's surface (m) a line of sight must pass to count as seen through it:
 /// well above the range noise (`inlier_distance`, 4 mm), so that the table seen just past a
@@ -42,14 +78,25 @@ pub fn seen_through(primitive: &Primitive, seen: &SeenTable) -> bool {
     if core.bounding_sphere().1 <= 0.0 {
         return false;
     }
-    // Occluders tests exactly only the lines of sight that pass near the core's bounding ball.
+    // Occluders tests exactly only the lines of sight that pass near the core's bounding ball;
+    // an index offers only those (any order: the count is what matters).
     let occluders = Occluders::new([&core]);
-    seen.points
-        .iter()
-        .filter(|p| occluders.block(p, &seen.sensor, 0.0))
-        .take(SEEN_THROUGH_CELLS)
-        .count()
-        >= SEEN_THROUGH_CELLS
+    let (centre, radius) = core.bounding_sphere();
+    let blocked = |p: &Point| occluders.block(p, &seen.sensor, 0.0);
+    let count = match seen.behind_ball(centre, radius) {
+        Some(near) => near
+            .into_iter()
+            .filter(|&i| blocked(&seen.points[i]))
+            .take(SEEN_THROUGH_CELLS)
+            .count(),
+        None => seen
+            .points
+            .iter()
+            .filter(|p| blocked(p))
+            .take(SEEN_THROUGH_CELLS)
+            .count(),
+    };
+    count >= SEEN_THROUGH_CELLS
 }
 
 /// The primitive for an obstacle's points (`normals` gives theirs, asked for only when a
@@ -333,12 +380,64 @@ mod tests {
             normal: Vector3::z(),
             d: 0.0,
         };
-        let seen = SeenTable {
-            points: seen,
-            sensor: Point::new(1.0, 0.0, 0.6),
-        };
+        let seen = SeenTable::new(seen, Point::new(1.0, 0.0, 0.6));
         let params = PrimitiveParams::default();
         fit_primitive(points, || normals.to_vec(), &table, Some(&seen), &params, 7).0
+    }
+
+    #[test]
+    fn a_table_indexed_by_direction_says_what_testing_every_cell_says() {
+        // A 1 cm grid of table cells under a sensor, and shapes over it, some in the sensor's
+        // sight lines to the table and some not: once the index takes over (after
+        // SIGHT_INDEX_AFTER shapes), each verdict must be the one a fresh table, testing every
+        // cell, gives.
+        let cells: Vec<Point> = (0..120)
+            .flat_map(|i| {
+                (0..100).map(move |j| Point::new(i as f32 * 0.01, j as f32 * 0.01 - 0.5, 0.0))
+            })
+            .collect();
+        assert!(cells.len() >= SIGHT_INDEX_POINTS);
+        let sensor = Point::new(1.6, 0.0, 0.9);
+        let shared = SeenTable::new(&cells, sensor);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut through, mut not) = (0, 0);
+        for k in 0..4 * SIGHT_INDEX_AFTER {
+            let (x, y, z) = (
+                rng.random_range(-0.2..1.8),
+                rng.random_range(-0.7..0.7),
+                rng.random_range(0.02..0.6),
+            );
+            let radius = rng.random_range(0.02..0.12);
+            let shape = if k % 2 == 0 {
+                Primitive::Sphere {
+                    center: [x, y, z],
+                    radius,
+                    z_min: 0.0,
+                    z_max: z + radius,
+                }
+            } else {
+                Primitive::Cylinder {
+                    center: [x, y],
+                    radius,
+                    z_min: 0.0,
+                    z_max: z,
+                }
+            };
+            let fresh = SeenTable::new(&cells, sensor);
+            let expected = seen_through(&shape, &fresh);
+            assert_eq!(
+                seen_through(&shape, &shared),
+                expected,
+                "shape {k}: {shape:?}"
+            );
+            if expected {
+                through += 1;
+            } else {
+                not += 1;
+            }
+        }
+        // Both verdicts came up, so the comparison meant something.
+        assert!(through > 5 && not > 5, "{through} seen through, {not} not");
     }
 
     #[test]

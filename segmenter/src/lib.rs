@@ -344,10 +344,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     // fit a circle beside them): such a sphere or cylinder gives way to the next shape. Only
     // the obstacles handed on: the target and piece rules below keep the first fits, which
     // they were made with (a piece's join can rest on its neighbour's sphere as an occluder).
-    let seen_table = fit::SeenTable {
-        points: &table_points,
-        sensor: input.sensor,
-    };
+    let seen_table = fit::SeenTable::new(&table_points, input.sensor);
     let settle = |k: usize, primitive: &Primitive, share: f32, indices: &[usize]| {
         if fit::seen_through(primitive, &seen_table) {
             let (_, primitive, share) = fit_cluster(k, indices, Some(&seen_table));
