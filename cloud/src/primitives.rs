@@ -229,6 +229,11 @@ impl Occluders {
         Self { items }
     }
 
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
     /// Whether any of them blocks the straight line from `point` to `sensor`, its first
     /// `end_margin` at the point not tested ([`Primitive::occludes`]).
     pub fn block(&self, point: &Point, sensor: &Point, end_margin: f32) -> bool {

@@ -206,9 +206,9 @@ pub fn from_logs(logs: &[Log]) -> GraphBench {
 
 /// Cycle for cycle, `with` against `without` (runs of the same scenes): per cycle the mean
 /// over `with`'s runs of it over the mean over `without`'s, and the median of those ratios (the
-/// p50 by nearest rank, as every figure here) with the number of cycles paired. A p50 of a few dozen cycles falls between the cheap follow-up
-/// views and the first ones, where a few milliseconds of the host move it; the paired ratio
-/// compares each cycle with itself.
+/// p50 by nearest rank, as every figure here) with the number of cycles paired. A p50 of a few
+/// dozen cycles falls between the cheap follow-up views and the first ones, where a few
+/// milliseconds of the host move it; the paired ratio compares each cycle with itself.
 pub fn paired_ratio(without: &GraphBench, with: &GraphBench) -> Option<(f64, usize)> {
     fn means(b: &GraphBench) -> BTreeMap<(&str, u64), f64> {
         let mut sums: BTreeMap<(&str, u64), (f64, usize)> = BTreeMap::new();

@@ -75,28 +75,24 @@ pub fn seen_through(primitive: &Primitive, seen: &SeenTable) -> bool {
         return false;
     }
     let core = primitive.inflated(-SEEN_THROUGH_DEPTH);
-    if core.bounding_sphere().1 <= 0.0 {
+    let (centre, radius) = core.bounding_sphere();
+    if radius <= 0.0 {
         return false;
     }
     // Occluders tests exactly only the lines of sight that pass near the core's bounding ball;
     // an index offers only those (any order: the count is what matters).
     let occluders = Occluders::new([&core]);
-    let (centre, radius) = core.bounding_sphere();
-    let blocked = |p: &Point| occluders.block(p, &seen.sensor, 0.0);
-    let count = match seen.behind_ball(centre, radius) {
-        Some(near) => near
-            .into_iter()
-            .filter(|&i| blocked(&seen.points[i]))
+    let seen_past = |cells: &mut dyn Iterator<Item = &Point>| {
+        cells
+            .filter(|p| occluders.block(p, &seen.sensor, 0.0))
             .take(SEEN_THROUGH_CELLS)
-            .count(),
-        None => seen
-            .points
-            .iter()
-            .filter(|p| blocked(p))
-            .take(SEEN_THROUGH_CELLS)
-            .count(),
+            .count()
+            >= SEEN_THROUGH_CELLS
     };
-    count >= SEEN_THROUGH_CELLS
+    match seen.behind_ball(centre, radius) {
+        Some(near) => seen_past(&mut near.iter().map(|&i| &seen.points[i])),
+        None => seen_past(&mut seen.points.iter()),
+    }
 }
 
 /// The primitive for an obstacle's points (`normals` gives theirs, asked for only when a

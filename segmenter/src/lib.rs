@@ -468,34 +468,18 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     }
 
     // Pieces of the target that an occluder cut off join it.
-    let target_pts = cluster_points(target_k);
-    let target_tree = KdTree::new(&target_pts);
-    let target_box = bounds_of(&target_pts);
+    let target_voxels = TargetVoxels::new(cluster_points(target_k));
     let mut target = std::mem::take(&mut members[target_k]);
     let at_hint = target.len().max(1) as f32;
     let mut obstacles = Vec::new();
     for (k, primitive, fit_share) in fitted.iter().filter(|(k, _, _)| *k != target_k) {
         let small_enough = (members[*k].len() as f32) <= params.max_piece_ratio * at_hint;
-        // A piece whose bounds lie farther from the target's than `max_occluded_gap` has no
-        // point that near the target: `split_by_occlusion` would measure it to say no.
-        let within_reach = || {
-            box_gap(&target_box, &bounds_of(&cluster_points(*k)))
-                <= params.max_occluded_gap * (1.0 + 1e-4) + 1e-6
-        };
-        let occluders = || -> Vec<&Primitive> {
-            fitted
-                .iter()
-                .filter(|(j, _, _)| j != k)
-                .map(|(_, p, _)| p)
-                .collect()
-        };
+        let others = fitted.iter().filter(|(j, _, _)| j != k).map(|(_, p, _)| p);
         if small_enough
-            && within_reach()
             && split_by_occlusion(
-                &target_tree,
-                &target_pts,
+                &target_voxels,
                 &cluster_points(*k),
-                &occluders(),
+                others,
                 &input.sensor,
                 params,
             )
@@ -640,6 +624,23 @@ pub(crate) fn finite_samples(points: &[Point], finite: usize, wanted: usize) -> 
         .collect()
 }
 
+/// The target's voxel centroids as the piece rule measures a piece against them.
+struct TargetVoxels {
+    points: Vec<Point>,
+    tree: KdTree,
+    bounds: (Point, Point),
+}
+
+impl TargetVoxels {
+    fn new(points: Vec<Point>) -> Self {
+        Self {
+            tree: KdTree::new(&points),
+            bounds: bounds_of(&points),
+            points,
+        }
+    }
+}
+
 /// The bounds of `points` (infinite ones when there are none).
 fn bounds_of(points: &[Point]) -> (Point, Point) {
     cloud::bounds(points).unwrap_or((
@@ -662,27 +663,32 @@ fn box_gap(a: &(Point, Point), b: &(Point, Point)) -> f32 {
 /// Whether `piece` is part of the target seen around an occluder: the straight gap between
 /// their nearest points is at most `max_occluded_gap` long and, away from both ends, every
 /// point of it is hidden from the sensor by one of the `occluders`.
-fn split_by_occlusion(
-    target_tree: &KdTree,
-    target: &[Point],
+fn split_by_occlusion<'p>(
+    target: &TargetVoxels,
     piece: &[Point],
-    occluders: &[&Primitive],
+    occluders: impl IntoIterator<Item = &'p Primitive>,
     sensor: &Point,
     params: &SegmenterParams,
 ) -> bool {
+    // Bounds farther apart than the gap allowed hold no nearer pair: said without measuring
+    // (a cluttered frame has hundreds of pieces). The margin is far above rounding, so that
+    // no piece the measure would take is turned away.
+    if box_gap(&target.bounds, &bounds_of(piece)) > params.max_occluded_gap * (1.0 + 1e-4) + 1e-6 {
+        return false;
+    }
     let Some((b, (a_idx, gap))) = piece
         .iter()
-        .filter_map(|p| target_tree.nearest(p).map(|n| (*p, n)))
+        .filter_map(|p| target.tree.nearest(p).map(|n| (*p, n)))
         .min_by(|x, y| x.1 .1.total_cmp(&y.1 .1))
     else {
         return false;
     };
+    let occluders = Occluders::new(occluders);
     if gap > params.max_occluded_gap || occluders.is_empty() {
         return false;
     }
-    let a = target[a_idx];
+    let a = target.points[a_idx];
     let steps = (gap / params.voxel).ceil() as usize;
-    let occluders = Occluders::new(occluders.iter().copied());
     let hidden = |s: &Point| occluders.block(s, sensor, 0.0);
     let interior: Vec<Point> = (0..=steps)
         .map(|i| {

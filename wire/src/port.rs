@@ -100,19 +100,17 @@ where
         let mut any = false;
         self.listener
             .try_wait(|_| any = true)
-            .map_err(|e| ServiceError {
-                service: "inbox".into(),
-                what: format!("events: {e:?}"),
-            })?;
+            .map_err(|e| inbox_error(format!("events: {e:?}")))?;
         Ok(any)
     }
 
     /// Hands every sample waiting now to `each`.
     pub fn receive_all(&self, mut each: impl FnMut(Received<T, H>)) -> Result<(), ServiceError> {
-        while let Some(s) = self.subscriber.receive().map_err(|e| ServiceError {
-            service: "inbox".into(),
-            what: format!("receive: {e:?}"),
-        })? {
+        while let Some(s) = self
+            .subscriber
+            .receive()
+            .map_err(|e| inbox_error(format!("receive: {e:?}")))?
+        {
             each(s);
         }
         Ok(())
@@ -125,23 +123,16 @@ where
         }
         match self.listener.timed_wait(|_| {}, socket_timeout(timeout)) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(ServiceError {
-                service: "inbox".into(),
-                what: format!("wait: {e:?}"),
-            }),
+            Err(e) => Err(inbox_error(format!("wait: {e:?}"))),
         }
     }
 
     /// The next sample, waiting up to `timeout` for one to be announced (not at all for zero).
     pub fn next(&self, timeout: Duration) -> Result<Option<Received<T, H>>, ServiceError> {
-        let err = |what: String| ServiceError {
-            service: "inbox".into(),
-            what,
-        };
         if let Some(s) = self
             .subscriber
             .receive()
-            .map_err(|e| err(format!("receive: {e:?}")))?
+            .map_err(|e| inbox_error(format!("receive: {e:?}")))?
         {
             return Ok(Some(s));
         }
@@ -153,11 +144,11 @@ where
             Ok(_) => {}
             // A signal cut the wait short: no sample; the caller's node sees a termination.
             Err(ListenerWaitError::InterruptSignal) => return Ok(None),
-            Err(e) => return Err(err(format!("wait: {e:?}"))),
+            Err(e) => return Err(inbox_error(format!("wait: {e:?}"))),
         }
         self.subscriber
             .receive()
-            .map_err(|e| err(format!("receive: {e:?}")))
+            .map_err(|e| inbox_error(format!("receive: {e:?}")))
     }
 }
 
@@ -223,5 +214,13 @@ where
             .notify()
             .map_err(|e| err(format!("notify: {e:?}")))?;
         Ok(())
+    }
+}
+
+/// An inbox's failure to read its service.
+fn inbox_error(what: String) -> ServiceError {
+    ServiceError {
+        service: "inbox".into(),
+        what,
     }
 }
