@@ -27,7 +27,7 @@ pub fn estimate_normals(points: &[Point], radius: f32, viewpoint: &Point) -> Vec
                 .try_normalize(1e-12)
                 .unwrap_or_else(Vector3::z);
             let mut moments = Moments::about(p);
-            grid.for_each_within(p, |i| moments.add(&points[i as usize]));
+            grid.for_each_point_within(p, |q| moments.add(q));
             match moments.plane() {
                 Some(plane) if plane.normal.dot(&to_view) < 0.0 => -plane.normal,
                 Some(plane) => plane.normal,

@@ -104,7 +104,7 @@ impl RadiusGrid {
 
     /// Whether some point lies within the radius of `q` (inclusive).
     pub fn any_within(&self, q: &Point) -> bool {
-        self.visit_within(q, &mut |_| true)
+        self.visit_within(q, |_, _| true)
     }
 
     /// The index (in the slice the grid was built from) of every point within the radius of
@@ -119,15 +119,26 @@ impl RadiusGrid {
     /// Calls `visit` with the index of every point within the radius of `q` (inclusive), in
     /// the grid's order (by cell), without collecting them: for sums over a neighbourhood.
     pub fn for_each_within(&self, q: &Point, mut visit: impl FnMut(u32)) {
-        self.visit_within(q, &mut |i| {
+        self.visit_within(q, |i, _| {
             visit(i);
             false
         });
     }
 
-    /// Calls `found` with each point's index within the radius of `q` until it returns true;
-    /// whether it did.
-    fn visit_within(&self, q: &Point, found: &mut dyn FnMut(u32) -> bool) -> bool {
+    /// Calls `visit` with every point within the radius of `q` (inclusive), in the grid's order,
+    /// read from the grid's own copy: a sum over a neighbourhood without a gather through the
+    /// indices.
+    pub fn for_each_point_within(&self, q: &Point, mut visit: impl FnMut(&Point)) {
+        self.visit_within(q, |_, p| {
+            visit(p);
+            false
+        });
+    }
+
+    /// Calls `found` with each point's index and the point within the radius of `q` until it
+    /// returns true; whether it did. Generic, so that the caller's closure is inlined into the
+    /// scan of the cells (a sum over neighbourhoods is most of what the grid serves).
+    fn visit_within(&self, q: &Point, mut found: impl FnMut(u32, &Point) -> bool) -> bool {
         if self.points.is_empty() || !q.is_finite() {
             return false;
         }
@@ -159,8 +170,8 @@ impl RadiusGrid {
                     self.starts[row + xs.0] as usize,
                     self.starts[row + xs.1 + 1] as usize,
                 );
-                for k in a..b {
-                    if self.points[k].distance_squared(q) <= self.radius2 && found(self.index[k]) {
+                for (p, &i) in self.points[a..b].iter().zip(&self.index[a..b]) {
+                    if p.distance_squared(q) <= self.radius2 && found(i, p) {
                         return true;
                     }
                 }
@@ -210,6 +221,12 @@ mod tests {
                     .collect();
                 all.sort_unstable();
                 assert_eq!(grid.within(q), all, "{q:?} at radius {radius}");
+                // The grid's own copies are the points those indices name, in the same order.
+                let mut visited = Vec::new();
+                grid.for_each_point_within(q, |p| visited.push(*p));
+                let mut named = Vec::new();
+                grid.for_each_within(q, |i| named.push(cloud[i as usize]));
+                assert_eq!(visited, named, "{q:?} at radius {radius}");
             }
             // Both answers occur, so the agreement says something.
             assert!(hits > 0 && hits < queries.len(), "{hits} hits at {radius}");
