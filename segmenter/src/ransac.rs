@@ -7,14 +7,23 @@
 pub fn count_beating(n: usize, best: Option<usize>, test: impl Fn(usize) -> bool) -> Option<usize> {
     let needed = best.map_or(0, |b| b + 1);
     let mut count = 0;
-    for i in 0..n {
-        if count + (n - i) < needed {
+    let mut start = 0;
+    while start < n {
+        if count + (n - start) < needed {
             return None;
         }
-        count += test(i) as usize;
+        // Whether it can still beat is asked once a block: the loop over a block has no exit,
+        // so the compiler can unroll and vectorise the test. The answer is the same: `None`
+        // exactly when the full count falls short.
+        let end = (start + COUNT_BLOCK).min(n);
+        count += (start..end).filter(|&i| test(i)).count();
+        start = end;
     }
     (count >= needed).then_some(count)
 }
+
+/// Draws tested between two looks at whether the count can still beat the best.
+const COUNT_BLOCK: usize = 32;
 
 #[cfg(test)]
 mod tests {
@@ -35,6 +44,11 @@ mod tests {
             false
         };
         assert_eq!(count_beating(100, Some(59), never), None);
-        assert_eq!(asked.get(), 41);
+        // 41 misses already rule it out; the block under way is finished.
+        assert!(
+            (41..41 + COUNT_BLOCK).contains(&asked.get()),
+            "{}",
+            asked.get()
+        );
     }
 }
