@@ -21,7 +21,7 @@ pub mod voxel;
 pub use kdtree::KdTree;
 pub use nearest_grid::NearestGrid;
 pub use normals::estimate_normals;
-pub use point::{bounds, centroid, Point};
+pub use point::{bounds, centroid, floor_i32, Point};
 pub use pose::Pose2;
 pub use primitives::{Occluders, Primitive};
 pub use radius_grid::RadiusGrid;

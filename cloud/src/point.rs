@@ -86,6 +86,16 @@ pub fn bounds(points: &[Point]) -> Option<(Point, Point)> {
     }))
 }
 
+/// `v.floor() as i32`, without the libm call that `floor` is on a baseline x86-64 target (no
+/// SSE4.1): the same value for every `f32`, saturating, NaN to 0. A voxel or cell key per point
+/// is most of what some passes do.
+#[inline]
+pub fn floor_i32(v: f32) -> i32 {
+    let t = v as i32;
+    // Truncation rounds toward zero: one too high for a negative value with a fraction.
+    t.saturating_sub(((t as f32) > v) as i32)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -94,6 +104,36 @@ mod tests {
     fn point_is_three_packed_floats() {
         assert_eq!(std::mem::size_of::<Point>(), 12);
         assert_eq!(std::mem::align_of::<Point>(), 4);
+    }
+
+    #[test]
+    fn floor_i32_is_floor_cast_for_every_kind_of_float() {
+        let edges = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            -1e-30,
+            1.0,
+            -1.0,
+            -1.5,
+            2147483520.0,
+            2147483648.0,
+            -2147483648.0,
+            -2147483904.0,
+            3e9,
+            -3e9,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+        ];
+        // Every 4099th bit pattern besides: both signs, every exponent, subnormals, NaNs.
+        let spread = (0..u32::MAX / 4099).map(|k| f32::from_bits(k * 4099));
+        for v in edges.into_iter().chain(spread) {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v:e} ({:#x})", v.to_bits());
+        }
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 use rustc_hash::FxHashMap;
 
-use crate::Point;
+use crate::{floor_i32, Point};
 
 /// What stands for the points of one voxel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,9 +46,9 @@ impl VoxelGrid {
                 continue;
             }
             let key = (
-                (p.x * inv).floor() as i32,
-                (p.y * inv).floor() as i32,
-                (p.z * inv).floor() as i32,
+                floor_i32(p.x * inv),
+                floor_i32(p.y * inv),
+                floor_i32(p.z * inv),
             );
             let slot = *slot_of.entry(key).or_insert_with(|| {
                 sums.push([0.0; 3]);

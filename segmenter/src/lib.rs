@@ -44,7 +44,7 @@ mod ransac;
 pub mod table;
 
 use cloud::planar::{convex_hull, BoxGrid, ConvexPolygon};
-use cloud::{estimate_normals, KdTree, Occluders, Point, Primitive, VoxelGrid};
+use cloud::{estimate_normals, floor_i32, KdTree, Occluders, Point, Primitive, VoxelGrid};
 use rayon::prelude::*;
 
 pub use convexity::{ConvexityParams, VoxelSurface};
@@ -317,8 +317,11 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             None => table_points_idx.push(i),
         }
     }
+    // Each list is two ascending runs (the points above, then the band's): a stable sort
+    // merges runs in one pass, where an unstable one sorts from scratch. Indices are unique, so
+    // the order is the same.
     for m in &mut members {
-        m.sort_unstable();
+        m.sort();
     }
     // A quarter of the table's points still puts several in every 1 cm cell at table range.
     let table_sample: Vec<usize> = table_points_idx.iter().step_by(4).copied().collect();
@@ -495,7 +498,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
             });
         }
     }
-    target.sort_unstable();
+    // Ascending runs, one per piece joined (see `members`).
+    target.sort();
     Ok(Segments {
         table_hull,
         table: plane,
@@ -722,8 +726,8 @@ fn cell_centroids(pts: &[Point], idx: &[usize], cell: f32, hull: &[[f32; 2]]) ->
     let mut sums = vec![([0.0f64; 3], 0u32); nx * ny];
     for &i in idx {
         let p = pts[i];
-        let (cx, cy) = (((p.x - x0) / cell).floor(), ((p.y - y0) / cell).floor());
-        if cx < 0.0 || cy < 0.0 || cx as usize >= nx || cy as usize >= ny {
+        let (cx, cy) = (floor_i32((p.x - x0) / cell), floor_i32((p.y - y0) / cell));
+        if cx < 0 || cy < 0 || cx as usize >= nx || cy as usize >= ny {
             continue;
         }
         let slot = &mut sums[cy as usize * nx + cx as usize];
