@@ -302,22 +302,37 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
     };
     let layout = Layout::new(&fields, n, record);
     let value = |i: usize, f: usize| -> f64 { layout.value(&body, &fields, i, f) };
-    let points = (0..n)
-        .map(|i| {
-            Point::new(
-                value(i, fx) as f32,
-                value(i, fy) as f32,
-                value(i, fz) as f32,
-            )
-        })
+    // Each column in one pass where the body is binary; value by value from ascii.
+    let column = |f: usize| -> Vec<f64> {
+        let scalar = fields[f].scalar;
+        layout
+            .binary_column(&body, &fields, f, n, |b| scalar.decode(b, true))
+            .unwrap_or_else(|| (0..n).map(|i| value(i, f)).collect())
+    };
+    let coordinate = |f: usize| -> Vec<f32> {
+        let scalar = fields[f].scalar;
+        layout
+            .binary_column(&body, &fields, f, n, |b| scalar.decode(b, true) as f32)
+            .unwrap_or_else(|| (0..n).map(|i| value(i, f) as f32).collect())
+    };
+    let (xs, ys, zs) = (coordinate(fx), coordinate(fy), coordinate(fz));
+    let points = xs
+        .iter()
+        .zip(&ys)
+        .zip(&zs)
+        .map(|((&x, &y), &z)| Point::new(x, y, z))
         .collect();
     let colors = ["rgba", "rgb"]
         .iter()
         .find_map(|name| field_index(name))
         .map(|f| {
-            (0..n)
-                .map(|i| layout.bits32(&body, &fields, i, f))
-                .collect()
+            layout
+                .binary_column(&body, &fields, f, n, |b| bits_of(fields[f].scalar, b))
+                .unwrap_or_else(|| {
+                    (0..n)
+                        .map(|i| layout.bits32(&body, &fields, i, f))
+                        .collect()
+                })
         });
     let scalars = (0..fields.len())
         .filter(|&f| {
@@ -325,12 +340,7 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
                 && ![fx, fy, fz].contains(&f)
                 && !matches!(fields[f].name.as_str(), "rgb" | "rgba" | "_")
         })
-        .map(|f| {
-            (
-                fields[f].name.clone(),
-                (0..n).map(|i| value(i, f)).collect(),
-            )
-        })
+        .map(|f| (fields[f].name.clone(), column(f)))
         .collect();
     Ok(PcdData {
         points,
@@ -415,15 +425,47 @@ impl Layout {
         }
     }
 
+    /// Every point's (first) value of field `f` read by `read` from its bytes, for a binary
+    /// body (`None` for ascii): one pass down the column, without working out each value's
+    /// place and body kind again (most of reading a large cloud). A body shorter than its
+    /// header says (checked when it was read) gives `None` too, never a panic.
+    fn binary_column<T>(
+        &self,
+        body: &Body,
+        fields: &[Field],
+        f: usize,
+        n: usize,
+        read: impl Fn(&[u8]) -> T,
+    ) -> Option<Vec<T>> {
+        let size = fields[f].scalar.size();
+        let (bytes, start, stride) = match body {
+            Body::Ascii(_) => return None,
+            Body::Interleaved(b) => (b, self.byte_offset[f], self.record),
+            Body::Columnar(b) => (b, self.column_offset[f], size * fields[f].count),
+        };
+        let needed = n.checked_sub(1).map_or(Some(0), |last| {
+            last.checked_mul(stride)?
+                .checked_add(start)?
+                .checked_add(size)
+        })?;
+        if bytes.len() < needed || stride < size {
+            return None;
+        }
+        Some(
+            bytes[start.min(bytes.len())..]
+                .chunks(stride)
+                .take(n)
+                .map(|c| read(&c[..size]))
+                .collect(),
+        )
+    }
+
     /// A packed colour as its 32 bits: PCL stores `rgb` as a float whose bits are 0x00RRGGBB
     /// (or as a U4), `rgba` likewise with alpha on top. In ascii PCL writes such a float as its
     /// bits in decimal (an opaque colour's float is a NaN); a fractional value is a float's text.
     fn bits32(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> u32 {
         let scalar = fields[f].scalar;
-        let from_bytes = |b: &[u8]| match scalar {
-            Scalar::F32 | Scalar::U32 | Scalar::I32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
-            other => other.decode(b, true) as u32,
-        };
+        let from_bytes = |b: &[u8]| bits_of(scalar, b);
         match body {
             Body::Ascii(v) => {
                 let x = v[i * self.values_per_point + self.value_offset[f]];
@@ -437,6 +479,14 @@ impl Layout {
             Body::Interleaved(b) => from_bytes(self.bytes(b, fields, false, i, f)),
             Body::Columnar(b) => from_bytes(self.bytes(b, fields, true, i, f)),
         }
+    }
+}
+
+/// A binary colour value's 32 bits: a 4-byte field's own, another type's value as a number.
+fn bits_of(scalar: Scalar, b: &[u8]) -> u32 {
+    match scalar {
+        Scalar::F32 | Scalar::U32 | Scalar::I32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+        other => other.decode(b, true) as u32,
     }
 }
 
@@ -722,6 +772,117 @@ mod tests {
         assert_eq!(a.len(), b.len());
         for (p, q) in a.iter().zip(b) {
             assert!(p == q || (!p.is_finite() && !q.is_finite()), "{p:?} {q:?}");
+        }
+    }
+
+    #[test]
+    fn every_encoding_of_a_mixed_layout_reads_the_same() {
+        // Padding, a leading field, a double x, a two-value field, colour as a float's bits,
+        // 16- and 32-bit integers: each binary column is read in one pass, ascii value by value.
+        // (name, size, type, count)
+        type FieldSpec = (&'static str, usize, char, usize);
+        let fields: [FieldSpec; 9] = [
+            ("_", 1, 'U', 3),
+            ("normal_x", 4, 'F', 1),
+            ("x", 8, 'F', 1),
+            ("y", 4, 'F', 1),
+            ("z", 4, 'F', 1),
+            ("rgb", 4, 'F', 1),
+            ("intensity", 2, 'U', 1),
+            ("curvature", 4, 'F', 2),
+            ("label", 4, 'I', 1),
+        ];
+        let n = 7;
+        // Each point's values, as f64, per field and count.
+        let value = |i: usize, f: usize, k: usize| -> f64 {
+            let t = i as f64;
+            match fields[f].0 {
+                "x" => 0.1 * t - 0.3,
+                "y" if i == 3 => f64::NAN,
+                "y" => -0.25 * t,
+                "z" => 1.0 + 0.125 * t,
+                "rgb" => f32::from_bits(0x00ff_0000 + i as u32 * 0x0101) as f64,
+                "intensity" => (1000 * i) as f64,
+                "label" => i as f64 - 3.0,
+                _ => t + k as f64,
+            }
+        };
+        let bytes_of = |f: usize, v: f64| -> Vec<u8> {
+            match (fields[f].2, fields[f].1) {
+                ('F', 8) => v.to_le_bytes().to_vec(),
+                ('F', 4) => (v as f32).to_le_bytes().to_vec(),
+                ('U', 2) => (v as u16).to_le_bytes().to_vec(),
+                ('U', 1) => vec![v as u8],
+                ('I', 4) => (v as i32).to_le_bytes().to_vec(),
+                other => unreachable!("{other:?}"),
+            }
+        };
+        let header = |data: &str| {
+            let list = |g: &dyn Fn(&FieldSpec) -> String| {
+                fields.iter().map(g).collect::<Vec<_>>().join(" ")
+            };
+            format!(
+                "VERSION .7\nFIELDS {}\nSIZE {}\nTYPE {}\nCOUNT {}\nWIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA {data}\n",
+                list(&|f| f.0.to_string()),
+                list(&|f| f.1.to_string()),
+                list(&|f| f.2.to_string()),
+                list(&|f| f.3.to_string()),
+            )
+        };
+        let mut ascii = header("ascii");
+        let mut interleaved = header("binary").into_bytes();
+        for i in 0..n {
+            let mut words = Vec::new();
+            for (f, field) in fields.iter().enumerate() {
+                for k in 0..field.3 {
+                    let v = value(i, f, k);
+                    interleaved.extend(bytes_of(f, v));
+                    // PCL writes a packed colour in ascii as its bits.
+                    words.push(if field.0 == "rgb" {
+                        (v as f32).to_bits().to_string()
+                    } else {
+                        v.to_string()
+                    });
+                }
+            }
+            ascii += &(words.join(" ") + "\n");
+        }
+        let mut columns = Vec::new();
+        for (f, field) in fields.iter().enumerate() {
+            for i in 0..n {
+                for k in 0..field.3 {
+                    columns.extend(bytes_of(f, value(i, f, k)));
+                }
+            }
+        }
+        let mut packed = vec![0u8; lzf_rust::max_compressed_size(columns.len())];
+        let len = lzf_rust::compress(&columns, &mut packed).unwrap();
+        let mut compressed = header("binary_compressed").into_bytes();
+        compressed.extend((len as u32).to_le_bytes());
+        compressed.extend((columns.len() as u32).to_le_bytes());
+        compressed.extend(&packed[..len]);
+
+        let read: Vec<PcdData> = [ascii.into_bytes(), interleaved, compressed]
+            .iter()
+            .map(|d| parse_pcd(d).unwrap())
+            .collect();
+        for d in &read {
+            for (i, p) in d.points.iter().enumerate() {
+                let want = Point::new(
+                    value(i, 2, 0) as f32,
+                    value(i, 3, 0) as f32,
+                    value(i, 4, 0) as f32,
+                );
+                assert!(p == &want || (i == 3 && p.y.is_nan()), "{i}: {p:?}");
+            }
+            let colours: Vec<u32> = (0..n).map(|i| 0x00ff_0000 + i as u32 * 0x0101).collect();
+            assert_eq!(d.colors.as_deref(), Some(&colours[..]));
+            for (name, f) in [("normal_x", 1), ("intensity", 6), ("label", 8)] {
+                let want: Vec<f64> = (0..n).map(|i| value(i, f, 0)).collect();
+                assert_eq!(d.scalar(name), Some(&want[..]), "{name}");
+            }
+            // A two-value field is no scalar, and padding is never one.
+            assert!(d.scalar("curvature").is_none() && d.scalar("_").is_none());
         }
     }
 
