@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::{bail, Result};
 use cloud::Point;
 use nalgebra::{Isometry3, Point3};
-use segmenter::{FrameParams, SegmenterInput, SegmenterParams, Segments};
+use segmenter::{FrameParams, SegmentError, SegmenterInput, SegmenterParams, Segments};
 use serde::Serialize;
 
 /// Where the pipeline's frame came from.
@@ -66,7 +66,8 @@ pub fn frame_view(
         Some(pose) => (pose, FrameSource::CameraPose),
         None => {
             let (iso, _share) = segmenter::table_frame(points, params).map_err(|e| {
-                anyhow::anyhow!("finding the table plane without a camera pose: {e}")
+                let coarse = coarse_coordinates(points, params.threshold);
+                anyhow::anyhow!("finding the table plane without a camera pose: {e}{coarse}")
             })?;
             (iso, FrameSource::TablePlane)
         }
@@ -120,8 +121,40 @@ pub fn segment_view(view: &FramedView, params: &SegmenterParams) -> Result<(Segm
             hint: view.hint,
         },
         params,
-    )?;
+    )
+    .map_err(|e| match e {
+        SegmentError::NoTable { .. } => {
+            let coarse = coarse_coordinates(&view.points, params.plane_threshold);
+            anyhow::anyhow!("{e}{coarse}")
+        }
+        e => e.into(),
+    })?;
     Ok((segments, start.elapsed().as_secs_f64() * 1e3))
+}
+
+/// What a failed plane search may owe to the coordinates themselves: a cloud stored as 32-bit
+/// floats far from its origin (a map frame's UTM offset: a float at 5·10⁶ m resolves 0.5 m)
+/// cannot show a plane band `band` (m) thick. Empty when the finite points' coordinates
+/// resolve a quarter of the band or finer; else a sentence to append to the error.
+pub fn coarse_coordinates(points: &[Point], band: f32) -> String {
+    let reach = points
+        .iter()
+        .filter(|p| p.is_finite())
+        .map(|p| p.x.abs().max(p.y.abs()).max(p.z.abs()))
+        .fold(0.0f32, f32::max);
+    // The gap to the next float above the largest magnitude: the coarsest step of any point.
+    let step = f32::from_bits(reach.to_bits() + 1) - reach;
+    if step <= band / 4.0 {
+        return String::new();
+    }
+    format!(
+        "; note: the cloud's coordinates reach {reach:.0} m from its origin, where a 32-bit \
+         float resolves only {:.0} mm, coarser than the {:.0} mm plane band: if it shows a \
+         table top, give it in a frame near the sensor (a map frame's offset subtracted before \
+         the file was written)",
+        step * 1e3,
+        band * 1e3
+    )
 }
 
 /// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing (NaN, off the
@@ -155,4 +188,41 @@ pub fn point_labels(
         labels[i] = 2;
     }
     labels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1 m square table top 1 m in front of a camera looking down at it, shifted by `offset`.
+    fn table_seen_from_above(offset: Point) -> Vec<Point> {
+        let mut points = Vec::new();
+        for i in 0..100 {
+            for j in 0..100 {
+                let (x, y) = (i as f32 * 0.01 - 0.5, j as f32 * 0.01 - 0.5);
+                points.push(Point::new(x + offset.x, y + offset.y, 1.0 + offset.z));
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn coordinates_too_far_out_for_a_float_to_show_a_table_are_named() {
+        let band = FrameParams::default().threshold;
+        // Near the origin, and a few kilometres out: a float resolves far under a millimetre.
+        for offset in [Point::new(0.0, 0.0, 0.0), Point::new(3000.0, -2000.0, 0.0)] {
+            assert_eq!(coarse_coordinates(&table_seen_from_above(offset), band), "");
+        }
+        // In a UTM frame stored as floats (as PCL's terrain scans are): 0.5 m steps.
+        let utm = table_seen_from_above(Point::new(512_000.0, 5_403_000.0, 300.0));
+        let note = coarse_coordinates(&utm, band);
+        assert!(
+            note.contains("reach 5403000 m") && note.contains("resolves only 500 mm"),
+            "{note}"
+        );
+        // NaN points (an organised cloud's holes) are not coordinates.
+        let mut holes = table_seen_from_above(Point::new(0.0, 0.0, 0.0));
+        holes.push(Point::new(f32::NAN, f32::INFINITY, 0.0));
+        assert_eq!(coarse_coordinates(&holes, band), "");
+    }
 }
