@@ -18,7 +18,8 @@ use world::{Rig, RobotPose};
 
 use crate::episode::StageParams;
 use crate::real_view::{
-    frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
+    coarse_coordinates, frame_view, nearest_to, point_labels, segment_view, FrameSource,
+    FramedView, HINT_REACH,
 };
 
 #[derive(clap::Args, Debug)]
@@ -217,6 +218,11 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
             hint_input.y,
             hint_input.z
         );
+    }
+    // A cloud whose floats cannot resolve a voxel may still give a plane (a level table far
+    // out in a map frame): its objects then smear, which the user is told before anything else.
+    if let Some(note) = coarse_coordinates(&data.points, params.segmenter.voxel, "voxel") {
+        eprintln!("warning: {file}: {note}");
     }
     let view = frame_view(&data.points, hint_input, camera_pose, &params.frame)
         .with_context(|| file.clone())?;

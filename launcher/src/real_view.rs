@@ -66,8 +66,11 @@ pub fn frame_view(
         Some(pose) => (pose, FrameSource::CameraPose),
         None => {
             let (iso, _share) = segmenter::table_frame(points, params).map_err(|e| {
-                let coarse = coarse_coordinates(points, params.threshold);
-                anyhow::anyhow!("finding the table plane without a camera pose: {e}{coarse}")
+                with_coarse_note(
+                    format!("finding the table plane without a camera pose: {e}"),
+                    points,
+                    params.threshold,
+                )
             })?;
             (iso, FrameSource::TablePlane)
         }
@@ -124,19 +127,18 @@ pub fn segment_view(view: &FramedView, params: &SegmenterParams) -> Result<(Segm
     )
     .map_err(|e| match e {
         SegmentError::NoTable { .. } => {
-            let coarse = coarse_coordinates(&view.points, params.plane_threshold);
-            anyhow::anyhow!("{e}{coarse}")
+            with_coarse_note(e.to_string(), &view.points, params.plane_threshold)
         }
         e => e.into(),
     })?;
     Ok((segments, start.elapsed().as_secs_f64() * 1e3))
 }
 
-/// What a failed plane search may owe to the coordinates themselves: a cloud stored as 32-bit
-/// floats far from its origin (a map frame's UTM offset: a float at 5·10⁶ m resolves 0.5 m)
-/// cannot show a plane band `band` (m) thick. Empty when the finite points' coordinates
-/// resolve a quarter of the band or finer; else a sentence to append to the error.
-pub fn coarse_coordinates(points: &[Point], band: f32) -> String {
+/// What a cloud's coordinates cannot show: stored as 32-bit floats far from their origin (a
+/// map frame's UTM offset: a float at 5·10⁶ m resolves 0.5 m), points are resolved more
+/// coarsely than `scale` (m, a plane band or a voxel, named `what`). `None` when the finite
+/// points' coordinates resolve a quarter of it or finer; else a sentence saying so.
+pub fn coarse_coordinates(points: &[Point], scale: f32, what: &str) -> Option<String> {
     let reach = points
         .iter()
         .filter(|p| p.is_finite())
@@ -144,17 +146,24 @@ pub fn coarse_coordinates(points: &[Point], band: f32) -> String {
         .fold(0.0f32, f32::max);
     // The gap to the next float above the largest magnitude: the coarsest step of any point.
     let step = f32::from_bits(reach.to_bits() + 1) - reach;
-    if step <= band / 4.0 {
-        return String::new();
+    (step > scale / 4.0).then(|| {
+        format!(
+            "the cloud's coordinates reach {reach:.0} m from its origin, where a 32-bit float \
+             resolves only {:.0} mm, coarser than the {:.0} mm {what}: if it shows a table top, \
+             give it in a frame near the sensor (a map frame's offset subtracted before the \
+             file was written)",
+            step * 1e3,
+            scale * 1e3
+        )
+    })
+}
+
+/// `error`, with what the coordinates cannot show (see [`coarse_coordinates`]) after it.
+fn with_coarse_note(error: String, points: &[Point], band: f32) -> anyhow::Error {
+    match coarse_coordinates(points, band, "plane band") {
+        Some(note) => anyhow::anyhow!("{error}; note: {note}"),
+        None => anyhow::anyhow!("{error}"),
     }
-    format!(
-        "; note: the cloud's coordinates reach {reach:.0} m from its origin, where a 32-bit \
-         float resolves only {:.0} mm, coarser than the {:.0} mm plane band: if it shows a \
-         table top, give it in a frame near the sensor (a map frame's offset subtracted before \
-         the file was written)",
-        step * 1e3,
-        band * 1e3
-    )
 }
 
 /// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing (NaN, off the
@@ -206,23 +215,39 @@ mod tests {
         points
     }
 
+    fn table_near_the_origin() -> Vec<Point> {
+        table_seen_from_above(Point::new(0.0, 0.0, 0.0))
+    }
+
     #[test]
     fn coordinates_too_far_out_for_a_float_to_show_a_table_are_named() {
         let band = FrameParams::default().threshold;
         // Near the origin, and a few kilometres out: a float resolves far under a millimetre.
         for offset in [Point::new(0.0, 0.0, 0.0), Point::new(3000.0, -2000.0, 0.0)] {
-            assert_eq!(coarse_coordinates(&table_seen_from_above(offset), band), "");
+            assert_eq!(
+                coarse_coordinates(&table_seen_from_above(offset), band, "band"),
+                None
+            );
         }
         // In a UTM frame stored as floats (as PCL's terrain scans are): 0.5 m steps.
         let utm = table_seen_from_above(Point::new(512_000.0, 5_403_000.0, 300.0));
-        let note = coarse_coordinates(&utm, band);
+        let note = coarse_coordinates(&utm, band, "band").expect("too coarse");
         assert!(
             note.contains("reach 5403000 m") && note.contains("resolves only 500 mm"),
             "{note}"
         );
+        // The error of a failed plane search carries it.
+        let error = with_coarse_note("no table plane".into(), &utm, band).to_string();
+        assert!(
+            error.starts_with("no table plane; note: the cloud's coordinates"),
+            "{error}"
+        );
+        let plain =
+            with_coarse_note("no table plane".into(), &table_near_the_origin(), band).to_string();
+        assert_eq!(plain, "no table plane");
         // NaN points (an organised cloud's holes) are not coordinates.
         let mut holes = table_seen_from_above(Point::new(0.0, 0.0, 0.0));
         holes.push(Point::new(f32::NAN, f32::INFINITY, 0.0));
-        assert_eq!(coarse_coordinates(&holes, band), "");
+        assert_eq!(coarse_coordinates(&holes, band, "band"), None);
     }
 }
