@@ -18,8 +18,7 @@ use world::{Rig, RobotPose};
 
 use crate::episode::StageParams;
 use crate::real_view::{
-    coarse_coordinates, frame_view, nearest_to, point_labels, segment_view, FrameSource,
-    FramedView, HINT_REACH,
+    frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
 };
 
 #[derive(clap::Args, Debug)]
@@ -219,13 +218,13 @@ pub fn perceive(args: &PerceiveArgs) -> Result<()> {
             hint_input.z
         );
     }
-    // A cloud whose floats cannot resolve a voxel may still give a plane (a level table far
-    // out in a map frame): its objects then smear, which the user is told before anything else.
-    if let Some(note) = coarse_coordinates(&data.points, params.segmenter.voxel, "voxel") {
-        eprintln!("warning: {file}: {note}");
-    }
     let view = frame_view(&data.points, hint_input, camera_pose, &params.frame)
         .with_context(|| file.clone())?;
+    // A cloud whose floats are too coarse may still give a plane (a level table far out in a
+    // map frame): its objects then smear, which the user is told before anything else.
+    if let Some(note) = &view.coarse {
+        eprintln!("warning: {file}: {note}");
+    }
     timings.frame = view.frame_ms;
     let (segments, seg_ms) = segment_view(&view, &params.segmenter).with_context(|| {
         format!(

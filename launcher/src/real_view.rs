@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::{bail, Result};
 use cloud::Point;
 use nalgebra::{Isometry3, Point3};
-use segmenter::{FrameParams, SegmentError, SegmenterInput, SegmenterParams, Segments};
+use segmenter::{FrameParams, SegmenterInput, SegmenterParams, Segments};
 use serde::Serialize;
 
 /// Where the pipeline's frame came from.
@@ -38,6 +38,9 @@ pub struct FramedView {
     pub hint: Point,
     /// Time to find the frame and move the points (ms).
     pub frame_ms: f64,
+    /// What the input's coordinates cannot show, when a float resolves them coarser than the
+    /// table frame's plane band ([`coarse_coordinates`]): for the caller to warn of.
+    pub coarse: Option<String>,
 }
 
 /// Brings `points` (input frame) and `hint` (input frame) into the pipeline's frame: the given
@@ -49,7 +52,8 @@ pub fn frame_view(
     params: &FrameParams,
 ) -> Result<FramedView> {
     let start = Instant::now();
-    let finite = points.iter().filter(|p| p.is_finite()).count();
+    let (finite, reach) = finite_reach(points);
+    let coarse = coarse_coordinates(reach, params.threshold);
     if points.is_empty() {
         bail!("the cloud has no points");
     }
@@ -66,10 +70,10 @@ pub fn frame_view(
         Some(pose) => (pose, FrameSource::CameraPose),
         None => {
             let (iso, _share) = segmenter::table_frame(points, params).map_err(|e| {
-                with_coarse_note(
-                    format!("finding the table plane without a camera pose: {e}"),
-                    points,
-                    params.threshold,
+                let note = coarse.as_ref().map(|c| format!("; note: {c}"));
+                anyhow::anyhow!(
+                    "finding the table plane without a camera pose: {e}{}",
+                    note.unwrap_or_default()
                 )
             })?;
             (iso, FrameSource::TablePlane)
@@ -82,6 +86,7 @@ pub fn frame_view(
         sensor: Point::default(),
         hint,
         frame_ms: 0.0,
+        coarse,
     };
     view.sensor = view.at(Point::new(0.0, 0.0, 0.0));
     view.hint = view.at(hint);
@@ -124,46 +129,37 @@ pub fn segment_view(view: &FramedView, params: &SegmenterParams) -> Result<(Segm
             hint: view.hint,
         },
         params,
-    )
-    .map_err(|e| match e {
-        SegmentError::NoTable { .. } => {
-            with_coarse_note(e.to_string(), &view.points, params.plane_threshold)
-        }
-        e => e.into(),
-    })?;
+    )?;
     Ok((segments, start.elapsed().as_secs_f64() * 1e3))
 }
 
-/// What a cloud's coordinates cannot show: stored as 32-bit floats far from their origin (a
-/// map frame's UTM offset: a float at 5·10⁶ m resolves 0.5 m), points are resolved more
-/// coarsely than `scale` (m, a plane band or a voxel, named `what`). `None` when the finite
-/// points' coordinates resolve a quarter of it or finer; else a sentence saying so.
-pub fn coarse_coordinates(points: &[Point], scale: f32, what: &str) -> Option<String> {
-    let reach = points
+/// How many of `points` are finite, and the largest magnitude of their coordinates.
+fn finite_reach(points: &[Point]) -> (usize, f32) {
+    points
         .iter()
         .filter(|p| p.is_finite())
-        .map(|p| p.x.abs().max(p.y.abs()).max(p.z.abs()))
-        .fold(0.0f32, f32::max);
-    // The gap to the next float above the largest magnitude: the coarsest step of any point.
-    let step = f32::from_bits(reach.to_bits() + 1) - reach;
-    (step > scale / 4.0).then(|| {
-        format!(
-            "the cloud's coordinates reach {reach:.0} m from its origin, where a 32-bit float \
-             resolves only {:.0} mm, coarser than the {:.0} mm {what}: if it shows a table top, \
-             give it in a frame near the sensor (a map frame's offset subtracted before the \
-             file was written)",
-            step * 1e3,
-            scale * 1e3
-        )
-    })
+        .fold((0, 0.0f32), |(n, reach), p| {
+            (n + 1, reach.max(p.x.abs().max(p.y.abs()).max(p.z.abs())))
+        })
 }
 
-/// `error`, with what the coordinates cannot show (see [`coarse_coordinates`]) after it.
-fn with_coarse_note(error: String, points: &[Point], band: f32) -> anyhow::Error {
-    match coarse_coordinates(points, band, "plane band") {
-        Some(note) => anyhow::anyhow!("{error}; note: {note}"),
-        None => anyhow::anyhow!("{error}"),
-    }
+/// What coordinates reaching `reach` (m) from their origin cannot show: stored as 32-bit
+/// floats far out (a map frame's UTM offset: a float at 5·10⁶ m resolves 0.5 m), points are
+/// resolved more coarsely than a plane band `band` (m) thick. `None` when a float there
+/// resolves a quarter of the band or finer; else a sentence saying so.
+fn coarse_coordinates(reach: f32, band: f32) -> Option<String> {
+    // The gap to the next float above the largest magnitude: the coarsest step of any point.
+    let step = f32::from_bits(reach.to_bits() + 1) - reach;
+    (step > band / 4.0).then(|| {
+        format!(
+            "the cloud's coordinates reach {reach:.0} m from its origin, where a 32-bit float \
+             resolves only {:.0} mm, coarser than the {:.0} mm plane band: if it shows a table \
+             top, give it in a frame near the sensor (a map frame's offset subtracted before the \
+             file was written)",
+            step * 1e3,
+            band * 1e3
+        )
+    })
 }
 
 /// The label of DESIGN §4's `segments.pcd` for each input point: 0 nothing (NaN, off the
@@ -215,39 +211,62 @@ mod tests {
         points
     }
 
-    fn table_near_the_origin() -> Vec<Point> {
-        table_seen_from_above(Point::new(0.0, 0.0, 0.0))
+    /// Pseudo-random points filling a 20 m cube at `offset`: no plane holds a tenth of them,
+    /// even where floats step by 0.5 m (40 levels a side).
+    fn scatter_at(offset: Point) -> Vec<Point> {
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..3000)
+            .map(|_| {
+                Point::new(
+                    20.0 * next() + offset.x,
+                    20.0 * next() + offset.y,
+                    20.0 * next() + offset.z,
+                )
+            })
+            .collect()
     }
 
     #[test]
     fn coordinates_too_far_out_for_a_float_to_show_a_table_are_named() {
-        let band = FrameParams::default().threshold;
+        let params = FrameParams::default();
+        let view = |points: &[Point], at: Point| {
+            frame_view(points, Point::new(at.x, at.y, at.z + 0.9), None, &params)
+        };
         // Near the origin, and a few kilometres out: a float resolves far under a millimetre.
         for offset in [Point::new(0.0, 0.0, 0.0), Point::new(3000.0, -2000.0, 0.0)] {
-            assert_eq!(
-                coarse_coordinates(&table_seen_from_above(offset), band, "band"),
-                None
-            );
+            let found = view(&table_seen_from_above(offset), offset).expect("a table");
+            assert_eq!(found.coarse, None);
         }
-        // In a UTM frame stored as floats (as PCL's terrain scans are): 0.5 m steps.
-        let utm = table_seen_from_above(Point::new(512_000.0, 5_403_000.0, 300.0));
-        let note = coarse_coordinates(&utm, band, "band").expect("too coarse");
+        // In a UTM frame stored as floats (as PCL's terrain scans are): 0.5 m steps. A level
+        // table is still found (z near 300 m is fine), and the view says what it cannot show.
+        let utm = Point::new(512_000.0, 5_403_000.0, 300.0);
+        let found = view(&table_seen_from_above(utm), utm).expect("a level table");
+        let note = found.coarse.expect("too coarse");
         assert!(
             note.contains("reach 5403000 m") && note.contains("resolves only 500 mm"),
             "{note}"
         );
-        // The error of a failed plane search carries it.
-        let error = with_coarse_note("no table plane".into(), &utm, band).to_string();
+        // Where no plane is found there, the error carries it; near the origin it does not.
+        let error = format!("{:#}", view(&scatter_at(utm), utm).err().expect("no plane"));
         assert!(
-            error.starts_with("no table plane; note: the cloud's coordinates"),
+            error.contains("; note: the cloud's coordinates reach"),
             "{error}"
         );
-        let plain =
-            with_coarse_note("no table plane".into(), &table_near_the_origin(), band).to_string();
-        assert_eq!(plain, "no table plane");
-        // NaN points (an organised cloud's holes) are not coordinates.
-        let mut holes = table_seen_from_above(Point::new(0.0, 0.0, 0.0));
+        let origin = Point::new(0.0, 0.0, 0.0);
+        let error = format!(
+            "{:#}",
+            view(&scatter_at(origin), origin).err().expect("no plane")
+        );
+        assert!(!error.contains("note:"), "{error}");
+        // NaN and infinite points (an organised cloud's holes) are not coordinates.
+        let mut holes = table_seen_from_above(origin);
         holes.push(Point::new(f32::NAN, f32::INFINITY, 0.0));
-        assert_eq!(coarse_coordinates(&holes, band, "band"), None);
+        assert_eq!(finite_reach(&holes), (10_000, 1.0));
     }
 }

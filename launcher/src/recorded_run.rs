@@ -117,7 +117,7 @@ pub fn plan(
     };
     let view = frame_view(&first.points, hint_input, pose, frame_params)
         .with_context(|| first.name.clone())?;
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = view.coarse.iter().cloned().collect();
     // The table in the pipeline's frame: its height for the rig; its tilt, which says whether
     // the world frame has z up; and its centre's distance from the origin, about which the
     // planner's base circle is centred, as the simulator's is about the table's centre (a
