@@ -301,21 +301,22 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
         }
     };
     let layout = Layout::new(&fields, n, record);
-    let value = |i: usize, f: usize| -> f64 { layout.value(&body, &fields, i, f) };
-    // Each column in one pass where the body is binary; value by value from ascii.
-    let column = |f: usize| -> Vec<f64> {
+    // Each field a column at a time: from ascii's values, or in one pass down its bytes.
+    let short = || ParseError::line(data_line, "the data is shorter than its header says");
+    let column = |f: usize| -> Result<Vec<f64>, ParseError> {
         let scalar = fields[f].scalar;
         layout
-            .binary_column(&body, &fields, f, n, |b| scalar.decode(b, true))
-            .unwrap_or_else(|| (0..n).map(|i| value(i, f)).collect())
+            .column(&body, &fields, f, n, |v| v, |b| scalar.decode(b, true))
+            .ok_or_else(short)
     };
-    let coordinate = |f: usize| -> Vec<f32> {
+    let coordinate = |f: usize| -> Result<Vec<f32>, ParseError> {
         let scalar = fields[f].scalar;
+        let from_bytes = |b: &[u8]| scalar.decode(b, true) as f32;
         layout
-            .binary_column(&body, &fields, f, n, |b| scalar.decode(b, true) as f32)
-            .unwrap_or_else(|| (0..n).map(|i| value(i, f) as f32).collect())
+            .column(&body, &fields, f, n, |v| v as f32, from_bytes)
+            .ok_or_else(short)
     };
-    let (xs, ys, zs) = (coordinate(fx), coordinate(fy), coordinate(fz));
+    let (xs, ys, zs) = (coordinate(fx)?, coordinate(fy)?, coordinate(fz)?);
     let points = xs
         .iter()
         .zip(&ys)
@@ -326,22 +327,27 @@ pub fn parse_pcd(data: &[u8]) -> Result<PcdData, ParseError> {
         .iter()
         .find_map(|name| field_index(name))
         .map(|f| {
+            let scalar = fields[f].scalar;
             layout
-                .binary_column(&body, &fields, f, n, |b| bits_of(fields[f].scalar, b))
-                .unwrap_or_else(|| {
-                    (0..n)
-                        .map(|i| layout.bits32(&body, &fields, i, f))
-                        .collect()
-                })
-        });
+                .column(
+                    &body,
+                    &fields,
+                    f,
+                    n,
+                    |v| text_bits(scalar, v),
+                    |b| bits_of(scalar, b),
+                )
+                .ok_or_else(short)
+        })
+        .transpose()?;
     let scalars = (0..fields.len())
         .filter(|&f| {
             fields[f].count == 1
                 && ![fx, fy, fz].contains(&f)
                 && !matches!(fields[f].name.as_str(), "rgb" | "rgba" | "_")
         })
-        .map(|f| (fields[f].name.clone(), column(f)))
-        .collect();
+        .map(|f| Ok((fields[f].name.clone(), column(f)?)))
+        .collect::<Result<_, ParseError>>()?;
     Ok(PcdData {
         points,
         width,
@@ -395,51 +401,27 @@ impl Layout {
         }
     }
 
-    /// The raw bytes of point `i`'s (first) value of field `f`.
-    fn bytes<'b>(
-        &self,
-        body: &'b [u8],
-        fields: &[Field],
-        columnar: bool,
-        i: usize,
-        f: usize,
-    ) -> &'b [u8] {
-        let size = fields[f].scalar.size();
-        let at = if columnar {
-            self.column_offset[f] + i * size * fields[f].count
-        } else {
-            i * self.record + self.byte_offset[f]
-        };
-        &body[at..at + size]
-    }
-
-    fn value(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> f64 {
-        match body {
-            Body::Ascii(v) => v[i * self.values_per_point + self.value_offset[f]],
-            Body::Interleaved(b) => fields[f]
-                .scalar
-                .decode(self.bytes(b, fields, false, i, f), true),
-            Body::Columnar(b) => fields[f]
-                .scalar
-                .decode(self.bytes(b, fields, true, i, f), true),
-        }
-    }
-
-    /// Every point's (first) value of field `f` read by `read` from its bytes, for a binary
-    /// body (`None` for ascii): one pass down the column, without working out each value's
-    /// place and body kind again (most of reading a large cloud). A body shorter than its
-    /// header says (checked when it was read) gives `None` too, never a panic.
-    fn binary_column<T>(
+    /// Every point's (first) value of field `f`: from an ascii body's values by `from_value`,
+    /// from a binary one's bytes by `from_bytes`, in one pass down the column (working out
+    /// each value's place and body kind again was most of reading a large cloud). `None` for a
+    /// binary body shorter than its header says (checked when it was read: never a panic).
+    fn column<T>(
         &self,
         body: &Body,
         fields: &[Field],
         f: usize,
         n: usize,
-        read: impl Fn(&[u8]) -> T,
+        from_value: impl Fn(f64) -> T,
+        from_bytes: impl Fn(&[u8]) -> T,
     ) -> Option<Vec<T>> {
         let size = fields[f].scalar.size();
         let (bytes, start, stride) = match body {
-            Body::Ascii(_) => return None,
+            Body::Ascii(v) => {
+                let at = |i: usize| i * self.values_per_point + self.value_offset[f];
+                return (0..n)
+                    .map(|i| v.get(at(i)).map(|&x| from_value(x)))
+                    .collect();
+            }
             Body::Interleaved(b) => (b, self.byte_offset[f], self.record),
             Body::Columnar(b) => (b, self.column_offset[f], size * fields[f].count),
         };
@@ -455,30 +437,22 @@ impl Layout {
             bytes[start.min(bytes.len())..]
                 .chunks(stride)
                 .take(n)
-                .map(|c| read(&c[..size]))
+                .map(|c| from_bytes(&c[..size]))
                 .collect(),
         )
     }
+}
 
-    /// A packed colour as its 32 bits: PCL stores `rgb` as a float whose bits are 0x00RRGGBB
-    /// (or as a U4), `rgba` likewise with alpha on top. In ascii PCL writes such a float as its
-    /// bits in decimal (an opaque colour's float is a NaN); a fractional value is a float's text.
-    fn bits32(&self, body: &Body, fields: &[Field], i: usize, f: usize) -> u32 {
-        let scalar = fields[f].scalar;
-        let from_bytes = |b: &[u8]| bits_of(scalar, b);
-        match body {
-            Body::Ascii(v) => {
-                let x = v[i * self.values_per_point + self.value_offset[f]];
-                let as_bits = x.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&x);
-                if scalar == Scalar::F32 && !as_bits {
-                    (x as f32).to_bits()
-                } else {
-                    x as u32
-                }
-            }
-            Body::Interleaved(b) => from_bytes(self.bytes(b, fields, false, i, f)),
-            Body::Columnar(b) => from_bytes(self.bytes(b, fields, true, i, f)),
-        }
+/// A packed colour read from ascii as its 32 bits: PCL stores `rgb` as a float whose bits are
+/// 0x00RRGGBB (or as a U4), `rgba` likewise with alpha on top. In ascii PCL writes such a float
+/// as its bits in decimal (an opaque colour's float is a NaN); a fractional value is a float's
+/// text.
+fn text_bits(scalar: Scalar, x: f64) -> u32 {
+    let as_bits = x.fract() == 0.0 && (0.0..=u32::MAX as f64).contains(&x);
+    if scalar == Scalar::F32 && !as_bits {
+        (x as f32).to_bits()
+    } else {
+        x as u32
     }
 }
 
