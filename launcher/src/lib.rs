@@ -10,6 +10,7 @@ pub mod graph;
 pub mod live;
 pub mod open;
 pub mod osd;
+pub mod osd_compose;
 pub mod perceive;
 pub mod progress;
 pub mod real_view;

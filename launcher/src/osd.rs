@@ -100,8 +100,8 @@ pub fn summarise<'a>(scores: impl Iterator<Item = &'a ObjectScore>) -> IouSummar
 /// The frames of a split: `DIR/SPLIT/SPLITn.pcd` (the mOSD layout) or `DIR/SPLITn.pcd`, in
 /// numeric order.
 pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
-    if split != "learn" && split != "test" {
-        bail!("--split {split}: expected learn or test");
+    if !["learn", "test", "composite"].contains(&split) {
+        bail!("--split {split}: expected learn, test or composite (`vantage bench compose`)");
     }
     let folder = if dir.join(split).is_dir() {
         dir.join(split)
@@ -129,7 +129,9 @@ pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
 
 /// OSD's categories by frame number, from the dataset's README.
 pub fn category(split: &str, n: u32) -> &'static str {
-    let bounds: &[(u32, &str)] = if split == "learn" {
+    let bounds: &[(u32, &str)] = if split == "composite" {
+        &[(u32::MAX, "composite")]
+    } else if split == "learn" {
         &[
             (16, "boxes"),
             (24, "stacked"),
@@ -265,7 +267,8 @@ pub struct SegmentBenchArgs {
     /// The mOSD folder (with learn/ and test/), from PointCloudLibrary/data's segmentation/mOSD.
     #[arg(long)]
     pub osd: PathBuf,
-    /// learn (develop and tune on it) or test (the figures; never tune on it).
+    /// learn (develop and tune on it), test (the figures; never tune on it) or composite
+    /// (`vantage bench compose`'s frames, made from learn).
     #[arg(long, default_value = "learn")]
     pub split: String,
     /// A Python with open3d 0.20 installed: runs bench/osd_open3d.py on the same frames and

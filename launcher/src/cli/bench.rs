@@ -60,14 +60,19 @@ pub enum BenchStage {
     /// The segmenter on labelled Kinect frames (OSD): target IoU per object and time per
     /// frame, Open3D's plane + DBSCAN beside it with --open3d.
     Segment(launcher::osd::SegmentBenchArgs),
+    /// Cluttered frames composed from OSD's learn frames (objects of one set down beside
+    /// another's, touching or millimetres apart) for `segment --split composite`.
+    Compose(launcher::osd_compose::ComposeArgs),
 }
 
 /// `vantage run`s per cache state in the startup rows.
 const STARTUP_REPEATS: usize = 3;
 
 pub fn bench(args: BenchArgs) -> Result<()> {
-    if let Some(BenchStage::Segment(a)) = &args.stage {
-        return launcher::osd::bench_segment(a);
+    match &args.stage {
+        Some(BenchStage::Segment(a)) => return launcher::osd::bench_segment(a),
+        Some(BenchStage::Compose(a)) => return launcher::osd_compose::compose(a),
+        None => {}
     }
     let json = if args.ipc {
         eprintln!(

@@ -1,0 +1,776 @@
+//! `vantage bench compose`: cluttered frames made from OSD's learn frames, a development set
+//! for clutter that holds nothing of the test split.
+//!
+//! OSD's learn split has boxes, stacked boxes, occluded and cylindric objects, but none of the
+//! test split's mixed and complex scenes, where objects stand touching or a few millimetres
+//! apart. A composite takes one learn frame (the base) and sets down beside its objects whole
+//! objects of other learn frames (donors), at a gap drawn from `0..=max_gap` between their
+//! footprints, then renders them into the base's depth image: each donor point goes through
+//! the base camera's intrinsics (fitted from its organised cloud), the nearer surface wins,
+//! and a pixel the donor's points do not reach inside its silhouette becomes a hole (NaN),
+//! as a Kinect leaves it. The donor is turned about the table's normal so that the base
+//! camera sees the side its own camera saw, and is placed only where it keeps its range and
+//! elevation to the camera roughly as recorded; so every point is a real return, re-projected.
+//!
+//! What a composite cannot give: the Kinect's shadow beside a donor (the base's table stays
+//! visible there), light and colour matched between frames, contact forces (a donor never
+//! leans on or stands on another object).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use cloud::io::{PcdEncoding, PcdFields};
+use cloud::planar::{convex_hull, ConvexPolygon};
+use cloud::Point;
+use nalgebra::{Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::osd::{split_frames, MIN_OBJECT_POINTS};
+
+/// `vantage bench compose`'s flags.
+#[derive(clap::Args, Debug)]
+pub struct ComposeArgs {
+    /// The mOSD folder; only its learn split is read.
+    #[arg(long)]
+    pub osd: PathBuf,
+    /// Writes OUT/composite/compositeN.pcd (OSD's fields and labels) and
+    /// OUT/composite/manifest.json; `vantage bench segment --osd OUT --split composite` scores
+    /// them.
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Composites made on each learn frame.
+    #[arg(long, default_value_t = 2)]
+    pub per_frame: usize,
+    /// Objects set down in each composite (fewer where no place is found).
+    #[arg(long, default_value_t = 2)]
+    pub donors: usize,
+    /// Largest gap between a donor's footprint and its neighbour's, metres.
+    #[arg(long, default_value_t = 0.015)]
+    pub max_gap: f32,
+}
+
+/// A pinhole camera fitted to an organised cloud: u = fx·x/z + cx, v = fy·y/z + cy.
+#[derive(Clone, Copy, Debug)]
+struct Intrinsics {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+}
+
+impl Intrinsics {
+    /// Least squares over the finite points; `None` when the cloud is not organised or its
+    /// points do not lie on their pixels' rays to within half a pixel.
+    fn fit(points: &[Point], width: usize, height: usize) -> Option<Self> {
+        if height < 2 || width * height != points.len() {
+            return None;
+        }
+        let line = |axis: fn(&Point) -> f32, pixel: &dyn Fn(usize) -> f64| {
+            let (mut n, mut sa, mut sb, mut saa, mut sab) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (i, p) in points.iter().enumerate() {
+                if p.is_finite() && p.z > 0.0 {
+                    let a = f64::from(axis(p)) / f64::from(p.z);
+                    let b = pixel(i);
+                    n += 1.0;
+                    sa += a;
+                    sb += b;
+                    saa += a * a;
+                    sab += a * b;
+                }
+            }
+            let det = n * saa - sa * sa;
+            (n > 100.0 && det.abs() > 1e-12).then(|| {
+                let f = (n * sab - sa * sb) / det;
+                (f, (sb - f * sa) / n)
+            })
+        };
+        let (fx, cx) = line(|p| p.x, &|i| (i % width) as f64)?;
+        let (fy, cy) = line(|p| p.y, &|i| (i / width) as f64)?;
+        let camera = Self { fx, fy, cx, cy };
+        let worst = points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_finite() && p.z > 0.0)
+            .map(|(i, p)| {
+                let (u, v) = camera.project(p);
+                (u - (i % width) as f64)
+                    .abs()
+                    .max((v - (i / width) as f64).abs())
+            })
+            .fold(0.0, f64::max);
+        (worst < 0.5).then_some(camera)
+    }
+
+    fn project(&self, p: &Point) -> (f64, f64) {
+        let z = f64::from(p.z);
+        (
+            self.fx * f64::from(p.x) / z + self.cx,
+            self.fy * f64::from(p.y) / z + self.cy,
+        )
+    }
+}
+
+/// The table's frame of one camera: origin on the plane (the table points' centroid), z up
+/// towards the camera, x the camera's x laid on the plane.
+#[derive(Clone, Copy, Debug)]
+struct TableFrame {
+    origin: Vector3<f64>,
+    /// Rows: the table's axes in the camera frame.
+    axes: Matrix3<f64>,
+}
+
+impl TableFrame {
+    fn fit(table: &[Point]) -> Option<Self> {
+        if table.len() < 1000 {
+            return None;
+        }
+        let v = |p: &Point| Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z));
+        let c = table.iter().map(v).sum::<Vector3<f64>>() / table.len() as f64;
+        let cov = table
+            .iter()
+            .map(|p| (v(p) - c) * (v(p) - c).transpose())
+            .sum::<Matrix3<f64>>();
+        let eigen = cov.symmetric_eigen();
+        let smallest = eigen.eigenvalues.imin();
+        let mut z = eigen.eigenvectors.column(smallest).into_owned();
+        if z.dot(&-c) < 0.0 {
+            z = -z;
+        }
+        let x = (Vector3::x() - z * z.x).try_normalize(1e-6)?;
+        let y = z.cross(&x);
+        Some(Self {
+            origin: c,
+            axes: Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]),
+        })
+    }
+
+    fn to_table(&self, p: &Point) -> Vector3<f64> {
+        self.axes * (Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)) - self.origin)
+    }
+
+    fn to_camera(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        self.axes.transpose() * q + self.origin
+    }
+
+    /// The camera's centre in table coordinates.
+    fn camera(&self) -> Vector3<f64> {
+        self.axes * -self.origin
+    }
+}
+
+/// One learn frame, read once.
+struct Frame {
+    name: String,
+    points: Vec<Point>,
+    labels: Vec<u32>,
+    colors: Vec<u32>,
+    width: usize,
+    height: usize,
+    table: TableFrame,
+    /// `None` for an unorganised frame: a donor, never a base.
+    camera: Option<Intrinsics>,
+    objects: Vec<Object>,
+}
+
+/// An object of a frame (every part of label 10·k + j), in its table's coordinates.
+struct Object {
+    k: u32,
+    indices: Vec<usize>,
+    footprint: Vec<[f32; 2]>,
+    centre: [f64; 2],
+    bottom: f64,
+    /// Nearest point of another object, metres: a donor must stand clear in its own frame,
+    /// or it brings a neighbour's occlusion with it.
+    clearance: f64,
+}
+
+/// A donor must stand on its table (its lowest point this near it) …
+const DONOR_STANDS_WITHIN: f64 = 0.02;
+/// … clear of its frame's other objects …
+const DONOR_CLEARANCE: f64 = 0.03;
+/// … and be seen whole enough to be worth moving.
+const DONOR_MIN_POINTS: usize = 1500;
+/// A donor keeps its range to the camera within these ratios (closer, its points would spread
+/// over more pixels than they cover; farther, fewer) …
+const RANGE_RATIO: (f64, f64) = (0.85, 1.2);
+/// … and its elevation seen from the camera within this many degrees.
+const ELEVATION_DEG: f64 = 8.0;
+/// A donor slides from this far out from its neighbour's centre towards it, by this step,
+/// metres.
+const SLIDE_FROM: f64 = 0.5;
+const SLIDE_STEP: f64 = 0.001;
+/// Attempts at placing each donor.
+const ATTEMPTS: usize = 60;
+
+fn read_frame(path: &Path) -> Result<Frame> {
+    let data = cloud::io::read_pcd(path)?;
+    let labels: Vec<u32> = data
+        .scalar("label")
+        .with_context(|| format!("{}: no label field", path.display()))?
+        .iter()
+        .map(|&l| {
+            if l.is_finite() && l >= 0.0 {
+                l as u32
+            } else {
+                0
+            }
+        })
+        .collect();
+    let colors = data
+        .colors
+        .clone()
+        .unwrap_or_else(|| vec![0; data.points.len()]);
+    let table_points: Vec<Point> = data
+        .points
+        .iter()
+        .zip(&labels)
+        .filter(|(p, &l)| p.is_finite() && (1..10).contains(&l))
+        .map(|(p, _)| *p)
+        .collect();
+    let table = TableFrame::fit(&table_points)
+        .with_context(|| format!("{}: too few table points", path.display()))?;
+    let camera = Intrinsics::fit(&data.points, data.width, data.height);
+    let objects = objects_of(&data.points, &labels, &table);
+    Ok(Frame {
+        name: path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("?")
+            .to_string(),
+        points: data.points,
+        labels,
+        colors,
+        width: data.width,
+        height: data.height,
+        table,
+        camera,
+        objects,
+    })
+}
+
+fn objects_of(points: &[Point], labels: &[u32], table: &TableFrame) -> Vec<Object> {
+    let mut by_k: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    for (i, (p, &l)) in points.iter().zip(labels).enumerate() {
+        if p.is_finite() && (10..1000).contains(&l) {
+            by_k.entry(l / 10).or_default().push(i);
+        }
+    }
+    let mut objects: Vec<Object> = by_k
+        .into_iter()
+        .filter(|(_, idx)| idx.len() >= MIN_OBJECT_POINTS)
+        .map(|(k, indices)| {
+            let q: Vec<Vector3<f64>> = indices
+                .iter()
+                .map(|&i| table.to_table(&points[i]))
+                .collect();
+            let flat: Vec<[f32; 2]> = q.iter().map(|v| [v.x as f32, v.y as f32]).collect();
+            let n = q.len() as f64;
+            Object {
+                k,
+                footprint: convex_hull(&flat),
+                centre: [
+                    q.iter().map(|v| v.x).sum::<f64>() / n,
+                    q.iter().map(|v| v.y).sum::<f64>() / n,
+                ],
+                bottom: q.iter().map(|v| v.z).fold(f64::INFINITY, f64::min),
+                clearance: f64::INFINITY,
+                indices,
+            }
+        })
+        .collect();
+    // Clearance by footprints: enough to tell an object standing apart from one in a group.
+    for a in 0..objects.len() {
+        let clearance = (0..objects.len())
+            .filter(|&b| b != a)
+            .map(|b| footprint_gap(&objects[a].footprint, &objects[b].footprint))
+            .fold(f64::INFINITY, f64::min);
+        objects[a].clearance = clearance;
+    }
+    objects
+}
+
+/// The distance between two convex polygons (counter-clockwise), 0 when they overlap.
+fn footprint_gap(a: &[[f32; 2]], b: &[[f32; 2]]) -> f64 {
+    if a.len() < 3 || b.len() < 3 {
+        return f64::INFINITY;
+    }
+    let (pa, pb) = (ConvexPolygon::new(a), ConvexPolygon::new(b));
+    if a.iter().any(|&q| pb.contains(q, 0.0)) || b.iter().any(|&q| pa.contains(q, 0.0)) {
+        return 0.0;
+    }
+    let edges = |p: &[[f32; 2]]| -> Vec<([f64; 2], [f64; 2])> {
+        (0..p.len())
+            .map(|i| (to64(p[i]), to64(p[(i + 1) % p.len()])))
+            .collect()
+    };
+    let (ea, eb) = (edges(a), edges(b));
+    if ea
+        .iter()
+        .any(|&(p, q)| eb.iter().any(|&(r, s)| segments_cross(p, q, r, s)))
+    {
+        return 0.0;
+    }
+    let mut best = f64::INFINITY;
+    for &(p, q) in &ea {
+        for &(r, s) in &eb {
+            best = best.min(point_segment(p, r, s)).min(point_segment(r, p, q));
+        }
+    }
+    best
+}
+
+fn to64(p: [f32; 2]) -> [f64; 2] {
+    [f64::from(p[0]), f64::from(p[1])]
+}
+
+fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+}
+
+fn segments_cross(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2]) -> bool {
+    let orient = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])).signum()
+    };
+    orient(p, q, r) * orient(p, q, s) < 0.0 && orient(r, s, p) * orient(r, s, q) < 0.0
+}
+
+/// Where a donor goes in the base's table: turned by `turn` about its centre, which lands on
+/// `at`.
+#[derive(Clone, Copy, Debug)]
+struct Placement {
+    at: [f64; 2],
+    turn: f64,
+}
+
+impl Placement {
+    fn apply(&self, centre: [f64; 2], q: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.turn.sin_cos();
+        let (dx, dy) = (q.x - centre[0], q.y - centre[1]);
+        Vector3::new(
+            self.at[0] + c * dx - s * dy,
+            self.at[1] + s * dx + c * dy,
+            q.z,
+        )
+    }
+
+    fn footprint(&self, donor: &Object) -> Vec<[f32; 2]> {
+        donor
+            .footprint
+            .iter()
+            .map(|v| {
+                let q = self.apply(
+                    donor.centre,
+                    &Vector3::new(f64::from(v[0]), f64::from(v[1]), 0.0),
+                );
+                [q.x as f32, q.y as f32]
+            })
+            .collect()
+    }
+}
+
+/// What the manifest says of one donor.
+#[derive(Serialize)]
+struct DonorRecord {
+    from: String,
+    object: u32,
+    /// Its object number k in the composite.
+    k: u32,
+    beside: u32,
+    gap_m: f64,
+    turn_deg: f64,
+    points: usize,
+    /// Pixels its points skipped, filled from their neighbours ([`fill_gaps`]).
+    filled: usize,
+}
+
+#[derive(Serialize)]
+struct CompositeRecord {
+    file: String,
+    base: String,
+    donors: Vec<DonorRecord>,
+}
+
+/// The composite being built on a base frame: its points, labels and colours, and the
+/// footprints (base table coordinates) that a new donor must keep its gap to.
+#[derive(Clone)]
+struct Composite<'a> {
+    base: &'a Frame,
+    camera: Intrinsics,
+    points: Vec<Point>,
+    labels: Vec<u32>,
+    colors: Vec<u32>,
+    footprints: Vec<(u32, Vec<[f32; 2]>)>,
+    table_hull: ConvexPolygon,
+}
+
+impl<'a> Composite<'a> {
+    fn new(base: &'a Frame, camera: Intrinsics) -> Self {
+        let table: Vec<[f32; 2]> = base
+            .points
+            .iter()
+            .zip(&base.labels)
+            .filter(|(p, &l)| p.is_finite() && (1..10).contains(&l))
+            .map(|(p, _)| {
+                let q = base.table.to_table(p);
+                [q.x as f32, q.y as f32]
+            })
+            .collect();
+        Self {
+            base,
+            camera,
+            points: base.points.clone(),
+            labels: base.labels.clone(),
+            colors: base.colors.clone(),
+            footprints: base
+                .objects
+                .iter()
+                .map(|o| (o.k, o.footprint.clone()))
+                .collect(),
+            table_hull: ConvexPolygon::new(&convex_hull(&table)),
+        }
+    }
+
+    /// Slides `donor` from half a metre out towards the footprint of `beside` along `bearing`
+    /// until the nearest footprint is within `gap`; checks that it stands on the table, seen
+    /// from the base camera as its own camera saw it.
+    fn place(
+        &self,
+        donor_frame: &Frame,
+        donor: &Object,
+        beside: &[f32; 2],
+        bearing: f64,
+        gap: f64,
+    ) -> Option<(Placement, f64)> {
+        let own_camera = donor_frame.table.camera();
+        let (own_range, own_bearing) = planar_polar(own_camera, donor.centre);
+        let own_elevation = own_camera.z.atan2(own_range);
+        let base_camera = self.base.table.camera();
+        let mut dist = SLIDE_FROM;
+        let mut last: Option<(Placement, f64, f64)> = None;
+        while dist > 0.0 {
+            let at = [
+                f64::from(beside[0]) + dist * bearing.cos(),
+                f64::from(beside[1]) + dist * bearing.sin(),
+            ];
+            let (range, seen_bearing) = planar_polar(base_camera, at);
+            let placement = Placement {
+                at,
+                turn: seen_bearing - own_bearing,
+            };
+            let footprint = placement.footprint(donor);
+            let nearest = self
+                .footprints
+                .iter()
+                .map(|(_, f)| footprint_gap(&footprint, f))
+                .fold(f64::INFINITY, f64::min);
+            if nearest <= gap {
+                // Never into a neighbour: a footprint that overlaps one steps back to the
+                // last place that did not (at most a step beyond the gap).
+                let (placement, nearest, range) = if nearest > 0.0 {
+                    (placement, nearest, range)
+                } else {
+                    last?
+                };
+                let ratio = range / own_range;
+                let elevation = base_camera.z.atan2(range);
+                let fits = (RANGE_RATIO.0..=RANGE_RATIO.1).contains(&ratio)
+                    && (elevation - own_elevation).abs().to_degrees() <= ELEVATION_DEG
+                    && footprint
+                        .iter()
+                        .all(|&v| self.table_hull.contains(v, -0.02));
+                return fits.then_some((placement, nearest));
+            }
+            last = Some((placement, nearest, range));
+            dist -= SLIDE_STEP;
+        }
+        None
+    }
+
+    /// Renders the donor's points into the base image (the nearer surface wins) and labels
+    /// them as object `k`. Returns (points shown, pixels filled); `None` when under 90 % of
+    /// its points fall in the image.
+    fn render(
+        &mut self,
+        donor_frame: &Frame,
+        donor: &Object,
+        placement: &Placement,
+        k: u32,
+    ) -> Option<(usize, usize)> {
+        let (w, h) = (self.base.width, self.base.height);
+        let mut nearest: Vec<Option<(f32, usize)>> = vec![None; w * h];
+        let mut inside = 0usize;
+        for &i in &donor.indices {
+            let q = placement.apply(
+                donor.centre,
+                &donor_frame.table.to_table(&donor_frame.points[i]),
+            );
+            let c = self.base.table.to_camera(&q);
+            if c.z <= 0.1 {
+                continue;
+            }
+            let p = Point::new(c.x as f32, c.y as f32, c.z as f32);
+            let (u, v) = self.camera.project(&p);
+            let (u, v) = (u.round(), v.round());
+            if u < 0.0 || v < 0.0 || u >= w as f64 || v >= h as f64 {
+                continue;
+            }
+            inside += 1;
+            let pixel = v as usize * w + u as usize;
+            if nearest[pixel].is_none_or(|(z, _)| p.z < z) {
+                nearest[pixel] = Some((p.z, i));
+            }
+        }
+        if (inside as f64) < 0.9 * donor.indices.len() as f64 {
+            return None;
+        }
+        let filled = fill_gaps(&mut nearest, w, h);
+        let mut shown = 0;
+        for (pixel, hit) in nearest.iter().enumerate() {
+            let Some((z, i)) = *hit else { continue };
+            let behind = self.points[pixel];
+            if behind.is_finite() && behind.z < z - 0.005 {
+                continue; // the base's surface is in front
+            }
+            let (u, v) = ((pixel % w) as f64, (pixel / w) as f64);
+            // On the pixel's ray at the donor point's depth: an organised cloud, as a driver
+            // writes it.
+            self.points[pixel] = Point::new(
+                ((u - self.camera.cx) * f64::from(z) / self.camera.fx) as f32,
+                ((v - self.camera.cy) * f64::from(z) / self.camera.fy) as f32,
+                z,
+            );
+            self.labels[pixel] = 10 * k + donor_frame.labels[i] % 10;
+            self.colors[pixel] = donor_frame.colors[i];
+            shown += 1;
+        }
+        Some((shown, filled))
+    }
+}
+
+fn planar_polar(from: Vector3<f64>, to: [f64; 2]) -> (f64, f64) {
+    let (dx, dy) = (to[0] - from.x, to[1] - from.y);
+    ((dx * dx + dy * dy).sqrt(), dy.atan2(dx))
+}
+
+/// Composites from the learn frames as `args` asks; prints one line per composite.
+pub fn compose(args: &ComposeArgs) -> Result<()> {
+    if !(0.0..=0.1).contains(&args.max_gap) {
+        bail!("--max-gap {}: expected 0 to 0.1 m", args.max_gap);
+    }
+    let paths = split_frames(&args.osd, "learn")?;
+    let bar = crate::progress::counting(paths.len() as u64, "frames read", true);
+    let frames: Vec<Frame> = paths
+        .iter()
+        .map(|p| {
+            bar.inc(1);
+            read_frame(p)
+        })
+        .collect::<Result<_>>()?;
+    bar.finish_and_clear();
+    let donors: Vec<(usize, usize)> = frames
+        .iter()
+        .enumerate()
+        .flat_map(|(f, frame)| {
+            frame
+                .objects
+                .iter()
+                .enumerate()
+                .filter_map(move |(o, obj)| {
+                    (obj.indices.len() >= DONOR_MIN_POINTS
+                        && obj.bottom <= DONOR_STANDS_WITHIN
+                        && obj.clearance >= DONOR_CLEARANCE)
+                        .then_some((f, o))
+                })
+        })
+        .collect();
+    eprintln!(
+        "{} learn frames, {} objects that can be moved (standing, {:.0} mm clear, ≥ {DONOR_MIN_POINTS} points)",
+        frames.len(),
+        donors.len(),
+        DONOR_CLEARANCE * 1000.0
+    );
+    if donors.is_empty() {
+        bail!("no learn object can be moved");
+    }
+    let folder = args.out.join("composite");
+    std::fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let mut manifest = Vec::new();
+    for base in &frames {
+        let Some(camera) = base.camera else { continue };
+        if base.objects.is_empty() {
+            continue;
+        }
+        for _ in 0..args.per_frame {
+            let mut composite = Composite::new(base, camera);
+            let mut records = Vec::new();
+            for d in 0..args.donors {
+                let k = 50 + d as u32;
+                for _ in 0..ATTEMPTS {
+                    let (df, dobj) = donors[rng.random_range(0..donors.len())];
+                    if std::ptr::eq(&frames[df], base) {
+                        continue;
+                    }
+                    let (beside_k, beside) =
+                        &composite.footprints[rng.random_range(0..composite.footprints.len())];
+                    let Some(centre) = centre_of(beside) else {
+                        continue;
+                    };
+                    // Beside or in front of its neighbour, not straight behind it, where the
+                    // neighbour's unseen back could hold it and it would barely be seen.
+                    let away = planar_polar(
+                        base.table.camera(),
+                        [f64::from(centre[0]), f64::from(centre[1])],
+                    )
+                    .1;
+                    let bearing = away + rng.random_range(0.25..1.75) * std::f64::consts::PI;
+                    let gap = rng.random_range(0.0..=f64::from(args.max_gap));
+                    let donor = &frames[df].objects[dobj];
+                    let Some((placement, nearest)) =
+                        composite.place(&frames[df], donor, &centre, bearing, gap)
+                    else {
+                        continue;
+                    };
+                    let beside_k = *beside_k;
+                    let mut trial = composite.clone();
+                    let Some((shown, filled)) = trial.render(&frames[df], donor, &placement, k)
+                    else {
+                        continue;
+                    };
+                    trial.footprints.push((k, placement.footprint(donor)));
+                    composite = trial;
+                    records.push(DonorRecord {
+                        from: frames[df].name.clone(),
+                        object: donor.k,
+                        k,
+                        beside: beside_k,
+                        gap_m: nearest,
+                        turn_deg: placement.turn.to_degrees(),
+                        points: shown,
+                        filled,
+                    });
+                    break;
+                }
+            }
+            if records.is_empty() {
+                continue;
+            }
+            let n = manifest.len();
+            let file = format!("composite{n}.pcd");
+            cloud::io::write_pcd_fields(
+                &folder.join(&file),
+                &PcdFields {
+                    points: &composite.points,
+                    width: base.width,
+                    height: base.height,
+                    colors: Some(&composite.colors),
+                    u32_fields: &[("label", &composite.labels)],
+                },
+                PcdEncoding::BinaryCompressed,
+            )?;
+            let line: Vec<String> = records
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{}#{} beside #{} at {:.1} mm",
+                        r.from,
+                        r.object,
+                        r.beside,
+                        r.gap_m * 1000.0
+                    )
+                })
+                .collect();
+            println!("{file}: {} + {}", base.name, line.join(", "));
+            manifest.push(CompositeRecord {
+                file,
+                base: base.name.clone(),
+                donors: records,
+            });
+        }
+    }
+    let path = folder.join("manifest.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&manifest)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("{} composites in {}", manifest.len(), folder.display());
+    Ok(())
+}
+
+/// A donor's points, turned and moved, fall on the base's pixels unevenly: some pixels get
+/// two, and their neighbours none, which would show the table through the object. A pixel
+/// none reached, with at least `FILL_NEIGHBOURS` of its 8 neighbours on one smooth patch of
+/// the donor (depths within `FILL_SPREAD`), takes their mean depth, as a depth camera returns
+/// a continuous surface; twice, so that two-pixel gaps close too. Returns the pixels filled.
+fn fill_gaps(nearest: &mut [Option<(f32, usize)>], w: usize, h: usize) -> usize {
+    const FILL_NEIGHBOURS: usize = 4;
+    const FILL_SPREAD: f32 = 0.03;
+    let mut filled = 0;
+    for _ in 0..2 {
+        let mut fills = Vec::new();
+        for y in 1..h.saturating_sub(1) {
+            for x in 1..w.saturating_sub(1) {
+                let pixel = y * w + x;
+                if nearest[pixel].is_some() {
+                    continue;
+                }
+                let around: Vec<(f32, usize)> = [
+                    pixel - w - 1,
+                    pixel - w,
+                    pixel - w + 1,
+                    pixel - 1,
+                    pixel + 1,
+                    pixel + w - 1,
+                    pixel + w,
+                    pixel + w + 1,
+                ]
+                .iter()
+                .filter_map(|&n| nearest[n])
+                .collect();
+                if around.len() < FILL_NEIGHBOURS {
+                    continue;
+                }
+                let (lo, hi) = around
+                    .iter()
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &(z, _)| {
+                        (lo.min(z), hi.max(z))
+                    });
+                if hi - lo > FILL_SPREAD {
+                    continue;
+                }
+                let z = around.iter().map(|a| a.0).sum::<f32>() / around.len() as f32;
+                let source = around
+                    .iter()
+                    .min_by(|a, b| (a.0 - z).abs().total_cmp(&(b.0 - z).abs()))
+                    .map(|a| a.1)
+                    .unwrap_or(around[0].1);
+                fills.push((pixel, z, source));
+            }
+        }
+        filled += fills.len();
+        for (pixel, z, source) in fills {
+            nearest[pixel] = Some((z, source));
+        }
+    }
+    filled
+}
+
+/// A footprint's vertex mean: where a donor's slide aims.
+fn centre_of(footprint: &[[f32; 2]]) -> Option<[f32; 2]> {
+    (!footprint.is_empty()).then(|| {
+        let n = footprint.len() as f32;
+        [
+            footprint.iter().map(|v| v[0]).sum::<f32>() / n,
+            footprint.iter().map(|v| v[1]).sum::<f32>() / n,
+        ]
+    })
+}
