@@ -234,6 +234,25 @@ pub struct GapRule {
     pub max_lift: f32,
 }
 
+impl GapRule {
+    /// Whether `members` of `points` make an object of their own: large, thick and standing
+    /// on the table (`height` above it).
+    pub fn stands_alone(
+        &self,
+        points: &[Point],
+        members: &[u32],
+        height: impl Fn(&Point) -> f32,
+    ) -> bool {
+        let lift = members
+            .iter()
+            .map(|&i| height(&points[i as usize]))
+            .fold(f32::INFINITY, f32::min);
+        members.len() >= self.min_voxels
+            && thickness(points, members) >= self.min_thickness
+            && lift <= self.max_lift
+    }
+}
+
 /// How thick some points are: the narrow side of their footprint's smallest rectangle, or their
 /// height, whichever is more. A box's face is tall, a plate wide; a handle is neither.
 pub(crate) fn thickness(points: &[Point], members: &[u32]) -> f32 {
@@ -263,16 +282,9 @@ fn split_one(
     }
     let pts: Vec<Point> = cluster.iter().map(|&v| points[v as usize]).collect();
     let pieces = pieces_of(points, neighbours, &cluster, position, rule.tolerance);
-    let stands_alone = |piece: &Vec<u32>| {
-        let lift = piece
-            .iter()
-            .map(|&i| height(&pts[i as usize]))
-            .fold(f32::INFINITY, f32::min);
-        piece.len() >= rule.min_voxels
-            && thickness(&pts, piece) >= rule.min_thickness
-            && lift <= rule.max_lift
-    };
-    let (large, small): (Vec<Vec<u32>>, Vec<Vec<u32>>) = pieces.into_iter().partition(stands_alone);
+    let (large, small): (Vec<Vec<u32>>, Vec<Vec<u32>>) = pieces
+        .into_iter()
+        .partition(|piece| rule.stands_alone(&pts, piece, height));
     if large.len() < 2 {
         return vec![cluster];
     }

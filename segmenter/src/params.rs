@@ -86,6 +86,18 @@ pub struct SegmenterParams {
     /// set down by hand stand a few centimetres apart.
     pub whole_fit_share: f32,
     pub neighbour_gap: f32,
+    /// ... and when the piece is no object of its own by the gap split's measure (fewer than
+    /// `min_split_voxels`, thinner than `min_split_thickness`, or not standing on the table),
+    /// or is as high as the target (tops within `piece_height_tolerance`, m). A handle's tip or
+    /// a strip of rim cut off by an occluder is no object of its own; a box lying behind a can
+    /// shows two ends as high as each other. A neighbour standing behind the occluder is
+    /// neither, and in clutter the gap to almost any neighbour is hidden by something: the
+    /// target swallowed them. Measured with `vantage bench segment` (composites: `vantage
+    /// bench compose --seed 1`, made from learn): OSD learn 0.914 → 0.924 mean IoU, learn
+    /// composites 0.772 → 0.830; the simulator's truth test 5 → 4 of 69 views below 0.95
+    /// (random 28's mug no longer takes its neighbour). `false` joins whole pieces too.
+    pub whole_pieces_apart: bool,
+    pub piece_height_tolerance: f32,
     /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs):
     /// off by default. Measured on OSD (`vantage bench segment --params` with it on): the
     /// learn split (tuned on) gains, mean IoU 0.914 → 0.936, cylindric 0.899 → 0.965, every
@@ -137,6 +149,8 @@ impl Default for SegmenterParams {
             min_cluster_voxels: 5,
             max_occluded_gap: 0.25,
             max_piece_ratio: 1.0,
+            whole_pieces_apart: true,
+            piece_height_tolerance: 0.02,
             hint_on_surface: 0.003,
             max_hint_distance: 0.1,
             whole_fit_share: 0.8,
