@@ -361,8 +361,8 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
         .par_iter()
         .map(|&k| fit_cluster(k, &members[k], None))
         .collect();
-    // A container's inside seen over its rim joins the container, where asked (off by default:
-    // `SegmenterParams::join_insides` says why).
+    // A container's inside seen over its rim joins the container (`SegmenterParams::join_insides`
+    // says when it was measured).
     let container = if params.join_insides {
         insides(&grid.centroids, &clusters, &fitted, params)
     } else {

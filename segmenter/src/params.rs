@@ -98,17 +98,16 @@ pub struct SegmenterParams {
     /// (random 28's mug no longer takes its neighbour). `false` joins whole pieces too.
     pub whole_pieces_apart: bool,
     pub piece_height_tolerance: f32,
-    /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs):
-    /// off by default. Measured on OSD (`vantage bench segment --params` with it on): the
-    /// learn split (tuned on) gains, mean IoU 0.914 → 0.936, cylindric 0.899 → 0.965, every
-    /// bowl and pot ≥ 0.8. The test split (held out) does not: 0.673 → 0.666 at first (boxes
-    /// 0.938 → 0.885: a box's flat top fits a wide sphere, whose solid held its neighbours),
-    /// then, with only a wall holding an inside, 0.672 (boxes 0.938 again, cylindric 0.848 →
-    /// 0.814, complex 0.547 → 0.556). The test split was measured with it twice, so it is no
-    /// longer a clean hold-out for this rule. In the simulator one saucepan (random-41, seed
-    /// 0) then ends "unknown": with its wall joined the target is large enough that a whole
-    /// occluder standing 20 cm away, its gap hidden, passes `max_piece_ratio` and joins as a
-    /// piece. Left off until a cluttered development set says where it misjoins cylinders.
+    /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs).
+    /// On by default since a cluttered development set could say where it misjoins: OSD learn
+    /// composites (`vantage bench compose --seed 1`) 0.830 → 0.854 mean IoU, OSD learn (tuned
+    /// on) 0.924 → 0.947 (every bowl and pot ≥ 0.8); the simulator's truth test the same 4 of
+    /// 69 views below 0.95; random:100 greedy 100 % at seeds 0 and 37000. Earlier, before
+    /// `whole_pieces_apart`, it was left off: OSD's test split did not gain (0.673 → 0.672,
+    /// measured twice, so no clean hold-out for it: boxes fell at first, as a box's flat top
+    /// fits a wide sphere, until only a wall may hold an inside), and in the simulator a
+    /// saucepan (random-41, seed 0) whose wall it joined grew large enough to take a whole
+    /// occluder 20 cm away as a piece, which `whole_pieces_apart` now stops.
     pub join_insides: bool,
     /// A cluster is a container's inside, and joins it, when at least this share of its voxels
     /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
@@ -155,7 +154,7 @@ impl Default for SegmenterParams {
             max_hint_distance: 0.1,
             whole_fit_share: 0.8,
             neighbour_gap: 0.05,
-            join_insides: false,
+            join_insides: true,
             inside_share: 0.9,
             inside_margin: 0.01,
             table_cell: 0.01,
