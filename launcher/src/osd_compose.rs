@@ -148,11 +148,11 @@ impl TableFrame {
         })
     }
 
-    fn to_table(&self, p: &Point) -> Vector3<f64> {
+    fn table_coords(&self, p: &Point) -> Vector3<f64> {
         self.axes * (Vector3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)) - self.origin)
     }
 
-    fn to_camera(&self, q: &Vector3<f64>) -> Vector3<f64> {
+    fn camera_coords(&self, q: &Vector3<f64>) -> Vector3<f64> {
         self.axes.transpose() * q + self.origin
     }
 
@@ -186,12 +186,17 @@ struct Object {
     /// Nearest point of another object, metres: a donor must stand clear in its own frame,
     /// or it brings a neighbour's occlusion with it.
     clearance: f64,
+    /// Its pixels that border a nearer object in its own image (`usize::MAX` in a frame that
+    /// is no image): another object hid part of it, and the hole would come with it.
+    occluded_pixels: usize,
 }
 
 /// A donor must stand on its table (its lowest point this near it) …
 const DONOR_STANDS_WITHIN: f64 = 0.02;
 /// … clear of its frame's other objects …
 const DONOR_CLEARANCE: f64 = 0.03;
+/// … hidden nowhere by a nearer object (a few pixels of edge noise aside) …
+const DONOR_OCCLUDED_PIXELS: usize = 10;
 /// … and be seen whole enough to be worth moving.
 const DONOR_MIN_POINTS: usize = 1500;
 /// A donor keeps its range to the camera within these ratios (closer, its points would spread
@@ -234,7 +239,8 @@ fn read_frame(path: &Path) -> Result<Frame> {
     let table = TableFrame::fit(&table_points)
         .with_context(|| format!("{}: too few table points", path.display()))?;
     let camera = Intrinsics::fit(&data.points, data.width, data.height);
-    let objects = objects_of(&data.points, &labels, &table);
+    let organised = camera.is_some().then_some(data.width);
+    let objects = objects_of(&data.points, &labels, &table, organised);
     Ok(Frame {
         name: path
             .file_stem()
@@ -252,7 +258,13 @@ fn read_frame(path: &Path) -> Result<Frame> {
     })
 }
 
-fn objects_of(points: &[Point], labels: &[u32], table: &TableFrame) -> Vec<Object> {
+/// The frame's objects; `width` is the image's, for an organised frame.
+fn objects_of(
+    points: &[Point],
+    labels: &[u32],
+    table: &TableFrame,
+    width: Option<usize>,
+) -> Vec<Object> {
     let mut by_k: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
     for (i, (p, &l)) in points.iter().zip(labels).enumerate() {
         if p.is_finite() && (10..1000).contains(&l) {
@@ -265,7 +277,7 @@ fn objects_of(points: &[Point], labels: &[u32], table: &TableFrame) -> Vec<Objec
         .map(|(k, indices)| {
             let q: Vec<Vector3<f64>> = indices
                 .iter()
-                .map(|&i| table.to_table(&points[i]))
+                .map(|&i| table.table_coords(&points[i]))
                 .collect();
             let flat: Vec<[f32; 2]> = q.iter().map(|v| [v.x as f32, v.y as f32]).collect();
             let n = q.len() as f64;
@@ -278,6 +290,9 @@ fn objects_of(points: &[Point], labels: &[u32], table: &TableFrame) -> Vec<Objec
                 ],
                 bottom: q.iter().map(|v| v.z).fold(f64::INFINITY, f64::min),
                 clearance: f64::INFINITY,
+                occluded_pixels: width.map_or(usize::MAX, |w| {
+                    occluded_pixels(points, labels, w, k, &indices)
+                }),
                 indices,
             }
         })
@@ -291,6 +306,34 @@ fn objects_of(points: &[Point], labels: &[u32], table: &TableFrame) -> Vec<Objec
         objects[a].clearance = clearance;
     }
     objects
+}
+
+/// How many of object `k`'s pixels (`indices`) have a 4-neighbour of another object more
+/// than a centimetre nearer the camera.
+fn occluded_pixels(
+    points: &[Point],
+    labels: &[u32],
+    width: usize,
+    k: u32,
+    indices: &[usize],
+) -> usize {
+    let nearer = |i: usize, n: usize| {
+        n < points.len()
+            && points[n].is_finite()
+            && (10..1000).contains(&labels[n])
+            && labels[n] / 10 != k
+            && points[n].z < points[i].z - 0.01
+    };
+    indices
+        .iter()
+        .filter(|&&i| {
+            let (x, y) = (i % width, i / width);
+            (x > 0 && nearer(i, i - 1))
+                || (x + 1 < width && nearer(i, i + 1))
+                || (y > 0 && nearer(i, i - width))
+                || nearer(i, i + width)
+        })
+        .count()
 }
 
 /// The distance between two convex polygons (counter-clockwise), 0 when they overlap.
@@ -422,7 +465,7 @@ impl<'a> Composite<'a> {
             .zip(&base.labels)
             .filter(|(p, &l)| p.is_finite() && (1..10).contains(&l))
             .map(|(p, _)| {
-                let q = base.table.to_table(p);
+                let q = base.table.table_coords(p);
                 [q.x as f32, q.y as f32]
             })
             .collect();
@@ -513,9 +556,9 @@ impl<'a> Composite<'a> {
         for &i in &donor.indices {
             let q = placement.apply(
                 donor.centre,
-                &donor_frame.table.to_table(&donor_frame.points[i]),
+                &donor_frame.table.table_coords(&donor_frame.points[i]),
             );
-            let c = self.base.table.to_camera(&q);
+            let c = self.base.table.camera_coords(&q);
             if c.z <= 0.1 {
                 continue;
             }
@@ -563,8 +606,9 @@ fn planar_polar(from: Vector3<f64>, to: [f64; 2]) -> (f64, f64) {
     ((dx * dx + dy * dy).sqrt(), dy.atan2(dx))
 }
 
-/// Composites from the learn frames as `args` asks; prints one line per composite.
-pub fn compose(args: &ComposeArgs) -> Result<()> {
+/// Composites from the learn frames as `args` asks; prints one line per composite and returns
+/// how many it wrote.
+pub fn compose(args: &ComposeArgs) -> Result<usize> {
     if !(0.0..=0.1).contains(&args.max_gap) {
         bail!("--max-gap {}: expected 0 to 0.1 m", args.max_gap);
     }
@@ -589,13 +633,14 @@ pub fn compose(args: &ComposeArgs) -> Result<()> {
                 .filter_map(move |(o, obj)| {
                     (obj.indices.len() >= DONOR_MIN_POINTS
                         && obj.bottom <= DONOR_STANDS_WITHIN
-                        && obj.clearance >= DONOR_CLEARANCE)
+                        && obj.clearance >= DONOR_CLEARANCE
+                        && obj.occluded_pixels <= DONOR_OCCLUDED_PIXELS)
                         .then_some((f, o))
                 })
         })
         .collect();
     eprintln!(
-        "{} learn frames, {} objects that can be moved (standing, {:.0} mm clear, ≥ {DONOR_MIN_POINTS} points)",
+        "{} learn frames, {} objects that can be moved (standing, {:.0} mm clear, unoccluded, ≥ {DONOR_MIN_POINTS} points)",
         frames.len(),
         donors.len(),
         DONOR_CLEARANCE * 1000.0
@@ -703,7 +748,7 @@ pub fn compose(args: &ComposeArgs) -> Result<()> {
     std::fs::write(&path, serde_json::to_string_pretty(&manifest)?)
         .with_context(|| format!("writing {}", path.display()))?;
     eprintln!("{} composites in {}", manifest.len(), folder.display());
-    Ok(())
+    Ok(manifest.len())
 }
 
 /// A donor's points, turned and moved, fall on the base's pixels unevenly: some pixels get
@@ -773,4 +818,100 @@ fn centre_of(footprint: &[[f32; 2]]) -> Option<[f32; 2]> {
             footprint.iter().map(|v| v[1]).sum::<f32>() / n,
         ]
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The three learn frames the project carries (data/osd), composed with `seed`.
+    fn composed(seed: u64, out: &Path) -> usize {
+        let args = ComposeArgs {
+            osd: Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd"),
+            out: out.to_path_buf(),
+            seed,
+            per_frame: 1,
+            donors: 2,
+            max_gap: 0.015,
+        };
+        compose(&args).expect("composes")
+    }
+
+    #[test]
+    fn a_composite_is_its_base_with_real_objects_set_down_beside_its_own() {
+        let dir = tempfile::tempdir().unwrap();
+        let written = composed(3, dir.path());
+        assert!(written >= 2, "{written} composites");
+        let frames =
+            crate::osd::split_frames(dir.path(), "composite").expect("the bench finds them");
+        assert_eq!(frames.len(), written);
+        let manifest: Vec<serde_json::Value> = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join("composite/manifest.json")).unwrap(),
+        )
+        .unwrap();
+        for (path, record) in frames.iter().zip(&manifest) {
+            let base_name = record["base"].as_str().unwrap();
+            let base = read_frame(
+                &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../data/osd/{base_name}.pcd")),
+            )
+            .unwrap();
+            let composite = read_frame(path).unwrap();
+            assert_eq!(
+                (composite.width, composite.height),
+                (base.width, base.height)
+            );
+            let camera = base.camera.expect("an organised base");
+            let mut donor_points = 0;
+            for (i, (p, &l)) in composite.points.iter().zip(&composite.labels).enumerate() {
+                if l >= 500 {
+                    // A donor's point lies on its own pixel's ray, in front of the camera.
+                    donor_points += 1;
+                    let (u, v) = camera.project(p);
+                    assert!(
+                        (u - (i % base.width) as f64).abs() < 0.01,
+                        "pixel {i}: u {u}"
+                    );
+                    assert!(
+                        (v - (i / base.width) as f64).abs() < 0.01,
+                        "pixel {i}: v {v}"
+                    );
+                } else if p.is_finite() {
+                    // Everything else is the base as recorded, where the donor did not hide it.
+                    assert_eq!(*p, base.points[i], "pixel {i}");
+                    assert_eq!(l, base.labels[i], "pixel {i}");
+                }
+            }
+            let donors = record["donors"].as_array().unwrap();
+            assert!(!donors.is_empty());
+            assert!(
+                donor_points >= 1000 * donors.len(),
+                "{donor_points} donor points"
+            );
+            for d in donors {
+                assert_ne!(
+                    d["from"], record["base"],
+                    "a donor comes from another frame"
+                );
+                let gap = d["gap_m"].as_f64().unwrap();
+                assert!(gap > 0.0 && gap <= 0.015, "gap {gap}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_same_seed_composes_the_same_frames_and_another_seed_others() {
+        let (a, b, c) = (
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+            tempfile::tempdir().unwrap(),
+        );
+        composed(5, a.path());
+        composed(5, b.path());
+        composed(6, c.path());
+        let bytes = |d: &tempfile::TempDir| {
+            std::fs::read(d.path().join("composite/composite0.pcd")).unwrap()
+        };
+        assert_eq!(bytes(&a), bytes(&b));
+        assert_ne!(bytes(&a), bytes(&c));
+    }
 }

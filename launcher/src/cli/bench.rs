@@ -71,7 +71,7 @@ const STARTUP_REPEATS: usize = 3;
 pub fn bench(args: BenchArgs) -> Result<()> {
     match &args.stage {
         Some(BenchStage::Segment(a)) => return launcher::osd::bench_segment(a),
-        Some(BenchStage::Compose(a)) => return launcher::osd_compose::compose(a),
+        Some(BenchStage::Compose(a)) => return launcher::osd_compose::compose(a).map(|_| ()),
         None => {}
     }
     let json = if args.ipc {
