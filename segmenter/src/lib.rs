@@ -477,19 +477,20 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     let mut obstacles = Vec::new();
     for (k, primitive, fit_share) in fitted.iter().filter(|(k, _, _)| *k != target_k) {
         let small_enough = (members[*k].len() as f32) <= params.max_piece_ratio * at_hint;
-        // An object of its own (large, thick, standing on the table) behind an occluder is far
-        // more often a neighbour than the target's far side: in clutter every gap is hidden by
-        // something (OSD composites: 0.848 → 0.919 mean IoU with no piece joined at all).
-        let whole = params.whole_pieces_apart
-            && rule.stands_alone(&grid.centroids, &clusters[*k], |p| plane.height_of(p))
-            && !as_high(
-                &fitted[target_k].1,
-                primitive,
-                params.piece_height_tolerance,
-            );
+        // A piece of the target itself (a handle's tip, a strip of rim, the far end of a box
+        // lying behind a can), not a neighbour standing behind the occluder: asked last, of the
+        // few pieces whose gap is hidden (`SegmenterParams::whole_pieces_apart`).
+        let own_piece = || {
+            !params.whole_pieces_apart
+                || !rule.stands_alone(&grid.centroids, &clusters[*k], |p| plane.height_of(p))
+                || as_high(
+                    &fitted[target_k].1,
+                    primitive,
+                    params.piece_height_tolerance,
+                )
+        };
         let others = fitted.iter().filter(|(j, _, _)| j != k).map(|(_, p, _)| p);
         if small_enough
-            && !whole
             && split_by_occlusion(
                 &target_voxels,
                 &cluster_points(*k),
@@ -497,6 +498,7 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
                 &input.sensor,
                 params,
             )
+            && own_piece()
         {
             target.extend_from_slice(&members[*k]);
         } else {
