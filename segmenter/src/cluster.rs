@@ -235,8 +235,8 @@ pub struct GapRule {
 }
 
 impl GapRule {
-    /// Whether `members` of `points` make an object of their own: large, thick and standing
-    /// on the table (`height` above it).
+    /// Whether `members` of `points` make an object of their own: large and thick enough
+    /// ([`Self::large_and_thick`]) and standing on the table (`height` above it).
     pub fn stands_alone(
         &self,
         points: &[Point],
@@ -247,9 +247,13 @@ impl GapRule {
             .iter()
             .map(|&i| height(&points[i as usize]))
             .fold(f32::INFINITY, f32::min);
-        members.len() >= self.min_voxels
-            && thickness(points, members) >= self.min_thickness
-            && lift <= self.max_lift
+        self.large_and_thick(points, members) && lift <= self.max_lift
+    }
+
+    /// At least `min_voxels` of them, and `min_thickness` thick across their footprint or in
+    /// height: more than a handle or a strip of rim.
+    pub fn large_and_thick(&self, points: &[Point], members: &[u32]) -> bool {
+        members.len() >= self.min_voxels && thickness(points, members) >= self.min_thickness
     }
 }
 

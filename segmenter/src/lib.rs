@@ -478,11 +478,12 @@ pub fn segment(input: &SegmenterInput, params: &SegmenterParams) -> Result<Segme
     for (k, primitive, fit_share) in fitted.iter().filter(|(k, _, _)| *k != target_k) {
         let small_enough = (members[*k].len() as f32) <= params.max_piece_ratio * at_hint;
         // A piece of the target itself (a handle's tip, a strip of rim, the far end of a box
-        // lying behind a can), not a neighbour standing behind the occluder: asked last, of the
-        // few pieces whose gap is hidden (`SegmenterParams::whole_pieces_apart`).
+        // lying behind a can), not a neighbour behind the occluder, whose foot the occluder may
+        // hide too: asked last, of the few pieces whose gap is hidden
+        // (`SegmenterParams::whole_pieces_apart`).
         let own_piece = || {
             !params.whole_pieces_apart
-                || !rule.stands_alone(&grid.centroids, &clusters[*k], |p| plane.height_of(p))
+                || !rule.large_and_thick(&grid.centroids, &clusters[*k])
                 || as_high(
                     &fitted[target_k].1,
                     primitive,
@@ -892,19 +893,16 @@ mod tests {
 
     #[test]
     fn a_neighbour_behind_an_occluder_stays_apart_and_the_targets_other_end_joins() {
-        // Seen from +x: a can 20 cm high (the target), and 16 cm beside it another can, the
-        // gap between them hidden by a taller can in front of both.
-        let scene = |piece_height: f32| {
+        // Seen from +x: a can 20 cm high (the target), and 16 cm beside it a piece, the gap
+        // between them hidden by a taller can in front of both. The share of the piece that
+        // the target takes.
+        let joined = |piece: Vec<Point>, params: &SegmenterParams| {
             let mut pts = table();
             pts.extend(wall([0.0, 0.08], 0.04, -90..91, (0.005, 0.2)));
             let first_piece = pts.len();
-            pts.extend(wall([0.0, -0.08], 0.04, -90..91, (0.005, piece_height)));
-            let pieces = first_piece..pts.len();
+            pts.extend(&piece);
+            let piece = first_piece..pts.len();
             pts.extend(wall([0.2, 0.0], 0.05, -90..91, (0.005, 0.3)));
-            (pts, pieces)
-        };
-        let joined = |piece_height: f32, params: &SegmenterParams| {
-            let (pts, piece) = scene(piece_height);
             let input = SegmenterInput {
                 points: &pts,
                 sensor: Point::new(0.8, 0.0, 0.6),
@@ -914,17 +912,26 @@ mod tests {
             let held = s.target.iter().filter(|&&i| piece.contains(&i)).count();
             held as f32 / piece.len() as f32
         };
+        let can = |height: f32| wall([0.0, -0.08], 0.04, -90..91, (0.005, height));
         let defaults = SegmenterParams::default();
         // A can 10 cm lower is a neighbour, though the occluder hides the gap to it ...
-        assert_eq!(joined(0.1, &defaults), 0.0);
+        assert_eq!(joined(can(0.1), &defaults), 0.0);
+        // ... as is one whose foot the occluder hides too (seen from 4 cm up) ...
+        assert_eq!(
+            joined(wall([0.0, -0.08], 0.04, -90..91, (0.04, 0.1)), &defaults),
+            0.0
+        );
         // ... one as high is the target's other end (a box lying behind a can) ...
-        assert!(joined(0.2, &defaults) > 0.95);
-        // ... and without the rule the neighbour is swallowed too, as it was.
+        assert!(joined(can(0.2), &defaults) > 0.95);
+        // ... and so is a piece too small and thin to be an object (a handle's tip) ...
+        let tip = wall([0.0, -0.07], 0.012, -90..91, (0.02, 0.04));
+        assert!(joined(tip, &defaults) > 0.95);
+        // ... while without the rule the neighbour is swallowed too, as it was.
         let before = SegmenterParams {
             whole_pieces_apart: false,
             ..SegmenterParams::default()
         };
-        assert!(joined(0.1, &before) > 0.95);
+        assert!(joined(can(0.1), &before) > 0.95);
     }
 
     #[test]

@@ -66,6 +66,22 @@ pub struct SegmenterParams {
     /// of rim); a piece larger than what is at the hint is far more often another object whose
     /// near edge happens to lie in the same shadow (a plate behind the box that hides a pan).
     pub max_piece_ratio: f32,
+    /// ... and when the piece is no object of its own (fewer than `min_split_voxels`, or
+    /// thinner than `min_split_thickness` both across its footprint and in height), or is as
+    /// high as the target. A handle's tip or a strip of rim cut off by an occluder is no object
+    /// of its own, and a box lying behind a can shows two ends as high as each other; a
+    /// neighbour behind the occluder is neither, and in clutter the gap to almost any neighbour
+    /// is hidden by something: the target swallowed them (a pot behind a tin joined the box in
+    /// front of it). The piece need not reach the table: a sensor looking down over an
+    /// occluder sees the neighbour behind it from halfway up. Measured (`vantage bench
+    /// segment`; composites from `vantage bench compose --seed 1`, made of learn frames) with
+    /// `join_insides` off, before and after: OSD learn 0.914 → 0.930 mean IoU; the simulator's
+    /// truth test 5 → 4 of 69 views below IoU 0.95 (random 28's mug no longer takes its
+    /// neighbour). `false` joins every piece.
+    pub whole_pieces_apart: bool,
+    /// Tops within this (m) are "as high": a Kinect's noise on a box's top edge at a metre, and
+    /// the few millimetres a lying box's two ends differ by where it is not quite level.
+    pub piece_height_tolerance: f32,
     /// A hint this close to a cluster's point lies on it (m): the cluster is the target whatever
     /// footprints hold the hint. A hint clicked on the cloud is one of its points; 3 mm leaves
     /// room for rounding, and keeps a hint at an object's centre (the simulator's, a previous
@@ -86,28 +102,16 @@ pub struct SegmenterParams {
     /// set down by hand stand a few centimetres apart.
     pub whole_fit_share: f32,
     pub neighbour_gap: f32,
-    /// ... and when the piece is no object of its own by the gap split's measure (fewer than
-    /// `min_split_voxels`, thinner than `min_split_thickness`, or not standing on the table),
-    /// or is as high as the target (tops within `piece_height_tolerance`, m). A handle's tip or
-    /// a strip of rim cut off by an occluder is no object of its own; a box lying behind a can
-    /// shows two ends as high as each other. A neighbour standing behind the occluder is
-    /// neither, and in clutter the gap to almost any neighbour is hidden by something: the
-    /// target swallowed them. Measured with `vantage bench segment` (composites: `vantage
-    /// bench compose --seed 1`, made from learn): OSD learn 0.914 → 0.924 mean IoU, learn
-    /// composites 0.772 → 0.830; the simulator's truth test 5 → 4 of 69 views below 0.95
-    /// (random 28's mug no longer takes its neighbour). `false` joins whole pieces too.
-    pub whole_pieces_apart: bool,
-    pub piece_height_tolerance: f32,
     /// Join a container's inside seen over its rim to its outer wall (`insides` in lib.rs).
     /// On by default since a cluttered development set could say where it misjoins: OSD learn
-    /// composites (`vantage bench compose --seed 1`) 0.830 → 0.854 mean IoU, OSD learn (tuned
-    /// on) 0.924 → 0.947 (every bowl and pot ≥ 0.8); the simulator's truth test the same 4 of
-    /// 69 views below 0.95; random:100 greedy 100 % at seeds 0 and 37000. Earlier, before
-    /// `whole_pieces_apart`, it was left off: OSD's test split did not gain (0.673 → 0.672,
-    /// measured twice, so no clean hold-out for it: boxes fell at first, as a box's flat top
-    /// fits a wide sphere, until only a wall may hold an inside), and in the simulator a
-    /// saucepan (random-41, seed 0) whose wall it joined grew large enough to take a whole
-    /// occluder 20 cm away as a piece, which `whole_pieces_apart` now stops.
+    /// composites (`vantage bench compose --seed 1`) 0.849 → 0.876 mean IoU, OSD learn (tuned
+    /// on) 0.930 → 0.952 (every bowl and pot ≥ 0.8); the simulator's truth test 4 → 3 of 69
+    /// views below 0.95 (random 41's saucepan whole); random:100 greedy 100 % at seeds 0 and
+    /// 37000. Earlier, before `whole_pieces_apart`, it was left off: OSD's test split did not
+    /// gain (0.673 → 0.672, measured twice, so no clean hold-out for it: boxes fell at first,
+    /// as a box's flat top fits a wide sphere, until only a wall may hold an inside), and in
+    /// the simulator a saucepan (random-41, seed 0) whose wall it joined grew large enough to
+    /// take a whole occluder 20 cm away as a piece, which `whole_pieces_apart` now stops.
     pub join_insides: bool,
     /// A cluster is a container's inside, and joins it, when at least this share of its voxels
     /// lies within the upright cylinder or sphere fitted to another cluster, by `inside_margin`
