@@ -4,17 +4,21 @@
 //! OSD's learn split has boxes, stacked boxes, occluded and cylindric objects, but none of the
 //! test split's mixed and complex scenes, where objects stand touching or a few millimetres
 //! apart. A composite takes one learn frame (the base) and sets down beside its objects whole
-//! objects of other learn frames (donors), at a gap drawn from `0..=max_gap` between their
-//! footprints, then renders them into the base's depth image: each donor point goes through
-//! the base camera's intrinsics (fitted from its organised cloud), the nearer surface wins,
-//! and a pixel the donor's points do not reach inside its silhouette becomes a hole (NaN),
-//! as a Kinect leaves it. The donor is turned about the table's normal so that the base
+//! objects of other learn frames (donors: standing, clear of their neighbours and hidden
+//! nowhere in their own image), at a gap drawn from `0..=max_gap` between footprints, then
+//! renders them into the base's depth image: each donor point goes through the base camera's
+//! intrinsics (fitted from its organised cloud), onto its pixel's ray, and the nearer surface
+//! wins. Pixels its points skip (they fall on the base's pixels unevenly) are filled from a
+//! smooth neighbourhood of the donor (`fill_gaps`), which can also grow its silhouette by up
+//! to two pixels at an edge. The donor is turned about the table's normal so that the base
 //! camera sees the side its own camera saw, and is placed only where it keeps its range and
-//! elevation to the camera roughly as recorded; so every point is a real return, re-projected.
+//! elevation to the camera roughly as recorded.
 //!
 //! What a composite cannot give: the Kinect's shadow beside a donor (the base's table stays
 //! visible there), light and colour matched between frames, contact forces (a donor never
-//! leans on or stands on another object).
+//! leans on or stands on another object). Footprints are the hulls of what each camera saw, so
+//! the gap is between seen sides: where a donor stands before a neighbour, their unseen backs
+//! may reach into it (a donor is never set straight behind one, where this is worst).
 
 use std::path::{Path, PathBuf};
 
@@ -422,6 +426,16 @@ impl Placement {
     }
 }
 
+/// Where a donor's slide stopped: its placement and footprint there, its range from the base
+/// camera (m), and the gap (m) to the nearest footprint, object `nearest`'s.
+struct Slid {
+    placement: Placement,
+    footprint: Vec<[f32; 2]>,
+    range: f64,
+    gap: f64,
+    nearest: u32,
+}
+
 /// What the manifest says of one donor.
 #[derive(Serialize)]
 struct DonorRecord {
@@ -494,13 +508,13 @@ impl<'a> Composite<'a> {
         beside: &[f32; 2],
         bearing: f64,
         gap: f64,
-    ) -> Option<(Placement, f64)> {
+    ) -> Option<Slid> {
         let own_camera = donor_frame.table.camera();
         let (own_range, own_bearing) = planar_polar(own_camera, donor.centre);
         let own_elevation = own_camera.z.atan2(own_range);
         let base_camera = self.base.table.camera();
         let mut dist = SLIDE_FROM;
-        let mut last: Option<(Placement, f64, f64)> = None;
+        let mut last: Option<Slid> = None;
         while dist > 0.0 {
             let at = [
                 f64::from(beside[0]) + dist * bearing.cos(),
@@ -512,29 +526,33 @@ impl<'a> Composite<'a> {
                 turn: seen_bearing - own_bearing,
             };
             let footprint = placement.footprint(donor);
-            let nearest = self
+            let (nearest_k, nearest) = self
                 .footprints
                 .iter()
-                .map(|(_, f)| footprint_gap(&footprint, f))
-                .fold(f64::INFINITY, f64::min);
+                .map(|(k, f)| (*k, footprint_gap(&footprint, f)))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            let here = Slid {
+                placement,
+                footprint,
+                range,
+                gap: nearest,
+                nearest: nearest_k,
+            };
             if nearest <= gap {
                 // Never into a neighbour: a footprint that overlaps one steps back to the
                 // last place that did not (at most a step beyond the gap).
-                let (placement, nearest, range) = if nearest > 0.0 {
-                    (placement, nearest, range)
-                } else {
-                    last?
-                };
-                let ratio = range / own_range;
-                let elevation = base_camera.z.atan2(range);
+                let slid = if nearest > 0.0 { here } else { last? };
+                let ratio = slid.range / own_range;
+                let elevation = base_camera.z.atan2(slid.range);
                 let fits = (RANGE_RATIO.0..=RANGE_RATIO.1).contains(&ratio)
                     && (elevation - own_elevation).abs().to_degrees() <= ELEVATION_DEG
-                    && footprint
+                    && slid
+                        .footprint
                         .iter()
                         .all(|&v| self.table_hull.contains(v, -0.02));
-                return fits.then_some((placement, nearest));
+                return fits.then_some(slid);
             }
-            last = Some((placement, nearest, range));
+            last = Some(here);
             dist -= SLIDE_STEP;
         }
         None
@@ -612,15 +630,24 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
     if !(0.0..=0.1).contains(&args.max_gap) {
         bail!("--max-gap {}: expected 0 to 0.1 m", args.max_gap);
     }
+    if args.donors > 40 {
+        bail!(
+            "--donors {}: at most 40 (labels 10·k + j stay under 1000)",
+            args.donors
+        );
+    }
     let paths = split_frames(&args.osd, "learn")?;
     let bar = crate::progress::counting(paths.len() as u64, "frames read", true);
+    // A frame that cannot serve (no label field, too little table seen) is left out, said.
     let frames: Vec<Frame> = paths
         .iter()
-        .map(|p| {
+        .filter_map(|p| {
             bar.inc(1);
             read_frame(p)
+                .map_err(|e| bar.suspend(|| eprintln!("skipping {}: {e:#}", p.display())))
+                .ok()
         })
-        .collect::<Result<_>>()?;
+        .collect();
     bar.finish_and_clear();
     let donors: Vec<(usize, usize)> = frames
         .iter()
@@ -661,13 +688,16 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
             let mut composite = Composite::new(base, camera);
             let mut records = Vec::new();
             for d in 0..args.donors {
-                let k = 50 + d as u32;
+                let k = first_donor_k(base) + d as u32;
+                if k >= 100 {
+                    break; // labels 10·k + j under 1000, as OSD's
+                }
                 for _ in 0..ATTEMPTS {
                     let (df, dobj) = donors[rng.random_range(0..donors.len())];
                     if std::ptr::eq(&frames[df], base) {
                         continue;
                     }
-                    let (beside_k, beside) =
+                    let (_, beside) =
                         &composite.footprints[rng.random_range(0..composite.footprints.len())];
                     let Some(centre) = centre_of(beside) else {
                         continue;
@@ -682,26 +712,25 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
                     let bearing = away + rng.random_range(0.25..1.75) * std::f64::consts::PI;
                     let gap = rng.random_range(0.0..=f64::from(args.max_gap));
                     let donor = &frames[df].objects[dobj];
-                    let Some((placement, nearest)) =
-                        composite.place(&frames[df], donor, &centre, bearing, gap)
+                    let Some(slid) = composite.place(&frames[df], donor, &centre, bearing, gap)
                     else {
                         continue;
                     };
-                    let beside_k = *beside_k;
                     let mut trial = composite.clone();
-                    let Some((shown, filled)) = trial.render(&frames[df], donor, &placement, k)
+                    let Some((shown, filled)) =
+                        trial.render(&frames[df], donor, &slid.placement, k)
                     else {
                         continue;
                     };
-                    trial.footprints.push((k, placement.footprint(donor)));
+                    trial.footprints.push((k, slid.footprint));
                     composite = trial;
                     records.push(DonorRecord {
                         from: frames[df].name.clone(),
                         object: donor.k,
                         k,
-                        beside: beside_k,
-                        gap_m: nearest,
-                        turn_deg: placement.turn.to_degrees(),
+                        beside: slid.nearest,
+                        gap_m: slid.gap,
+                        turn_deg: slid.placement.turn.to_degrees(),
                         points: shown,
                         filled,
                     });
@@ -809,6 +838,17 @@ fn fill_gaps(nearest: &mut [Option<(f32, usize)>], w: usize, h: usize) -> usize 
     filled
 }
 
+/// Donors are objects 50, 51, … of a composite (OSD's frames number theirs from 1), or follow
+/// the base's highest; `compose` bounds `--donors` so that every label stays under 1000.
+fn first_donor_k(base: &Frame) -> u32 {
+    base.objects
+        .iter()
+        .map(|o| o.k + 1)
+        .max()
+        .unwrap_or(0)
+        .max(50)
+}
+
 /// A footprint's vertex mean: where a donor's slide aims.
 fn centre_of(footprint: &[[f32; 2]]) -> Option<[f32; 2]> {
     (!footprint.is_empty()).then(|| {
@@ -913,5 +953,71 @@ mod tests {
         };
         assert_eq!(bytes(&a), bytes(&b));
         assert_ne!(bytes(&a), bytes(&c));
+    }
+}
+
+#[cfg(test)]
+mod geometry {
+    use super::*;
+
+    fn square(x: f32, y: f32, side: f32) -> Vec<[f32; 2]> {
+        vec![[x, y], [x + side, y], [x + side, y + side], [x, y + side]]
+    }
+
+    #[test]
+    fn footprints_are_as_far_apart_as_their_nearest_edges_and_overlapping_ones_touch() {
+        let gap = footprint_gap(&square(0.0, 0.0, 0.1), &square(0.13, 0.05, 0.1));
+        assert!((gap - 0.03).abs() < 1e-6, "{gap}");
+        // A plus: two bars crossing with no corner inside the other.
+        let bar = vec![[-0.1, -0.01], [0.1, -0.01], [0.1, 0.01], [-0.1, 0.01]];
+        let upright = vec![[-0.01, -0.1], [0.01, -0.1], [0.01, 0.1], [-0.01, 0.1]];
+        assert_eq!(footprint_gap(&bar, &upright), 0.0);
+        assert_eq!(
+            footprint_gap(&square(0.0, 0.0, 0.1), &square(0.02, 0.02, 0.05)),
+            0.0
+        );
+    }
+
+    #[test]
+    fn a_tilted_table_gets_z_up_towards_the_camera_and_the_camera_above_it() {
+        // Camera frame (z forward, y down): a table 1 m ahead, tilted, below the camera.
+        let table: Vec<Point> = (0..40)
+            .flat_map(|i| (0..40).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (x, z) = (-0.2 + i as f32 * 0.01, 0.8 + j as f32 * 0.01);
+                Point::new(x, 0.4 + 0.3 * z, z)
+            })
+            .collect();
+        let frame = TableFrame::fit(&table).expect("a plane");
+        let camera = frame.camera();
+        // The plane y = 0.4 + 0.3 z lies 0.4 / √1.09 from the camera.
+        assert!(
+            (camera.z - 0.4 / 1.09f64.sqrt()).abs() < 1e-4,
+            "the camera stands above the table: {camera}"
+        );
+        for p in &table {
+            assert!(frame.table_coords(p).z.abs() < 1e-4);
+        }
+        let back = frame.camera_coords(&frame.table_coords(&table[7]));
+        assert!((back - table[7].to_vector().cast::<f64>()).norm() < 1e-6);
+    }
+
+    #[test]
+    fn a_donor_is_turned_so_that_the_side_its_camera_saw_faces_the_base_camera() {
+        // Table coordinates: its own camera stood on -y of it, the base camera on +x.
+        let (own_camera, centre) = (Vector3::new(0.0, -1.0, 0.8), [0.0, 0.0]);
+        let base_camera = Vector3::new(1.5, 0.3, 0.8);
+        let at = [0.2, 0.1];
+        let placement = Placement {
+            at,
+            turn: planar_polar(base_camera, at).1 - planar_polar(own_camera, centre).1,
+        };
+        let seen_side = placement.apply(centre, &Vector3::new(0.0, -0.05, 0.0));
+        let far_side = placement.apply(centre, &Vector3::new(0.0, 0.05, 0.0));
+        let to_base = |q: Vector3<f64>| (q.xy() - base_camera.xy()).norm();
+        assert!(to_base(seen_side) < to_base(far_side) - 0.09);
+        // Its centre lands where it was placed.
+        let c = placement.apply(centre, &Vector3::new(0.0, 0.0, 0.0));
+        assert!((c.x - at[0]).abs() < 1e-12 && (c.y - at[1]).abs() < 1e-12);
     }
 }
