@@ -12,6 +12,7 @@ pub mod open;
 pub mod osd;
 pub mod osd_compose;
 pub mod perceive;
+pub mod pinhole;
 pub mod progress;
 pub mod real_view;
 pub mod recorded_run;

@@ -32,6 +32,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::osd::{split_frames, MIN_OBJECT_POINTS};
+use crate::pinhole::Pinhole;
 
 /// `vantage bench compose`'s flags.
 #[derive(clap::Args, Debug)]
@@ -55,67 +56,6 @@ pub struct ComposeArgs {
     /// Largest gap between a donor's footprint and its neighbour's, metres.
     #[arg(long, default_value_t = 0.015)]
     pub max_gap: f32,
-}
-
-/// A pinhole camera fitted to an organised cloud: u = fx·x/z + cx, v = fy·y/z + cy.
-#[derive(Clone, Copy, Debug)]
-struct Intrinsics {
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-}
-
-impl Intrinsics {
-    /// Least squares over the finite points; `None` when the cloud is not organised or its
-    /// points do not lie on their pixels' rays to within half a pixel.
-    fn fit(points: &[Point], width: usize, height: usize) -> Option<Self> {
-        if height < 2 || width * height != points.len() {
-            return None;
-        }
-        let line = |axis: fn(&Point) -> f32, pixel: &dyn Fn(usize) -> f64| {
-            let (mut n, mut sa, mut sb, mut saa, mut sab) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for (i, p) in points.iter().enumerate() {
-                if p.is_finite() && p.z > 0.0 {
-                    let a = f64::from(axis(p)) / f64::from(p.z);
-                    let b = pixel(i);
-                    n += 1.0;
-                    sa += a;
-                    sb += b;
-                    saa += a * a;
-                    sab += a * b;
-                }
-            }
-            let det = n * saa - sa * sa;
-            (n > 100.0 && det.abs() > 1e-12).then(|| {
-                let f = (n * sab - sa * sb) / det;
-                (f, (sb - f * sa) / n)
-            })
-        };
-        let (fx, cx) = line(|p| p.x, &|i| (i % width) as f64)?;
-        let (fy, cy) = line(|p| p.y, &|i| (i / width) as f64)?;
-        let camera = Self { fx, fy, cx, cy };
-        let worst = points
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| p.is_finite() && p.z > 0.0)
-            .map(|(i, p)| {
-                let (u, v) = camera.project(p);
-                (u - (i % width) as f64)
-                    .abs()
-                    .max((v - (i / width) as f64).abs())
-            })
-            .fold(0.0, f64::max);
-        (worst < 0.5).then_some(camera)
-    }
-
-    fn project(&self, p: &Point) -> (f64, f64) {
-        let z = f64::from(p.z);
-        (
-            self.fx * f64::from(p.x) / z + self.cx,
-            self.fy * f64::from(p.y) / z + self.cy,
-        )
-    }
 }
 
 /// The table's frame of one camera: origin on the plane (the table points' centroid), z up
@@ -176,7 +116,7 @@ struct Frame {
     height: usize,
     table: TableFrame,
     /// `None` for an unorganised frame: a donor, never a base.
-    camera: Option<Intrinsics>,
+    camera: Option<Pinhole>,
     objects: Vec<Object>,
 }
 
@@ -242,7 +182,11 @@ fn read_frame(path: &Path) -> Result<Frame> {
         .collect();
     let table = TableFrame::fit(&table_points)
         .with_context(|| format!("{}: too few table points", path.display()))?;
-    let camera = Intrinsics::fit(&data.points, data.width, data.height);
+    // A base must be a camera's image: every point on its pixel's ray to within half a pixel.
+    let camera = (data.height >= 2 && data.width * data.height == data.points.len())
+        .then(|| Pinhole::fit(&data.points, data.width, 1))
+        .flatten()
+        .filter(|c| c.worst_residual(&data.points, data.width) < 0.5);
     let organised = camera.is_some().then_some(data.width);
     let objects = objects_of(&data.points, &labels, &table, organised);
     Ok(Frame {
@@ -463,7 +407,7 @@ struct CompositeRecord {
 #[derive(Clone)]
 struct Composite<'a> {
     base: &'a Frame,
-    camera: Intrinsics,
+    camera: Pinhole,
     points: Vec<Point>,
     labels: Vec<u32>,
     colors: Vec<u32>,
@@ -472,7 +416,7 @@ struct Composite<'a> {
 }
 
 impl<'a> Composite<'a> {
-    fn new(base: &'a Frame, camera: Intrinsics) -> Self {
+    fn new(base: &'a Frame, camera: Pinhole) -> Self {
         let table: Vec<[f32; 2]> = base
             .points
             .iter()

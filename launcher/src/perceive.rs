@@ -17,6 +17,7 @@ use serde::Serialize;
 use world::{Rig, RobotPose};
 
 use crate::episode::StageParams;
+use crate::pinhole::Pinhole;
 use crate::real_view::{
     frame_view, nearest_to, point_labels, segment_view, FrameSource, FramedView, HINT_REACH,
 };
@@ -514,7 +515,7 @@ fn overlay(
             .map(|(i, &l)| label_colour(l, colours.map(|c| c[i])))
             .collect();
         let mut lines = Vec::new();
-        if let Some(project) = Pinhole::fit(&data.points, data.width) {
+        if let Some(project) = Pinhole::fit(&data.points, data.width, 7) {
             let to_input = view.to_frame.inverse();
             for (k, o) in segments.obstacles.iter().enumerate() {
                 let outline: Vec<(i32, i32)> = primitive_outline(&o.primitive)
@@ -604,52 +605,4 @@ fn circle(c: [f32; 2], r: f32) -> Vec<[f32; 2]> {
             [c[0] + r * a.cos(), c[1] + r * a.sin()]
         })
         .collect()
-}
-
-/// u = fx·x/z + cx, v = fy·y/z + cy, fitted by least squares to an organised cloud's points
-/// (each knows its pixel); `None` when the cloud is not a camera image.
-struct Pinhole {
-    fx: f64,
-    cx: f64,
-    fy: f64,
-    cy: f64,
-}
-
-impl Pinhole {
-    fn fit(points: &[Point], width: usize) -> Option<Self> {
-        let line = |pairs: &mut dyn Iterator<Item = (f64, f64)>| -> Option<(f64, f64)> {
-            let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            for (x, y) in pairs {
-                n += 1.0;
-                sx += x;
-                sy += y;
-                sxx += x * x;
-                sxy += x * y;
-            }
-            let det = n * sxx - sx * sx;
-            (n > 100.0 && det.abs() > 1e-12).then(|| {
-                let slope = (n * sxy - sx * sy) / det;
-                (slope, (sy - slope * sx) / n)
-            })
-        };
-        let valid = || {
-            points
-                .iter()
-                .enumerate()
-                .filter(|(_, p)| p.is_finite() && p.z > 0.0)
-                .step_by(7)
-        };
-        let (fx, cx) = line(&mut valid().map(|(i, p)| ((p.x / p.z) as f64, (i % width) as f64)))?;
-        let (fy, cy) = line(&mut valid().map(|(i, p)| ((p.y / p.z) as f64, (i / width) as f64)))?;
-        Some(Self { fx, cx, fy, cy })
-    }
-
-    fn pixel(&self, p: &nalgebra::Point3<f32>) -> Option<(i32, i32)> {
-        (p.z > 0.05).then(|| {
-            (
-                (self.fx * (p.x / p.z) as f64 + self.cx) as i32,
-                (self.fy * (p.y / p.z) as f64 + self.cy) as i32,
-            )
-        })
-    }
 }
