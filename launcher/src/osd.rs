@@ -127,10 +127,18 @@ pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
     Ok(frames.into_iter().map(|(_, p)| p).collect())
 }
 
+/// A frame's number within its split (`learn20` → 20).
+fn frame_no(split: &str, frame: &str) -> u32 {
+    frame
+        .trim_start_matches(split)
+        .parse::<u32>()
+        .unwrap_or(u32::MAX)
+}
+
 /// OSD's categories by frame number, from the dataset's README.
 pub fn category(split: &str, n: u32) -> &'static str {
     let bounds: &[(u32, &str)] = if split == "composite" {
-        &[(u32::MAX, "composite")]
+        &[(u32::MAX, "apart")]
     } else if split == "learn" {
         &[
             (16, "boxes"),
@@ -299,7 +307,17 @@ pub fn bench_segment(args: &SegmentBenchArgs) -> Result<()> {
     if let Some(python) = &args.open3d {
         runs.push(run_open3d(python, &frames, &truths)?);
     }
-    print!("{}", table(&args.split, &runs));
+    // OSD's own categories by frame; a composite's objects by how near a donor stands.
+    let by_gap = if args.split == "composite" {
+        crate::osd_compose::categories(&args.osd)?
+    } else {
+        Default::default()
+    };
+    let category_of = |o: &ObjectScore| match by_gap.get(&(o.frame.clone(), o.object)) {
+        Some(c) => c.to_string(),
+        None => category(&args.split, frame_no(&args.split, &o.frame)).to_string(),
+    };
+    print!("{}", table(&args.split, &runs, &category_of));
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&runs)?)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -391,18 +409,14 @@ fn median(mut v: Vec<f64>) -> f64 {
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-/// The figures of every method side by side: overall, per OSD category, and per-frame time.
-pub fn table(split: &str, runs: &[OsdRun]) -> String {
+/// The figures of every method side by side: overall, per category (`category_of` an object),
+/// and per-frame time.
+pub fn table(split: &str, runs: &[OsdRun], category_of: &dyn Fn(&ObjectScore) -> String) -> String {
     use std::fmt::Write as _;
     let mut out = String::new();
-    let frame_no = |f: &str| {
-        f.trim_start_matches(split)
-            .parse::<u32>()
-            .unwrap_or(u32::MAX)
-    };
-    let mut cats: Vec<&str> = Vec::new();
+    let mut cats: Vec<String> = Vec::new();
     for o in &runs[0].objects {
-        let c = category(split, frame_no(&o.frame));
+        let c = category_of(o);
         if !cats.contains(&c) {
             cats.push(c);
         }
@@ -437,11 +451,7 @@ pub fn table(split: &str, runs: &[OsdRun]) -> String {
             ms
         );
         for c in &cats {
-            let s = summarise(
-                run.objects
-                    .iter()
-                    .filter(|o| category(split, frame_no(&o.frame)) == *c),
-            );
+            let s = summarise(run.objects.iter().filter(|o| category_of(o) == *c));
             let _ = writeln!(
                 out,
                 "  {:26} {:>10} {:>8.3} {:>7.1}% {:>7.1}%",

@@ -793,6 +793,54 @@ fn first_donor_k(base: &Frame) -> u32 {
         .max(50)
 }
 
+/// Below this gap (m) a donor and its neighbour count as touching in the bench's table.
+const TOUCHING: f64 = 0.005;
+
+/// Each object of the composites in `DIR/composite` by how near a donor stands to it, as the
+/// manifest says: "touching" (a gap under 5 mm) or "near" for a donor and for the object it
+/// was set down beside (the nearer of its donors); an object no donor stands by has none.
+pub fn categories(dir: &Path) -> Result<std::collections::BTreeMap<(String, u32), &'static str>> {
+    let path = dir.join("composite/manifest.json");
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "reading {} (written by `vantage bench compose`)",
+            path.display()
+        )
+    })?;
+    let manifest: Vec<serde_json::Value> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a composite manifest", path.display()))?;
+    let mut nearest: std::collections::BTreeMap<(String, u32), f64> = Default::default();
+    for record in &manifest {
+        let (Some(file), Some(donors)) = (record["file"].as_str(), record["donors"].as_array())
+        else {
+            bail!("{}: a record without file or donors", path.display());
+        };
+        let frame = file.trim_end_matches(".pcd").to_string();
+        for d in donors {
+            let gap = d["gap_m"].as_f64().unwrap_or(f64::INFINITY);
+            for key in ["k", "beside"] {
+                if let Some(k) = d[key].as_u64() {
+                    let e = nearest.entry((frame.clone(), k as u32)).or_insert(gap);
+                    *e = e.min(gap);
+                }
+            }
+        }
+    }
+    Ok(nearest
+        .into_iter()
+        .map(|(key, gap)| {
+            (
+                key,
+                if gap < TOUCHING {
+                    "touching (< 5 mm)"
+                } else {
+                    "near"
+                },
+            )
+        })
+        .collect())
+}
+
 /// A footprint's vertex mean: where a donor's slide aims.
 fn centre_of(footprint: &[[f32; 2]]) -> Option<[f32; 2]> {
     (!footprint.is_empty()).then(|| {
@@ -871,13 +919,20 @@ mod tests {
                 donor_points >= 1000 * donors.len(),
                 "{donor_points} donor points"
             );
+            let by_gap = categories(dir.path()).unwrap();
+            let frame = record["file"].as_str().unwrap().trim_end_matches(".pcd");
             for d in donors {
                 assert_ne!(
                     d["from"], record["base"],
                     "a donor comes from another frame"
                 );
+                // Within the drawn gap, or a slide's step past it where it stepped back.
                 let gap = d["gap_m"].as_f64().unwrap();
-                assert!(gap > 0.0 && gap <= 0.015, "gap {gap}");
+                assert!(gap > 0.0 && gap <= 0.015 + SLIDE_STEP, "gap {gap}");
+                for key in ["k", "beside"] {
+                    let k = d[key].as_u64().unwrap() as u32;
+                    assert!(by_gap.contains_key(&(frame.to_string(), k)), "{frame} #{k}");
+                }
             }
         }
     }
