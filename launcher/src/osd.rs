@@ -137,16 +137,14 @@ fn frame_no(split: &str, frame: &str) -> u32 {
 
 /// OSD's categories by frame number, from the dataset's README.
 pub fn category(split: &str, n: u32) -> &'static str {
-    let bounds: &[(u32, &str)] = if split == "composite" {
-        &[(u32::MAX, "apart")]
-    } else if split == "learn" {
+    let bounds: &[(u32, &str)] = if split == "learn" {
         &[
             (16, "boxes"),
             (24, "stacked"),
             (32, "occluded"),
             (44, "cylindric"),
         ]
-    } else {
+    } else if split == "test" {
         &[
             (15, "boxes"),
             (23, "stacked"),
@@ -155,6 +153,8 @@ pub fn category(split: &str, n: u32) -> &'static str {
             (54, "mixed"),
             (u32::MAX, "complex"),
         ]
+    } else {
+        &[]
     };
     bounds
         .iter()
@@ -162,12 +162,22 @@ pub fn category(split: &str, n: u32) -> &'static str {
         .map_or("other", |(_, c)| c)
 }
 
+/// A label as OSD writes it, a whole number: 0 none, 1–9 table ([`is_table`]), 10·k + j part
+/// j of object k. `None` for anything else (NaN, negative, a fraction, 10⁶ or more).
+pub fn label_value(l: f64) -> Option<u32> {
+    ((0.0..1e6).contains(&l) && l.fract() == 0.0).then_some(l as u32)
+}
+
+pub fn is_table(label: u32) -> bool {
+    (1..10).contains(&label)
+}
+
 /// A frame's scorable objects: (k, finite point indices, hint).
 pub fn labelled_objects(points: &[Point], labels: &[f64]) -> Vec<LabelledObject> {
     let mut by_object: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
     for (i, (p, &l)) in points.iter().zip(labels).enumerate() {
-        if p.is_finite() && l >= 10.0 && l.fract() == 0.0 && l < 1e6 {
-            by_object.entry(l as u32 / 10).or_default().push(i);
+        if let Some(l) = label_value(l).filter(|&l| l >= 10 && p.is_finite()) {
+            by_object.entry(l / 10).or_default().push(i);
         }
     }
     by_object
@@ -313,9 +323,13 @@ pub fn bench_segment(args: &SegmentBenchArgs) -> Result<()> {
     } else {
         Default::default()
     };
-    let category_of = |o: &ObjectScore| match by_gap.get(&(o.frame.clone(), o.object)) {
-        Some(c) => c.to_string(),
-        None => category(&args.split, frame_no(&args.split, &o.frame)).to_string(),
+    let category_of = |o: &ObjectScore| {
+        if args.split == "composite" {
+            let near = by_gap.get(&(o.frame.clone(), o.object));
+            near.copied().unwrap_or("apart").to_string()
+        } else {
+            category(&args.split, frame_no(&args.split, &o.frame)).to_string()
+        }
     };
     print!("{}", table(&args.split, &runs, &category_of));
     if let Some(path) = &args.json {

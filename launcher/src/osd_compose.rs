@@ -29,9 +29,9 @@ use cloud::Point;
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::osd::{split_frames, MIN_OBJECT_POINTS};
+use crate::osd::{is_table, label_value, labelled_objects, split_frames};
 use crate::pinhole::Pinhole;
 
 /// `vantage bench compose`'s flags.
@@ -157,17 +157,12 @@ const ATTEMPTS: usize = 60;
 
 fn read_frame(path: &Path) -> Result<Frame> {
     let data = cloud::io::read_pcd(path)?;
-    let labels: Vec<u32> = data
+    let raw_labels = data
         .scalar("label")
-        .with_context(|| format!("{}: no label field", path.display()))?
+        .with_context(|| format!("{}: no label field", path.display()))?;
+    let labels: Vec<u32> = raw_labels
         .iter()
-        .map(|&l| {
-            if l.is_finite() && l >= 0.0 {
-                l as u32
-            } else {
-                0
-            }
-        })
+        .map(|&l| label_value(l).unwrap_or(0))
         .collect();
     let colors = data
         .colors
@@ -177,7 +172,7 @@ fn read_frame(path: &Path) -> Result<Frame> {
         .points
         .iter()
         .zip(&labels)
-        .filter(|(p, &l)| p.is_finite() && (1..10).contains(&l))
+        .filter(|(p, &l)| p.is_finite() && is_table(l))
         .map(|(p, _)| *p)
         .collect();
     let table = TableFrame::fit(&table_points)
@@ -188,7 +183,7 @@ fn read_frame(path: &Path) -> Result<Frame> {
         .flatten()
         .filter(|c| c.worst_residual(&data.points, data.width) < 0.5);
     let organised = camera.is_some().then_some(data.width);
-    let objects = objects_of(&data.points, &labels, &table, organised);
+    let objects = objects_of(&data.points, raw_labels, &labels, &table, organised);
     Ok(Frame {
         name: path
             .file_stem()
@@ -206,23 +201,18 @@ fn read_frame(path: &Path) -> Result<Frame> {
     })
 }
 
-/// The frame's objects; `width` is the image's, for an organised frame.
+/// The frame's objects, as the bench scores them ([`labelled_objects`]); `width` is the
+/// image's, for an organised frame.
 fn objects_of(
     points: &[Point],
+    raw_labels: &[f64],
     labels: &[u32],
     table: &TableFrame,
     width: Option<usize>,
 ) -> Vec<Object> {
-    let mut by_k: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
-    for (i, (p, &l)) in points.iter().zip(labels).enumerate() {
-        if p.is_finite() && (10..1000).contains(&l) {
-            by_k.entry(l / 10).or_default().push(i);
-        }
-    }
-    let mut objects: Vec<Object> = by_k
+    let mut objects: Vec<Object> = labelled_objects(points, raw_labels)
         .into_iter()
-        .filter(|(_, idx)| idx.len() >= MIN_OBJECT_POINTS)
-        .map(|(k, indices)| {
+        .map(|(k, indices, _)| {
             let q: Vec<Vector3<f64>> = indices
                 .iter()
                 .map(|&i| table.table_coords(&points[i]))
@@ -268,7 +258,7 @@ fn occluded_pixels(
     let nearer = |i: usize, n: usize| {
         n < points.len()
             && points[n].is_finite()
-            && (10..1000).contains(&labels[n])
+            && labels[n] >= 10
             && labels[n] / 10 != k
             && points[n].z < points[i].z - 0.01
     };
@@ -381,7 +371,7 @@ struct Slid {
 }
 
 /// What the manifest says of one donor.
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct DonorRecord {
     from: String,
     object: u32,
@@ -395,7 +385,7 @@ struct DonorRecord {
     filled: usize,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct CompositeRecord {
     file: String,
     base: String,
@@ -421,7 +411,7 @@ impl<'a> Composite<'a> {
             .points
             .iter()
             .zip(&base.labels)
-            .filter(|(p, &l)| p.is_finite() && (1..10).contains(&l))
+            .filter(|(p, &l)| p.is_finite() && is_table(l))
             .map(|(p, _)| {
                 let q = base.table.table_coords(p);
                 [q.x as f32, q.y as f32]
@@ -732,11 +722,25 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
 fn fill_gaps(nearest: &mut [Option<(f32, usize)>], w: usize, h: usize) -> usize {
     const FILL_NEIGHBOURS: usize = 4;
     const FILL_SPREAD: f32 = 0.03;
+    // Only pixels within two of the donor's can be filled in two passes.
+    let Some((x0, y0, x1, y1)) = nearest
+        .iter()
+        .enumerate()
+        .filter(|(_, hit)| hit.is_some())
+        .fold(None, |b: Option<(usize, usize, usize, usize)>, (i, _)| {
+            let (x, y) = (i % w, i / w);
+            Some(b.map_or((x, y, x, y), |b| {
+                (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y))
+            }))
+        })
+    else {
+        return 0;
+    };
     let mut filled = 0;
     for _ in 0..2 {
         let mut fills = Vec::new();
-        for y in 1..h.saturating_sub(1) {
-            for x in 1..w.saturating_sub(1) {
+        for y in y0.saturating_sub(2).max(1)..(y1 + 3).min(h.saturating_sub(1)) {
+            for x in x0.saturating_sub(2).max(1)..(x1 + 3).min(w.saturating_sub(1)) {
                 let pixel = y * w + x;
                 if nearest[pixel].is_some() {
                     continue;
@@ -800,6 +804,31 @@ const TOUCHING: f64 = 0.005;
 /// manifest says: "touching" (a gap under 5 mm) or "near" for a donor and for the object it
 /// was set down beside (the nearer of its donors); an object no donor stands by has none.
 pub fn categories(dir: &Path) -> Result<std::collections::BTreeMap<(String, u32), &'static str>> {
+    let mut nearest: std::collections::BTreeMap<(String, u32), f64> = Default::default();
+    for record in read_manifest(dir)? {
+        let frame = record.file.trim_end_matches(".pcd").to_string();
+        for d in &record.donors {
+            for k in [d.k, d.beside] {
+                let e = nearest.entry((frame.clone(), k)).or_insert(d.gap_m);
+                *e = e.min(d.gap_m);
+            }
+        }
+    }
+    let by_gap = |gap: f64| {
+        if gap < TOUCHING {
+            "touching (< 5 mm)"
+        } else {
+            "near"
+        }
+    };
+    Ok(nearest
+        .into_iter()
+        .map(|(key, gap)| (key, by_gap(gap)))
+        .collect())
+}
+
+/// `DIR/composite/manifest.json`, as `compose` wrote it.
+fn read_manifest(dir: &Path) -> Result<Vec<CompositeRecord>> {
     let path = dir.join("composite/manifest.json");
     let text = std::fs::read_to_string(&path).with_context(|| {
         format!(
@@ -807,38 +836,8 @@ pub fn categories(dir: &Path) -> Result<std::collections::BTreeMap<(String, u32)
             path.display()
         )
     })?;
-    let manifest: Vec<serde_json::Value> = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a composite manifest", path.display()))?;
-    let mut nearest: std::collections::BTreeMap<(String, u32), f64> = Default::default();
-    for record in &manifest {
-        let (Some(file), Some(donors)) = (record["file"].as_str(), record["donors"].as_array())
-        else {
-            bail!("{}: a record without file or donors", path.display());
-        };
-        let frame = file.trim_end_matches(".pcd").to_string();
-        for d in donors {
-            let gap = d["gap_m"].as_f64().unwrap_or(f64::INFINITY);
-            for key in ["k", "beside"] {
-                if let Some(k) = d[key].as_u64() {
-                    let e = nearest.entry((frame.clone(), k as u32)).or_insert(gap);
-                    *e = e.min(gap);
-                }
-            }
-        }
-    }
-    Ok(nearest
-        .into_iter()
-        .map(|(key, gap)| {
-            (
-                key,
-                if gap < TOUCHING {
-                    "touching (< 5 mm)"
-                } else {
-                    "near"
-                },
-            )
-        })
-        .collect())
+    serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a composite manifest", path.display()))
 }
 
 /// A footprint's vertex mean: where a donor's slide aims.
@@ -877,12 +876,9 @@ mod tests {
         let frames =
             crate::osd::split_frames(dir.path(), "composite").expect("the bench finds them");
         assert_eq!(frames.len(), written);
-        let manifest: Vec<serde_json::Value> = serde_json::from_str(
-            &std::fs::read_to_string(dir.path().join("composite/manifest.json")).unwrap(),
-        )
-        .unwrap();
+        let manifest = read_manifest(dir.path()).unwrap();
         for (path, record) in frames.iter().zip(&manifest) {
-            let base_name = record["base"].as_str().unwrap();
+            let base_name = &record.base;
             let base = read_frame(
                 &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../data/osd/{base_name}.pcd")),
             )
@@ -913,24 +909,23 @@ mod tests {
                     assert_eq!(l, base.labels[i], "pixel {i}");
                 }
             }
-            let donors = record["donors"].as_array().unwrap();
+            let donors = &record.donors;
             assert!(!donors.is_empty());
             assert!(
                 donor_points >= 1000 * donors.len(),
                 "{donor_points} donor points"
             );
             let by_gap = categories(dir.path()).unwrap();
-            let frame = record["file"].as_str().unwrap().trim_end_matches(".pcd");
+            let frame = record.file.trim_end_matches(".pcd");
             for d in donors {
-                assert_ne!(
-                    d["from"], record["base"],
-                    "a donor comes from another frame"
-                );
+                assert_ne!(d.from, record.base, "a donor comes from another frame");
                 // Within the drawn gap, or a slide's step past it where it stepped back.
-                let gap = d["gap_m"].as_f64().unwrap();
-                assert!(gap > 0.0 && gap <= 0.015 + SLIDE_STEP, "gap {gap}");
-                for key in ["k", "beside"] {
-                    let k = d[key].as_u64().unwrap() as u32;
+                assert!(
+                    d.gap_m > 0.0 && d.gap_m <= 0.015 + SLIDE_STEP,
+                    "gap {}",
+                    d.gap_m
+                );
+                for k in [d.k, d.beside] {
                     assert!(by_gap.contains_key(&(frame.to_string(), k)), "{frame} #{k}");
                 }
             }

@@ -214,13 +214,9 @@ mod tests {
     /// Pseudo-random points filling a 20 m cube at `offset`: no plane holds a tenth of them,
     /// even where floats step by 0.5 m (40 levels a side).
     fn scatter_at(offset: Point) -> Vec<Point> {
-        let mut state = 7u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut next = || rng.random::<f32>();
         (0..3000)
             .map(|_| {
                 Point::new(
