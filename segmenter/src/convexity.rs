@@ -10,7 +10,8 @@
 //! neither voxel is creased); else *convex* when (nₐ − n_b)·(a − b) ≥ 0 (LCCP's test), else
 //! *concave*. Smooth links make patches (a face, a can's side); two patches are one part when
 //! at least `convex_share` of the links across their boundary are convex, or when either is a
-//! container's inside (it bends inwards). A part smaller than `min_part_voxels` (a mug's handle,
+//! container's inside (it bends inwards), unless that would make one part of two large
+//! patches that meet at a concave boundary (a small patch convex to both bridges them). A part smaller than `min_part_voxels` (a mug's handle,
 //! noise at an edge) joins the neighbouring part it shares most links with, and a part within
 //! the footprint of the parts around it that rise above it (a pan's bottom) joins them.
 
@@ -77,6 +78,17 @@ pub struct ConvexityParams {
     /// (0 a plane, 1/3 isotropic). A 1 cm patch with 1.5 mm noise is about 0.02; one across a
     /// right-angled crease 0.1 or more.
     pub voxel_normal_curvature: f32,
+    /// Two large patches (at least `min_part_voxels`, neither a container's inside) that meet
+    /// across a concave boundary (at least `APART_MIN_LINKS` links, fewer than `convex_share`
+    /// of them convex) stay in different parts: no chain of joins through the small patches
+    /// between them (a rim's strip, a crease's blended normals, a mug's inside seen past a
+    /// tin beside it) makes them one. Joins are taken in the boundaries' order and a join
+    /// that would break this is left out. On OSD learn it raises the mean target IoU from
+    /// 0.952 to 0.961, on the learn composites (`vantage bench compose --seed 1`) from 0.876
+    /// to 0.891, on composites of learn's round objects set down touching (its cylindric
+    /// frames alone, `--max-gap 0.005`) from 0.792 to 0.828, with no object worse by 0.05;
+    /// the simulator's truth test keeps the same 3 of 69 views below 0.95.
+    pub creases_keep_apart: bool,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
     pub min_part_voxels: usize,
@@ -100,11 +112,15 @@ impl Default for ConvexityParams {
             inside_curvature: 1.0,
             inside_min_links: 20,
             voxel_normal_curvature: 0.05,
+            creases_keep_apart: true,
             min_part_voxels: 40,
             min_part_thickness: 0.04,
         }
     }
 }
+
+/// Fewest links across a concave boundary for its two patches to be kept apart.
+const APART_MIN_LINKS: usize = 5;
 
 /// Splits each cluster (indices into `centroids`) into its convex parts; parts keep the
 /// clusters' order and are each sorted, so the result does not depend on threads.
@@ -281,11 +297,14 @@ fn split_one(
         n >= params.inside_min_links && bend >= params.inside_curvature * length
     };
     let mut dsu = patches.clone();
-    for (&(a, b), &(convex, all)) in &boundary {
-        if convex as f32 >= params.convex_share * all as f32 || inside(a) || inside(b) {
-            dsu.union(a, b);
+    let size = {
+        let mut n = vec![0usize; pts.len()];
+        for i in 0..pts.len() as u32 {
+            n[patches.root(i) as usize] += 1;
         }
-    }
+        n
+    };
+    join_patches(&mut dsu, &boundary, &size, &inside, params);
     let roots = (0..pts.len() as u32).filter(|&i| dsu.root(i) == i).count();
     let isolated = (0..pts.len()).filter(|&i| near.get(i).len() <= 1).count();
     if roots <= 1 + isolated {
@@ -351,6 +370,59 @@ fn split_one(
         .into_iter()
         .map(|g| g.iter().map(|&a| cluster[a as usize]).collect())
         .collect()
+}
+
+/// Joins the patches (roots of `dsu`, each `size[root]` voxels) across their `boundary`
+/// (convex links, all links per pair of roots): where at least `convex_share` of the links are
+/// convex, or either is a container's `inside`. With `creases_keep_apart`, a join that would
+/// make one part of two large patches whose own boundary is concave is left out
+/// (`ConvexityParams::creases_keep_apart`); the boundaries are taken in their order.
+fn join_patches(
+    dsu: &mut Dsu,
+    boundary: &std::collections::BTreeMap<(u32, u32), (usize, usize)>,
+    size: &[usize],
+    inside: &dyn Fn(u32) -> bool,
+    params: &ConvexityParams,
+) {
+    let joins = |convex: usize, all: usize| convex as f32 >= params.convex_share * all as f32;
+    let large = |r: u32| size[r as usize] >= params.min_part_voxels && !inside(r);
+    let apart: std::collections::BTreeSet<(u32, u32)> = boundary
+        .iter()
+        .filter(|(&(a, b), &(convex, all))| {
+            params.creases_keep_apart
+                && large(a)
+                && large(b)
+                && all >= APART_MIN_LINKS
+                && !joins(convex, all)
+        })
+        .map(|(&pair, _)| pair)
+        .collect();
+    // The large patches of each part, under its root.
+    let mut holds: Vec<Vec<u32>> = (0..size.len() as u32)
+        .map(|r| if large(r) { vec![r] } else { Vec::new() })
+        .collect();
+    for (&(a, b), &(convex, all)) in boundary {
+        if !(joins(convex, all) || inside(a) || inside(b)) {
+            continue;
+        }
+        let (ra, rb) = (dsu.root(a), dsu.root(b));
+        let clash = holds[ra as usize].iter().any(|&x| {
+            holds[rb as usize]
+                .iter()
+                .any(|&y| apart.contains(&(x.min(y), x.max(y))))
+        });
+        if ra == rb || clash {
+            continue;
+        }
+        dsu.union(a, b);
+        let (kept, gone) = if dsu.root(a) == ra {
+            (ra, rb)
+        } else {
+            (rb, ra)
+        };
+        let moved = std::mem::take(&mut holds[gone as usize]);
+        holds[kept as usize].extend(moved);
+    }
 }
 
 /// What a voxel's own points say of the surface through it.
@@ -489,6 +561,36 @@ mod tests {
             enabled: true,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn a_small_patch_convex_to_two_objects_does_not_join_them() {
+        // Patches 0 and 2 are large and meet at a concave boundary; patch 1, small, is convex
+        // to both (a rim's strip between a mug and the tin it touches).
+        let size = [50, 5, 50];
+        let boundary: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
+            [((0, 1), (5, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
+        let parts = |params: &ConvexityParams, inside: &dyn Fn(u32) -> bool| {
+            let mut dsu = Dsu::new(3);
+            join_patches(&mut dsu, &boundary, &size, inside, params);
+            dsu.groups()
+        };
+        let not_inside = |_: u32| false;
+        assert_eq!(parts(&on(), &not_inside), vec![vec![0, 1], vec![2]]);
+        let bridged = ConvexityParams {
+            creases_keep_apart: false,
+            ..on()
+        };
+        assert_eq!(parts(&bridged, &not_inside), vec![vec![0, 1, 2]]);
+        // A container's inside is no object of its own: its concave boundary binds nothing.
+        let inside_0 = |r: u32| r == 0;
+        assert_eq!(parts(&on(), &inside_0), vec![vec![0, 1, 2]]);
+        // Too few links across the crease to tell: joined as before.
+        let few: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
+            [((0, 1), (5, 5)), ((0, 2), (0, 4)), ((1, 2), (5, 5))].into();
+        let mut dsu = Dsu::new(3);
+        join_patches(&mut dsu, &few, &size, &not_inside, &on());
+        assert_eq!(dsu.groups(), vec![vec![0, 1, 2]]);
     }
 
     /// Voxel centroids of the top and front (+x) faces of an axis-aligned box, as a sensor on
