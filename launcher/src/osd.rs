@@ -97,6 +97,17 @@ pub fn summarise<'a>(scores: impl Iterator<Item = &'a ObjectScore>) -> IouSummar
     }
 }
 
+/// N of a `{split}N.pcd` file's path; `None` for any other file.
+pub fn frame_number(path: &Path, split: &str) -> Option<u32> {
+    let n = path
+        .file_stem()?
+        .to_str()?
+        .strip_prefix(split)?
+        .parse()
+        .ok()?;
+    (path.extension()? == "pcd").then_some(n)
+}
+
 /// The frames of a split: `DIR/SPLIT/SPLITn.pcd` (the mOSD layout) or `DIR/SPLITn.pcd`, in
 /// numeric order.
 pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
@@ -111,11 +122,7 @@ pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
     let mut frames: Vec<(u32, PathBuf)> = std::fs::read_dir(&folder)
         .with_context(|| format!("reading {}", folder.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter_map(|p| {
-            let stem = p.file_stem()?.to_str()?;
-            let n: u32 = stem.strip_prefix(split)?.parse().ok()?;
-            (p.extension()? == "pcd").then_some((n, p))
-        })
+        .filter_map(|p| Some((frame_number(&p, split)?, p)))
         .collect();
     frames.sort();
     if frames.is_empty() {

@@ -31,7 +31,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::osd::{is_table, label_value, labelled_objects, split_frames};
+use crate::osd::{frame_number, is_table, label_value, labelled_objects, split_frames};
 use crate::pinhole::Pinhole;
 
 /// `vantage bench compose`'s flags.
@@ -56,6 +56,10 @@ pub struct ComposeArgs {
     /// Largest gap between a donor's footprint and its neighbour's, metres.
     #[arg(long, default_value_t = 0.015)]
     pub max_gap: f32,
+    /// Only the learn frames of this OSD category, as bases and as donors (boxes, stacked,
+    /// occluded, cylindric): with `cylindric` and a small `--max-gap`, round objects touching.
+    #[arg(long)]
+    pub category: Option<String>,
 }
 
 /// The table's frame of one camera: origin on the plane (the table points' centroid), z up
@@ -570,7 +574,22 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
             args.donors
         );
     }
-    let paths = split_frames(&args.osd, "learn")?;
+    let mut paths = split_frames(&args.osd, "learn")?;
+    if let Some(wanted) = &args.category {
+        let known = ["boxes", "stacked", "occluded", "cylindric"];
+        if !known.contains(&wanted.as_str()) {
+            bail!("--category {wanted}: expected one of {}", known.join(", "));
+        }
+        paths.retain(|p| {
+            frame_number(p, "learn").is_some_and(|n| crate::osd::category("learn", n) == wanted)
+        });
+        if paths.is_empty() {
+            bail!(
+                "no learn frame of category {wanted} in {}",
+                args.osd.display()
+            );
+        }
+    }
     let bar = crate::progress::counting(paths.len() as u64, "frames read", true);
     // A frame that cannot serve (no label field, too little table seen) is left out, said.
     let frames: Vec<Frame> = paths
@@ -864,8 +883,35 @@ mod tests {
             per_frame: 1,
             donors: 2,
             max_gap: 0.015,
+            category: None,
         };
         compose(&args).expect("composes")
+    }
+
+    #[test]
+    fn a_category_keeps_bases_and_donors_to_its_frames() {
+        // The carried frames: learn20 and learn21 are stacked (their objects touch: none can
+        // be moved), learn36 cylindric (its objects can). Together they make composites.
+        let args = |category: &str, out: &Path| ComposeArgs {
+            osd: Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/osd"),
+            out: out.to_path_buf(),
+            seed: 3,
+            per_frame: 2,
+            donors: 2,
+            max_gap: 0.015,
+            category: Some(category.into()),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        // Stacked frames alone have no donor ...
+        let err = compose(&args("stacked", dir.path())).unwrap_err();
+        assert!(
+            err.to_string().contains("no learn object can be moved"),
+            "{err:#}"
+        );
+        // ... and learn36 alone nothing to set its donors beside but itself.
+        assert_eq!(compose(&args("cylindric", dir.path())).unwrap(), 0);
+        let err = compose(&args("mugs", dir.path())).unwrap_err();
+        assert!(err.to_string().contains("--category mugs"), "{err:#}");
     }
 
     #[test]
