@@ -11,9 +11,10 @@
 //! *concave*. Smooth links make patches (a face, a can's side); two patches are one part when
 //! at least `convex_share` of the links across their boundary are convex, or when either is a
 //! container's inside (it bends inwards), unless that would make one part of two large
-//! patches that meet at a concave boundary (a small patch convex to both bridges them). A part smaller than `min_part_voxels` (a mug's handle,
-//! noise at an edge) joins the neighbouring part it shares most links with, and a part within
-//! the footprint of the parts around it that rise above it (a pan's bottom) joins them.
+//! patches that meet at a concave boundary (a small patch convex to both would bridge them). A
+//! part smaller than `min_part_voxels` (a mug's handle, noise at an edge) joins the neighbouring
+//! part it shares most links with, and a part within the footprint of the parts around it that
+//! rise above it (a pan's bottom) joins them.
 
 use cloud::normals::{plane_normal, Moments};
 use cloud::planar::{convex_hull, ConvexPolygon};
@@ -87,7 +88,11 @@ pub struct ConvexityParams {
     /// 0.952 to 0.961, on the learn composites (`vantage bench compose --seed 1`) from 0.876
     /// to 0.891, on composites of learn's round objects set down touching (its cylindric
     /// frames alone, `--max-gap 0.005`) from 0.792 to 0.828, with no object worse by 0.05;
-    /// the simulator's truth test keeps the same 3 of 69 views below 0.95.
+    /// the simulator's truth test keeps the same 3 of 69 views below 0.95. OSD's test split
+    /// (held out, measured once with it): 0.780 to 0.789, 65.1 % to 68.6 % at ≥ 0.8, but 22
+    /// objects lose more than 0.05 (27 gain), nearly all in its densest complex frames (56–64),
+    /// which no development set resembles; why is not known (the test frames were not looked
+    /// into, so that they stay a test).
     pub creases_keep_apart: bool,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
