@@ -83,16 +83,18 @@ pub struct ConvexityParams {
     /// across a concave boundary (at least `APART_MIN_LINKS` links, fewer than `convex_share`
     /// of them convex) stay in different parts: no chain of joins through the small patches
     /// between them (a rim's strip, a crease's blended normals, a mug's inside seen past a
-    /// tin beside it) makes them one. Joins are taken in the boundaries' order and a join
-    /// that would break this is left out. On OSD learn it raises the mean target IoU from
+    /// tin beside it) makes them one. Joins are taken surest first (by their share of convex
+    /// links; an inside's by the length of its boundary), and a join that would break this is
+    /// left out. On OSD learn it raises the mean target IoU from
     /// 0.952 to 0.961, on the learn composites (`vantage bench compose --seed 1`) from 0.876
     /// to 0.891, on composites of learn's round objects set down touching (its cylindric
     /// frames alone, `--max-gap 0.005`) from 0.792 to 0.828, with no object worse by 0.05;
     /// the simulator's truth test keeps the same 3 of 69 views below 0.95. OSD's test split
-    /// (held out, measured once with it): 0.780 to 0.789, 65.1 % to 68.6 % at ≥ 0.8, but 22
-    /// objects lose more than 0.05 (27 gain), nearly all in its densest complex frames (56–64),
-    /// which no development set resembles; why is not known (the test frames were not looked
-    /// into, so that they stay a test).
+    /// (held out): 0.780 to 0.792, 65.1 % to 69.2 % at ≥ 0.8 (stacked 0.695 to 0.785), but 22
+    /// objects lose more than 0.05 (29 gain), nearly all in its densest complex frames (56–64).
+    /// The test frames were not looked into; on dense learn composites (`--donors 6`) such
+    /// losses come where a face the rule parts from a wrong merge is then taken by the
+    /// occlusion-piece rule (`whole_pieces_apart`'s "as high" case).
     pub creases_keep_apart: bool,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
@@ -381,7 +383,7 @@ fn split_one(
 /// (convex links, all links per pair of roots): where at least `convex_share` of the links are
 /// convex, or either is a container's `inside`. With `creases_keep_apart`, a join that would
 /// make one part of two large patches whose own boundary is concave is left out
-/// (`ConvexityParams::creases_keep_apart`); the boundaries are taken in their order.
+/// (`ConvexityParams::creases_keep_apart`).
 fn join_patches(
     dsu: &mut Dsu,
     boundary: &std::collections::BTreeMap<(u32, u32), (usize, usize)>,
@@ -406,10 +408,21 @@ fn join_patches(
     let mut holds: Vec<Vec<u32>> = (0..size.len() as u32)
         .map(|r| if large(r) { vec![r] } else { Vec::new() })
         .collect();
-    for (&(a, b), &(convex, all)) in boundary {
-        if !(joins(convex, all) || inside(a) || inside(b)) {
-            continue;
+    // The surest joins first, so that where one must be left out it is the doubtful one:
+    // across convex edges by their share of convex links, then an inside's by their length
+    // (its own rim and wall before a neighbour it only touches); of equals, the first pair.
+    let mut order: Vec<(&(u32, u32), &(usize, usize))> = boundary
+        .iter()
+        .filter(|(&(a, b), &(convex, all))| joins(convex, all) || inside(a) || inside(b))
+        .collect();
+    order.sort_by_key(|(&(a, b), &(convex, all))| {
+        if inside(a) || inside(b) {
+            (1, std::cmp::Reverse(all))
+        } else {
+            (0, std::cmp::Reverse(convex * 1000 / all.max(1)))
         }
+    });
+    for (&(a, b), _) in order {
         let (ra, rb) = (dsu.root(a), dsu.root(b));
         let clash = holds[ra as usize].iter().any(|&x| {
             holds[rb as usize]
@@ -590,6 +603,12 @@ mod tests {
         // A container's inside is no object of its own: its concave boundary binds nothing.
         let inside_0 = |r: u32| r == 0;
         assert_eq!(parts(&on(), &inside_0), vec![vec![0, 1, 2]]);
+        // The small patch goes where its edge is surer: all convex to 2, three of five to 0.
+        let surer: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
+            [((0, 1), (3, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
+        let mut dsu = Dsu::new(3);
+        join_patches(&mut dsu, &surer, &size, &not_inside, &on());
+        assert_eq!(dsu.groups(), vec![vec![0], vec![1, 2]]);
         // Too few links across the crease to tell: joined as before.
         let few: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
             [((0, 1), (5, 5)), ((0, 2), (0, 4)), ((1, 2), (5, 5))].into();
