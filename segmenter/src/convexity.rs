@@ -92,9 +92,10 @@ pub struct ConvexityParams {
     /// the simulator's truth test keeps the same 3 of 69 views below 0.95. OSD's test split
     /// (held out): 0.780 to 0.792, 65.1 % to 69.2 % at ≥ 0.8 (stacked 0.695 to 0.785), but 22
     /// objects lose more than 0.05 (29 gain), nearly all in its densest complex frames (56–64).
-    /// The test frames were not looked into; on dense learn composites (`--donors 6`) such
-    /// losses come where a face the rule parts from a wrong merge is then taken by the
-    /// occlusion-piece rule (`whole_pieces_apart`'s "as high" case).
+    /// The test frames were not looked into; on dense learn composites (`--donors 6`) it loses
+    /// 5 objects (57 gain), and in the one looked into a face the rule parted from a wrong
+    /// merge was then taken by the occlusion-piece rule (`piece_height_tolerance`'s "as high"
+    /// case; without it the object scores 0.995 instead of 0.687).
     pub creases_keep_apart: bool,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
