@@ -274,7 +274,7 @@ fn split_one(
             patches.union(i, j);
         }
     }
-    let mut boundary: std::collections::BTreeMap<(u32, u32), (usize, usize)> = Default::default();
+    let mut boundary: Boundary = Default::default();
     for &(i, j, kind) in &links {
         let (a, b) = (patches.root(i), patches.root(j));
         if a != b {
@@ -380,6 +380,10 @@ fn split_one(
         .collect()
 }
 
+/// Per pair of patches (their roots, the smaller first): the convex links and all links
+/// across their boundary.
+type Boundary = std::collections::BTreeMap<(u32, u32), (usize, usize)>;
+
 /// Joins the patches (roots of `dsu`, each `size[root]` voxels) across their `boundary`
 /// (convex links, all links per pair of roots): where at least `convex_share` of the links are
 /// convex, or either is a container's `inside`. With `creases_keep_apart`, a join that would
@@ -387,7 +391,7 @@ fn split_one(
 /// (`ConvexityParams::creases_keep_apart`).
 fn join_patches(
     dsu: &mut Dsu,
-    boundary: &std::collections::BTreeMap<(u32, u32), (usize, usize)>,
+    boundary: &Boundary,
     size: &[usize],
     inside: &dyn Fn(u32) -> bool,
     params: &ConvexityParams,
@@ -412,7 +416,7 @@ fn join_patches(
     // The surest joins first, so that where one must be left out it is the doubtful one:
     // across convex edges by their share of convex links, then an inside's by their length
     // (its own rim and wall before a neighbour it only touches); of equals, the first pair.
-    let mut order: Vec<(&(u32, u32), &(usize, usize))> = boundary
+    let mut order: Vec<_> = boundary
         .iter()
         .filter(|(&(a, b), &(convex, all))| joins(convex, all) || inside(a) || inside(b))
         .collect();
@@ -587,8 +591,7 @@ mod tests {
         // Patches 0 and 2 are large and meet at a concave boundary; patch 1, small, is convex
         // to both (a rim's strip between a mug and the tin it touches).
         let size = [50, 5, 50];
-        let boundary: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
-            [((0, 1), (5, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
+        let boundary: Boundary = [((0, 1), (5, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
         let parts = |params: &ConvexityParams, inside: &dyn Fn(u32) -> bool| {
             let mut dsu = Dsu::new(3);
             join_patches(&mut dsu, &boundary, &size, inside, params);
@@ -605,14 +608,12 @@ mod tests {
         let inside_0 = |r: u32| r == 0;
         assert_eq!(parts(&on(), &inside_0), vec![vec![0, 1, 2]]);
         // The small patch goes where its edge is surer: all convex to 2, three of five to 0.
-        let surer: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
-            [((0, 1), (3, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
+        let surer: Boundary = [((0, 1), (3, 5)), ((0, 2), (0, 10)), ((1, 2), (5, 5))].into();
         let mut dsu = Dsu::new(3);
         join_patches(&mut dsu, &surer, &size, &not_inside, &on());
         assert_eq!(dsu.groups(), vec![vec![0], vec![1, 2]]);
         // Too few links across the crease to tell: joined as before.
-        let few: std::collections::BTreeMap<(u32, u32), (usize, usize)> =
-            [((0, 1), (5, 5)), ((0, 2), (0, 4)), ((1, 2), (5, 5))].into();
+        let few: Boundary = [((0, 1), (5, 5)), ((0, 2), (0, 4)), ((1, 2), (5, 5))].into();
         let mut dsu = Dsu::new(3);
         join_patches(&mut dsu, &few, &size, &not_inside, &on());
         assert_eq!(dsu.groups(), vec![vec![0, 1, 2]]);
