@@ -589,6 +589,12 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
                 args.osd.display()
             );
         }
+        if paths.len() < 2 {
+            eprintln!(
+                "only one learn frame of category {wanted}: a donor never comes from its own \
+                 base, so nothing can be composed"
+            );
+        }
     }
     let bar = crate::progress::counting(paths.len() as u64, "frames read", true);
     // A frame that cannot serve (no label field, too little table seen) is left out, said.

@@ -10,8 +10,8 @@
 //! neither voxel is creased); else *convex* when (nₐ − n_b)·(a − b) ≥ 0 (LCCP's test), else
 //! *concave*. Smooth links make patches (a face, a can's side); two patches are one part when
 //! at least `convex_share` of the links across their boundary are convex, or when either is a
-//! container's inside (it bends inwards), unless that would make one part of two large
-//! patches that meet at a concave boundary (a small patch convex to both would bridge them). A
+//! container's inside (it bends inwards), unless that joins two large patches that meet at a
+//! concave boundary (a small patch convex to both would bridge them). A
 //! part smaller than `min_part_voxels` (a mug's handle, noise at an edge) joins the neighbouring
 //! part it shares most links with, and a part within the footprint of the parts around it that
 //! rise above it (a pan's bottom) joins them.
@@ -81,21 +81,23 @@ pub struct ConvexityParams {
     pub voxel_normal_curvature: f32,
     /// Two large patches (at least `min_part_voxels`, neither a container's inside) that meet
     /// across a concave boundary (at least `APART_MIN_LINKS` links, fewer than `convex_share`
-    /// of them convex) stay in different parts: no chain of joins through the small patches
-    /// between them (a rim's strip, a crease's blended normals, a mug's inside seen past a
-    /// tin beside it) makes them one. Joins are taken surest first (by their share of convex
-    /// links; an inside's by the length of its boundary), and a join that would break this is
-    /// left out. On OSD learn it raises the mean target IoU from
-    /// 0.952 to 0.961, on the learn composites (`vantage bench compose --seed 1`) from 0.876
-    /// to 0.891, on composites of learn's round objects set down touching (its cylindric
-    /// frames alone, `--max-gap 0.005`) from 0.792 to 0.828, with no object worse by 0.05;
-    /// the simulator's truth test keeps the same 3 of 69 views below 0.95. OSD's test split
-    /// (held out): 0.780 to 0.792, 65.1 % to 69.2 % at ≥ 0.8 (stacked 0.695 to 0.785), but 22
-    /// objects lose more than 0.05 (29 gain), nearly all in its densest complex frames (56–64).
-    /// The test frames were not looked into; on dense learn composites (`--donors 6`) it loses
-    /// 5 objects (57 gain), and in the one looked into a face the rule parted from a wrong
-    /// merge was then taken by the occlusion-piece rule (`piece_height_tolerance`'s "as high"
-    /// case; without it the object scores 0.995 instead of 0.687).
+    /// of them convex) are not made one part by the joins across patch boundaries: no chain
+    /// of them through the small patches between (a rim's strip, a crease's blended normals,
+    /// a mug's inside seen past a tin beside it) joins the two. Joins are taken surest first
+    /// (by their share of convex links; an inside's by the length of its boundary), and a
+    /// join that would break this is left out. The later merges (small or thin parts into
+    /// their neighbour, a container's bottom) do not ask: held to it too, they changed the
+    /// development sets by ±0.001. Measured (mean target IoU, before → now): OSD learn 0.952
+    /// → 0.961; learn composites (`vantage bench compose --seed 1`) 0.876 → 0.893; learn's
+    /// round objects set down touching (`--category cylindric --max-gap 0.005 --seed 1`)
+    /// 0.792 → 0.832, with no object worse by 0.05 in these three; dense composites (`--seed
+    /// 5 --donors 6`) 0.803 → 0.837, 5 objects worse; the simulator's truth test keeps the
+    /// same 3 of 69 views below 0.95. OSD's test split (held out): 0.780 → 0.792, 65.1 % →
+    /// 69.2 % at ≥ 0.8 (stacked 0.695 → 0.785), but 22 objects lose more than 0.05 (29 gain),
+    /// nearly all in its densest complex frames (56–64). The test frames were not looked
+    /// into; in the one dense-composite loss looked into, a face this rule parted from a
+    /// wrong merge was then taken by the occlusion-piece rule's "as high" case
+    /// (`piece_height_tolerance`): with that case off, the object scores 0.995, not 0.687.
     pub creases_keep_apart: bool,
     /// Parts of fewer voxels join their neighbour: at 1 cm, 40 voxels is a 6 × 6 cm face, less
     /// than what a box or a can shows at arm's length, more than a mug's handle.
@@ -397,7 +399,8 @@ fn join_patches(
     params: &ConvexityParams,
 ) {
     let joins = |convex: usize, all: usize| convex as f32 >= params.convex_share * all as f32;
-    let large = |r: u32| size[r as usize] >= params.min_part_voxels && !inside(r);
+    let large =
+        |r: u32| size[r as usize] > 0 && size[r as usize] >= params.min_part_voxels && !inside(r);
     let apart: std::collections::BTreeSet<(u32, u32)> = boundary
         .iter()
         .filter(|(&(a, b), &(convex, all))| {
@@ -429,12 +432,15 @@ fn join_patches(
     });
     for (&(a, b), _) in order {
         let (ra, rb) = (dsu.root(a), dsu.root(b));
+        if ra == rb {
+            continue;
+        }
         let clash = holds[ra as usize].iter().any(|&x| {
             holds[rb as usize]
                 .iter()
                 .any(|&y| apart.contains(&(x.min(y), x.max(y))))
         });
-        if ra == rb || clash {
+        if clash {
             continue;
         }
         dsu.union(a, b);
