@@ -97,15 +97,9 @@ pub fn summarise<'a>(scores: impl Iterator<Item = &'a ObjectScore>) -> IouSummar
     }
 }
 
-/// N of a `{split}N.pcd` file's path; `None` for any other file.
-pub fn frame_number(path: &Path, split: &str) -> Option<u32> {
-    let n = path
-        .file_stem()?
-        .to_str()?
-        .strip_prefix(split)?
-        .parse()
-        .ok()?;
-    (path.extension()? == "pcd").then_some(n)
+/// N of a frame named `{split}N` (`learn20` → 20); `None` for any other name.
+pub fn frame_number(name: &str, split: &str) -> Option<u32> {
+    name.strip_prefix(split)?.parse().ok()
 }
 
 /// The frames of a split: `DIR/SPLIT/SPLITn.pcd` (the mOSD layout) or `DIR/SPLITn.pcd`, in
@@ -122,7 +116,10 @@ pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
     let mut frames: Vec<(u32, PathBuf)> = std::fs::read_dir(&folder)
         .with_context(|| format!("reading {}", folder.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter_map(|p| Some((frame_number(&p, split)?, p)))
+        .filter_map(|p| {
+            let n = frame_number(p.file_stem()?.to_str()?, split)?;
+            (p.extension()? == "pcd").then_some((n, p))
+        })
         .collect();
     frames.sort();
     if frames.is_empty() {
@@ -134,23 +131,18 @@ pub fn split_frames(dir: &Path, split: &str) -> Result<Vec<PathBuf>> {
     Ok(frames.into_iter().map(|(_, p)| p).collect())
 }
 
-/// A frame's number within its split (`learn20` → 20).
-fn frame_no(split: &str, frame: &str) -> u32 {
-    frame
-        .trim_start_matches(split)
-        .parse::<u32>()
-        .unwrap_or(u32::MAX)
-}
+/// OSD's learn categories, from the dataset's README: (last frame, name), in frame order.
+pub const LEARN_CATEGORIES: &[(u32, &str)] = &[
+    (16, "boxes"),
+    (24, "stacked"),
+    (32, "occluded"),
+    (44, "cylindric"),
+];
 
 /// OSD's categories by frame number, from the dataset's README.
 pub fn category(split: &str, n: u32) -> &'static str {
     let bounds: &[(u32, &str)] = if split == "learn" {
-        &[
-            (16, "boxes"),
-            (24, "stacked"),
-            (32, "occluded"),
-            (44, "cylindric"),
-        ]
+        LEARN_CATEGORIES
     } else if split == "test" {
         &[
             (15, "boxes"),
@@ -335,7 +327,8 @@ pub fn bench_segment(args: &SegmentBenchArgs) -> Result<()> {
             let near = by_gap.get(&(o.frame.clone(), o.object));
             near.copied().unwrap_or("apart").to_string()
         } else {
-            category(&args.split, frame_no(&args.split, &o.frame)).to_string()
+            let n = frame_number(&o.frame, &args.split).unwrap_or(u32::MAX);
+            category(&args.split, n).to_string()
         }
     };
     print!("{}", table(&args.split, &runs, &category_of));

@@ -31,7 +31,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::osd::{frame_number, is_table, label_value, labelled_objects, split_frames};
+use crate::osd::{
+    category, frame_number, is_table, label_value, labelled_objects, split_frames, LEARN_CATEGORIES,
+};
 use crate::pinhole::Pinhole;
 
 /// `vantage bench compose`'s flags.
@@ -576,12 +578,15 @@ pub fn compose(args: &ComposeArgs) -> Result<usize> {
     }
     let mut paths = split_frames(&args.osd, "learn")?;
     if let Some(wanted) = &args.category {
-        let known = ["boxes", "stacked", "occluded", "cylindric"];
-        if !known.contains(&wanted.as_str()) {
+        if !LEARN_CATEGORIES.iter().any(|(_, c)| c == wanted) {
+            let known: Vec<&str> = LEARN_CATEGORIES.iter().map(|(_, c)| *c).collect();
             bail!("--category {wanted}: expected one of {}", known.join(", "));
         }
         paths.retain(|p| {
-            frame_number(p, "learn").is_some_and(|n| crate::osd::category("learn", n) == wanted)
+            p.file_stem()
+                .and_then(|s| s.to_str())
+                .and_then(|s| frame_number(s, "learn"))
+                .is_some_and(|n| category("learn", n) == wanted)
         });
         if paths.is_empty() {
             bail!(

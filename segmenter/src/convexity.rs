@@ -11,10 +11,10 @@
 //! *concave*. Smooth links make patches (a face, a can's side); two patches are one part when
 //! at least `convex_share` of the links across their boundary are convex, or when either is a
 //! container's inside (it bends inwards), unless that joins two large patches that meet at a
-//! concave boundary (a small patch convex to both would bridge them). A
-//! part smaller than `min_part_voxels` (a mug's handle, noise at an edge) joins the neighbouring
-//! part it shares most links with, and a part within the footprint of the parts around it that
-//! rise above it (a pan's bottom) joins them.
+//! concave boundary (a small patch convex to both would bridge them). A part smaller than
+//! `min_part_voxels` (a mug's handle, noise at an edge) joins the neighbouring part it shares
+//! most links with, and a part within the footprint of the parts around it that rise above it
+//! (a pan's bottom) joins them.
 
 use cloud::normals::{plane_normal, Moments};
 use cloud::planar::{convex_hull, ConvexPolygon};
@@ -92,7 +92,9 @@ pub struct ConvexityParams {
     /// round objects set down touching (`--category cylindric --max-gap 0.005 --seed 1`)
     /// 0.792 → 0.832, with no object worse by 0.05 in these three; dense composites (`--seed
     /// 5 --donors 6`) 0.803 → 0.837, 5 objects worse; the simulator's truth test keeps the
-    /// same 3 of 69 views below 0.95. OSD's test split (held out): 0.780 → 0.792, 65.1 % →
+    /// same 3 of 69 views below 0.95. Held out: composites of `--seed 2` 0.888 → 0.911 (1
+    /// object worse by 0.05, 25 better), round ones of `--seed 2` 0.803 → 0.839 (6 worse, 35
+    /// better); OSD's test split 0.780 → 0.792, 65.1 % →
     /// 69.2 % at ≥ 0.8 (stacked 0.695 → 0.785), but 22 objects lose more than 0.05 (29 gain),
     /// nearly all in its densest complex frames (56–64). The test frames were not looked
     /// into; in the one dense-composite loss looked into, a face this rule parted from a
@@ -399,8 +401,8 @@ fn join_patches(
     params: &ConvexityParams,
 ) {
     let joins = |convex: usize, all: usize| convex as f32 >= params.convex_share * all as f32;
-    let large =
-        |r: u32| size[r as usize] > 0 && size[r as usize] >= params.min_part_voxels && !inside(r);
+    // At least one voxel: a non-root has none.
+    let large = |r: u32| size[r as usize] >= params.min_part_voxels.max(1) && !inside(r);
     let apart: std::collections::BTreeSet<(u32, u32)> = boundary
         .iter()
         .filter(|(&(a, b), &(convex, all))| {

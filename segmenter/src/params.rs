@@ -77,7 +77,9 @@ pub struct SegmenterParams {
     /// segment`; composites from `vantage bench compose --seed 1`, made of learn frames) with
     /// `join_insides` off, before and after: OSD learn 0.914 → 0.930 mean IoU; the simulator's
     /// truth test 5 → 4 of 69 views below IoU 0.95 (random 28's mug no longer takes its
-    /// neighbour). `false` joins every piece.
+    /// neighbour). Held out, with the rules since then on: composites of `--seed 2` 0.863 →
+    /// 0.911 (this rule off → on); OSD's test split 0.679 → 0.780 with `join_insides` (both
+    /// off → on, `creases_keep_apart` off). `false` joins every piece.
     pub whole_pieces_apart: bool,
     /// Tops within this (m) are "as high": a Kinect's noise on a box's top edge at a metre, and
     /// the few millimetres a lying box's two ends differ by where it is not quite level.
@@ -107,7 +109,10 @@ pub struct SegmenterParams {
     /// composites (`vantage bench compose --seed 1`) 0.849 → 0.876 mean IoU, OSD learn (tuned
     /// on) 0.930 → 0.952 (every bowl and pot ≥ 0.8); the simulator's truth test 4 → 3 of 69
     /// views below 0.95 (random 41's saucepan whole); random:100 greedy 100 % at seeds 0 and
-    /// 37000. Earlier, before `whole_pieces_apart`, it was left off: OSD's test split did not
+    /// 37000. Held out, with the rules since then on: composites of `--seed 2` 0.885 → 0.911
+    /// (this rule off → on); on OSD's test split its cylindric frames lose, 0.856 → 0.814
+    /// (before `creases_keep_apart`), though the split as a whole gains with
+    /// `whole_pieces_apart` (see there). Earlier, before `whole_pieces_apart`, it was left off: OSD's test split did not
     /// gain (0.673 → 0.672, measured twice, so no clean hold-out for it: boxes fell at first,
     /// as a box's flat top fits a wide sphere, until only a wall may hold an inside), and in
     /// the simulator a saucepan (random-41, seed 0) whose wall it joined grew large enough to
